@@ -1,0 +1,86 @@
+cmake_minimum_required(VERSION 3.16)
+project(depthavoid VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Stereo depth-image obstacle avoidance: flight corridors in a disparity pyramid")
+
+# Tests, benchmarks and examples are on by default only when depthavoid is the top-level project,
+# so that add_subdirectory() or FetchContent users get just the library.
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(DEPTHAVOID_TOP_LEVEL ON)
+else()
+  set(DEPTHAVOID_TOP_LEVEL OFF)
+endif()
+option(DEPTHAVOID_BUILD_TESTS "Build the GoogleTest suite" ${DEPTHAVOID_TOP_LEVEL})
+option(DEPTHAVOID_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${DEPTHAVOID_TOP_LEVEL})
+option(DEPTHAVOID_BUILD_EXAMPLES "Build the example programs" ${DEPTHAVOID_TOP_LEVEL})
+option(DEPTHAVOID_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+set(DEPTHAVOID_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
+
+add_library(depthavoid
+  src/calibration.cpp
+  src/depth_image_io.cpp
+)
+add_library(depthavoid::depthavoid ALIAS depthavoid)
+target_compile_features(depthavoid PUBLIC cxx_std_17)
+set_target_properties(depthavoid PROPERTIES
+  CXX_EXTENSIONS OFF
+  POSITION_INDEPENDENT_CODE ON
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR})
+target_include_directories(depthavoid PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(depthavoid PUBLIC Eigen3::Eigen ${OpenCV_LIBS})
+target_include_directories(depthavoid SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# Warnings and sanitizers for everything built here (not exported to consumers).
+add_library(depthavoid_build_flags INTERFACE)
+target_compile_options(depthavoid_build_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  $<$<BOOL:${DEPTHAVOID_WARNINGS_AS_ERRORS}>:-Werror>)
+if(DEPTHAVOID_SANITIZE)
+  target_compile_options(depthavoid_build_flags INTERFACE
+    -fsanitize=${DEPTHAVOID_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(depthavoid_build_flags INTERFACE -fsanitize=${DEPTHAVOID_SANITIZE})
+endif()
+target_link_libraries(depthavoid PRIVATE $<BUILD_INTERFACE:depthavoid_build_flags>)
+
+set(DEPTHAVOID_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/examples/data")
+
+if(DEPTHAVOID_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(DEPTHAVOID_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(DEPTHAVOID_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+# ---- install and package --------------------------------------------------------------------
+set(DEPTHAVOID_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/depthavoid)
+install(TARGETS depthavoid EXPORT depthavoidTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/depthavoid DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT depthavoidTargets NAMESPACE depthavoid:: DESTINATION ${DEPTHAVOID_CMAKE_DIR})
+configure_package_config_file(cmake/depthavoidConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/depthavoidConfig.cmake
+  INSTALL_DESTINATION ${DEPTHAVOID_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/depthavoidConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/depthavoidConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/depthavoidConfigVersion.cmake
+  DESTINATION ${DEPTHAVOID_CMAKE_DIR})

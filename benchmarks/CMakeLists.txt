@@ -1,0 +1,10 @@
+# One Google Benchmark executable per benchmarks/bench_*.cpp.
+find_package(benchmark REQUIRED)
+file(GLOB DEPTHAVOID_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(source ${DEPTHAVOID_BENCH_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE DEPTHAVOID_DATA_DIR="${DEPTHAVOID_DATA_DIR}")
+  target_link_libraries(${name} PRIVATE depthavoid benchmark::benchmark depthavoid_build_flags)
+endforeach()

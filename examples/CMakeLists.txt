@@ -1,0 +1,10 @@
+# Numbered examples, one executable per examples/NN_*.cpp.
+file(GLOB DEPTHAVOID_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9][0-9]_*.cpp)
+foreach(source ${DEPTHAVOID_EXAMPLE_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  set(target example_${name})
+  add_executable(${target} ${source})
+  set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name})
+  target_compile_definitions(${target} PRIVATE DEPTHAVOID_DATA_DIR="${DEPTHAVOID_DATA_DIR}")
+  target_link_libraries(${target} PRIVATE depthavoid depthavoid_build_flags)
+endforeach()

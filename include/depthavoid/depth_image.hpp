@@ -1,0 +1,118 @@
+#pragma once
+// DepthImage — the depth image d(x, y) of paper §3.2, eq. 4, and its conversions.
+//
+// Encoding (DESIGN §2): int16 d = 16·δ (OpenCV StereoBM/SGBM fixed point).
+//   d < 0   invalid, no information (the library writes kInvalid = −16);
+//   d == 0  infinitely far (what sky detection writes);
+//   d > 0   disparity δ = d / 16 px, depth Z = b·f / (δ + doffs).
+
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "depthavoid/camera.hpp"
+#include "depthavoid/error.hpp"
+
+namespace depthavoid {
+
+/// Owns (or shares, cv::Mat style) a CV_16SC1 image of raw d values.
+///
+/// Copying a DepthImage shares the pixels like cv::Mat does; use clone() for a deep copy.
+/// Any int16 value is a legal d, so the encoding holds by construction once the type is right.
+class DepthImage {
+ public:
+  static constexpr std::int16_t kInvalid = -16;  ///< what the library writes for "no information"
+  static constexpr std::int16_t kInfinity = 0;   ///< infinitely far (sky)
+  static constexpr int kSubpixel = 16;           ///< d = kSubpixel · δ
+
+  DepthImage() = default;
+
+  /// A width×height image filled with `fill` (kInvalid by default).
+  DepthImage(int width, int height, std::int16_t fill = kInvalid) {
+    detail::require_in_range("DepthImage width", width, 1, 1 << 15, " px");
+    detail::require_in_range("DepthImage height", height, 1, 1 << 15, " px");
+    mat_.create(height, width, CV_16SC1);
+    mat_.setTo(fill);
+  }
+
+  /// Wraps raw d values (CV_16SC1) without copying. Throws Error for any other type or an
+  /// empty image.
+  explicit DepthImage(const cv::Mat& raw) : mat_(raw) { check_raw(raw, "DepthImage"); }
+
+  /// OpenCV matcher output (StereoBM / StereoSGBM::compute, CV_16SC1, already 16·δ). Its
+  /// "no match" value is (min_disparity − 1)·16. With min_disparity == 0 the pixels are shared,
+  /// not copied; otherwise every d < 16·max(min_disparity, 0) becomes kInvalid in a copy
+  /// (negative disparities cannot be encoded).
+  static DepthImage from_matcher(const cv::Mat& matcher_output, int min_disparity = 0);
+
+  /// Float disparity in px (CV_32FC1 or CV_64FC1). Non-finite or negative values become
+  /// invalid; δ ≥ 0 becomes round(16·δ), which must fit int16 (δ < 2048) or Error is thrown.
+  static DepthImage from_disparity(const cv::Mat& disparity_px);
+
+  /// Metric depth from an RGB-D sensor: CV_32FC1 metres (NaN, ≤ 0: invalid; +inf: infinitely
+  /// far) or CV_16UC1 millimetres (0: invalid). δ = b·f / Z − doffs, clamped at 0 (infinitely far).
+  /// The geometry's size must equal the image's.
+  static DepthImage from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry);
+
+  /// KITTI 16-bit PNG encoding as a CV_16UC1 image: v = 256·δ, v == 0 invalid.
+  static DepthImage from_kitti(const cv::Mat& kitti_u16);
+
+  /// Float disparity in px; invalid pixels become `invalid_value`, infinitely far becomes 0.
+  cv::Mat to_disparity(float invalid_value = std::numeric_limits<float>::infinity()) const;
+
+  /// Metric depth in metres (CV_32FC1): invalid NaN, infinitely far +inf.
+  cv::Mat to_metric_depth(const StereoGeometry& geometry) const;
+
+  /// KITTI encoding (CV_16UC1): v = 16·d for d > 0, v = 0 for invalid, and v = 1 (δ = 1/256 px,
+  /// which reads back as d = 0) for infinitely far. Throws Error when a d > 4095 (δ ≥ 256 px)
+  /// does not fit KITTI's 16 bits.
+  cv::Mat to_kitti() const;
+
+  // ---- files ---------------------------------------------------------------------------------
+  /// By extension: `.pfm` (float disparity), `.png` (KITTI 16-bit), `.dimg` (lossless, below).
+  static DepthImage load(const std::string& path);
+  /// By extension, as load(). PFM keeps invalid as +inf and infinitely far as 0.
+  void save(const std::string& path) const;
+
+  /// The project's own lossless format `.dimg`: the ASCII line "DEPTHAVOID-DIMG 1 <w> <h>\n"
+  /// then w·h little-endian int16 d values, row-major. Keeps every d, including −16 vs 0.
+  static DepthImage read_dimg(const std::string& path);
+  void write_dimg(const std::string& path) const;
+
+  // ---- access --------------------------------------------------------------------------------
+  bool empty() const { return mat_.empty(); }
+  int width() const { return mat_.cols; }
+  int height() const { return mat_.rows; }
+  cv::Size size() const { return mat_.size(); }
+  const cv::Mat& mat() const { return mat_; }
+  cv::Mat& mat() { return mat_; }
+  std::int16_t at(int x, int y) const { return mat_.at<std::int16_t>(y, x); }
+  std::int16_t& at(int x, int y) { return mat_.at<std::int16_t>(y, x); }
+  const std::int16_t* row(int y) const { return mat_.ptr<std::int16_t>(y); }
+  std::int16_t* row(int y) { return mat_.ptr<std::int16_t>(y); }
+  DepthImage clone() const {
+    DepthImage out;
+    out.mat_ = mat_.clone();
+    return out;
+  }
+
+  static constexpr bool is_valid(std::int16_t d) { return d >= 0; }
+  static constexpr bool is_infinitely_far(std::int16_t d) { return d == 0; }
+  static constexpr double disparity_px(std::int16_t d) { return d / static_cast<double>(kSubpixel); }
+
+  /// Throws Error unless `raw` is a non-empty CV_16SC1 image; `what` names the argument.
+  static void check_raw(const cv::Mat& raw, const char* what);
+
+ private:
+  cv::Mat mat_;
+};
+
+/// Reads a PFM file (Pf grayscale, either endianness; rows are stored bottom-up and returned
+/// top-down) as CV_32FC1. Throws Error for a missing, truncated or malformed file.
+cv::Mat read_pfm(const std::string& path);
+/// Writes CV_32FC1 as a little-endian grayscale PFM (scale −1).
+void write_pfm(const std::string& path, const cv::Mat& image);
+
+}  // namespace depthavoid

@@ -1,0 +1,98 @@
+#pragma once
+// DisparityPyramid — the max-disparity image pyramid (paper §4.2).
+//
+// Level 0 is the depth image padded with invalid (−16) to a multiple of 2^n in both directions;
+// level k+1 holds the maximum of each 2×2 block of level k. The largest disparity is the nearest
+// point, and invalid < sky (0) < any disparity, so the maximum is well defined: a cell's value is
+// its nearest point, 0 when it holds only sky and invalid, < 0 when it holds only invalid.
+// A level-L cell (i, j) covers the level-0 pixels x in [i·2^L, i·2^L + 2^L − 1], y likewise.
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/error.hpp"
+
+namespace depthavoid {
+
+/// Rebuilds into its own buffers: building again at the same size and level count allocates
+/// nothing. A const pyramid may be read from several threads at once.
+class DisparityPyramid {
+ public:
+  static constexpr int kMaxTopLevel = 12;
+
+  DisparityPyramid() = default;
+  DisparityPyramid(const DepthImage& depth, int top_level) { build(depth, top_level); }
+
+  /// Builds levels 0..top_level from `depth`. Throws Error for an empty or non-CV_16SC1 depth
+  /// image or top_level outside [0, 12].
+  void build(const DepthImage& depth, int top_level) {
+    DepthImage::check_raw(depth.mat(), "DisparityPyramid::build: depth");
+    detail::require_in_range("DisparityPyramid top_level", top_level, 0, kMaxTopLevel);
+    const int unit = 1 << top_level;
+    image_width_ = depth.width();
+    image_height_ = depth.height();
+    const int pw = (image_width_ + unit - 1) / unit * unit;
+    const int ph = (image_height_ + unit - 1) / unit * unit;
+    if (static_cast<int>(levels_.size()) < top_level + 1) levels_.resize(static_cast<size_t>(top_level) + 1);
+    top_level_ = top_level;
+
+    cv::Mat& l0 = levels_[0];
+    l0.create(ph, pw, CV_16SC1);
+    for (int y = 0; y < image_height_; ++y) {
+      const std::int16_t* in = depth.row(y);
+      std::int16_t* out = l0.ptr<std::int16_t>(y);
+      std::copy(in, in + image_width_, out);
+      std::fill(out + image_width_, out + pw, DepthImage::kInvalid);
+    }
+    for (int y = image_height_; y < ph; ++y) {
+      std::int16_t* out = l0.ptr<std::int16_t>(y);
+      std::fill(out, out + pw, DepthImage::kInvalid);
+    }
+    max_value_ = DepthImage::kInvalid;
+    for (int y = 0; y < image_height_; ++y) {
+      const std::int16_t* in = depth.row(y);
+      max_value_ = std::max(max_value_, *std::max_element(in, in + image_width_));
+    }
+    for (int k = 1; k <= top_level; ++k) {
+      const cv::Mat& below = levels_[static_cast<size_t>(k) - 1];
+      cv::Mat& here = levels_[static_cast<size_t>(k)];
+      here.create(below.rows / 2, below.cols / 2, CV_16SC1);
+      for (int j = 0; j < here.rows; ++j) {
+        const std::int16_t* a = below.ptr<std::int16_t>(2 * j);
+        const std::int16_t* b = below.ptr<std::int16_t>(2 * j + 1);
+        std::int16_t* out = here.ptr<std::int16_t>(j);
+        for (int i = 0; i < here.cols; ++i) {
+          out[i] = std::max(std::max(a[2 * i], a[2 * i + 1]), std::max(b[2 * i], b[2 * i + 1]));
+        }
+      }
+    }
+  }
+
+  bool empty() const { return levels_.empty() || levels_[0].empty(); }
+  /// The highest level n (levels 0..n exist).
+  int top_level() const { return top_level_; }
+  /// Size of the depth image the pyramid was built from (level 0 without padding).
+  int image_width() const { return image_width_; }
+  int image_height() const { return image_height_; }
+  /// Level k as CV_16SC1 (level 0 includes the padding).
+  const cv::Mat& level(int k) const { return levels_[static_cast<size_t>(k)]; }
+  int width(int k) const { return level(k).cols; }
+  int height(int k) const { return level(k).rows; }
+  /// Largest d of the whole image (its nearest point).
+  std::int16_t max_value() const { return max_value_; }
+  /// Largest d of level-k cell (i, j).
+  std::int16_t at(int k, int i, int j) const { return level(k).ptr<std::int16_t>(j)[i]; }
+
+ private:
+  std::vector<cv::Mat> levels_;
+  int top_level_ = 0;
+  std::int16_t max_value_ = DepthImage::kInvalid;
+  int image_width_ = 0;
+  int image_height_ = 0;
+};
+
+}  // namespace depthavoid

@@ -1,0 +1,362 @@
+// DepthImage conversions and file formats (DESIGN §3, depth_image.hpp).
+
+#include "depthavoid/depth_image.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+namespace depthavoid {
+namespace {
+
+const char* type_name(int type) {
+  switch (type) {
+    case CV_8UC1: return "CV_8UC1";
+    case CV_8UC3: return "CV_8UC3";
+    case CV_8UC4: return "CV_8UC4";
+    case CV_16UC1: return "CV_16UC1";
+    case CV_16SC1: return "CV_16SC1";
+    case CV_32SC1: return "CV_32SC1";
+    case CV_32FC1: return "CV_32FC1";
+    case CV_64FC1: return "CV_64FC1";
+    default: return "an unsupported cv::Mat type";
+  }
+}
+
+void require_non_empty(const cv::Mat& m, const char* what) {
+  if (m.empty()) detail::fail(what, ": the image is empty");
+}
+
+std::string extension_of(const std::string& path) {
+  const auto dot = path.find_last_of('.');
+  const auto slash = path.find_last_of('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  std::string ext = path.substr(dot);
+  for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+std::ifstream open_for_reading(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) detail::fail("cannot open '", path, "' for reading (missing or unreadable)");
+  return in;
+}
+
+std::ofstream open_for_writing(const std::string& path) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) detail::fail("cannot open '", path, "' for writing");
+  return out;
+}
+
+bool host_is_little_endian() {
+  const std::uint16_t probe = 1;
+  unsigned char first = 0;
+  std::memcpy(&first, &probe, 1);
+  return first == 1;
+}
+
+// Reads one whitespace-delimited token of a PNM-style header.
+std::string header_token(std::istream& in, const std::string& path) {
+  std::string token;
+  if (!(in >> token)) detail::fail("'", path, "' is truncated: its header ends early");
+  return token;
+}
+
+}  // namespace
+
+void DepthImage::check_raw(const cv::Mat& raw, const char* what) {
+  require_non_empty(raw, what);
+  if (raw.type() != CV_16SC1) {
+    detail::fail(what, ": expected raw d values as CV_16SC1, got ", type_name(raw.type()));
+  }
+}
+
+DepthImage DepthImage::from_matcher(const cv::Mat& matcher_output, int min_disparity) {
+  check_raw(matcher_output, "DepthImage::from_matcher");
+  detail::require_in_range("min_disparity", min_disparity, -2048, 2047, " px");
+  if (min_disparity == 0) return DepthImage(matcher_output);
+  const int lowest_valid = kSubpixel * std::max(min_disparity, 0);
+  DepthImage out(matcher_output.clone());
+  for (int y = 0; y < out.height(); ++y) {
+    std::int16_t* r = out.row(y);
+    for (int x = 0; x < out.width(); ++x) {
+      if (r[x] < lowest_valid) r[x] = kInvalid;
+    }
+  }
+  return out;
+}
+
+DepthImage DepthImage::from_disparity(const cv::Mat& disparity_px) {
+  require_non_empty(disparity_px, "DepthImage::from_disparity");
+  cv::Mat d64;
+  if (disparity_px.type() == CV_32FC1) {
+    disparity_px.convertTo(d64, CV_64F);
+  } else if (disparity_px.type() == CV_64FC1) {
+    d64 = disparity_px;
+  } else {
+    detail::fail("DepthImage::from_disparity: expected CV_32FC1 or CV_64FC1 disparity in px, got ",
+                 type_name(disparity_px.type()));
+  }
+  DepthImage out(d64.cols, d64.rows);
+  for (int y = 0; y < d64.rows; ++y) {
+    const double* in = d64.ptr<double>(y);
+    std::int16_t* o = out.row(y);
+    for (int x = 0; x < d64.cols; ++x) {
+      const double v = in[x];
+      if (!std::isfinite(v) || v < 0) {
+        o[x] = kInvalid;
+        continue;
+      }
+      const double d = std::round(v * kSubpixel);
+      if (d > 32767) {
+        detail::fail("DepthImage::from_disparity: disparity ", v, " px at (", x, ", ", y,
+                     ") exceeds the largest encodable 2047.9375 px");
+      }
+      o[x] = static_cast<std::int16_t>(d);
+    }
+  }
+  return out;
+}
+
+DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry) {
+  require_non_empty(depth, "DepthImage::from_metric_depth");
+  geometry.validate();
+  if (depth.cols != geometry.width || depth.rows != geometry.height) {
+    detail::fail("DepthImage::from_metric_depth: depth image is ", depth.cols, "x", depth.rows,
+                 " but the geometry is ", geometry.width, "x", geometry.height);
+  }
+  if (depth.type() != CV_32FC1 && depth.type() != CV_16UC1) {
+    detail::fail("DepthImage::from_metric_depth: expected CV_32FC1 metres or CV_16UC1 "
+                 "millimetres, got ", type_name(depth.type()));
+  }
+  DepthImage out(depth.cols, depth.rows);
+  for (int y = 0; y < depth.rows; ++y) {
+    std::int16_t* o = out.row(y);
+    for (int x = 0; x < depth.cols; ++x) {
+      double z_m;
+      if (depth.type() == CV_32FC1) {
+        z_m = depth.at<float>(y, x);
+      } else {
+        const std::uint16_t mm = depth.at<std::uint16_t>(y, x);
+        z_m = mm == 0 ? std::numeric_limits<double>::quiet_NaN() : mm * 1e-3;
+      }
+      if (std::isnan(z_m) || z_m <= 0) {
+        o[x] = kInvalid;
+        continue;
+      }
+      const double disparity = std::isinf(z_m) ? 0.0 : geometry.disparity_from_depth(z_m);
+      const double d = std::round(std::max(disparity, 0.0) * kSubpixel);
+      if (d > 32767) {
+        detail::fail("DepthImage::from_metric_depth: depth ", z_m, " m at (", x, ", ", y,
+                     ") is nearer than the nearest encodable depth ",
+                     geometry.depth_from_disparity(32767.0 / kSubpixel), " m");
+      }
+      o[x] = static_cast<std::int16_t>(d);
+    }
+  }
+  return out;
+}
+
+DepthImage DepthImage::from_kitti(const cv::Mat& kitti_u16) {
+  require_non_empty(kitti_u16, "DepthImage::from_kitti");
+  if (kitti_u16.type() != CV_16UC1) {
+    detail::fail("DepthImage::from_kitti: expected CV_16UC1 (v = 256 * disparity), got ",
+                 type_name(kitti_u16.type()));
+  }
+  DepthImage out(kitti_u16.cols, kitti_u16.rows);
+  for (int y = 0; y < kitti_u16.rows; ++y) {
+    const std::uint16_t* in = kitti_u16.ptr<std::uint16_t>(y);
+    std::int16_t* o = out.row(y);
+    for (int x = 0; x < kitti_u16.cols; ++x) {
+      // d = 16·δ = v / 16, rounded to nearest (v = 1..7 -> 0: infinitely far).
+      o[x] = in[x] == 0 ? kInvalid : static_cast<std::int16_t>((in[x] + 8) / 16);
+    }
+  }
+  return out;
+}
+
+cv::Mat DepthImage::to_disparity(float invalid_value) const {
+  cv::Mat out(mat_.rows, mat_.cols, CV_32FC1);
+  for (int y = 0; y < mat_.rows; ++y) {
+    const std::int16_t* in = row(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < mat_.cols; ++x) {
+      o[x] = in[x] < 0 ? invalid_value : static_cast<float>(in[x]) / kSubpixel;
+    }
+  }
+  return out;
+}
+
+cv::Mat DepthImage::to_metric_depth(const StereoGeometry& geometry) const {
+  geometry.validate();
+  cv::Mat out(mat_.rows, mat_.cols, CV_32FC1);
+  for (int y = 0; y < mat_.rows; ++y) {
+    const std::int16_t* in = row(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < mat_.cols; ++x) {
+      o[x] = in[x] < 0 ? std::numeric_limits<float>::quiet_NaN()
+                       : static_cast<float>(geometry.depth_from_disparity(disparity_px(in[x])));
+    }
+  }
+  return out;
+}
+
+cv::Mat DepthImage::to_kitti() const {
+  cv::Mat out(mat_.rows, mat_.cols, CV_16UC1);
+  for (int y = 0; y < mat_.rows; ++y) {
+    const std::int16_t* in = row(y);
+    std::uint16_t* o = out.ptr<std::uint16_t>(y);
+    for (int x = 0; x < mat_.cols; ++x) {
+      const std::int16_t d = in[x];
+      if (d > 4095) {
+        detail::fail("DepthImage::to_kitti: d = ", d, " at (", x, ", ", y,
+                     ") is a disparity >= 256 px, which KITTI's 16-bit encoding cannot hold");
+      }
+      o[x] = d < 0 ? std::uint16_t{0} : d == 0 ? std::uint16_t{1} : static_cast<std::uint16_t>(d * 16);
+    }
+  }
+  return out;
+}
+
+// ---- files -------------------------------------------------------------------------------------
+
+cv::Mat read_pfm(const std::string& path) {
+  std::ifstream in = open_for_reading(path);
+  const std::string magic = header_token(in, path);
+  if (magic == "PF") detail::fail("'", path, "' is a colour PFM (PF); expected grayscale (Pf)");
+  if (magic != "Pf") detail::fail("'", path, "' is not a PFM file (magic '", magic, "')");
+  int width = 0, height = 0;
+  double scale = 0;
+  try {
+    width = std::stoi(header_token(in, path));
+    height = std::stoi(header_token(in, path));
+    scale = std::stod(header_token(in, path));
+  } catch (const std::logic_error&) {
+    detail::fail("'", path, "' has a malformed PFM header");
+  }
+  if (width <= 0 || height <= 0 || width > (1 << 15) || height > (1 << 15) || scale == 0) {
+    detail::fail("'", path, "' has a malformed PFM header (", width, "x", height, ", scale ",
+                 scale, ")");
+  }
+  in.get();  // the single whitespace character after the scale
+  const bool file_little = scale < 0;
+  cv::Mat out(height, width, CV_32FC1);
+  std::vector<char> buffer(static_cast<size_t>(width) * 4);
+  for (int r = 0; r < height; ++r) {
+    if (!in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()))) {
+      detail::fail("'", path, "' is truncated: ", r, " of ", height, " rows present");
+    }
+    if (file_little != host_is_little_endian()) {
+      for (size_t i = 0; i < buffer.size(); i += 4) {
+        std::swap(buffer[i], buffer[i + 3]);
+        std::swap(buffer[i + 1], buffer[i + 2]);
+      }
+    }
+    // PFM stores the bottom row first.
+    std::memcpy(out.ptr<float>(height - 1 - r), buffer.data(), buffer.size());
+  }
+  return out;
+}
+
+void write_pfm(const std::string& path, const cv::Mat& image) {
+  require_non_empty(image, "write_pfm");
+  if (image.type() != CV_32FC1) {
+    detail::fail("write_pfm: expected CV_32FC1, got ", type_name(image.type()));
+  }
+  std::ofstream out = open_for_writing(path);
+  out << "Pf\n" << image.cols << " " << image.rows << "\n"
+      << (host_is_little_endian() ? "-1" : "1") << "\n";
+  for (int r = image.rows - 1; r >= 0; --r) {
+    out.write(reinterpret_cast<const char*>(image.ptr<float>(r)),
+              static_cast<std::streamsize>(image.cols) * 4);
+  }
+  if (!out) detail::fail("write_pfm: writing '", path, "' failed");
+}
+
+DepthImage DepthImage::read_dimg(const std::string& path) {
+  std::ifstream in = open_for_reading(path);
+  std::string line;
+  if (!std::getline(in, line)) detail::fail("'", path, "' is empty");
+  std::istringstream header(line);
+  std::string magic;
+  int version = 0, width = 0, height = 0;
+  header >> magic >> version >> width >> height;
+  if (magic != "DEPTHAVOID-DIMG") detail::fail("'", path, "' is not a .dimg file");
+  if (version != 1) detail::fail("'", path, "' has .dimg version ", version, "; expected 1");
+  if (!header || width <= 0 || height <= 0 || width > (1 << 15) || height > (1 << 15)) {
+    detail::fail("'", path, "' has a malformed .dimg header '", line, "'");
+  }
+  DepthImage out(width, height);
+  std::vector<unsigned char> buffer(static_cast<size_t>(width) * 2);
+  for (int y = 0; y < height; ++y) {
+    if (!in.read(reinterpret_cast<char*>(buffer.data()), static_cast<std::streamsize>(buffer.size()))) {
+      detail::fail("'", path, "' is truncated: ", y, " of ", height, " rows present");
+    }
+    std::int16_t* o = out.row(y);
+    for (int x = 0; x < width; ++x) {
+      const auto u = static_cast<std::uint16_t>(buffer[2 * x] | (buffer[2 * x + 1] << 8));
+      std::int16_t v;
+      std::memcpy(&v, &u, 2);
+      o[x] = v;
+    }
+  }
+  return out;
+}
+
+void DepthImage::write_dimg(const std::string& path) const {
+  check_raw(mat_, "DepthImage::write_dimg");
+  std::ofstream out = open_for_writing(path);
+  out << "DEPTHAVOID-DIMG 1 " << width() << " " << height() << "\n";
+  std::vector<unsigned char> buffer(static_cast<size_t>(width()) * 2);
+  for (int y = 0; y < height(); ++y) {
+    const std::int16_t* r = row(y);
+    for (int x = 0; x < width(); ++x) {
+      std::uint16_t u;
+      std::memcpy(&u, &r[x], 2);
+      buffer[2 * x] = static_cast<unsigned char>(u & 0xff);
+      buffer[2 * x + 1] = static_cast<unsigned char>(u >> 8);
+    }
+    out.write(reinterpret_cast<const char*>(buffer.data()), static_cast<std::streamsize>(buffer.size()));
+  }
+  if (!out) detail::fail("DepthImage::write_dimg: writing '", path, "' failed");
+}
+
+DepthImage DepthImage::load(const std::string& path) {
+  const std::string ext = extension_of(path);
+  if (ext == ".pfm") return from_disparity(read_pfm(path));
+  if (ext == ".dimg") return read_dimg(path);
+  if (ext == ".png") {
+    { open_for_reading(path); }  // a clear message for a missing file
+    cv::Mat png = cv::imread(path, cv::IMREAD_UNCHANGED);
+    if (png.empty()) detail::fail("'", path, "' is not a readable PNG (truncated or malformed)");
+    return from_kitti(png);
+  }
+  detail::fail("DepthImage::load: '", path, "' has extension '", ext,
+               "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
+}
+
+void DepthImage::save(const std::string& path) const {
+  check_raw(mat_, "DepthImage::save");
+  const std::string ext = extension_of(path);
+  if (ext == ".pfm") return write_pfm(path, to_disparity());
+  if (ext == ".dimg") return write_dimg(path);
+  if (ext == ".png") {
+    const cv::Mat kitti = to_kitti();
+    bool ok = false;
+    try {
+      ok = cv::imwrite(path, kitti);
+    } catch (const cv::Exception&) {
+      ok = false;
+    }
+    if (!ok) detail::fail("DepthImage::save: writing '", path, "' failed");
+    return;
+  }
+  detail::fail("DepthImage::save: '", path, "' has extension '", ext,
+               "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
+}
+
+}  // namespace depthavoid

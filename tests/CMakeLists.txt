@@ -1,0 +1,29 @@
+# One GoogleTest executable per tests/test_*.cpp, registered with ctest through gtest_discover_tests.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(depthavoid_test_support INTERFACE)
+target_include_directories(depthavoid_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(depthavoid_test_support INTERFACE
+  DEPTHAVOID_DATA_DIR="${DEPTHAVOID_DATA_DIR}")
+target_link_libraries(depthavoid_test_support INTERFACE depthavoid GTest::gtest GTest::gtest_main
+  depthavoid_build_flags)
+
+file(GLOB DEPTHAVOID_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${DEPTHAVOID_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE depthavoid_test_support)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()
+
+# The package as a consumer sees it: install into a temporary prefix, then configure and build a
+# small project with find_package(depthavoid CONFIG REQUIRED).
+add_test(NAME consumer_find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DBUILD_DIR=${PROJECT_BINARY_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+    -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
