@@ -1,0 +1,68 @@
+#pragma once
+// Shared helpers of the test suite: seeds and case counts (overridable), bundled data, SGBM.
+//
+// DEPTHAVOID_TEST_SEED=N     changes the base seed of every randomised test (default 20261214)
+// DEPTHAVOID_TEST_SCALE=K    multiplies every randomised test's case count by K (default 1)
+
+#include <cstdint>
+#include <cstdlib>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "depthavoid/depth_image.hpp"
+
+namespace depthavoid::test {
+
+inline std::uint64_t base_seed() {
+  const char* s = std::getenv("DEPTHAVOID_TEST_SEED");
+  return s != nullptr ? std::strtoull(s, nullptr, 10) : 20261214ULL;
+}
+
+/// `default_count` times DEPTHAVOID_TEST_SCALE.
+inline int case_count(int default_count) {
+  const char* s = std::getenv("DEPTHAVOID_TEST_SCALE");
+  const long scale = s != nullptr ? std::strtol(s, nullptr, 10) : 1;
+  return default_count * static_cast<int>(scale > 0 ? scale : 1);
+}
+
+/// A generator seeded from the base seed and a per-test salt, so tests do not share streams.
+inline std::mt19937_64 rng(std::uint64_t salt) { return std::mt19937_64(base_seed() ^ (salt * 0x9E3779B97F4A7C15ULL)); }
+
+/// Absolute path of a bundled data file, e.g. data_path("middlebury2014-motorcycle/left.png").
+inline std::string data_path(const std::string& relative) {
+  return std::string(DEPTHAVOID_DATA_DIR) + "/" + relative;
+}
+
+/// Reads a bundled image; fails the calling test loudly when it is missing.
+inline cv::Mat read_image(const std::string& relative, int flags = cv::IMREAD_GRAYSCALE) {
+  cv::Mat m = cv::imread(data_path(relative), flags);
+  if (m.empty()) throw std::runtime_error("test data missing: " + data_path(relative));
+  return m;
+}
+
+/// The bundled Middlebury pairs (folder names under examples/data).
+inline const char* const kPairs[] = {"middlebury2014-motorcycle", "middlebury2003-cones",
+                                      "middlebury2006-aloe"};
+
+/// cv::StereoSGBM output (raw d = 16·δ, invalid −16) of a bundled pair, optionally resized.
+inline DepthImage sgbm_of_pair(const std::string& folder, cv::Size size = {}, int num_disparities = 64) {
+  cv::Mat left = read_image(folder + "/left.png");
+  cv::Mat right = read_image(folder + "/right.png");
+  if (size.area() > 0) {
+    cv::resize(left, left, size, 0, 0, cv::INTER_AREA);
+    cv::resize(right, right, size, 0, 0, cv::INTER_AREA);
+  }
+  auto sgbm = cv::StereoSGBM::create(0, num_disparities, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2,
+                                     cv::StereoSGBM::MODE_SGBM);
+  cv::Mat disparity;
+  sgbm->compute(left, right, disparity);
+  return DepthImage::from_matcher(disparity);
+}
+
+}  // namespace depthavoid::test
