@@ -28,6 +28,8 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
 add_library(depthavoid
   src/calibration.cpp
   src/depth_image_io.cpp
+  src/obstacle_avoider.cpp
+  src/tracker.cpp
 )
 add_library(depthavoid::depthavoid ALIAS depthavoid)
 target_compile_features(depthavoid PUBLIC cxx_std_17)

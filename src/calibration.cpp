@@ -1,5 +1,6 @@
 // Calibration readers (camera.hpp).
 
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -24,14 +25,27 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
     return it->second;
   };
   auto number = [&](const char* name) {
+    const std::string& text = field(name);
+    size_t used = 0;
+    double v = 0;
     try {
-      size_t used = 0;
-      const double v = std::stod(field(name), &used);
-      return v;
+      v = std::stod(text, &used);
     } catch (const std::logic_error&) {
-      detail::fail("calibration '", path, "': field '", name, "' = '", field(name),
-                   "' is not a number");
+      used = 0;
     }
+    // Only trailing white space (e.g. the '\r' of a CRLF file) may follow the number.
+    if (used == 0 || text.find_first_not_of(" \t\r", used) != std::string::npos) {
+      detail::fail("calibration '", path, "': field '", name, "' = '", text, "' is not a number");
+    }
+    return v;
+  };
+  auto size = [&](const char* name) {
+    const double v = number(name);
+    if (!(v >= 1 && v <= (1 << 15) && v == std::floor(v))) {
+      detail::fail("calibration '", path, "': field '", name, "' = ", v,
+                   " must be a whole number of px in [1, 32768]");
+    }
+    return static_cast<int>(v);
   };
   // cam0=[f 0 cx; 0 f cy; 0 0 1]
   std::string cam0 = field("cam0");
@@ -49,8 +63,8 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
   g.cy_px = m[5];
   g.baseline_m = number("baseline") * 1e-3;  // Middlebury gives mm
   g.doffs_px = number("doffs");
-  g.width = static_cast<int>(number("width"));
-  g.height = static_cast<int>(number("height"));
+  g.width = size("width");
+  g.height = size("height");
   g.validate();
   return g;
 }

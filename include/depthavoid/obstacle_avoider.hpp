@@ -1,0 +1,186 @@
+#pragma once
+// ObstacleAvoider — the facade that joins the chain (paper §4.3.4, eq. 18; DESIGN §3).
+//
+// Per frame: speck removal (§3.3.1) → sky detection (§3.3.2) → disparity pyramid (§4.2) → the
+// decision steps, first free corridor wins:
+//   0. (extension) the goal direction of a global planner, when given — back to the route;
+//   1. the velocity's ray — keep the direction (the tracked target is still updated);
+//   2. the previous target tracked by optical flow (§4.3.2);
+//   3. the ring search around the previous target (§4.3.3), best by cost against it;
+//   4. the quadtree search of the whole image (§4.3.1), best by cost against the velocity;
+//   5. hover, with a hint which way to yaw (the side with more far area).
+// The target is a point on the chosen ray, in the camera frame and, by eq. 18, the vehicle frame.
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "depthavoid/camera.hpp"
+#include "depthavoid/corridor.hpp"
+#include "depthavoid/cost.hpp"
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/disparity_pyramid.hpp"
+#include "depthavoid/selectors/quadtree.hpp"
+#include "depthavoid/selectors/ring.hpp"
+#include "depthavoid/selectors/tracker.hpp"
+#include "depthavoid/sky_detector.hpp"
+#include "depthavoid/speck_filter.hpp"
+
+namespace depthavoid {
+
+/// Every parameter of the avoider. Defaults are the paper's where it gives them (τ = 30 m,
+/// Fig. 11's ring d1 = 2, d2 = 4, r1 = 5, r2 = 19, c_z = 0, c_x = c_y = 1).
+struct AvoiderConfig {
+  double decision_distance_m = 30.0;  ///< τ (m): an obstacle at or nearer than this blocks
+  /// r (m): corridor radius = vehicle half-size plus a safety margin. The paper gives none;
+  /// 1.5 m suits a small helicopter (ARTIS: about 2 m rotor diameter) with 0.5 m of margin.
+  double corridor_radius_m = 1.5;
+  /// m: depth of the target point on the chosen ray (capped by the corridor's free distance).
+  double target_distance_m = 30.0;
+
+  bool speck_removal = true;  ///< run remove_specks (§3.3.1)
+  SpeckFilterConfig speck;
+  bool sky_detection = true;  ///< run detect_sky (§3.3.2)
+  SkyDetectorConfig sky;
+
+  int pyramid_top_level = 5;  ///< n: the pyramid has levels 0..n, cells of 2^n px at the top
+  QuadtreeConfig quadtree;    ///< levels of the dark-region search (≤ pyramid_top_level)
+  RingConfig ring;
+  bool tracking = true;       ///< track the previous target by optical flow (§4.3.2)
+  TrackerConfig tracker;
+  CostWeights cost;
+
+  /// Camera-to-vehicle misalignment of eq. 18: p_vehicle = R_vehicle_cam·p_cam + t_vehicle_cam.
+  Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();  ///< m
+
+  /// Diagnostics: test every candidate of a search instead of stopping at the cheapest free
+  /// one (same decision, more time; fills tested_corridors() for pictures).
+  bool test_all_candidates = false;
+
+  /// Throws Error naming the first field out of range, its value and the bound.
+  void validate() const;
+};
+
+/// One camera frame for the avoider.
+struct Frame {
+  cv::Mat left;       ///< rectified left image g(x, y): 8-bit gray, BGR or BGRA
+  DepthImage depth;   ///< raw depth image d(x, y) of the left image (not modified)
+  Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();  ///< velocity in the camera frame (m/s)
+  /// Optional direction (camera frame, any length) toward the goal of a global planner.
+  std::optional<Eigen::Vector3d> goal_direction_cam;
+  double timestamp_s = 0.0;  ///< s
+};
+
+enum class DecisionSource { kGoal, kVelocity, kTracked, kRing, kQuadtree, kHover };
+const char* to_string(DecisionSource source);
+
+/// Which way to yaw while hovering: toward the half of the image with more far area.
+enum class YawHint { kNone, kLeft, kRight };
+const char* to_string(YawHint hint);
+
+struct StageTimings {
+  double speck_us = 0, sky_us = 0, pyramid_us = 0, select_us = 0, total_us = 0;
+};
+
+struct DecisionCounts {
+  int specks_removed = 0;     ///< pixels set invalid by speck removal
+  int sky_pixels = 0;         ///< pixels set to infinitely far by sky detection
+  int dark_cells = 0;         ///< quadtree candidates (0 when the quadtree did not run)
+  int candidates = 0;         ///< candidate pixels proposed by all steps that ran
+  int corridors_tested = 0;   ///< corridor tests run
+  long cells_visited = 0;     ///< pyramid cells visited by all corridor tests
+};
+
+/// The result of one frame.
+struct Decision {
+  DecisionSource source = DecisionSource::kHover;
+  /// Chosen ray pixel (px); NaN when hovering.
+  Eigen::Vector2d pixel{std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
+  /// Target point (m) on the chosen ray in the camera frame; for hover, the vehicle origin.
+  Eigen::Vector3d target_cam = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target_vehicle = Eigen::Vector3d::Zero();  ///< eq. 18 (m)
+  /// Nearest obstacle inside the chosen corridor (m), +inf when none; 0 when hovering.
+  double free_distance_m = 0.0;
+  YawHint yaw_hint = YawHint::kNone;  ///< set when hovering
+  StageTimings timings;
+  DecisionCounts counts;
+
+  bool hover() const { return source == DecisionSource::kHover; }
+};
+
+/// A corridor the last process() tested, for diagnostics and pictures.
+struct TestedCorridor {
+  double x_px = 0, y_px = 0;
+  DecisionSource step = DecisionSource::kHover;
+  bool free = false;
+  double obstacle_distance_m = 0;
+};
+
+/// The obstacle avoider of one camera. It keeps state between frames (the tracked target and
+/// the previous image pyramid), so use one avoider per camera and feed it the frames in order.
+/// Not thread-safe; process() allocates nothing once sized for a resolution (with tracking on,
+/// OpenCV's optical flow allocates its own scratch).
+class ObstacleAvoider {
+ public:
+  /// Throws Error when the config or the geometry is invalid.
+  ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config = {});
+
+  /// Runs the whole chain on one frame. Throws Error for a frame that does not match the
+  /// geometry (size), mismatched left/depth sizes, wrong image types or a non-finite velocity.
+  Decision process(const Frame& frame);
+
+  /// Forgets the tracked target and the previous image.
+  void reset();
+
+  const StereoGeometry& geometry() const { return geometry_; }
+  const AvoiderConfig& config() const { return config_; }
+  /// The depth image after speck removal and sky detection, of the last frame.
+  const DepthImage& filtered_depth() const { return filtered_; }
+  const DisparityPyramid& pyramid() const { return pyramid_; }
+  /// The dark cells (quadtree candidates) of the last frame, empty when the quadtree did not run.
+  const std::vector<Candidate>& dark_cells() const { return quadtree_candidates_; }
+  /// Corridors tested in the last frame, in order.
+  const std::vector<TestedCorridor>& tested_corridors() const { return tested_; }
+  /// The target that the next frame will track, if any (px).
+  const std::optional<Eigen::Vector2d>& target_pixel() const { return target_px_; }
+
+ private:
+  struct Choice {
+    bool found = false;
+    double x_px = 0, y_px = 0;
+    double free_distance_m = 0;
+  };
+  CorridorResult test(double x_px, double y_px, DecisionSource step, Decision& decision);
+  std::optional<Eigen::Vector2d> pixel_of_direction(const Eigen::Vector3d& dir_cam) const;
+  Choice best_of(const std::vector<Candidate>& candidates, const Eigen::Vector3d& reference_cam,
+                 DecisionSource step, Decision& decision);
+  void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m);
+  YawHint yaw_hint() const;
+  void size_buffers();
+
+  StereoGeometry geometry_;
+  AvoiderConfig config_;
+  DepthImage filtered_;
+  SpeckFilterWorkspace speck_ws_;
+  SkyDetectorWorkspace sky_ws_;
+  DisparityPyramid pyramid_;
+  RingPattern ring_;
+  TargetTracker tracker_;
+  cv::Mat gray_;
+  std::optional<Eigen::Vector2d> target_px_;
+  std::vector<Candidate> quadtree_candidates_, ring_candidates_;
+  struct Scored {
+    double cost_lower_bound;
+    std::int32_t index;
+  };
+  std::vector<Scored> order_;
+  std::vector<TestedCorridor> tested_;
+};
+
+}  // namespace depthavoid

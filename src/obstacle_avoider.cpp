@@ -1,0 +1,299 @@
+// ObstacleAvoider (obstacle_avoider.hpp): the decision steps of paper §4.3.4.
+
+#include "depthavoid/obstacle_avoider.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <Eigen/Dense>
+
+namespace depthavoid {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double micros(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::micro>(b - a).count();
+}
+
+void require_finite_positive(const char* field, double v, const char* unit) {
+  if (!(v > 0) || !std::isfinite(v)) detail::fail("AvoiderConfig.", field, " = ", v, " must be finite and > 0", unit);
+}
+
+}  // namespace
+
+const char* to_string(DecisionSource source) {
+  switch (source) {
+    case DecisionSource::kGoal: return "goal";
+    case DecisionSource::kVelocity: return "velocity";
+    case DecisionSource::kTracked: return "tracked";
+    case DecisionSource::kRing: return "ring";
+    case DecisionSource::kQuadtree: return "quadtree";
+    case DecisionSource::kHover: return "hover";
+  }
+  return "unknown";
+}
+
+const char* to_string(YawHint hint) {
+  switch (hint) {
+    case YawHint::kNone: return "none";
+    case YawHint::kLeft: return "left";
+    case YawHint::kRight: return "right";
+  }
+  return "unknown";
+}
+
+void AvoiderConfig::validate() const {
+  require_finite_positive("decision_distance_m", decision_distance_m, " m");
+  require_finite_positive("corridor_radius_m", corridor_radius_m, " m");
+  require_finite_positive("target_distance_m", target_distance_m, " m");
+  speck.validate();
+  sky.validate();
+  detail::require_in_range("AvoiderConfig.pyramid_top_level", pyramid_top_level, 0,
+                           DisparityPyramid::kMaxTopLevel);
+  quadtree.validate(pyramid_top_level);
+  ring.validate();
+  tracker.validate();
+  cost.validate();
+  if (!R_vehicle_cam.allFinite() || !t_vehicle_cam.allFinite()) {
+    detail::fail("AvoiderConfig.R_vehicle_cam and t_vehicle_cam must be finite");
+  }
+  const double orthogonality = (R_vehicle_cam.transpose() * R_vehicle_cam - Eigen::Matrix3d::Identity()).norm();
+  if (orthogonality > 1e-6 || R_vehicle_cam.determinant() < 0) {
+    detail::fail("AvoiderConfig.R_vehicle_cam is not a rotation (|R^T R - I| = ", orthogonality,
+                 ", det = ", R_vehicle_cam.determinant(), "; expected 0 and +1)");
+  }
+}
+
+ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
+    : geometry_(geometry), config_(config) {
+  geometry_.validate();
+  config_.validate();
+  ring_ = RingPattern(config_.ring);
+  tracker_ = TargetTracker(config_.tracker);
+  size_buffers();
+}
+
+void ObstacleAvoider::size_buffers() {
+  filtered_ = DepthImage(geometry_.width, geometry_.height);
+  speck_ws_.reserve(geometry_.width, geometry_.height);
+  pyramid_.build(filtered_, config_.pyramid_top_level);
+  const size_t quadtree_max = max_quadtree_candidates(pyramid_, config_.quadtree);
+  const size_t ring_max = std::max(ring_.offsets(1).size(), ring_.offsets(2).size());
+  quadtree_candidates_.reserve(quadtree_max);
+  ring_candidates_.reserve(ring_max);
+  order_.reserve(std::max(quadtree_max, ring_max));
+  tested_.reserve(quadtree_max + ring_.offsets(1).size() + ring_.offsets(2).size() + 4);
+}
+
+void ObstacleAvoider::reset() {
+  target_px_.reset();
+  tracker_.reset();
+}
+
+std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::Vector3d& dir_cam) const {
+  if (!(dir_cam.z() > 0)) return std::nullopt;
+  const Eigen::Vector2d px = geometry_.pixel_from_point(dir_cam);
+  if (!geometry_.contains(px.x(), px.y())) return std::nullopt;
+  return px;
+}
+
+CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
+  const CorridorQuery query{x_px, y_px, config_.corridor_radius_m, config_.decision_distance_m};
+  const CorridorResult r = test_corridor(pyramid_, geometry_, query);
+  ++decision.counts.corridors_tested;
+  decision.counts.cells_visited += r.cells_visited;
+  if (tested_.size() < tested_.capacity()) tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m});
+  return r;
+}
+
+ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& candidates,
+                                                 const Eigen::Vector3d& reference_cam,
+                                                 DecisionSource step, Decision& decision) {
+  decision.counts.candidates += static_cast<int>(candidates.size());
+  const CostWeights& w = config_.cost;
+  const DirectionAngles reference = direction_angles(reference_cam);
+  // A free corridor has Z > τ, so c_z·min(Z, cap) is bounded below: testing in the order of
+  // this lower bound and stopping once it reaches the best cost found gives the argmin of
+  // eq. 12 over all free candidates with far fewer corridor tests.
+  const double distance_floor = w.distance_per_m >= 0
+                                    ? w.distance_per_m * std::min(config_.decision_distance_m, w.distance_cap_m)
+                                    : w.distance_per_m * w.distance_cap_m;
+  order_.clear();
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const Candidate& c = candidates[i];
+    const DirectionAngles a = direction_angles(geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+    order_.push_back({direction_cost(w, a, reference) + distance_floor, static_cast<std::int32_t>(i)});
+  }
+  std::sort(order_.begin(), order_.end(), [](const Scored& a, const Scored& b) {
+    return a.cost_lower_bound < b.cost_lower_bound ||
+           (a.cost_lower_bound == b.cost_lower_bound && a.index < b.index);
+  });
+  Choice best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (const Scored& s : order_) {
+    if (!config_.test_all_candidates && s.cost_lower_bound >= best_cost) break;
+    const Candidate& c = candidates[static_cast<size_t>(s.index)];
+    const CorridorResult r = test(c.x_px, c.y_px, step, decision);
+    if (!r.free) continue;
+    const double k = s.cost_lower_bound - distance_floor + distance_cost(w, r.obstacle_distance_m);
+    if (k < best_cost) {
+      best_cost = k;
+      best = {true, c.x_px, c.y_px, r.obstacle_distance_m};
+    }
+  }
+  return best;
+}
+
+void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m) {
+  decision.source = source;
+  decision.pixel = {x_px, y_px};
+  decision.free_distance_m = free_m;
+  const double z = std::min(config_.target_distance_m, free_m);
+  decision.target_cam = geometry_.point_from_pixel(x_px, y_px, z);
+  decision.target_vehicle = config_.R_vehicle_cam * decision.target_cam + config_.t_vehicle_cam;  // eq. 18
+}
+
+YawHint ObstacleAvoider::yaw_hint() const {
+  // Far area per image half on a coarse level: cells whose nearest point is beyond τ count
+  // fully; as a tie-break, the side whose obstacles are farther (sum of capped depths).
+  const int level = std::min(2, pyramid_.top_level());
+  const int side = 1 << level;
+  const double cap = 2.0 * config_.decision_distance_m;
+  double far[2] = {0, 0}, depth_sum[2] = {0, 0};
+  for (int j = 0; j < pyramid_.height(level); ++j) {
+    for (int i = 0; i < pyramid_.width(level); ++i) {
+      const std::int16_t d = pyramid_.at(level, i, j);
+      if (d < 0) continue;
+      const double centre_x = i * side + 0.5 * (side - 1);
+      if (centre_x >= geometry_.width) continue;
+      const int half = centre_x < geometry_.cx_px ? 0 : 1;
+      const double z = d == 0 ? cap : std::min(cap, detail::depth_of(d, geometry_));
+      depth_sum[half] += z;
+      if (is_dark(d, geometry_, config_.decision_distance_m)) far[half] += 1;
+    }
+  }
+  if (far[0] != far[1]) return far[0] > far[1] ? YawHint::kLeft : YawHint::kRight;
+  if (depth_sum[0] != depth_sum[1]) return depth_sum[0] > depth_sum[1] ? YawHint::kLeft : YawHint::kRight;
+  return YawHint::kNone;
+}
+
+Decision ObstacleAvoider::process(const Frame& frame) {
+  const Clock::time_point t0 = Clock::now();
+  DepthImage::check_raw(frame.depth.mat(), "ObstacleAvoider::process: frame.depth");
+  if (frame.depth.width() != geometry_.width || frame.depth.height() != geometry_.height) {
+    detail::fail("ObstacleAvoider::process: the depth image is ", frame.depth.width(), "x",
+                 frame.depth.height(), " but the camera geometry is ", geometry_.width, "x", geometry_.height);
+  }
+  if (!frame.v_cam.allFinite()) {
+    detail::fail("ObstacleAvoider::process: frame.v_cam = (", frame.v_cam.x(), ", ", frame.v_cam.y(), ", ",
+                 frame.v_cam.z(), ") must be finite");
+  }
+  if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
+    detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
+  }
+  // Validates the left image's type and size against the depth image (throws Error).
+  const cv::Mat& gray = detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
+
+  Decision decision;
+  tested_.clear();
+  quadtree_candidates_.clear();
+  frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
+  if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
+  const Clock::time_point t1 = Clock::now();
+  if (config_.sky_detection) decision.counts.sky_pixels = detect_sky(filtered_, gray, config_.sky, sky_ws_);
+  const Clock::time_point t2 = Clock::now();
+  pyramid_.build(filtered_, config_.pyramid_top_level);
+  const Clock::time_point t3 = Clock::now();
+
+  // §4.3.2: the previous target, moved by the optical flow.
+  std::optional<Eigen::Vector2d> tracked;
+  if (config_.tracking) {
+    tracker_.push_frame(gray);
+    if (target_px_) tracked = tracker_.track(*target_px_);
+  }
+
+  // A zero or backward velocity uses the optical axis.
+  Eigen::Vector3d v_dir = frame.v_cam;
+  if (!(v_dir.norm() > 1e-9) || !(v_dir.z() > 0)) v_dir = Eigen::Vector3d::UnitZ();
+  const std::optional<Eigen::Vector2d> v_px = pixel_of_direction(v_dir);
+
+  bool decided = false;
+  // Step 0 (extension): back to the route of the global planner.
+  if (frame.goal_direction_cam) {
+    if (const auto g_px = pixel_of_direction(*frame.goal_direction_cam)) {
+      ++decision.counts.candidates;
+      const CorridorResult r = test(g_px->x(), g_px->y(), DecisionSource::kGoal, decision);
+      if (r.free) {
+        finish(decision, DecisionSource::kGoal, g_px->x(), g_px->y(), r.obstacle_distance_m);
+        target_px_ = *g_px;
+        decided = true;
+      }
+    }
+  }
+  // Step 1: keep the direction of flight.
+  if (!decided && v_px) {
+    ++decision.counts.candidates;
+    const CorridorResult r = test(v_px->x(), v_px->y(), DecisionSource::kVelocity, decision);
+    if (r.free) {
+      finish(decision, DecisionSource::kVelocity, v_px->x(), v_px->y(), r.obstacle_distance_m);
+      target_px_ = tracked ? *tracked : *v_px;  // the tracked target lives on beside it
+      decided = true;
+    }
+  }
+  // Step 2: the tracked previous target.
+  if (!decided && tracked) {
+    ++decision.counts.candidates;
+    const CorridorResult r = test(tracked->x(), tracked->y(), DecisionSource::kTracked, decision);
+    if (r.free) {
+      finish(decision, DecisionSource::kTracked, tracked->x(), tracked->y(), r.obstacle_distance_m);
+      target_px_ = *tracked;
+      decided = true;
+    }
+  }
+  // Step 3: the ring search around the previous target (where the flow put it, if it could).
+  if (!decided && target_px_) {
+    const Eigen::Vector2d centre = tracked ? *tracked : *target_px_;
+    const Eigen::Vector3d reference = geometry_.point_from_pixel(centre.x(), centre.y(), 1.0);
+    for (int step = 1; step <= 2 && !decided; ++step) {
+      ring_.candidates(step, centre.x(), centre.y(), geometry_.width, geometry_.height, ring_candidates_);
+      const Choice c = best_of(ring_candidates_, reference, DecisionSource::kRing, decision);
+      if (c.found) {
+        finish(decision, DecisionSource::kRing, c.x_px, c.y_px, c.free_distance_m);
+        target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
+        decided = true;
+      }
+    }
+  }
+  // Step 4: the quadtree search of the whole image.
+  if (!decided) {
+    quadtree_candidates(pyramid_, geometry_, config_.decision_distance_m, config_.quadtree, quadtree_candidates_);
+    decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
+    const Choice c = best_of(quadtree_candidates_, v_dir, DecisionSource::kQuadtree, decision);
+    if (c.found) {
+      finish(decision, DecisionSource::kQuadtree, c.x_px, c.y_px, c.free_distance_m);
+      target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
+      decided = true;
+    }
+  }
+  // Step 5: nothing is free — stop and turn toward the more open side.
+  if (!decided) {
+    decision.source = DecisionSource::kHover;
+    decision.target_vehicle = Eigen::Vector3d::Zero();
+    decision.target_cam = config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam);
+    decision.free_distance_m = 0.0;
+    decision.yaw_hint = yaw_hint();
+    target_px_.reset();
+  }
+
+  const Clock::time_point t4 = Clock::now();
+  decision.timings.speck_us = micros(t0, t1);
+  decision.timings.sky_us = micros(t1, t2);
+  decision.timings.pyramid_us = micros(t2, t3);
+  decision.timings.select_us = micros(t3, t4);
+  decision.timings.total_us = micros(t0, t4);
+  return decision;
+}
+
+}  // namespace depthavoid
