@@ -29,6 +29,7 @@ add_library(depthavoid
   src/calibration.cpp
   src/depth_image_io.cpp
   src/obstacle_avoider.cpp
+  src/stereo_matcher.cpp
   src/tracker.cpp
 )
 add_library(depthavoid::depthavoid ALIAS depthavoid)

@@ -70,3 +70,150 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
 }
 
 }  // namespace depthavoid
+
+// ---- OpenCV stereo calibration and the project's own YAML --------------------------------------
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "depthavoid/calibration.hpp"
+
+namespace depthavoid {
+namespace {
+
+cv::FileStorage open_storage(const std::string& path) {
+  std::ifstream probe(path);
+  if (!probe) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
+  try {
+    cv::FileStorage fs(path, cv::FileStorage::READ);
+    if (!fs.isOpened()) detail::fail("calibration '", path, "' is not a YAML/XML file OpenCV can read");
+    return fs;
+  } catch (const cv::Exception& e) {
+    detail::fail("calibration '", path, "' is malformed: ", e.what());
+  }
+}
+
+cv::Mat matrix_field(const cv::FileStorage& fs, const char* name, int rows, int cols, const std::string& path,
+                     bool allow_other_count = false) {
+  cv::Mat m;
+  fs[name] >> m;
+  if (m.empty()) detail::fail("calibration '", path, "' has no matrix '", name, "'");
+  m.convertTo(m, CV_64F);
+  if (!allow_other_count && (m.rows != rows || m.cols != cols)) {
+    if (static_cast<int>(m.total()) == rows * cols) {
+      m = m.reshape(1, rows);
+    } else {
+      detail::fail("calibration '", path, "': '", name, "' is ", m.rows, "x", m.cols, "; expected ", rows, "x", cols);
+    }
+  }
+  return m;
+}
+
+double number_field(const cv::FileStorage& fs, const char* name, const std::string& path) {
+  const cv::FileNode n = fs[name];
+  if (n.empty() || (!n.isReal() && !n.isInt())) {
+    detail::fail("calibration '", path, "' has no number '", name, "'");
+  }
+  return static_cast<double>(n);
+}
+
+}  // namespace
+
+void StereoRectifier::rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left, cv::Mat& right) const {
+  cv::remap(left_raw, left, left_map_x, left_map_y, cv::INTER_LINEAR);
+  cv::remap(right_raw, right, right_map_x, right_map_y, cv::INTER_LINEAR);
+}
+
+Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha) {
+  cv::FileStorage fs = open_storage(path);
+  const cv::Mat M1 = matrix_field(fs, "M1", 3, 3, path), M2 = matrix_field(fs, "M2", 3, 3, path);
+  const cv::Mat D1 = matrix_field(fs, "D1", 1, 5, path, true), D2 = matrix_field(fs, "D2", 1, 5, path, true);
+  const cv::Mat R = matrix_field(fs, "R", 3, 3, path), T = matrix_field(fs, "T", 3, 1, path);
+  cv::Size file_size;
+  if (!fs["image_width"].empty()) {
+    file_size = {static_cast<int>(number_field(fs, "image_width", path)),
+                 static_cast<int>(number_field(fs, "image_height", path))};
+  } else if (!fs["width"].empty()) {
+    file_size = {static_cast<int>(number_field(fs, "width", path)), static_cast<int>(number_field(fs, "height", path))};
+  } else if (!fs["imageSize"].empty()) {
+    std::vector<int> s;
+    fs["imageSize"] >> s;
+    if (s.size() == 2) file_size = {s[0], s[1]};
+  }
+  if (file_size.area() > 0 && image_size.area() > 0 && file_size != image_size) {
+    detail::fail("calibration '", path, "' is for ", file_size.width, "x", file_size.height,
+                 " images but the images are ", image_size.width, "x", image_size.height);
+  }
+  const cv::Size size = file_size.area() > 0 ? file_size : image_size;
+  if (size.area() <= 0) {
+    detail::fail("calibration '", path, "' gives no image size (image_width/image_height) and none was passed");
+  }
+  cv::Mat R1, R2, P1, P2, Q;
+  cv::stereoRectify(M1, D1, M2, D2, size, R, T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, alpha, size);
+  if (std::abs(P2.at<double>(1, 3)) > 1e-9 * std::abs(P2.at<double>(0, 3))) {
+    detail::fail("calibration '", path, "' describes a vertical rig; only horizontal stereo is supported");
+  }
+  Calibration c;
+  c.format = "opencv-stereo";
+  c.geometry.focal_px = P1.at<double>(0, 0);
+  c.geometry.cx_px = P1.at<double>(0, 2);
+  c.geometry.cy_px = P1.at<double>(1, 2);
+  c.geometry.baseline_m = std::abs(P2.at<double>(0, 3)) / P2.at<double>(0, 0);  // T in metres expected
+  c.geometry.doffs_px = P2.at<double>(0, 2) - P1.at<double>(0, 2);
+  c.geometry.width = size.width;
+  c.geometry.height = size.height;
+  c.geometry.validate();
+  StereoRectifier rect;
+  cv::initUndistortRectifyMap(M1, D1, R1, P1, size, CV_32FC1, rect.left_map_x, rect.left_map_y);
+  cv::initUndistortRectifyMap(M2, D2, R2, P2, size, CV_32FC1, rect.right_map_x, rect.right_map_y);
+  c.rectifier = std::move(rect);
+  return c;
+}
+
+StereoGeometry read_geometry_yaml(const std::string& path) {
+  cv::FileStorage fs = open_storage(path);
+  StereoGeometry g;
+  g.focal_px = number_field(fs, "focal_px", path);
+  g.cx_px = number_field(fs, "cx_px", path);
+  g.cy_px = number_field(fs, "cy_px", path);
+  g.baseline_m = number_field(fs, "baseline_m", path);
+  g.doffs_px = fs["doffs_px"].empty() ? 0.0 : number_field(fs, "doffs_px", path);
+  g.width = static_cast<int>(number_field(fs, "width", path));
+  g.height = static_cast<int>(number_field(fs, "height", path));
+  g.validate();
+  return g;
+}
+
+void write_geometry_yaml(const std::string& path, const StereoGeometry& g) {
+  g.validate();
+  cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+  if (!fs.isOpened()) detail::fail("cannot open '", path, "' for writing");
+  fs << "focal_px" << g.focal_px << "cx_px" << g.cx_px << "cy_px" << g.cy_px << "baseline_m" << g.baseline_m
+     << "doffs_px" << g.doffs_px << "width" << g.width << "height" << g.height;
+}
+
+Calibration load_calibration(const std::string& path, cv::Size image_size) {
+  std::ifstream in(path);
+  if (!in) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Calibration c;
+  if (text.find("cam0=") != std::string::npos) {
+    c.geometry = read_middlebury_calibration(path);
+    c.format = "middlebury";
+  } else if (text.find("M1") != std::string::npos) {
+    return read_opencv_stereo_calibration(path, image_size);
+  } else if (text.find("focal_px") != std::string::npos) {
+    c.geometry = read_geometry_yaml(path);
+    c.format = "depthavoid";
+  } else {
+    detail::fail("calibration '", path, "' is in no known format (Middlebury calib.txt, OpenCV stereo "
+                 "M1/D1/M2/D2/R/T, or depthavoid focal_px/cx_px/cy_px/baseline_m)");
+  }
+  if (image_size.area() > 0 && (image_size.width != c.geometry.width || image_size.height != c.geometry.height)) {
+    detail::fail("calibration '", path, "' is for ", c.geometry.width, "x", c.geometry.height,
+                 " images but the images are ", image_size.width, "x", image_size.height);
+  }
+  return c;
+}
+
+}  // namespace depthavoid

@@ -1,0 +1,42 @@
+#pragma once
+// Calibration files: Middlebury calib.txt, an OpenCV stereo calibration (as cv::stereoCalibrate
+// users write it: M1 D1 M2 D2 R T) with rectification, and a short YAML of the project's own.
+
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "depthavoid/camera.hpp"
+
+namespace depthavoid {
+
+/// Undistortion + rectification maps of a calibrated stereo rig (cv::stereoRectify with
+/// CALIB_ZERO_DISPARITY, then cv::initUndistortRectifyMap).
+struct StereoRectifier {
+  cv::Mat left_map_x, left_map_y, right_map_x, right_map_y;
+  /// Remaps a raw pair to the rectified pair of the geometry (bilinear).
+  void rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left, cv::Mat& right) const;
+};
+
+/// A calibration as read from a file: the rectified geometry and, for a raw (unrectified)
+/// rig, the maps that rectify its images.
+struct Calibration {
+  StereoGeometry geometry;
+  std::optional<StereoRectifier> rectifier;
+  std::string format;  ///< "middlebury", "opencv-stereo" or "depthavoid"
+};
+
+/// OpenCV FileStorage (YAML/XML) with M1 D1 M2 D2 R T, and the image size as image_width /
+/// image_height, width / height or imageSize — or, when the file has none, `image_size`.
+/// `alpha` is cv::stereoRectify's free scaling (0: only valid pixels; 1: all pixels).
+Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size = {}, double alpha = 0.0);
+
+/// The project's own YAML: focal_px, cx_px, cy_px, baseline_m, doffs_px, width, height.
+StereoGeometry read_geometry_yaml(const std::string& path);
+void write_geometry_yaml(const std::string& path, const StereoGeometry& geometry);
+
+/// Any of the three, by content. Throws Error for a missing or unrecognised file.
+Calibration load_calibration(const std::string& path, cv::Size image_size = {});
+
+}  // namespace depthavoid

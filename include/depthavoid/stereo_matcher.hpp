@@ -1,0 +1,114 @@
+#pragma once
+// Stereo matching of rectified image pairs with OpenCV (StereoSGBM by default, StereoBM for
+// speed), the adapters that read pairs and depth files from disk, and the check that a pair is
+// rectified. The matcher's CV_16S output is the depth image as it is (d = 16·δ, DESIGN §2).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "depthavoid/camera.hpp"
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/error.hpp"
+#include "depthavoid/stereo_camera.hpp"
+
+namespace depthavoid {
+
+enum class MatcherAlgorithm { kSGBM, kBM };
+
+/// Every parameter of the OpenCV matchers. Zeros mean "derive from the geometry" (resolved()).
+struct StereoMatcherConfig {
+  MatcherAlgorithm algorithm = MatcherAlgorithm::kSGBM;
+  /// m; the nearest distance that must be seen. numDisparities = b·f / Z_min − doffs, rounded up
+  /// to a multiple of 16. 0: numDisparities = width / 8 rounded up to 16 (80 at 640 px).
+  double nearest_distance_m = 0.0;
+  int num_disparities = 0;   ///< px, multiple of 16; 0: derived as above
+  int min_disparity = 0;     ///< px
+  int block_size = 0;        ///< px, odd; 0: SGBM 3/5/7, BM 7/11/15 by width (≤200, ≤800, more)
+  int p1 = 0;                ///< SGBM smoothness penalty; 0: 8·block²
+  int p2 = 0;                ///< SGBM smoothness penalty; 0: 32·block²
+  int disp12_max_diff = 1;   ///< px; left–right check (−1: off)
+  int pre_filter_cap = 31;
+  int uniqueness_ratio = 10; ///< %
+  /// OpenCV's own speckle filter is off by default: the library's remove_specks (§3.3.1) cleans.
+  int speckle_window_size = 0;
+  int speckle_range = 2;
+  bool sgbm_full_dp = false;  ///< SGBM MODE_HH (full two-pass); more memory
+  int bm_texture_threshold = 10;  ///< BM only
+
+  void validate() const;
+  /// A copy with every derived (zero) field filled in for `geometry`.
+  StereoMatcherConfig resolved(const StereoGeometry& geometry) const;
+};
+
+/// Wraps cv::StereoSGBM / cv::StereoBM. Not shareable between threads.
+class StereoMatcher {
+ public:
+  StereoMatcher(const StereoGeometry& geometry, const StereoMatcherConfig& config = {});
+  ~StereoMatcher();
+  StereoMatcher(StereoMatcher&&) noexcept;
+  StereoMatcher& operator=(StereoMatcher&&) noexcept;
+
+  /// The depth image of a rectified pair (8-bit gray or BGR, the geometry's size). Throws
+  /// Error for empty images, different sizes, or a size other than the geometry's.
+  DepthImage compute(const cv::Mat& left, const cv::Mat& right);
+  const StereoMatcherConfig& config() const { return config_; }
+
+ private:
+  struct Impl;
+  StereoGeometry geometry_;
+  StereoMatcherConfig config_;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Median vertical offset (px) between matching features of the left and right image: about 0
+/// for a rectified pair. Uses Shi–Tomasi corners tracked by Lucas–Kanade; NaN when fewer than
+/// 10 features could be matched.
+double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right);
+
+/// Throws Error unless the images are non-empty, of equal size and (by vertical_disparity_px)
+/// rectified within `max_vertical_px`.
+void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_vertical_px = 1.5);
+
+/// A camera over rectified image pairs on disk: DIR/left/* and DIR/right/* with the same file
+/// names (sorted by name), matched by a StereoMatcher. Timestamps: index / fps.
+class ImagePairSequence : public StereoCamera {
+ public:
+  ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
+                    const StereoMatcherConfig& matcher = {}, double fps = 10.0);
+  const StereoGeometry& geometry() const override { return geometry_; }
+  bool next(StereoFrame& frame) override;
+  size_t size() const { return left_.size(); }
+
+ private:
+  StereoGeometry geometry_;
+  StereoMatcher matcher_;
+  std::vector<std::string> left_, right_;
+  double fps_;
+  size_t index_ = 0;
+};
+
+/// A camera over depth files on disk: DIR/depth/* (.pfm, .png KITTI, .dimg) and, optionally,
+/// left images DIR/left/<same stem>.png. Without a left image the frame's left image is a flat
+/// dark gray image (sky detection then finds nothing, tracking has nothing to follow).
+class DepthFileSequence : public StereoCamera {
+ public:
+  DepthFileSequence(const std::string& dir, const StereoGeometry& geometry, double fps = 10.0);
+  const StereoGeometry& geometry() const override { return geometry_; }
+  bool next(StereoFrame& frame) override;
+  size_t size() const { return depth_.size(); }
+
+ private:
+  StereoGeometry geometry_;
+  std::vector<std::string> depth_, left_;
+  double fps_;
+  size_t index_ = 0;
+};
+
+/// Reads an image file (8-bit, gray or colour kept as is); throws Error with the path when it
+/// is missing or unreadable.
+cv::Mat read_image(const std::string& path);
+
+}  // namespace depthavoid

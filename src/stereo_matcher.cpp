@@ -1,0 +1,250 @@
+// StereoMatcher, the disk adapters and the rectification check (stereo_matcher.hpp).
+
+#include "depthavoid/stereo_matcher.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+namespace depthavoid {
+namespace fs = std::filesystem;
+
+namespace {
+
+int round_up_16(double v) { return std::max(16, static_cast<int>(std::ceil(v / 16.0)) * 16); }
+
+cv::Mat to_gray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+std::vector<std::string> sorted_files(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.is_regular_file()) out.push_back(entry.path().string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void require_dir(const fs::path& dir) {
+  if (!fs::is_directory(dir)) detail::fail("'", dir.string(), "' is not a directory");
+}
+
+}  // namespace
+
+void StereoMatcherConfig::validate() const {
+  if (!(nearest_distance_m >= 0) || !std::isfinite(nearest_distance_m)) {
+    detail::fail("StereoMatcherConfig.nearest_distance_m = ", nearest_distance_m, " must be finite and >= 0 m");
+  }
+  detail::require_in_range("StereoMatcherConfig.num_disparities", num_disparities, 0, 1024, " px");
+  if (num_disparities % 16 != 0) {
+    detail::fail("StereoMatcherConfig.num_disparities = ", num_disparities, " must be a multiple of 16");
+  }
+  detail::require_in_range("StereoMatcherConfig.min_disparity", min_disparity, -1024, 1024, " px");
+  detail::require_in_range("StereoMatcherConfig.block_size", block_size, 0, 255, " px");
+  if (block_size != 0 && block_size % 2 == 0) {
+    detail::fail("StereoMatcherConfig.block_size = ", block_size, " must be odd");
+  }
+  if (algorithm == MatcherAlgorithm::kBM && block_size != 0 && block_size < 5) {
+    detail::fail("StereoMatcherConfig.block_size = ", block_size, " must be >= 5 for BM");
+  }
+  detail::require_in_range("StereoMatcherConfig.p1", p1, 0, 1 << 20);
+  detail::require_in_range("StereoMatcherConfig.p2", p2, 0, 1 << 20);
+  if (p1 != 0 && p2 != 0 && p2 <= p1) detail::fail("StereoMatcherConfig.p2 = ", p2, " must be > p1 = ", p1);
+  detail::require_in_range("StereoMatcherConfig.disp12_max_diff", disp12_max_diff, -1, 1024, " px");
+  detail::require_in_range("StereoMatcherConfig.pre_filter_cap", pre_filter_cap, 1, 63);
+  detail::require_in_range("StereoMatcherConfig.uniqueness_ratio", uniqueness_ratio, 0, 100, " %");
+  detail::require_in_range("StereoMatcherConfig.speckle_window_size", speckle_window_size, 0, 1 << 20, " px");
+  detail::require_in_range("StereoMatcherConfig.speckle_range", speckle_range, 0, 1024);
+  detail::require_in_range("StereoMatcherConfig.bm_texture_threshold", bm_texture_threshold, 0, 1 << 20);
+}
+
+StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const {
+  validate();
+  g.validate();
+  StereoMatcherConfig c = *this;
+  if (c.num_disparities == 0) {
+    c.num_disparities = c.nearest_distance_m > 0
+                            ? round_up_16(g.disparity_from_depth(c.nearest_distance_m) - c.min_disparity)
+                            : round_up_16(g.width / 8.0);
+  }
+  if (c.block_size == 0) {
+    const bool bm = c.algorithm == MatcherAlgorithm::kBM;
+    c.block_size = g.width <= 200 ? (bm ? 7 : 3) : g.width <= 800 ? (bm ? 11 : 5) : (bm ? 15 : 7);
+  }
+  if (c.p1 == 0) c.p1 = 8 * c.block_size * c.block_size;
+  if (c.p2 == 0) c.p2 = 32 * c.block_size * c.block_size;
+  if (c.num_disparities > 1024) {
+    detail::fail("StereoMatcherConfig: nearest_distance_m = ", nearest_distance_m,
+                 " m needs ", c.num_disparities, " disparities, more than the 1024 supported");
+  }
+  return c;
+}
+
+struct StereoMatcher::Impl {
+  cv::Ptr<cv::StereoMatcher> matcher;
+  cv::Mat left_gray, right_gray, disparity;
+};
+
+StereoMatcher::StereoMatcher(const StereoGeometry& geometry, const StereoMatcherConfig& config)
+    : geometry_(geometry), config_(config.resolved(geometry)), impl_(std::make_unique<Impl>()) {
+  const StereoMatcherConfig& c = config_;
+  if (c.algorithm == MatcherAlgorithm::kSGBM) {
+    impl_->matcher = cv::StereoSGBM::create(c.min_disparity, c.num_disparities, c.block_size, c.p1, c.p2,
+                                            c.disp12_max_diff, c.pre_filter_cap, c.uniqueness_ratio,
+                                            c.speckle_window_size, c.speckle_range,
+                                            c.sgbm_full_dp ? cv::StereoSGBM::MODE_HH : cv::StereoSGBM::MODE_SGBM);
+  } else {
+    auto bm = cv::StereoBM::create(c.num_disparities, c.block_size);
+    bm->setMinDisparity(c.min_disparity);
+    bm->setDisp12MaxDiff(c.disp12_max_diff);
+    bm->setPreFilterCap(c.pre_filter_cap);
+    bm->setUniquenessRatio(c.uniqueness_ratio);
+    bm->setSpeckleWindowSize(c.speckle_window_size);
+    bm->setSpeckleRange(c.speckle_range);
+    bm->setTextureThreshold(c.bm_texture_threshold);
+    impl_->matcher = bm;
+  }
+}
+
+StereoMatcher::~StereoMatcher() = default;
+StereoMatcher::StereoMatcher(StereoMatcher&&) noexcept = default;
+StereoMatcher& StereoMatcher::operator=(StereoMatcher&&) noexcept = default;
+
+DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
+  if (left.empty() || right.empty()) detail::fail("StereoMatcher::compute: an image of the pair is empty");
+  if (left.size() != right.size()) {
+    detail::fail("StereoMatcher::compute: the left image is ", left.cols, "x", left.rows,
+                 " but the right image is ", right.cols, "x", right.rows);
+  }
+  if (left.cols != geometry_.width || left.rows != geometry_.height) {
+    detail::fail("StereoMatcher::compute: the images are ", left.cols, "x", left.rows,
+                 " but the calibration is for ", geometry_.width, "x", geometry_.height);
+  }
+  if (left.depth() != CV_8U || right.depth() != CV_8U) {
+    detail::fail("StereoMatcher::compute: expected 8-bit images");
+  }
+  const cv::Mat* l = &left;
+  const cv::Mat* r = &right;
+  if (left.channels() != 1) {
+    cv::cvtColor(left, impl_->left_gray, left.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    l = &impl_->left_gray;
+  }
+  if (right.channels() != 1) {
+    cv::cvtColor(right, impl_->right_gray, right.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    r = &impl_->right_gray;
+  }
+  cv::Mat disparity;  // a new buffer per frame: the DepthImage shares it with the caller
+  impl_->matcher->compute(*l, *r, disparity);
+  return DepthImage::from_matcher(disparity, config_.min_disparity);
+}
+
+double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right) {
+  const cv::Mat l = to_gray(left), r = to_gray(right);
+  std::vector<cv::Point2f> corners, moved;
+  cv::goodFeaturesToTrack(l, corners, 400, 0.01, 8);
+  if (corners.size() < 10) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<unsigned char> status;
+  std::vector<float> error;
+  cv::calcOpticalFlowPyrLK(l, r, corners, moved, status, error, cv::Size(21, 21), 5);
+  std::vector<double> dy;
+  for (size_t i = 0; i < corners.size(); ++i) {
+    if (status[i] != 0) dy.push_back(static_cast<double>(moved[i].y - corners[i].y));
+  }
+  if (dy.size() < 10) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(dy.begin(), dy.begin() + static_cast<long>(dy.size() / 2), dy.end());
+  return dy[dy.size() / 2];
+}
+
+void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_vertical_px) {
+  if (left.empty() || right.empty()) detail::fail("stereo pair: an image is empty");
+  if (left.size() != right.size()) {
+    detail::fail("stereo pair: the left image is ", left.cols, "x", left.rows, " but the right image is ",
+                 right.cols, "x", right.rows);
+  }
+  const double dy = vertical_disparity_px(left, right);
+  if (std::isfinite(dy) && std::abs(dy) > max_vertical_px) {
+    detail::fail("stereo pair is not rectified: features are ", dy, " px apart vertically (at most ",
+                 max_vertical_px, " px expected); rectify it with a stereo calibration first");
+  }
+}
+
+cv::Mat read_image(const std::string& path) {
+  if (!fs::is_regular_file(path)) detail::fail("cannot read image '", path, "': no such file");
+  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (m.empty()) detail::fail("cannot read image '", path, "': not a readable image");
+  if (m.depth() != CV_8U) {
+    detail::fail("image '", path, "' is not 8-bit (depth ", m.depth(), "); expected an 8-bit camera image");
+  }
+  return m;
+}
+
+ImagePairSequence::ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
+                                     const StereoMatcherConfig& matcher, double fps)
+    : geometry_(geometry), matcher_(geometry, matcher), fps_(fps) {
+  if (!(fps > 0) || !std::isfinite(fps)) detail::fail("ImagePairSequence: fps = ", fps, " must be > 0");
+  const fs::path root(dir);
+  require_dir(root / "left");
+  require_dir(root / "right");
+  left_ = sorted_files(root / "left");
+  for (const std::string& l : left_) {
+    const fs::path r = root / "right" / fs::path(l).filename();
+    if (!fs::is_regular_file(r)) detail::fail("ImagePairSequence: '", l, "' has no right image '", r.string(), "'");
+    right_.push_back(r.string());
+  }
+  if (left_.empty()) detail::fail("ImagePairSequence: '", (root / "left").string(), "' holds no images");
+}
+
+bool ImagePairSequence::next(StereoFrame& frame) {
+  if (index_ >= left_.size()) return false;
+  const cv::Mat left = read_image(left_[index_]);
+  const cv::Mat right = read_image(right_[index_]);
+  frame.depth = matcher_.compute(left, right);
+  frame.left = left;
+  frame.timestamp_s = static_cast<double>(index_) / fps_;
+  ++index_;
+  return true;
+}
+
+DepthFileSequence::DepthFileSequence(const std::string& dir, const StereoGeometry& geometry, double fps)
+    : geometry_(geometry), fps_(fps) {
+  geometry_.validate();
+  if (!(fps > 0) || !std::isfinite(fps)) detail::fail("DepthFileSequence: fps = ", fps, " must be > 0");
+  const fs::path root(dir);
+  require_dir(root / "depth");
+  depth_ = sorted_files(root / "depth");
+  if (depth_.empty()) detail::fail("DepthFileSequence: '", (root / "depth").string(), "' holds no files");
+  for (const std::string& d : depth_) {
+    const fs::path l = root / "left" / fs::path(d).filename().replace_extension(".png");
+    left_.push_back(fs::is_regular_file(l) ? l.string() : std::string());
+  }
+}
+
+bool DepthFileSequence::next(StereoFrame& frame) {
+  if (index_ >= depth_.size()) return false;
+  DepthImage depth = DepthImage::load(depth_[index_]);
+  if (depth.width() != geometry_.width || depth.height() != geometry_.height) {
+    detail::fail("depth file '", depth_[index_], "' is ", depth.width(), "x", depth.height(),
+                 " but the calibration is for ", geometry_.width, "x", geometry_.height);
+  }
+  frame.left = left_[index_].empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64))
+                                     : read_image(left_[index_]);
+  if (frame.left.size() != depth.size()) {
+    detail::fail("left image '", left_[index_], "' is ", frame.left.cols, "x", frame.left.rows,
+                 " but its depth file is ", depth.width(), "x", depth.height());
+  }
+  frame.depth = depth;
+  frame.timestamp_s = static_cast<double>(index_) / fps_;
+  ++index_;
+  return true;
+}
+
+}  // namespace depthavoid
