@@ -12,6 +12,7 @@ endif()
 option(DEPTHAVOID_BUILD_TESTS "Build the GoogleTest suite" ${DEPTHAVOID_TOP_LEVEL})
 option(DEPTHAVOID_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${DEPTHAVOID_TOP_LEVEL})
 option(DEPTHAVOID_BUILD_EXAMPLES "Build the example programs" ${DEPTHAVOID_TOP_LEVEL})
+option(DEPTHAVOID_BUILD_CLI "Build the depthavoid command (needs CLI11 and nlohmann-json)" ON)
 option(DEPTHAVOID_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 set(DEPTHAVOID_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
@@ -27,10 +28,12 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
 
 add_library(depthavoid
   src/calibration.cpp
+  src/config_io.cpp
   src/depth_image_io.cpp
   src/obstacle_avoider.cpp
   src/stereo_matcher.cpp
   src/tracker.cpp
+  src/visualize.cpp
 )
 add_library(depthavoid::depthavoid ALIAS depthavoid)
 target_compile_features(depthavoid PUBLIC cxx_std_17)
@@ -58,6 +61,16 @@ endif()
 target_link_libraries(depthavoid PRIVATE $<BUILD_INTERFACE:depthavoid_build_flags>)
 
 set(DEPTHAVOID_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/examples/data")
+
+if(DEPTHAVOID_BUILD_CLI)
+  find_package(CLI11 REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  add_executable(depthavoid_cli src/cli/main.cpp)
+  set_target_properties(depthavoid_cli PROPERTIES OUTPUT_NAME depthavoid)
+  target_link_libraries(depthavoid_cli PRIVATE depthavoid CLI11::CLI11 nlohmann_json::nlohmann_json
+    depthavoid_build_flags)
+  install(TARGETS depthavoid_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 
 if(DEPTHAVOID_BUILD_TESTS)
   enable_testing()

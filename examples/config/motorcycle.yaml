@@ -1,0 +1,8 @@
+%YAML:1.0
+---
+# A config for the bundled Middlebury motorcycle scene: an indoor scene 2-5 m deep, seen by a
+# camera with a 0.19 m baseline. A small ground robot (0.2 m wide) that must keep 3 m free.
+decision_distance_m: 3.0   # m
+corridor_radius_m: 0.1     # m
+target_distance_m: 3.0     # m
+sky_detection: 0           # indoors: no sky; the rule would turn the bright floor into "infinitely far"
