@@ -13,7 +13,7 @@
 namespace depthavoid {
 namespace {
 
-const char* type_name(int type) {
+std::string type_name(int type) {
   switch (type) {
     case CV_8UC1: return "CV_8UC1";
     case CV_8UC3: return "CV_8UC3";
@@ -23,7 +23,7 @@ const char* type_name(int type) {
     case CV_32SC1: return "CV_32SC1";
     case CV_32FC1: return "CV_32FC1";
     case CV_64FC1: return "CV_64FC1";
-    default: return "an unsupported cv::Mat type";
+    default: return cv::typeToString(type);
   }
 }
 
@@ -180,6 +180,7 @@ DepthImage DepthImage::from_kitti(const cv::Mat& kitti_u16) {
 }
 
 cv::Mat DepthImage::to_disparity(float invalid_value) const {
+  check_raw(mat_, "DepthImage::to_disparity");
   cv::Mat out(mat_.rows, mat_.cols, CV_32FC1);
   for (int y = 0; y < mat_.rows; ++y) {
     const std::int16_t* in = row(y);
@@ -192,20 +193,28 @@ cv::Mat DepthImage::to_disparity(float invalid_value) const {
 }
 
 cv::Mat DepthImage::to_metric_depth(const StereoGeometry& geometry) const {
+  check_raw(mat_, "DepthImage::to_metric_depth");
   geometry.validate();
+  if (mat_.cols != geometry.width || mat_.rows != geometry.height) {
+    detail::fail("DepthImage::to_metric_depth: depth image is ", mat_.cols, "x", mat_.rows,
+                 " but the geometry is ", geometry.width, "x", geometry.height);
+  }
   cv::Mat out(mat_.rows, mat_.cols, CV_32FC1);
   for (int y = 0; y < mat_.rows; ++y) {
     const std::int16_t* in = row(y);
     float* o = out.ptr<float>(y);
     for (int x = 0; x < mat_.cols; ++x) {
-      o[x] = in[x] < 0 ? std::numeric_limits<float>::quiet_NaN()
-                       : static_cast<float>(geometry.depth_from_disparity(disparity_px(in[x])));
+      // d == 0 is infinitely far whatever doffs is (not b·f / doffs).
+      o[x] = in[x] < 0    ? std::numeric_limits<float>::quiet_NaN()
+             : in[x] == 0 ? std::numeric_limits<float>::infinity()
+                          : static_cast<float>(geometry.depth_from_disparity(disparity_px(in[x])));
     }
   }
   return out;
 }
 
 cv::Mat DepthImage::to_kitti() const {
+  check_raw(mat_, "DepthImage::to_kitti");
   cv::Mat out(mat_.rows, mat_.cols, CV_16UC1);
   for (int y = 0; y < mat_.rows; ++y) {
     const std::int16_t* in = row(y);

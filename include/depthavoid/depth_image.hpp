@@ -62,7 +62,8 @@ class DepthImage {
   /// Float disparity in px; invalid pixels become `invalid_value`, infinitely far becomes 0.
   cv::Mat to_disparity(float invalid_value = std::numeric_limits<float>::infinity()) const;
 
-  /// Metric depth in metres (CV_32FC1): invalid NaN, infinitely far +inf.
+  /// Metric depth in metres (CV_32FC1): invalid NaN, infinitely far (d == 0) +inf whatever
+  /// doffs is. The geometry's size must equal the image's.
   cv::Mat to_metric_depth(const StereoGeometry& geometry) const;
 
   /// KITTI encoding (CV_16UC1): v = 16·d for d > 0, v = 0 for invalid, and v = 1 (δ = 1/256 px,

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -52,7 +53,7 @@ class DisparityPyramid {
       std::int16_t* out = l0.ptr<std::int16_t>(y);
       std::fill(out, out + pw, DepthImage::kInvalid);
     }
-    max_value_ = DepthImage::kInvalid;
+    max_value_ = std::numeric_limits<std::int16_t>::min();
     for (int y = 0; y < image_height_; ++y) {
       const std::int16_t* in = depth.row(y);
       max_value_ = std::max(max_value_, *std::max_element(in, in + image_width_));

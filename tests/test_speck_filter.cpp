@@ -1,0 +1,620 @@
+// remove_specks (paper §3.3.1, eq. 5) against an independent flood fill and cv::filterSpeckles.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <climits>
+#include <cstdint>
+#include <cstdlib>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/error.hpp"
+#include "depthavoid/speck_filter.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using depthavoid::Connectivity;
+using depthavoid::DepthImage;
+using depthavoid::SpeckFilterConfig;
+using depthavoid::SpeckFilterWorkspace;
+
+// ---- the reference: a plain stack flood fill, written from the definition ------------------
+
+/// Segments the valid pixels (d >= 0) of `in`, 8- or 4-connected, joined when
+/// |d1 - d2| < max_difference; every segment with fewer than min_segment_size pixels becomes -16.
+/// Invalid pixels (any d < 0) are left as they are.
+cv::Mat reference_remove_specks(const cv::Mat& in, int max_difference, int min_segment_size,
+                                bool eight_connected) {
+  cv::Mat out = in.clone();
+  const int w = in.cols;
+  const int h = in.rows;
+  std::vector<int> segment(static_cast<size_t>(w) * static_cast<size_t>(h), -1);
+  std::vector<std::pair<int, int>> stack;
+  std::vector<std::pair<int, int>> members;
+  int next_segment = 0;
+  for (int y0 = 0; y0 < h; ++y0) {
+    for (int x0 = 0; x0 < w; ++x0) {
+      const size_t i0 = static_cast<size_t>(y0) * static_cast<size_t>(w) + static_cast<size_t>(x0);
+      if (in.at<std::int16_t>(y0, x0) < 0 || segment[i0] >= 0) continue;
+      const int id = next_segment++;
+      segment[i0] = id;
+      stack.assign(1, {x0, y0});
+      members.clear();
+      while (!stack.empty()) {
+        const auto [x, y] = stack.back();
+        stack.pop_back();
+        members.emplace_back(x, y);
+        const int v = in.at<std::int16_t>(y, x);
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            if (dx == 0 && dy == 0) continue;
+            if (!eight_connected && dx != 0 && dy != 0) continue;
+            const int nx = x + dx;
+            const int ny = y + dy;
+            if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+            const int u = in.at<std::int16_t>(ny, nx);
+            if (u < 0) continue;
+            const size_t j =
+                static_cast<size_t>(ny) * static_cast<size_t>(w) + static_cast<size_t>(nx);
+            if (segment[j] >= 0) continue;
+            if (std::abs(v - u) >= max_difference) continue;
+            segment[j] = id;
+            stack.emplace_back(nx, ny);
+          }
+        }
+      }
+      if (static_cast<long long>(members.size()) < static_cast<long long>(min_segment_size)) {
+        for (const auto& [x, y] : members) out.at<std::int16_t>(y, x) = DepthImage::kInvalid;
+      }
+    }
+  }
+  return out;
+}
+
+int count_changed(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat diff;
+  cv::compare(a, b, diff, cv::CMP_NE);
+  return cv::countNonZero(diff);
+}
+
+bool mats_equal(const cv::Mat& a, const cv::Mat& b) {
+  return a.size() == b.size() && a.type() == b.type() && count_changed(a, b) == 0;
+}
+
+/// First differing pixel, for failure messages.
+std::string first_difference(const cv::Mat& got, const cv::Mat& want) {
+  if (got.size() != want.size()) return "sizes differ";
+  std::ostringstream out;
+  for (int y = 0; y < got.rows; ++y) {
+    for (int x = 0; x < got.cols; ++x) {
+      if (got.at<std::int16_t>(y, x) != want.at<std::int16_t>(y, x)) {
+        out << "first difference at (x=" << x << ", y=" << y << "): got "
+            << got.at<std::int16_t>(y, x) << ", want " << want.at<std::int16_t>(y, x) << "; "
+            << count_changed(got, want) << " pixels differ";
+        return out.str();
+      }
+    }
+  }
+  return "equal";
+}
+
+// ---- random images ----------------------------------------------------------------------------
+
+using Rng = std::mt19937_64;
+
+int uniform(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
+bool chance(Rng& rng, double p) { return std::bernoulli_distribution(p)(rng); }
+
+std::int16_t to_d(int v) { return static_cast<std::int16_t>(std::clamp(v, -32768, 32767)); }
+
+/// An invalid value: mostly -16, sometimes another negative (unless only_minus16).
+std::int16_t random_invalid(Rng& rng, bool only_minus16) {
+  if (only_minus16) return DepthImage::kInvalid;
+  static const int kValues[] = {-16, -16, -16, -1, -2, -15, -17, -32, -32768, -1000};
+  return to_d(kValues[uniform(rng, 0, static_cast<int>(std::size(kValues)) - 1)]);
+}
+
+cv::Size random_size(Rng& rng) {
+  switch (uniform(rng, 0, 9)) {
+    case 0:
+      return {1, 1};
+    case 1:
+      return {uniform(rng, 1, 300), 1};
+    case 2:
+      return {1, uniform(rng, 1, 300)};
+    case 3:
+      return {uniform(rng, 1, 4), uniform(rng, 1, 4)};
+    case 4:
+      return {uniform(rng, 40, 160), uniform(rng, 30, 120)};
+    default:
+      return {uniform(rng, 2, 64), uniform(rng, 2, 64)};
+  }
+}
+
+/// Random depth image: all invalid, all equal, random noise or piecewise-constant blobs.
+cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
+  cv::Mat m(size, CV_16SC1);
+  const int kind = uniform(rng, 0, 9);
+  auto fill_invalid_sprinkle = [&](double p) {
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x)
+        if (chance(rng, p)) m.at<std::int16_t>(y, x) = random_invalid(rng, only_minus16);
+  };
+  if (kind == 0) {  // all invalid
+    if (chance(rng, 0.5)) {
+      m.setTo(random_invalid(rng, only_minus16));
+    } else {
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x)
+          m.at<std::int16_t>(y, x) = random_invalid(rng, only_minus16);
+    }
+  } else if (kind == 1) {  // all equal, valid
+    static const int kValues[] = {0, 0, 1, 16, 500, 32767};
+    m.setTo(to_d(kValues[uniform(rng, 0, 5)]));
+    if (chance(rng, 0.3)) fill_invalid_sprinkle(0.05);
+  } else if (kind <= 3) {  // random noise
+    const int lo = chance(rng, 0.3) ? 0 : uniform(rng, 0, 1000);
+    const int span =
+        std::vector<int>{2, 8, 32, 100, 400, 32767}[static_cast<size_t>(uniform(rng, 0, 5))];
+    const double p_invalid =
+        std::vector<double>{0.0, 0.1, 0.3, 0.6}[static_cast<size_t>(uniform(rng, 0, 3))];
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x)
+        m.at<std::int16_t>(y, x) = chance(rng, p_invalid) ? random_invalid(rng, only_minus16)
+                                                          : to_d(lo + uniform(rng, 0, span));
+  } else {  // piecewise-constant blobs over a background
+    const bool invalid_background = chance(rng, 0.3);
+    const std::int16_t background =
+        invalid_background ? random_invalid(rng, only_minus16) : to_d(uniform(rng, 0, 200));
+    m.setTo(background);
+    if (!invalid_background && chance(rng, 0.5)) {  // slowly varying background
+      const int gx = uniform(rng, -3, 3);
+      const int gy = uniform(rng, -3, 3);
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x)
+          m.at<std::int16_t>(y, x) = to_d(std::max(0, background + gx * x + gy * y));
+    }
+    const int blobs = uniform(rng, 1, 25);
+    for (int b = 0; b < blobs; ++b) {
+      const int cx = uniform(rng, 0, m.cols - 1);
+      const int cy = uniform(rng, 0, m.rows - 1);
+      const int rx = uniform(rng, 0, std::max(1, m.cols / 3));
+      const int ry = uniform(rng, 0, std::max(1, m.rows / 3));
+      const bool disc = chance(rng, 0.5);
+      const bool blob_invalid = chance(rng, 0.2);
+      const std::int16_t value = blob_invalid
+                                     ? random_invalid(rng, only_minus16)
+                                     : to_d(uniform(rng, 0, 600) * (chance(rng, 0.1) ? 50 : 1));
+      const int slope_x = chance(rng, 0.5) ? uniform(rng, -4, 4) : 0;
+      const int slope_y = chance(rng, 0.5) ? uniform(rng, -4, 4) : 0;
+      for (int y = std::max(0, cy - ry); y <= std::min(m.rows - 1, cy + ry); ++y) {
+        for (int x = std::max(0, cx - rx); x <= std::min(m.cols - 1, cx + rx); ++x) {
+          if (disc) {
+            const double ex = rx > 0 ? static_cast<double>(x - cx) / rx : 0.0;
+            const double ey = ry > 0 ? static_cast<double>(y - cy) / ry : 0.0;
+            if (ex * ex + ey * ey > 1.0) continue;
+          }
+          m.at<std::int16_t>(y, x) =
+              blob_invalid ? value
+                           : to_d(std::max(0, value + slope_x * (x - cx) + slope_y * (y - cy)));
+        }
+      }
+    }
+    if (chance(rng, 0.5)) {  // small specks of noise
+      const double p =
+          std::vector<double>{0.01, 0.05, 0.2}[static_cast<size_t>(uniform(rng, 0, 2))];
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x)
+          if (chance(rng, p)) {
+            m.at<std::int16_t>(y, x) =
+                chance(rng, 0.3) ? random_invalid(rng, only_minus16) : to_d(uniform(rng, 0, 2000));
+          }
+    }
+  }
+  return m;
+}
+
+SpeckFilterConfig random_config(Rng& rng, Connectivity connectivity) {
+  SpeckFilterConfig c;
+  c.connectivity = connectivity;
+  c.max_difference = chance(rng, 0.1)
+                         ? std::vector<int>{0, 1, 32768}[static_cast<size_t>(uniform(rng, 0, 2))]
+                         : uniform(rng, 0, 100);
+  c.min_segment_size =
+      chance(rng, 0.1) ? std::vector<int>{0, 1, 2, 1 << 28}[static_cast<size_t>(uniform(rng, 0, 3))]
+                       : uniform(rng, 0, 200);
+  return c;
+}
+
+std::string describe(const cv::Mat& m, const SpeckFilterConfig& c, int case_index) {
+  std::ostringstream out;
+  out << "case " << case_index << ": " << m.cols << "x" << m.rows << ", max_difference "
+      << c.max_difference << ", min_segment_size " << c.min_segment_size << ", connectivity "
+      << static_cast<int>(c.connectivity);
+  return out.str();
+}
+
+void check_against_reference(Connectivity connectivity, std::uint64_t salt, int cases) {
+  Rng rng = depthavoid::test::rng(salt);
+  SpeckFilterWorkspace shared_workspace;  // also exercises reuse over many sizes
+  for (int i = 0; i < cases; ++i) {
+    const cv::Mat input = random_depth(rng, random_size(rng), false);
+    const SpeckFilterConfig config = random_config(rng, connectivity);
+    const cv::Mat want =
+        reference_remove_specks(input, config.max_difference, config.min_segment_size,
+                                connectivity == Connectivity::kEight);
+    DepthImage depth(input.clone());
+    const int removed = chance(rng, 0.5)
+                            ? depthavoid::remove_specks(depth, config, shared_workspace)
+                            : depthavoid::remove_specks(depth, config);
+    ASSERT_TRUE(mats_equal(depth.mat(), want))
+        << describe(input, config, i) << ": " << first_difference(depth.mat(), want);
+    ASSERT_EQ(removed, count_changed(input, depth.mat())) << describe(input, config, i);
+  }
+}
+
+// ---- flood-fill reference ----------------------------------------------------------------------
+
+TEST(SpeckFilter, ReferenceSanity) {
+  //   0   0   9 -16
+  // -16   5   5   0
+  cv::Mat in = (cv::Mat_<std::int16_t>(2, 4) << 0, 0, 9, -16,  //
+                -16, 5, 5, 0);
+  // max_difference 3, 8-connected: segments {(0,0),(1,0)}, {(2,0)}, {(1,1),(2,1)}, {(3,1)}; the
+  // pixel (3,1) = 0 touches (2,0) = 9 and (2,1) = 5, both differ by >= 3, so it is alone.
+  cv::Mat out = reference_remove_specks(in, 3, 2, true);
+  cv::Mat want = (cv::Mat_<std::int16_t>(2, 4) << 0, 0, -16, -16,  //
+                  -16, 5, 5, -16);
+  EXPECT_TRUE(mats_equal(out, want)) << first_difference(out, want);
+  // 8-connectivity joins diagonal neighbours, 4-connectivity does not.
+  cv::Mat diag = (cv::Mat_<std::int16_t>(2, 2) << 7, -16, -16, 7);
+  EXPECT_TRUE(mats_equal(reference_remove_specks(diag, 1, 2, true), diag));
+  EXPECT_EQ(cv::countNonZero(reference_remove_specks(diag, 1, 2, false) == -16), 4);
+}
+
+TEST(SpeckFilter, EightConnectedEqualsFloodFill) {
+  check_against_reference(Connectivity::kEight, 101, depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilter, FourConnectedEqualsFloodFill) {
+  check_against_reference(Connectivity::kFour, 102, depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilter, HandWrittenCases) {
+  // A diagonal chain is one segment with 8-connectivity and single pixels with 4.
+  cv::Mat chain = (cv::Mat_<std::int16_t>(3, 3) << 50, -16, -16,  //
+                   -16, 51, -16,                                  //
+                   -16, -16, 52);
+  {
+    DepthImage d(chain.clone());
+    SpeckFilterConfig c;
+    c.max_difference = 2;
+    c.min_segment_size = 3;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 0);
+    EXPECT_TRUE(mats_equal(d.mat(), chain));
+    c.connectivity = Connectivity::kFour;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 3);
+    EXPECT_EQ(cv::countNonZero(d.mat() == -16), 9);
+  }
+  // |d1 - d2| < max_difference is strict: a difference equal to max_difference separates.
+  {
+    cv::Mat row = (cv::Mat_<std::int16_t>(1, 2) << 10, 14);
+    DepthImage d(row.clone());
+    SpeckFilterConfig c;
+    c.max_difference = 4;
+    c.min_segment_size = 2;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 2);
+    DepthImage e(row.clone());
+    c.max_difference = 5;
+    EXPECT_EQ(depthavoid::remove_specks(e, c), 0);
+  }
+  // Other negative values are invalid, never joined and never rewritten; 0 is valid.
+  {
+    cv::Mat m = (cv::Mat_<std::int16_t>(1, 5) << -32768, 0, -1, 0, -16);
+    DepthImage d(m.clone());
+    SpeckFilterConfig c;
+    c.max_difference = 100;
+    c.min_segment_size = 2;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 2);
+    cv::Mat want = (cv::Mat_<std::int16_t>(1, 5) << -32768, -16, -1, -16, -16);
+    EXPECT_TRUE(mats_equal(d.mat(), want)) << first_difference(d.mat(), want);
+  }
+  // min_segment_size 0 keeps everything; max_difference 0 makes every pixel its own segment.
+  {
+    cv::Mat m(5, 7, CV_16SC1, cv::Scalar(3));
+    DepthImage d(m.clone());
+    SpeckFilterConfig c;
+    c.max_difference = 0;
+    c.min_segment_size = 0;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 0);
+    c.min_segment_size = 1;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 0);
+    c.min_segment_size = 2;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 35);
+  }
+  // A U shape whose two arms meet only at the bottom: the label merge must join them.
+  {
+    cv::Mat u = (cv::Mat_<std::int16_t>(3, 5) << 5, -16, 5, -16, 5,  //
+                 5, -16, 5, -16, 5,                                  //
+                 5, 5, 5, 5, 5);
+    DepthImage d(u.clone());
+    SpeckFilterConfig c;
+    c.max_difference = 1;
+    c.min_segment_size = 11;
+    c.connectivity = Connectivity::kFour;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 0);
+    c.min_segment_size = 12;
+    EXPECT_EQ(depthavoid::remove_specks(d, c), 11);
+  }
+}
+
+// ---- cv::filterSpeckles
+// --------------------------------------------------------------------------
+
+/// Returns the number of pixels both removed (-1 after a failure).
+int expect_equals_filter_speckles(const cv::Mat& input, int k, int s, const std::string& what) {
+  cv::Mat want = input.clone();
+  cv::filterSpeckles(want, -16, s, k);
+  SpeckFilterConfig config;
+  config.connectivity = Connectivity::kFour;
+  config.max_difference = k + 1;
+  config.min_segment_size = s + 1;
+  DepthImage depth(input.clone());
+  const int removed = depthavoid::remove_specks(depth, config);
+  EXPECT_TRUE(mats_equal(depth.mat(), want))
+      << what << " k=" << k << " s=" << s << ": " << first_difference(depth.mat(), want);
+  EXPECT_EQ(removed, count_changed(input, want)) << what << " k=" << k << " s=" << s;
+  return ::testing::Test::HasFailure() ? -1 : removed;
+}
+
+TEST(SpeckFilter, FourConnectedEqualsCvFilterSpecklesRandom) {
+  Rng rng = depthavoid::test::rng(103);
+  const int cases = depthavoid::test::case_count(400);
+  for (int i = 0; i < cases; ++i) {
+    const cv::Mat input = random_depth(rng, random_size(rng), true);
+    const int k = uniform(rng, 0, 100);
+    const int s = chance(rng, 0.1) ? uniform(rng, 0, 2) : uniform(rng, 0, 200);
+    std::ostringstream what;
+    what << "case " << i << " " << input.cols << "x" << input.rows;
+    ASSERT_GE(expect_equals_filter_speckles(input, k, s, what.str()), 0);
+  }
+}
+
+class SgbmPairs : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!images().empty()) return;
+    for (const char* folder : depthavoid::test::kPairs) {
+      images().emplace_back(std::string(folder) + " full",
+                            depthavoid::test::sgbm_of_pair(folder).mat());
+      images().emplace_back(std::string(folder) + " 320x240",
+                            depthavoid::test::sgbm_of_pair(folder, {320, 240}).mat());
+    }
+  }
+  static std::vector<std::pair<std::string, cv::Mat>>& images() {
+    static std::vector<std::pair<std::string, cv::Mat>> cache;
+    return cache;
+  }
+};
+
+TEST_F(SgbmPairs, FourConnectedEqualsCvFilterSpeckles) {
+  // SGBM already ran cv::filterSpeckles(-16, 100, 32) inside, so only (k, s) that are stricter
+  // than that remove anything; the list has both kinds.
+  const std::pair<int, int> ks[] = {{0, 0},    {0, 10},   {1, 50},    {15, 100}, {16, 100},
+                                    {31, 200}, {32, 400}, {64, 1000}, {8, 3000}, {100, 20000}};
+  for (const auto& [name, mat] : images()) {
+    int configs_that_remove = 0;
+    // The matcher writes -16 for "no match" and d >= 0 elsewhere: the premise of the equality.
+    double lo = 0;
+    cv::minMaxLoc(mat, &lo);
+    ASSERT_GE(lo, -16.0) << name;
+    ASSERT_EQ(cv::countNonZero(mat < 0), cv::countNonZero(mat == -16)) << name;
+    for (const auto& [k, s] : ks) {
+      const int removed = expect_equals_filter_speckles(mat, k, s, name);
+      ASSERT_GE(removed, 0);
+      configs_that_remove += removed > 0;
+    }
+    EXPECT_GE(configs_that_remove, 5) << name;
+  }
+}
+
+TEST_F(SgbmPairs, EightConnectedEqualsFloodFill) {
+  const std::pair<int, int> configs[] = {{1, 50}, {16, 100}, {16, 1000}, {32, 300}, {48, 5000}};
+  SpeckFilterWorkspace ws;
+  for (const auto& [name, mat] : images()) {
+    int configs_that_remove = 0;
+    for (const auto& [max_difference, min_size] : configs) {
+      SpeckFilterConfig c;
+      c.max_difference = max_difference;
+      c.min_segment_size = min_size;
+      const cv::Mat want = reference_remove_specks(mat, max_difference, min_size, true);
+      DepthImage depth(mat.clone());
+      const int removed = depthavoid::remove_specks(depth, c, ws);
+      ASSERT_TRUE(mats_equal(depth.mat(), want))
+          << name << ": " << first_difference(depth.mat(), want);
+      ASSERT_EQ(removed, count_changed(mat, want)) << name;
+      configs_that_remove += removed > 0;
+    }
+    EXPECT_GE(configs_that_remove, 3) << name;
+  }
+}
+
+// ---- workspace reuse
+// -----------------------------------------------------------------------------
+
+TEST(SpeckFilter, WorkspaceReuseSameSize) {
+  Rng rng = depthavoid::test::rng(104);
+  for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+    SpeckFilterWorkspace ws;
+    SpeckFilterConfig c;
+    c.connectivity = connectivity;
+    c.max_difference = 20;
+    c.min_segment_size = 30;
+    const cv::Size size(97, 61);
+    for (int frame = 0; frame < 20; ++frame) {
+      const cv::Mat input = random_depth(rng, size, false);
+      DepthImage reused(input.clone());
+      DepthImage fresh(input.clone());
+      SpeckFilterWorkspace fresh_ws;
+      const int a = depthavoid::remove_specks(reused, c, ws);
+      const int b = depthavoid::remove_specks(fresh, c, fresh_ws);
+      ASSERT_EQ(a, b) << "frame " << frame;
+      ASSERT_TRUE(mats_equal(reused.mat(), fresh.mat())) << "frame " << frame;
+      // Running the same input through the used workspace again gives the same result.
+      DepthImage again(input.clone());
+      ASSERT_EQ(depthavoid::remove_specks(again, c, ws), a) << "frame " << frame;
+      ASSERT_TRUE(mats_equal(again.mat(), fresh.mat())) << "frame " << frame;
+    }
+  }
+}
+
+TEST(SpeckFilter, WorkspaceReuseLargeThenSmall) {
+  Rng rng = depthavoid::test::rng(105);
+  SpeckFilterWorkspace ws;
+  SpeckFilterConfig c;
+  c.max_difference = 24;
+  c.min_segment_size = 40;
+  // A large, mostly connected image first: many labels and parents left in the workspace.
+  const cv::Mat large = random_depth(rng, {400, 300}, false);
+  DepthImage big(large.clone());
+  depthavoid::remove_specks(big, c, ws);
+  ASSERT_TRUE(mats_equal(big.mat(), reference_remove_specks(large, 24, 40, true)));
+  const cv::Size smaller[] = {{13, 7}, {1, 1}, {300, 1}, {1, 250}, {399, 299}, {64, 64}, {2, 200}};
+  for (int round = 0; round < 3; ++round) {
+    for (const cv::Size& size : smaller) {
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        c.connectivity = connectivity;
+        const cv::Mat input = random_depth(rng, size, false);
+        DepthImage depth(input.clone());
+        const int removed = depthavoid::remove_specks(depth, c, ws);
+        const cv::Mat want =
+            reference_remove_specks(input, 24, 40, connectivity == Connectivity::kEight);
+        ASSERT_TRUE(mats_equal(depth.mat(), want))
+            << size << ": " << first_difference(depth.mat(), want);
+        ASSERT_EQ(removed, count_changed(input, want)) << size;
+      }
+    }
+  }
+}
+
+TEST(SpeckFilter, WorksOnRoiViews) {
+  // A DepthImage sharing a sub-rectangle of a larger image (non-continuous rows).
+  Rng rng = depthavoid::test::rng(106);
+  for (int i = 0; i < 20; ++i) {
+    cv::Mat parent = random_depth(rng, {80, 60}, false);
+    const cv::Mat original = parent.clone();
+    const cv::Rect roi(uniform(rng, 0, 30), uniform(rng, 0, 20), uniform(rng, 1, 50),
+                       uniform(rng, 1, 40));
+    SpeckFilterConfig c;
+    c.max_difference = uniform(rng, 0, 60);
+    c.min_segment_size = uniform(rng, 0, 80);
+    const cv::Mat want =
+        reference_remove_specks(original(roi), c.max_difference, c.min_segment_size, true);
+    DepthImage view(parent(roi));
+    depthavoid::remove_specks(view, c);
+    ASSERT_TRUE(mats_equal(parent(roi), want)) << roi;
+    // Outside the ROI nothing changed.
+    cv::Mat outside = parent.clone();
+    original(roi).copyTo(outside(roi));
+    ASSERT_TRUE(mats_equal(outside, original)) << roi;
+  }
+}
+
+// ---- errors
+// --------------------------------------------------------------------------------------
+
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const depthavoid::Error& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
+  }
+  return "NO EXCEPTION";
+}
+
+void expect_error_naming(const std::string& message, const std::string& field) {
+  EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
+  EXPECT_NE(message.find(field), std::string::npos) << "'" << message << "' should name " << field;
+}
+
+TEST(SpeckFilter, BadConfigThrowsNamingTheField) {
+  const cv::Mat input(10, 10, CV_16SC1, cv::Scalar(100));
+  for (int bad : {-1, -16, INT_MIN, 32769, 100000, INT_MAX}) {
+    DepthImage depth(input.clone());
+    SpeckFilterConfig c;
+    c.max_difference = bad;
+    SpeckFilterWorkspace ws;
+    const std::string message = error_of([&] { depthavoid::remove_specks(depth, c, ws); });
+    expect_error_naming(message, "max_difference");
+    expect_error_naming(message, std::to_string(bad));
+    EXPECT_TRUE(mats_equal(depth.mat(), input)) << "a rejected call must not touch the image";
+    expect_error_naming(error_of([&] { c.validate(); }), "max_difference");
+  }
+  for (int bad : {-1, INT_MIN, (1 << 28) + 1, INT_MAX}) {
+    DepthImage depth(input.clone());
+    SpeckFilterConfig c;
+    c.min_segment_size = bad;
+    const std::string message = error_of([&] { depthavoid::remove_specks(depth, c); });
+    expect_error_naming(message, "min_segment_size");
+    expect_error_naming(message, std::to_string(bad));
+    EXPECT_TRUE(mats_equal(depth.mat(), input));
+  }
+  for (int bad : {0, 1, 5, 9, -4}) {
+    DepthImage depth(input.clone());
+    SpeckFilterConfig c;
+    c.connectivity = static_cast<Connectivity>(bad);
+    expect_error_naming(error_of([&] { depthavoid::remove_specks(depth, c); }), "connectivity");
+  }
+  // The bounds themselves are accepted.
+  for (const auto& [k, s] : {std::pair<int, int>{0, 0}, {32768, 1 << 28}}) {
+    DepthImage depth(input.clone());
+    SpeckFilterConfig c;
+    c.max_difference = k;
+    c.min_segment_size = s;
+    EXPECT_NO_THROW(depthavoid::remove_specks(depth, c));
+  }
+}
+
+TEST(SpeckFilter, WrongMatTypeIsRejected) {
+  const struct {
+    cv::Mat mat;
+    const char* name;
+  } bad[] = {
+      {cv::Mat(4, 4, CV_32FC1, cv::Scalar(1)), "CV_32F"},
+      {cv::Mat(4, 4, CV_16SC2, cv::Scalar(1, 1)), "CV_16SC2"},
+      {cv::Mat(4, 4, CV_16UC1, cv::Scalar(1)), "CV_16U"},
+      {cv::Mat(4, 4, CV_8UC1, cv::Scalar(1)), "CV_8U"},
+      {cv::Mat(4, 4, CV_32SC1, cv::Scalar(1)), "CV_32S"},
+      {cv::Mat(), "empty"},
+      {cv::Mat(0, 5, CV_16SC1), "empty 0x5"},
+  };
+  for (const auto& b : bad) {
+    const std::string message = error_of([&] { DepthImage d(b.mat); });
+    EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << b.name << ": " << message;
+    EXPECT_NE(message.find("DepthImage"), std::string::npos) << b.name << ": " << message;
+    if (!b.mat.empty()) {
+      EXPECT_NE(message.find("CV_16SC1"), std::string::npos) << b.name << ": " << message;
+    } else {
+      EXPECT_NE(message.find("empty"), std::string::npos) << b.name << ": " << message;
+    }
+  }
+  // remove_specks itself rejects a DepthImage whose matrix was replaced, or an empty one.
+  DepthImage empty;
+  expect_error_naming(error_of([&] { depthavoid::remove_specks(empty); }), "empty");
+  DepthImage replaced(4, 4);
+  replaced.mat() = cv::Mat(4, 4, CV_32FC1, cv::Scalar(1));
+  expect_error_naming(error_of([&] { depthavoid::remove_specks(replaced); }), "CV_16SC1");
+}
+
+}  // namespace
