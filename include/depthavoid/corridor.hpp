@@ -68,8 +68,13 @@ inline double depth_of(std::int16_t d, const StereoGeometry& g) {
   return g.depth_from_disparity(DepthImage::disparity_px(d));
 }
 
-/// Rounds a sub-pixel ray position to the pixel that holds it.
-inline int ray_pixel_index(double v) { return static_cast<int>(std::floor(v + 0.5)); }
+/// Rounds a sub-pixel ray position to the pixel that holds it. Positions far off the image are
+/// clamped to −1 or 2^30 (outside any image, whose sides are ≤ 2^15) before the conversion,
+/// which would otherwise be undefined beyond int.
+inline int ray_pixel_index(double v) {
+  const double p = std::floor(v + 0.5);
+  return !(p >= -1.0) ? -1 : p > 1073741824.0 ? 1073741824 : static_cast<int>(p);
+}
 
 inline bool ray_pixel_valid(const DepthImage& depth, double xp, double yp) {
   const int x = ray_pixel_index(xp), y = ray_pixel_index(yp);
@@ -167,10 +172,20 @@ inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const Stere
   const double t_max = threshold(pyramid.max_value());
   if (pyramid.max_value() > 0 && t_max >= 0) {
     const double half_w = std::sqrt(t_max / inv_ax), half_h = std::sqrt(t_max / inv_ay);
-    const int i0 = std::max(0, static_cast<int>(std::floor((xp - half_w) / unit)));
-    const int i1 = std::min(pyramid.width(top) - 1, static_cast<int>(std::floor((xp + half_w) / unit)));
-    const int j0 = std::max(0, static_cast<int>(std::floor((yp - half_h) / unit)));
-    const int j1 = std::min(pyramid.height(top) - 1, static_cast<int>(std::floor((yp + half_h) / unit)));
+    // Clamped to [0, n − 1] while still double: a huge radius or a far ray gives bounds beyond
+    // int, whose conversion would be undefined (NaN gives an empty range).
+    auto first_cell = [unit](double lo, int n) {
+      const double a = std::floor(lo / unit);
+      return a <= 0 ? 0 : a < n ? static_cast<int>(a) : n;
+    };
+    auto last_cell = [unit](double hi, int n) {
+      const double b = std::floor(hi / unit);
+      return b >= n - 1 ? n - 1 : b >= 0 ? static_cast<int>(b) : -1;
+    };
+    const int i0 = first_cell(xp - half_w, pyramid.width(top));
+    const int i1 = last_cell(xp + half_w, pyramid.width(top));
+    const int j0 = first_cell(yp - half_h, pyramid.height(top));
+    const int j1 = last_cell(yp + half_h, pyramid.height(top));
 
     struct Cell {
       int level, i, j;

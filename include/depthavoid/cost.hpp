@@ -7,6 +7,7 @@
 //
 // The reference is the velocity (quadtree search) or the previous target (ring search).
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Core>
