@@ -31,6 +31,9 @@ add_library(depthavoid
   src/config_io.cpp
   src/depth_image_io.cpp
   src/obstacle_avoider.cpp
+  src/sim/flight.cpp
+  src/sim/renderer.cpp
+  src/sim/scene.cpp
   src/stereo_matcher.cpp
   src/tracker.cpp
   src/visualize.cpp

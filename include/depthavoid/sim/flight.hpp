@@ -1,0 +1,104 @@
+#pragma once
+// Closed-loop flight: a point-mass vehicle with speed and acceleration limits flies toward the
+// avoider's target at camera rate, yaw follows the flight direction, the camera looks forward.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/sim/renderer.hpp"
+#include "depthavoid/sim/scene.hpp"
+#include "depthavoid/stereo_matcher.hpp"
+
+namespace depthavoid::sim {
+
+/// The vehicle (§5: 5 m/s, 2 m/s²).
+struct VehicleConfig {
+  double max_speed_mps = 5.0;
+  double max_acceleration_mps2 = 2.0;
+  double max_yaw_rate_radps = 0.8;   ///< rad/s
+  double radius_m = 1.0;             ///< collision radius
+  /// Camera mounting misalignment (eq. 18): p_vehicle = R_vehicle_cam · p_cam + t_vehicle_cam,
+  /// vehicle axes x right, y down, z forward (the camera's when aligned).
+  Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();
+
+  void validate() const;
+};
+
+/// The vehicle's state in the world frame.
+struct VehicleState {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< m
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s
+  double yaw_rad = 0.0;  ///< heading: 0 east, counter-clockwise
+};
+
+/// Rotation from the vehicle frame (x right, y down, z forward) to the world (x east, y north,
+/// z up) for a level vehicle at heading yaw.
+Eigen::Matrix3d R_world_vehicle(double yaw_rad);
+
+/// One physics step toward a commanded velocity: acceleration limited to max_acceleration,
+/// speed to max_speed, yaw turned toward `desired_yaw_rad` at most max_yaw_rate.
+void step_vehicle(VehicleState& state, const Eigen::Vector3d& commanded_velocity, double desired_yaw_rad,
+                  const VehicleConfig& config, double dt_s);
+
+enum class DepthSource { kIdeal, kStereoSGBM, kStereoBM };
+const char* to_string(DepthSource source);
+
+struct FlightConfig {
+  Eigen::Vector3d start = {0.0, 0.0, 5.0};   ///< m (world)
+  Eigen::Vector3d goal = {120.0, 0.0, 5.0};  ///< m (world)
+  double start_yaw_rad = 0.0;
+  double camera_rate_hz = 10.0;
+  double physics_dt_s = 0.02;
+  double max_time_s = 80.0;
+  double goal_radius_m = 3.0;        ///< the flight ends when this close to the goal
+  bool use_goal_direction = true;    ///< give the avoider the goal direction (global planner)
+  bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
+  DepthSource depth_source = DepthSource::kIdeal;
+  StereoMatcherConfig matcher;
+  RenderConfig render;
+  VehicleConfig vehicle;
+  AvoiderConfig avoider;  ///< R_vehicle_cam / t_vehicle_cam are taken from `vehicle`
+
+  void validate() const;
+};
+
+/// One recorded camera frame.
+struct FlightSample {
+  double time_s = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double yaw_rad = 0;
+  double speed_mps = 0;
+  double clearance_m = 0;  ///< to the nearest obstacle (cylinders, boxes)
+  DecisionSource source = DecisionSource::kHover;
+  double process_us = 0;   ///< ObstacleAvoider::process
+  double matching_us = 0;  ///< stereo matching (0 with ideal depth)
+};
+
+struct FlightResult {
+  std::vector<FlightSample> samples;        ///< per camera frame
+  std::vector<Eigen::Vector3d> path;        ///< per physics step
+  bool collided = false;
+  double collision_time_s = -1;
+  bool reached_goal = false;
+  double min_clearance_m = 0;               ///< to cylinders and boxes over the whole flight
+  double path_length_m = 0;
+  double straight_line_m = 0;
+  double time_s = 0;
+  double final_goal_distance_m = 0;
+  double hover_time_s = 0;
+  int frames_by_source[6] = {0, 0, 0, 0, 0, 0};  ///< indexed by DecisionSource
+  double max_speed_mps = 0;                 ///< largest speed seen (≤ the limit)
+  double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)
+};
+
+/// Flies one flight. Deterministic: the same scene and config give the same flight.
+FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const FlightConfig& config);
+
+/// The paper's camera at a resolution: 64° horizontal field of view, b = 0.30 m.
+StereoGeometry paper_camera(int width, int height);
+
+}  // namespace depthavoid::sim

@@ -1,0 +1,76 @@
+#pragma once
+// Ray-casting renderer of a Scene: the ideal depth image (exact, sky = infinitely far, beyond
+// the maximum range invalid) and textured left/right images with a bright, textureless sky, so
+// that the full chain — stereo matching, speck removal, sky detection — can be flown.
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "depthavoid/camera.hpp"
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/sim/scene.hpp"
+
+namespace depthavoid::sim {
+
+/// Pose of the left camera: p_world = R_world_cam · p_cam + t_world_cam (camera axes x right,
+/// y down, z forward).
+struct CameraPose {
+  Eigen::Matrix3d R_world_cam = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_world_cam = Eigen::Vector3d::Zero();
+};
+
+/// A level camera at `position` looking along heading `yaw_rad` (0 = east, counter-clockwise).
+CameraPose level_camera(const Eigen::Vector3d& position, double yaw_rad);
+
+struct RenderConfig {
+  /// m; farther surfaces are invalid in the ideal depth image. The default is effectively
+  /// unlimited: the ground near the horizon is then "infinitely far" (d rounds to 0), as a real
+  /// matcher sees it, rather than a band of invalid pixels on the horizon.
+  double max_range_m = 10000.0;
+  int supersampling = 1;       ///< samples per pixel side for the textured images (2: less aliasing)
+};
+
+/// Renders one scene through one StereoGeometry, rows in parallel (cv::parallel_for_).
+class Renderer {
+ public:
+  Renderer(const Scene& scene, const StereoGeometry& geometry, const RenderConfig& config = {});
+
+  /// Ideal depth image: d = round(16·(b·f/Z − doffs)), Z the exact depth along the optical axis;
+  /// sky 0 (infinitely far); beyond max_range −16.
+  DepthImage depth(const CameraPose& pose);
+  /// Exact metric depth Z (m) per pixel (CV_64FC1; +inf for sky), for tests.
+  cv::Mat metric_depth(const CameraPose& pose);
+  /// Textured 8-bit gray image of the left camera (right = false) or of the right camera, which
+  /// sits b metres along the left camera's x axis.
+  cv::Mat image(const CameraPose& left_pose, bool right = false);
+  /// The ideal depth image and the left image in one pass (the rays are shared).
+  void render_left(const CameraPose& pose, DepthImage& depth, cv::Mat& left);
+
+  const Scene& scene() const { return scene_; }
+  const StereoGeometry& geometry() const { return geometry_; }
+
+ private:
+  struct Hit {
+    double t = 0;            // distance along the ray (ray direction with z_cam = 1)
+    int kind = 0;            // 0 sky, 1 ground, 2 cylinder, 3 box
+    int index = 0;
+    Eigen::Vector3d point;   // world point
+  };
+  Hit cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir_world, double min_u, double max_u,
+           const std::vector<int>& candidates) const;
+  double shade(const Hit& hit) const;
+  void cull(const CameraPose& pose);
+  void render(const CameraPose& pose, cv::Mat* metric, DepthImage* depth, cv::Mat* image, bool right);
+
+  Scene scene_;
+  StereoGeometry geometry_;
+  RenderConfig config_;
+  std::vector<std::vector<int>> column_cylinders_;  // per image column: cylinders that may be hit
+};
+
+/// Deterministic value noise in [0, 1], smooth at scale 1, for procedural textures.
+double value_noise(double u, double v, std::uint32_t seed);
+
+}  // namespace depthavoid::sim
