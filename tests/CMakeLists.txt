@@ -5,7 +5,13 @@ include(GoogleTest)
 add_library(depthavoid_test_support INTERFACE)
 target_include_directories(depthavoid_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(depthavoid_test_support INTERFACE
-  DEPTHAVOID_DATA_DIR="${DEPTHAVOID_DATA_DIR}")
+  DEPTHAVOID_DATA_DIR="${DEPTHAVOID_DATA_DIR}"
+  DEPTHAVOID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(TARGET depthavoid_cli)
+  # End-to-end tests run the command itself.
+  target_compile_definitions(depthavoid_test_support INTERFACE
+    DEPTHAVOID_CLI_PATH="$<TARGET_FILE:depthavoid_cli>")
+endif()
 target_link_libraries(depthavoid_test_support INTERFACE depthavoid GTest::gtest GTest::gtest_main
   depthavoid_build_flags)
 
@@ -14,6 +20,9 @@ foreach(source ${DEPTHAVOID_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE depthavoid_test_support)
+  if(TARGET depthavoid_cli)
+    add_dependencies(${name} depthavoid_cli)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
