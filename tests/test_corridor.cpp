@@ -1101,3 +1101,35 @@ TEST(CorridorBadInput, PyramidMustMatchTheGeometryAndBeBuilt) {
 }
 
 }  // namespace
+
+// The cell visitor sees exactly the cells the search counts, and the search's verdict follows
+// from what it saw: a blocked corridor ends on an inside cell at or nearer than τ.
+TEST(CorridorVisitor, SeesEveryVisitedCell) {
+  auto rng = depthavoid::test::rng(0xC311);
+  const depthavoid::StereoGeometry g = depthavoid::StereoGeometry::from_fov(96, 72, 1.1, 0.3);
+  std::uniform_int_distribution<int> value(-16, 600);
+  std::uniform_real_distribution<double> px(0.0, 95.0), py(0.0, 71.0), radius(0.05, 3.0), tau(1.0, 60.0);
+  for (int k = 0; k < depthavoid::test::case_count(300); ++k) {
+    depthavoid::DepthImage depth(96, 72);
+    for (int y = 0; y < 72; ++y)
+      for (int x = 0; x < 96; ++x) depth.at(x, y) = static_cast<std::int16_t>(value(rng) * ((x / 16 + y / 16) % 3));
+    const depthavoid::DisparityPyramid pyramid(depth, 4);
+    const depthavoid::CorridorQuery q{px(rng), py(rng), radius(rng), tau(rng)};
+    int seen = 0, inside = 0;
+    double last_inside_m = 0;
+    const auto r = depthavoid::test_corridor(pyramid, g, q, [&](int level, int i, int j, depthavoid::CellOutcome o) {
+      ++seen;
+      if (o == depthavoid::CellOutcome::kInside) {
+        ++inside;
+        last_inside_m = g.depth_from_disparity(pyramid.at(level, i, j) / 16.0);
+      }
+    });
+    ASSERT_EQ(seen, r.cells_visited) << "case " << k;
+    if (!r.free && std::isfinite(r.obstacle_distance_m)) {
+      ASSERT_GT(inside, 0);
+      ASSERT_LE(last_inside_m, q.decision_distance_m);
+      ASSERT_EQ(last_inside_m, r.obstacle_distance_m);
+    }
+    EXPECT_EQ(depthavoid::test_corridor(pyramid, g, q).free, r.free);
+  }
+}

@@ -128,6 +128,14 @@ inline CorridorResult test_corridor_brute_force(const DepthImage& depth, const S
   return r;
 }
 
+/// What the pyramid search did with a cell it visited (for pictures and diagnostics).
+enum class CellOutcome {
+  kNotNearer,  ///< speed-up 1: its largest disparity is not nearer than the best so far (or ≤ 0)
+  kOutside,    ///< its nearest point is outside the ellipse of its largest disparity
+  kInside,     ///< its farthest point is inside (or a level-0 pixel inside): an obstacle
+  kSplit,      ///< the ellipse crosses it: its children are examined
+};
+
 /// The pyramid search with the paper's three speed-ups (§4.2): (1) cells whose largest
 /// disparity is not nearer than the nearest obstacle so far are skipped; (2) the search stops at
 /// the first obstacle at or nearer than τ; (3) it descends from the top level, skipping cells
@@ -136,8 +144,10 @@ inline CorridorResult test_corridor_brute_force(const DepthImage& depth, const S
 ///
 /// Equal to test_corridor_brute_force on free/blocked and, when free, on the distance.
 /// Reads the pyramid only: thread-safe on a const pyramid, allocates nothing.
-inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g,
-                                    const CorridorQuery& q) {
+/// `on_cell(level, i, j, CellOutcome)` is called for every visited cell.
+template <typename CellVisitor>
+CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
+                             CellVisitor&& on_cell) {
   q.validate();
   if (pyramid.empty()) detail::fail("test_corridor: the pyramid has not been built");
   if (pyramid.image_width() != g.width || pyramid.image_height() != g.height) {
@@ -199,25 +209,36 @@ inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const Stere
           const Cell c = stack[static_cast<size_t>(--size)];
           ++result.cells_visited;
           const std::int16_t d = pyramid.at(c.level, c.i, c.j);
-          if (d <= best) continue;  // speed-up 1 (and d ≤ 0: no obstacle in this cell)
+          if (d <= best) {  // speed-up 1 (and d ≤ 0: no obstacle in this cell)
+            on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
+            continue;
+          }
           const double t = threshold(d);
-          if (t < 0) continue;  // at or beyond infinity
+          if (t < 0) {  // at or beyond infinity
+            on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
+            continue;
+          }
           const double side = static_cast<double>(1 << c.level);
           const double x0 = c.i * side, x1 = x0 + side - 1.0;
           const double y0 = c.j * side, y1 = y0 + side - 1.0;
           const double near_dx = std::max({0.0, x0 - xp, xp - x1});
           const double near_dy = std::max({0.0, y0 - yp, yp - y1});
-          if (q_of(near_dx, near_dy) > t) continue;  // entirely outside the ellipse of d
+          if (q_of(near_dx, near_dy) > t) {  // entirely outside the ellipse of d
+            on_cell(c.level, c.i, c.j, CellOutcome::kOutside);
+            continue;
+          }
           const double far_dx = std::max(std::abs(xp - x0), std::abs(xp - x1));
           const double far_dy = std::max(std::abs(yp - y0), std::abs(yp - y1));
           if (c.level == 0 || q_of(far_dx, far_dy) <= t) {
             best = d;  // the cell's nearest point is inside: an obstacle at exactly d
+            on_cell(c.level, c.i, c.j, CellOutcome::kInside);
             if (detail::depth_of(d, g) <= q.decision_distance_m) {
               blocked = true;  // speed-up 2
               break;
             }
             continue;
           }
+          on_cell(c.level, c.i, c.j, CellOutcome::kSplit);
           // Split: push the children worth visiting, the largest disparity last (popped first).
           const int lv = c.level - 1;
           std::array<Cell, 4> kids{};
@@ -250,6 +271,12 @@ inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const Stere
   }
   result.free = !blocked && result.evidence;
   return result;
+}
+
+/// The pyramid search without a cell visitor (see above).
+inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g,
+                                    const CorridorQuery& q) {
+  return test_corridor(pyramid, g, q, [](int, int, int, CellOutcome) {});
 }
 
 }  // namespace depthavoid
