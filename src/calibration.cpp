@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -81,15 +82,44 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
 namespace depthavoid {
 namespace {
 
+// cv::Exception::what() spans lines and names OpenCV's own sources; this keeps the message. Its
+// parsers give "(line): message" or "file(line): message" as func (and their own name as err);
+// `added_lines` lines put in front of the file are counted back out of the line number.
+std::string opencv_message(const cv::Exception& e, int added_lines) {
+  std::string m = e.code == cv::Error::StsParseError && !e.func.empty() ? e.func : e.err;
+  const size_t open = m.find('('), close = m.find("): ");
+  if (open != std::string::npos && close != std::string::npos && open < close) {
+    const std::string digits = m.substr(open + 1, close - open - 1);
+    if (!digits.empty() && digits.find_first_not_of("0123456789") == std::string::npos) {
+      m = "line " + std::to_string(std::stoi(digits) - added_lines) + ": " + m.substr(close + 3);
+    }
+  }
+  return m;
+}
+
 cv::FileStorage open_storage(const std::string& path) {
-  std::ifstream probe(path);
+  std::ifstream probe(path, std::ios::binary);
   if (!probe) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
+  const std::string text((std::istreambuf_iterator<char>(probe)), std::istreambuf_iterator<char>());
+  // OpenCV reads only YAML that starts with a "%YAML" directive (as it writes it); a plain YAML
+  // file, as written by hand, gets one in front. XML, JSON and gzip files open as they are.
+  const size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
+  const size_t first = text.find_first_not_of(" \t\r\n", bom);
+  const bool plain_yaml = first != std::string::npos && text.compare(first, 5, "%YAML") != 0 &&
+                          text.compare(first, 1, "<") != 0 && text.compare(first, 1, "{") != 0 &&
+                          text.compare(0, 2, "\x1F\x8B") != 0;
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
+    cv::FileStorage fs;
+    if (plain_yaml) {
+      fs.open("%YAML:1.0\n" + text.substr(bom), cv::FileStorage::READ | cv::FileStorage::MEMORY |
+                                                    cv::FileStorage::FORMAT_YAML);
+    } else {
+      fs.open(path, cv::FileStorage::READ);
+    }
     if (!fs.isOpened()) detail::fail("calibration '", path, "' is not a YAML/XML file OpenCV can read");
     return fs;
   } catch (const cv::Exception& e) {
-    detail::fail("calibration '", path, "' is malformed: ", e.what());
+    detail::fail("calibration '", path, "' is malformed: ", opencv_message(e, plain_yaml ? 1 : 0));
   }
 }
 

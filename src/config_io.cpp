@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <map>
 #include <set>
 #include <vector>
@@ -13,6 +14,21 @@
 
 namespace depthavoid {
 namespace {
+
+// cv::Exception::what() spans lines and names OpenCV's own sources; this keeps the message. Its
+// parsers give "(line): message" as func (and their own name as err); `added_lines` lines put
+// in front of the file are counted back out of the line number.
+std::string opencv_message(const cv::Exception& e, int added_lines) {
+  std::string m = e.code == cv::Error::StsParseError && !e.func.empty() ? e.func : e.err;
+  const size_t close = m.find("): ");
+  if (!m.empty() && m[0] == '(' && close != std::string::npos) {
+    const std::string digits = m.substr(1, close - 1);
+    if (!digits.empty() && digits.find_first_not_of("0123456789") == std::string::npos) {
+      m = "line " + std::to_string(std::stoi(digits) - added_lines) + ": " + m.substr(close + 3);
+    }
+  }
+  return m;
+}
 
 // A visitor over every field: the same table reads and writes, so the two cannot drift apart.
 template <typename Visitor>
@@ -122,7 +138,11 @@ class Reader {
   void algorithm(const char* name, MatcherAlgorithm& value, const char*) {
     const cv::FileNode n = node(name);
     if (n.empty()) return;
-    const std::string s = n.isString() ? static_cast<std::string>(n) : std::string();
+    std::string s = n.isString() ? static_cast<std::string>(n) : std::string();
+    // OpenCV keeps a comment after an unquoted string ("sgbm  # ...") as part of it: cut it.
+    const size_t comment = s.find(" #");
+    if (comment != std::string::npos) s.erase(comment);
+    while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
     if (s == "sgbm") {
       value = MatcherAlgorithm::kSGBM;
     } else if (s == "bm") {
@@ -238,7 +258,7 @@ class Writer {
     line(name, std::to_string(static_cast<int>(v)), c);
   }
   void algorithm(const char* name, MatcherAlgorithm& v, const char* c) {
-    line(name, v == MatcherAlgorithm::kSGBM ? "sgbm" : "bm", c);
+    line(name, v == MatcherAlgorithm::kSGBM ? "\"sgbm\"" : "\"bm\"", c);  // quoted: see Reader::algorithm
   }
   void matrix(const char* name, double* data, int count, const char* c) {
     const int side = count == 9 ? 3 : 1;
@@ -254,24 +274,35 @@ class Writer {
 }  // namespace
 
 void read_config(const std::string& path, FileConfig& config) {
+  std::string text;
   {
-    std::ifstream probe(path);
+    std::ifstream probe(path, std::ios::binary);
     if (!probe) detail::fail("cannot open config '", path, "' (missing or unreadable)");
+    text.assign(std::istreambuf_iterator<char>(probe), std::istreambuf_iterator<char>());
+  }
+  // OpenCV's FileStorage reads only YAML that starts with a "%YAML" directive; plain YAML files,
+  // as people write them, get one line of it in front (and error lines are counted back).
+  const size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
+  int added_lines = 0;
+  if (text.compare(bom, 5, "%YAML") != 0) {
+    text = "%YAML:1.0\n" + text.substr(bom);
+    added_lines = 1;
   }
   cv::FileStorage fs;
   try {
-    fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    detail::fail("config '", path, "' is not valid YAML: ", e.what());
+    detail::fail("config '", path, "' is not valid YAML: ", opencv_message(e, added_lines));
   }
   if (!fs.isOpened()) detail::fail("config '", path, "' is not valid YAML");
+  if (!fs.root().empty() && !fs.root().isMap()) detail::fail("config '", path, "' is not a map of key: value pairs");
   FileConfig result = config;
   Reader reader(fs.root(), path);
   reader.check_keys();
   try {
     visit_fields(result, reader);
   } catch (const cv::Exception& e) {
-    detail::fail("config '", path, "' could not be read: ", e.what());
+    detail::fail("config '", path, "' could not be read: ", opencv_message(e, 0));
   }
   FileConfig probe;
   reader.finish_checks(probe);
