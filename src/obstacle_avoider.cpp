@@ -175,7 +175,12 @@ YawHint ObstacleAvoider::yaw_hint() const {
     }
   }
   if (far[0] != far[1]) return far[0] > far[1] ? YawHint::kLeft : YawHint::kRight;
-  if (depth_sum[0] != depth_sum[1]) return depth_sum[0] > depth_sum[1] ? YawHint::kLeft : YawHint::kRight;
+  // The sums are accumulated in different orders for the two halves, so a mirror-symmetric scene
+  // differs by rounding only: that is a tie, not a side.
+  const double tie = 1e-9 * (depth_sum[0] + depth_sum[1]);
+  if (std::abs(depth_sum[0] - depth_sum[1]) > tie) {
+    return depth_sum[0] > depth_sum[1] ? YawHint::kLeft : YawHint::kRight;
+  }
   return YawHint::kNone;
 }
 

@@ -122,10 +122,15 @@ int remove_specks_impl(DepthImage& depth, const SpeckFilterConfig& config, Speck
         }
       };
       if (x > 0 && similar(v, d[x - 1])) l = lab[x - 1];
+      // A neighbour that already carries this pixel's label cannot change anything, so its
+      // label is compared before its disparity (most neighbours inside a segment are such).
+      // An invalid neighbour has label −1 and is skipped too once the pixel has a label.
       if (up != nullptr) {
-        if (C == Connectivity::kEight && x > 0 && similar(v, up[x - 1])) join(lab_up[x - 1]);
-        if (similar(v, up[x])) join(lab_up[x]);
-        if (C == Connectivity::kEight && x + 1 < w && similar(v, up[x + 1])) join(lab_up[x + 1]);
+        if (C == Connectivity::kEight && x > 0 && lab_up[x - 1] != l && similar(v, up[x - 1])) join(lab_up[x - 1]);
+        if (lab_up[x] != l && similar(v, up[x])) join(lab_up[x]);
+        if (C == Connectivity::kEight && x + 1 < w && lab_up[x + 1] != l && similar(v, up[x + 1])) {
+          join(lab_up[x + 1]);
+        }
       }
       if (l < 0) {
         l = next++;
