@@ -32,6 +32,7 @@ add_library(depthavoid
   src/depth_image_io.cpp
   src/obstacle_avoider.cpp
   src/sim/flight.cpp
+  src/sim/plot.cpp
   src/sim/renderer.cpp
   src/sim/scene.cpp
   src/stereo_matcher.cpp
@@ -68,7 +69,7 @@ set(DEPTHAVOID_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/examples/data")
 if(DEPTHAVOID_BUILD_CLI)
   find_package(CLI11 REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
-  add_executable(depthavoid_cli src/cli/main.cpp)
+  add_executable(depthavoid_cli src/cli/main.cpp src/cli/simulate.cpp)
   set_target_properties(depthavoid_cli PROPERTIES OUTPUT_NAME depthavoid)
   target_link_libraries(depthavoid_cli PRIVATE depthavoid CLI11::CLI11 nlohmann_json::nlohmann_json
     depthavoid_build_flags)

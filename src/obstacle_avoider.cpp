@@ -205,6 +205,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   tested_.clear();
   quadtree_candidates_.clear();
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
+  const Clock::time_point t_prepared = Clock::now();
   if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
   const Clock::time_point t1 = Clock::now();
   if (config_.sky_detection) decision.counts.sky_pixels = detect_sky(filtered_, gray, config_.sky, sky_ws_);
@@ -218,6 +219,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     tracker_.push_frame(gray);
     if (target_px_) tracked = tracker_.track(*target_px_);
   }
+  const Clock::time_point t_tracked = Clock::now();
 
   // A zero or backward velocity uses the optical axis.
   Eigen::Vector3d v_dir = frame.v_cam;
@@ -286,17 +288,20 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   if (!decided) {
     decision.source = DecisionSource::kHover;
     decision.target_vehicle = Eigen::Vector3d::Zero();
-    decision.target_cam = config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam);
+    // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
+    decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
     decision.free_distance_m = 0.0;
     decision.yaw_hint = yaw_hint();
     target_px_.reset();
   }
 
   const Clock::time_point t4 = Clock::now();
-  decision.timings.speck_us = micros(t0, t1);
+  decision.timings.prepare_us = micros(t0, t_prepared);
+  decision.timings.speck_us = micros(t_prepared, t1);
   decision.timings.sky_us = micros(t1, t2);
   decision.timings.pyramid_us = micros(t2, t3);
-  decision.timings.select_us = micros(t3, t4);
+  decision.timings.tracking_us = micros(t3, t_tracked);
+  decision.timings.select_us = micros(t_tracked, t4);
   decision.timings.total_us = micros(t0, t4);
   return decision;
 }

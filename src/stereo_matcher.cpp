@@ -144,7 +144,16 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   }
   cv::Mat disparity;  // a new buffer per frame: the DepthImage shares it with the caller
   impl_->matcher->compute(*l, *r, disparity);
-  return DepthImage::from_matcher(disparity, config_.min_disparity);
+  DepthImage depth = DepthImage::from_matcher(disparity, config_.min_disparity);
+  if (geometry_.doffs_px != 0.0) {
+    for (int y = 0; y < depth.height(); ++y) {
+      std::int16_t* row = depth.row(y);
+      for (int x = 0; x < depth.width(); ++x) {
+        if (row[x] == 0) row[x] = 1;
+      }
+    }
+  }
+  return depth;
 }
 
 double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right) {
@@ -188,8 +197,9 @@ cv::Mat read_image(const std::string& path) {
 }
 
 ImagePairSequence::ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
-                                     const StereoMatcherConfig& matcher, double fps)
-    : geometry_(geometry), matcher_(geometry, matcher), fps_(fps) {
+                                     const StereoMatcherConfig& matcher, double fps,
+                                     std::optional<StereoRectifier> rectifier)
+    : geometry_(geometry), matcher_(geometry, matcher), fps_(fps), rectifier_(std::move(rectifier)) {
   if (!(fps > 0) || !std::isfinite(fps)) detail::fail("ImagePairSequence: fps = ", fps, " must be > 0");
   const fs::path root(dir);
   require_dir(root / "left");
@@ -205,8 +215,14 @@ ImagePairSequence::ImagePairSequence(const std::string& dir, const StereoGeometr
 
 bool ImagePairSequence::next(StereoFrame& frame) {
   if (index_ >= left_.size()) return false;
-  const cv::Mat left = read_image(left_[index_]);
-  const cv::Mat right = read_image(right_[index_]);
+  cv::Mat left = read_image(left_[index_]);
+  cv::Mat right = read_image(right_[index_]);
+  if (rectifier_) {
+    cv::Mat l, r;
+    rectifier_->rectify(left, right, l, r);
+    left = l;
+    right = r;
+  }
   frame.depth = matcher_.compute(left, right);
   frame.left = left;
   frame.timestamp_s = static_cast<double>(index_) / fps_;

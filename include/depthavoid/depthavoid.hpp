@@ -1,7 +1,9 @@
 #pragma once
-// Umbrella header: the whole depthavoid library.
+// Umbrella header: the whole depthavoid library (the simulator: depthavoid/sim/*.hpp).
 
+#include "depthavoid/calibration.hpp"
 #include "depthavoid/camera.hpp"
+#include "depthavoid/config_io.hpp"
 #include "depthavoid/corridor.hpp"
 #include "depthavoid/cost.hpp"
 #include "depthavoid/depth_image.hpp"
@@ -15,4 +17,6 @@
 #include "depthavoid/sky_detector.hpp"
 #include "depthavoid/speck_filter.hpp"
 #include "depthavoid/stereo_camera.hpp"
+#include "depthavoid/stereo_matcher.hpp"
 #include "depthavoid/version.hpp"
+#include "depthavoid/visualize.hpp"

@@ -84,8 +84,15 @@ const char* to_string(DecisionSource source);
 enum class YawHint { kNone, kLeft, kRight };
 const char* to_string(YawHint hint);
 
+/// Wall-clock time of each stage of one process() call (µs); the stages add up to total_us.
 struct StageTimings {
-  double speck_us = 0, sky_us = 0, pyramid_us = 0, select_us = 0, total_us = 0;
+  double prepare_us = 0;   ///< input checks, gray conversion of a colour left image, depth copy
+  double speck_us = 0;     ///< remove_specks
+  double sky_us = 0;       ///< detect_sky
+  double pyramid_us = 0;   ///< DisparityPyramid::build
+  double tracking_us = 0;  ///< the tracker's image pyramid and the optical flow of the target
+  double select_us = 0;    ///< decision steps 0–5 (corridor tests, quadtree, ring)
+  double total_us = 0;
 };
 
 struct DecisionCounts {

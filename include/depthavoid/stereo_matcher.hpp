@@ -4,11 +4,13 @@
 // rectified. The matcher's CV_16S output is the depth image as it is (d = 16·δ, DESIGN §2).
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "depthavoid/calibration.hpp"
 #include "depthavoid/camera.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/error.hpp"
@@ -53,6 +55,9 @@ class StereoMatcher {
 
   /// The depth image of a rectified pair (8-bit gray or BGR, the geometry's size). Throws
   /// Error for empty images, different sizes, or a size other than the geometry's.
+  /// With doffs ≠ 0 a matched disparity of exactly 0 is a finite depth b·f/doffs, which the
+  /// encoding cannot hold (d = 0 is infinitely far): such pixels become d = 1 (δ = 1/16 px), the
+  /// nearest encodable depth beyond it, so they stay obstacles.
   DepthImage compute(const cv::Mat& left, const cv::Mat& right);
   const StereoMatcherConfig& config() const { return config_; }
 
@@ -72,12 +77,14 @@ double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right);
 /// rectified within `max_vertical_px`.
 void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_vertical_px = 1.5);
 
-/// A camera over rectified image pairs on disk: DIR/left/* and DIR/right/* with the same file
-/// names (sorted by name), matched by a StereoMatcher. Timestamps: index / fps.
+/// A camera over image pairs on disk: DIR/left/* and DIR/right/* with the same file names
+/// (sorted by name), rectified by `rectifier` when given (raw pairs of an OpenCV stereo
+/// calibration), matched by a StereoMatcher. Timestamps: index / fps.
 class ImagePairSequence : public StereoCamera {
  public:
   ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
-                    const StereoMatcherConfig& matcher = {}, double fps = 10.0);
+                    const StereoMatcherConfig& matcher = {}, double fps = 10.0,
+                    std::optional<StereoRectifier> rectifier = std::nullopt);
   const StereoGeometry& geometry() const override { return geometry_; }
   bool next(StereoFrame& frame) override;
   size_t size() const { return left_.size(); }
@@ -87,6 +94,7 @@ class ImagePairSequence : public StereoCamera {
   StereoMatcher matcher_;
   std::vector<std::string> left_, right_;
   double fps_;
+  std::optional<StereoRectifier> rectifier_;
   size_t index_ = 0;
 };
 

@@ -23,6 +23,8 @@
 #include "depthavoid/stereo_matcher.hpp"
 #include "depthavoid/visualize.hpp"
 
+#include "commands.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 using namespace depthavoid;
@@ -42,8 +44,10 @@ json decision_json(const Decision& d, double matching_us) {
   j["target_vehicle"] = vec(d.target_vehicle);
   j["free_distance_m"] = number_or_null(d.free_distance_m);  // null: no obstacle in the corridor
   j["yaw_hint"] = to_string(d.yaw_hint);
-  j["timings_us"] = {{"matching", matching_us}, {"speck", d.timings.speck_us},   {"sky", d.timings.sky_us},
-                     {"pyramid", d.timings.pyramid_us}, {"select", d.timings.select_us}, {"total", d.timings.total_us}};
+  j["timings_us"] = {{"matching", matching_us},       {"prepare", d.timings.prepare_us},
+                     {"speck", d.timings.speck_us},     {"sky", d.timings.sky_us},
+                     {"pyramid", d.timings.pyramid_us}, {"tracking", d.timings.tracking_us},
+                     {"select", d.timings.select_us},   {"total", d.timings.total_us}};
   j["counts"] = {{"specks_removed", d.counts.specks_removed}, {"sky_pixels", d.counts.sky_pixels},
                  {"dark_cells", d.counts.dark_cells},         {"candidates", d.counts.candidates},
                  {"corridors_tested", d.counts.corridors_tested}, {"cells_visited", d.counts.cells_visited}};
@@ -69,16 +73,18 @@ Eigen::Vector3d parse_vector(const std::string& text, const char* what) {
   return out;
 }
 
+constexpr const char* kSingleOut = "directory for decision.json, depth_raw.pfm, depth_filtered.pfm, chain.png";
+
 // Options shared by the subcommands that decide.
 struct Common {
   std::string calib, config, out, velocity, goal;
 };
 
-void add_common(CLI::App* app, Common& c) {
+void add_common(CLI::App* app, Common& c, const char* out_help) {
   app->add_option("--calib", c.calib, "calibration: Middlebury calib.txt, OpenCV stereo YAML/XML, or depthavoid YAML")
       ->required();
   app->add_option("--config", c.config, "YAML config (see `depthavoid config`)");
-  app->add_option("--out", c.out, "directory for decision.json, depth_raw.pfm, depth_filtered.pfm, chain.png");
+  app->add_option("--out", c.out, out_help);
   app->add_option("--velocity", c.velocity, "velocity in the camera frame, m/s: X,Y,Z (default: optical axis)");
   app->add_option("--goal", c.goal, "goal direction in the camera frame: X,Y,Z (optional)");
 }
@@ -106,36 +112,57 @@ void prepare_out_dir(const std::string& dir) {
   if (ec || !fs::is_directory(dir)) throw Error("cannot create output directory '" + dir + "'");
 }
 
-// Writes to a temporary name, then renames: a failure leaves no partial file behind.
-template <typename WriteFn>
-void write_atomically(const fs::path& path, WriteFn&& write) {
-  const fs::path tmp = path.string() + ".partial" + path.extension().string();
-  try {
-    write(tmp.string());
-  } catch (...) {
+// Files written under temporary names, then put in place together by commit(): a failure leaves
+// none of them, and no temporary, behind.
+class OutputFiles {
+ public:
+  OutputFiles() = default;
+  OutputFiles(const OutputFiles&) = delete;
+  OutputFiles& operator=(const OutputFiles&) = delete;
+  ~OutputFiles() {
     std::error_code ec;
-    fs::remove(tmp, ec);
-    throw;
+    for (const auto& [path, tmp] : pending_) fs::remove(tmp, ec);
   }
-  fs::rename(tmp, path);
-}
+  template <typename WriteFn>
+  void add(const fs::path& path, WriteFn&& write) {
+    pending_.emplace_back(path, path.string() + ".partial" + path.extension().string());
+    write(pending_.back().second.string());
+  }
+  void commit() {
+    for (size_t i = 0; i < pending_.size(); ++i) {
+      std::error_code ec;
+      fs::rename(pending_[i].second, pending_[i].first, ec);
+      if (ec) {
+        const std::string message = "cannot write '" + pending_[i].first.string() + "': " + ec.message();
+        for (size_t k = 0; k < i; ++k) fs::remove(pending_[k].first, ec);
+        throw Error(message);
+      }
+    }
+    pending_.clear();
+  }
+
+ private:
+  std::vector<std::pair<fs::path, fs::path>> pending_;  // (path, temporary)
+};
 
 void write_outputs(const std::string& dir, const json& decision, const cv::Mat& left, const DepthImage& raw,
                    const ObstacleAvoider& avoider, const Decision& d, const std::string& chain_name = "chain.png") {
   if (dir.empty()) return;
   const cv::Mat chain = render_chain(left, raw, avoider, d);
   const fs::path root(dir);
-  write_atomically(root / "decision.json", [&](const std::string& p) {
+  OutputFiles files;
+  files.add(root / "decision.json", [&](const std::string& p) {
     std::ofstream out(p);
     out << decision.dump(2) << "\n";
     if (!out) throw Error("writing '" + p + "' failed");
   });
-  write_atomically(root / "depth_raw.pfm", [&](const std::string& p) { write_pfm(p, raw.to_disparity()); });
-  write_atomically(root / "depth_filtered.pfm",
-                   [&](const std::string& p) { write_pfm(p, avoider.filtered_depth().to_disparity()); });
-  write_atomically(root / chain_name, [&](const std::string& p) {
+  files.add(root / "depth_raw.pfm", [&](const std::string& p) { write_pfm(p, raw.to_disparity()); });
+  files.add(root / "depth_filtered.pfm",
+            [&](const std::string& p) { write_pfm(p, avoider.filtered_depth().to_disparity()); });
+  files.add(root / chain_name, [&](const std::string& p) {
     if (!cv::imwrite(p, chain)) throw Error("writing '" + p + "' failed");
   });
+  files.commit();
 }
 
 // ---- subcommands -------------------------------------------------------------------------------
@@ -209,7 +236,7 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
   }
   const Calibration calib = load_calibration(c.calib, size);
   if (pairs) {
-    camera = std::make_unique<ImagePairSequence>(dir, calib.geometry, config.matcher, fps);
+    camera = std::make_unique<ImagePairSequence>(dir, calib.geometry, config.matcher, fps, calib.rectifier);
   } else {
     camera = std::make_unique<DepthFileSequence>(dir, calib.geometry, fps);
   }
@@ -218,12 +245,26 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
   ObstacleAvoider avoider(calib.geometry, config.avoider);
   prepare_out_dir(c.out);
   std::ofstream lines;
+  size_t n = 0;
+  // When a frame fails: ends the progress line (the error gets a line of its own) and removes
+  // what this run wrote to --out, so that no partial output stays behind.
+  struct Cleanup {
+    const size_t& frames;
+    std::vector<fs::path> written;
+    bool done = false;
+    ~Cleanup() {
+      if (done) return;
+      if (frames > 0) std::fprintf(stderr, "\n");
+      std::error_code ec;
+      for (const fs::path& p : written) fs::remove(p, ec);
+    }
+  } cleanup{n, {}};
   if (!c.out.empty()) {
+    cleanup.written.push_back(fs::path(c.out) / "decisions.jsonl");
     lines.open((fs::path(c.out) / "decisions.jsonl").string());
     if (!lines) throw Error("cannot write '" + (fs::path(c.out) / "decisions.jsonl").string() + "'");
   }
   StereoFrame sf;
-  size_t n = 0;
   const Clock::time_point start = Clock::now();
   while (true) {
     const Clock::time_point t0 = Clock::now();
@@ -239,6 +280,7 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
       char name[32];
       std::snprintf(name, sizeof name, "chain_%04zu.png", n);
       const cv::Mat chain = render_chain(sf.left, sf.depth, avoider, d);
+      cleanup.written.push_back(fs::path(c.out) / name);
       if (!cv::imwrite((fs::path(c.out) / name).string(), chain)) throw Error(std::string("writing ") + name + " failed");
     }
     ++n;
@@ -246,6 +288,8 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
     std::fprintf(stderr, "\rframe %zu/%zu, %.1f frames/s", n, total, seconds > 0 ? static_cast<double>(n) / seconds : 0.0);
     std::fflush(stderr);
   }
+  if (lines.is_open() && !lines.flush()) throw Error("writing '" + cleanup.written.front().string() + "' failed");
+  cleanup.done = true;
   std::fprintf(stderr, "\n");
   return 0;
 }
@@ -266,19 +310,20 @@ int main(int argc, char** argv) {
   pair->add_option("LEFT", left, "left image")->required();
   pair->add_option("RIGHT", right, "right image")->required();
   pair->add_flag("--skip-rectification-check", skip_check, "do not check that the pair is rectified");
-  add_common(pair, pair_opts);
+  add_common(pair, pair_opts, kSingleOut);
 
   CLI::App* depth = app.add_subcommand("depth", "one decision from a depth file (.pfm, .png KITTI, .dimg)");
   depth->add_option("DEPTH_FILE", depth_file, "depth file")->required();
   depth->add_option("--left", depth_left, "left image (for sky detection and the picture)");
-  add_common(depth, depth_opts);
+  add_common(depth, depth_opts, kSingleOut);
 
   CLI::App* sequence = app.add_subcommand("sequence", "a sequence: DIR/left+DIR/right pairs or DIR/depth files");
   sequence->add_option("DIR", seq_dir, "sequence directory")->required();
   sequence->add_option("--fps", fps, "frame rate for timestamps (frames/s)")->check(CLI::PositiveNumber);
-  add_common(sequence, seq_opts);
+  add_common(sequence, seq_opts, "directory for decisions.jsonl and chain_NNNN.png (one per frame)");
 
   CLI::App* config = app.add_subcommand("config", "print the default configuration as YAML");
+  add_simulate_command(app);
 
   CLI11_PARSE(app, argc, argv);
   try {

@@ -26,7 +26,12 @@ using Clock = std::chrono::steady_clock;
 // The global planner's carrot: the direction to the goal, or, when the goal is out of view, the
 // nearest direction inside the image (a few pixels in from the border) on the goal's side. The
 // avoider skips a goal outside the image; the planner steers the view back toward it.
-Eigen::Vector3d planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal_cam) {
+struct Carrot {
+  Eigen::Vector3d direction_cam;
+  bool goal_in_view = false;
+};
+
+Carrot planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal_cam) {
   const double margin = 2.0;
   double x, y;
   if (to_goal_cam.z() > 1e-9) {
@@ -36,9 +41,13 @@ Eigen::Vector3d planner_direction(const StereoGeometry& g, const Eigen::Vector3d
     x = to_goal_cam.x() >= 0 ? g.width : -1.0;
     y = g.cy_px;
   }
+  Carrot c;
+  c.goal_in_view = to_goal_cam.z() > 1e-9 && x >= margin && x <= g.width - 1 - margin && y >= margin &&
+                   y <= g.height - 1 - margin;
   x = std::clamp(x, margin, g.width - 1 - margin);
   y = std::clamp(y, margin, g.height - 1 - margin);
-  return g.point_from_pixel(x, y, 1.0);
+  c.direction_cam = g.point_from_pixel(x, y, 1.0);
+  return c;
 }
 
 }  // namespace
@@ -60,6 +69,12 @@ void VehicleConfig::validate() const {
   positive("max_acceleration_mps2", max_acceleration_mps2);
   positive("max_yaw_rate_radps", max_yaw_rate_radps);
   positive("radius_m", radius_m);
+  if (!(yaw_from_velocity_above_mps >= 0)) {
+    detail::fail("VehicleConfig.yaw_from_velocity_above_mps = ", yaw_from_velocity_above_mps, " must be >= 0");
+  }
+  if (!(hover_yaw_max_speed_mps >= 0)) {
+    detail::fail("VehicleConfig.hover_yaw_max_speed_mps = ", hover_yaw_max_speed_mps, " must be >= 0");
+  }
 }
 
 void FlightConfig::validate() const {
@@ -118,6 +133,11 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
 
   Eigen::Vector3d target_world = config.goal;
   bool hovering = false;
+  // The carrot at the border won while the goal itself is out of view: the corridor toward it
+  // is only partly in view (its near part lies outside the field of view), so the planner does
+  // not fly there blind; it stops and turns toward the goal first, as for a hover.
+  bool turning_to_goal = false;
+  bool goal_in_view = true;
   double hover_turn = 1.0;  // +1 counter-clockwise (left), −1 clockwise
   const double frame_period = 1.0 / config.camera_rate_hz;
   double next_frame = 0.0;
@@ -150,14 +170,17 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       }
       frame.v_cam = R_cam_world * state.velocity;
       if (config.use_goal_direction) {
-        frame.goal_direction_cam = planner_direction(geometry, R_cam_world * (config.goal - pose.t_world_cam));
+        const Carrot carrot = planner_direction(geometry, R_cam_world * (config.goal - pose.t_world_cam));
+        frame.goal_direction_cam = carrot.direction_cam;
+        goal_in_view = carrot.goal_in_view;
       }
       frame.timestamp_s = t;
       const Decision d = avoider->process(frame);
       hovering = d.hover();
+      turning_to_goal = config.turn_toward_unseen_goal && d.source == DecisionSource::kGoal && !goal_in_view;
       if (hovering) {
         if (d.yaw_hint != YawHint::kNone) hover_turn = d.yaw_hint == YawHint::kLeft ? 1.0 : -1.0;
-      } else {
+      } else if (!turning_to_goal) {
         // The vehicle frame's origin is the vehicle: eq. 18 put the target there.
         target_world = state.position + R_wv * d.target_vehicle;
       }
@@ -176,9 +199,16 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
 
     Eigen::Vector3d command = Eigen::Vector3d::Zero();
     double desired_yaw = state.yaw_rad;
-    if (hovering) {
-      desired_yaw = state.yaw_rad + hover_turn * vc.max_yaw_rate_radps * config.physics_dt_s;
-      result.hover_time_s += config.physics_dt_s;
+    if (hovering || turning_to_goal) {
+      // Brake with the camera still looking along the motion; yaw (hovering: toward the side with
+      // more far area; else toward the goal) only once nearly stopped. Yawing while still moving
+      // would fly blind.
+      if (state.velocity.norm() <= vc.hover_yaw_max_speed_mps) {
+        const Eigen::Vector3d to_goal = config.goal - state.position;
+        desired_yaw = hovering ? state.yaw_rad + hover_turn * vc.max_yaw_rate_radps * config.physics_dt_s
+                               : std::atan2(to_goal.y(), to_goal.x());
+      }
+      (hovering ? result.hover_time_s : result.turn_time_s) += config.physics_dt_s;
     } else {
       const Eigen::Vector3d to_target = target_world - state.position;
       const double distance = to_target.norm();
@@ -186,7 +216,16 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
         // Full speed, slowing down only on the last metres to a goal.
         command = to_target / distance * std::min(vc.max_speed_mps, std::max(0.5, distance));
       }
-      if (command.head<2>().norm() > 0.3) desired_yaw = std::atan2(command.y(), command.x());
+      // Yaw follows the flight direction: the velocity, once the vehicle is moving. Yawing toward
+      // the command instead turns the camera faster (max_yaw_rate) than the acceleration limit
+      // turns the path (a/v = 0.4 rad/s at 5 m/s, 2 m/s²), so the path ahead would leave the
+      // field of view on the outside of every turn and the vehicle would fly blind.
+      const Eigen::Vector2d v_xy = state.velocity.head<2>();
+      if (v_xy.norm() > vc.yaw_from_velocity_above_mps) {
+        desired_yaw = std::atan2(v_xy.y(), v_xy.x());
+      } else if (command.head<2>().norm() > 0.3) {
+        desired_yaw = std::atan2(command.y(), command.x());
+      }
     }
     step_vehicle(state, command, desired_yaw, vc, config.physics_dt_s);
 
@@ -200,6 +239,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
     if (!result.collided && scene.clearance(state.position) < vc.radius_m) {
       result.collided = true;
       result.collision_time_s = t + config.physics_dt_s;
+      result.collision_position = state.position;
       if (config.avoidance) break;  // the reference flight (no avoidance) flies on as a ghost
     }
     if ((state.position - config.goal).norm() < config.goal_radius_m) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <random>
 
@@ -152,13 +153,22 @@ Scene dead_end() {
 }
 
 Scene load_scene(const std::string& path) {
-  std::ifstream probe(path);
-  if (!probe) detail::fail("cannot open scene '", path, "' (missing or unreadable)");
+  std::string text;
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) detail::fail("cannot open scene '", path, "' (missing or unreadable)");
+    text.assign(std::istreambuf_iterator<char>(probe), std::istreambuf_iterator<char>());
+  }
+  // OpenCV's FileStorage only reads YAML that starts with a "%YAML" directive (as read_config).
+  const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // UTF-8 byte order mark
+  if (text.compare(start, 5, "%YAML") != 0) {
+    text = (text.compare(start, 3, "---") == 0 ? "%YAML:1.0\n" : "%YAML:1.0\n---\n") + text.substr(start);
+  }
   cv::FileStorage fs;
   try {
-    fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    detail::fail("scene '", path, "' is not valid YAML: ", e.what());
+    detail::fail("scene '", path, "' is not valid YAML: ", e.err);
   }
   if (!fs.isOpened()) detail::fail("scene '", path, "' is not valid YAML");
   auto number = [&](const cv::FileNode& n, const char* key) {
@@ -168,7 +178,9 @@ Scene load_scene(const std::string& path) {
   };
   auto vector3 = [&](const cv::FileNode& n, const char* key) {
     const cv::FileNode v = n[key];
-    if (!v.isSeq() || v.size() != 3) detail::fail("scene '", path, "': '", key, "' must be a list of 3 numbers");
+    bool ok = v.isSeq() && v.size() == 3;
+    for (int i = 0; ok && i < 3; ++i) ok = v[i].isReal() || v[i].isInt();
+    if (!ok) detail::fail("scene '", path, "': '", key, "' must be a list of 3 numbers");
     return Eigen::Vector3d(static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2]));
   };
   Scene s;
@@ -197,6 +209,8 @@ Scene load_scene(const std::string& path) {
     }
   }
   if (!fs["sky_gray"].empty()) s.sky_gray = number(fs.root(), "sky_gray");
+  if (!fs["start"].empty()) s.start = vector3(fs.root(), "start");
+  if (!fs["goal"].empty()) s.goal = vector3(fs.root(), "goal");
   s.validate();
   return s;
 }

@@ -2,6 +2,7 @@
 // Closed-loop flight: a point-mass vehicle with speed and acceleration limits flies toward the
 // avoider's target at camera rate, yaw follows the flight direction, the camera looks forward.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,13 @@ struct VehicleConfig {
   double max_acceleration_mps2 = 2.0;
   double max_yaw_rate_radps = 0.8;   ///< rad/s
   double radius_m = 1.0;             ///< collision radius
+  /// m/s: above this speed the yaw follows the velocity (the flight direction, so the camera sees
+  /// the path ahead); below it, the commanded direction. +inf: always the command.
+  double yaw_from_velocity_above_mps = 1.0;
+  /// m/s: when hovering (or stopping to turn toward an unseen goal), the vehicle yaws only when
+  /// slower than this; until then it brakes with the camera looking along its motion. Default
+  /// +inf: it yaws at once while braking (docs/simulation.md compares 0.5 m/s).
+  double hover_yaw_max_speed_mps = std::numeric_limits<double>::infinity();
   /// Camera mounting misalignment (eq. 18): p_vehicle = R_vehicle_cam · p_cam + t_vehicle_cam,
   /// vehicle axes x right, y down, z forward (the camera's when aligned).
   Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
@@ -57,6 +65,9 @@ struct FlightConfig {
   double goal_radius_m = 3.0;        ///< the flight ends when this close to the goal
   bool use_goal_direction = true;    ///< give the avoider the goal direction (global planner)
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
+  /// When the goal is out of view and the planner's carrot (at the image border) wins, stop and
+  /// turn toward the goal instead of flying toward the border, whose corridor is mostly unseen.
+  bool turn_toward_unseen_goal = true;
   DepthSource depth_source = DepthSource::kIdeal;
   StereoMatcherConfig matcher;
   RenderConfig render;
@@ -83,13 +94,16 @@ struct FlightResult {
   std::vector<Eigen::Vector3d> path;        ///< per physics step
   bool collided = false;
   double collision_time_s = -1;
+  Eigen::Vector3d collision_position = Eigen::Vector3d::Zero();  ///< where the first collision was (m)
   bool reached_goal = false;
   double min_clearance_m = 0;               ///< to cylinders and boxes over the whole flight
   double path_length_m = 0;
   double straight_line_m = 0;
   double time_s = 0;
   double final_goal_distance_m = 0;
-  double hover_time_s = 0;
+  double hover_time_s = 0;                  ///< time in hover decisions (braking, then yawing)
+  /// Time stopped to turn toward a goal out of view (the planner's carrot at the image border won).
+  double turn_time_s = 0;
   int frames_by_source[6] = {0, 0, 0, 0, 0, 0};  ///< indexed by DecisionSource
   double max_speed_mps = 0;                 ///< largest speed seen (≤ the limit)
   double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)

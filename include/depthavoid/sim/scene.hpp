@@ -5,6 +5,7 @@
 // World frame: x east, y north, z up (m); the ground is the plane z = 0.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,8 @@ struct Scene {
   std::vector<Box> boxes;
   double sky_gray = 225.0;     ///< gray level of the (textureless) sky
   std::uint32_t ground_seed = 7;
+  /// Optional start and goal of a flight in this scene (m, world), e.g. from a scene file.
+  std::optional<Eigen::Vector3d> start, goal;
 
   /// Distance (m) from a point to the nearest obstacle surface (ground, cylinders, boxes);
   /// negative inside an obstacle.
@@ -70,6 +73,9 @@ Scene dead_end();
 ///   cylinders: [ {x: 60, y: 0, radius: 5, height: 20}, ... ]
 ///   boxes: [ {min: [x, y, z], max: [x, y, z]}, ... ]
 ///   sky_gray: 225
+///   start: [0, 0, 5]      # optional
+///   goal: [120, 0, 5]     # optional
+/// A leading "%YAML:1.0" line is optional.
 /// Throws Error for a missing or malformed file.
 Scene load_scene(const std::string& path);
 

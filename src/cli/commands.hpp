@@ -1,0 +1,15 @@
+#pragma once
+// Subcommands of the `depthavoid` command that live in their own source files.
+
+namespace CLI {
+class App;
+}
+
+namespace depthavoid {
+
+/// Registers `depthavoid simulate` (closed-loop flights in the simulator, DESIGN §4) with a
+/// callback that runs the flight(s) and ends the program: exit 0, or 2 with a one-line
+/// "depthavoid: error: ..." on stderr for bad input.
+void add_simulate_command(CLI::App& app);
+
+}  // namespace depthavoid
