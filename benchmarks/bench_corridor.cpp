@@ -1,0 +1,176 @@
+// The corridor test (§4.2): the pyramid search (test_corridor on a prebuilt DisparityPyramid,
+// top level 5 and the largest useful one) beside the brute force (test_corridor_brute_force,
+// eq. 9–11 over every pixel), at 640×480, 320×240 and 160×120, on three scenes
+// (bench_common.hpp):
+//   middlebury  the motorcycle's SGBM depth after remove_specks, τ = 3 m, r = 0.1 m (indoor);
+//   wall_gap    a wall at 12 m with a gap onto 80 m, τ = 30 m, r = 1.5 m (paper rig);
+//   poles       sky, ground and 20 poles at 10–60 m, τ = 30 m, r = 1.5 m (paper rig).
+//
+// corridor/<scene>/<size>/<free|blocked>/<method>: one query; counters cells_visited (pyramid
+// cells, or pixels for the brute force), free (1/0) and obstacle_m (nearest obstacle found).
+// corridor_grid/<scene>/<size>/<method>: every ray on a 16-px grid (pixel centres 8, 24, …) per
+// iteration; per_query is the mean time of one query, cells_visited the mean per query.
+//
+// Setup checks, once per scene and size before its first benchmark (not timed): the free ray is
+// free and the blocked ray blocked by the brute force, and both pyramid searches agree with the
+// brute force on every ray benchmarked (the two rays and the grid).
+
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "bench_common.hpp"
+
+namespace {
+
+using namespace depthavoid;
+using namespace depthavoid::bench;
+
+constexpr int kGridStride = 16;
+constexpr int kBruteForce = -1;  // "top level" that selects the brute force
+
+using SceneFn = const Scene& (*)(int, int);
+
+const DisparityPyramid& pyramid_of(const Scene& scene, int top_level) {
+  static std::map<std::tuple<std::string, int, int>, std::unique_ptr<DisparityPyramid>> cache;
+  auto& slot = cache[{scene.name, scene.depth.width(), top_level}];
+  if (!slot) slot = std::make_unique<DisparityPyramid>(scene.depth, top_level);
+  return *slot;
+}
+
+std::string method_name(int top_level) {
+  return top_level == kBruteForce ? "brute_force" : "pyramid_top" + std::to_string(top_level);
+}
+
+CorridorResult run_query(const Scene& scene, int top_level, const CorridorQuery& q) {
+  return top_level == kBruteForce ? test_corridor_brute_force(scene.depth, scene.geometry, q)
+                                  : test_corridor(pyramid_of(scene, top_level), scene.geometry, q);
+}
+
+std::string describe(const Scene& scene, const CorridorQuery& q) {
+  return scene.name + " " + size_name(scene.depth.width(), scene.depth.height()) + " ray (" +
+         std::to_string(q.x_px) + ", " + std::to_string(q.y_px) + ")";
+}
+
+void check_agrees(const Scene& scene, int top_level, const CorridorQuery& q,
+                  const CorridorResult& brute) {
+  const CorridorResult fast = run_query(scene, top_level, q);
+  const bool same = brute.free == fast.free &&
+                    (!brute.free || brute.obstacle_distance_m == fast.obstacle_distance_m);
+  if (!same) {
+    setup_failure(method_name(top_level) + " disagrees with the brute force on " +
+                  describe(scene, q));
+  }
+}
+
+std::vector<CorridorQuery> grid_queries(const Scene& scene) {
+  std::vector<CorridorQuery> queries;
+  for (int y = kGridStride / 2; y < scene.depth.height(); y += kGridStride) {
+    for (int x = kGridStride / 2; x < scene.depth.width(); x += kGridStride) {
+      CorridorQuery q = scene.free_ray;  // radius and decision distance of the scene
+      q.x_px = x;
+      q.y_px = y;
+      queries.push_back(q);
+    }
+  }
+  return queries;
+}
+
+// Runs the setup checks for one scene and size once (first benchmark of that scene and size),
+// and ends the process with a message when one fails.
+const Scene& checked_scene(SceneFn scene_fn, int w, int h) {
+  const Scene& scene = scene_fn(w, h);
+  static std::map<const Scene*, bool> done;
+  if (done[&scene]) return scene;
+  const CorridorResult free_r =
+      test_corridor_brute_force(scene.depth, scene.geometry, scene.free_ray);
+  if (!free_r.free) setup_failure("the free ray is not free on " + describe(scene, scene.free_ray));
+  const CorridorResult blocked_r =
+      test_corridor_brute_force(scene.depth, scene.geometry, scene.blocked_ray);
+  if (blocked_r.free || !blocked_r.evidence) {
+    setup_failure("the blocked ray is not blocked by an obstacle on " +
+                  describe(scene, scene.blocked_ray));
+  }
+  std::vector<CorridorQuery> checked = grid_queries(scene);
+  checked.push_back(scene.free_ray);
+  checked.push_back(scene.blocked_ray);
+  for (const CorridorQuery& q : checked) {
+    const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, q);
+    for (int level : {5, max_useful_top_level(w, h)}) check_agrees(scene, level, q, brute);
+  }
+  done[&scene] = true;
+  return scene;
+}
+
+void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool free_ray,
+               int top_level) {
+  const Scene& scene = checked_scene(scene_fn, w, h);
+  const CorridorQuery& q = free_ray ? scene.free_ray : scene.blocked_ray;
+  if (top_level != kBruteForce) pyramid_of(scene, top_level);
+  CorridorResult r;
+  for (auto _ : state) {
+    r = run_query(scene, top_level, q);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["cells_visited"] = r.cells_visited;
+  state.counters["free"] = r.free ? 1 : 0;
+  state.counters["obstacle_m"] = r.obstacle_distance_m;
+}
+
+void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top_level) {
+  const Scene& scene = checked_scene(scene_fn, w, h);
+  const std::vector<CorridorQuery> queries = grid_queries(scene);
+  if (top_level != kBruteForce) pyramid_of(scene, top_level);
+  long cells = 0;
+  int free_count = 0;
+  for (auto _ : state) {
+    cells = 0;
+    free_count = 0;
+    for (const CorridorQuery& q : queries) {
+      const CorridorResult r = run_query(scene, top_level, q);
+      cells += r.cells_visited;
+      free_count += r.free ? 1 : 0;
+    }
+    benchmark::DoNotOptimize(cells);
+    benchmark::DoNotOptimize(free_count);
+  }
+  const auto n = static_cast<double>(queries.size());
+  state.SetItemsProcessed(state.iterations() * static_cast<long>(queries.size()));
+  state.counters["queries"] = n;
+  state.counters["per_query"] = benchmark::Counter(
+      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["cells_visited"] = static_cast<double>(cells) / n;
+  state.counters["free_fraction"] = free_count / n;
+}
+
+void register_all() {
+  const SceneFn scenes[] = {mixed_scene, wall_scene, poles_scene};
+  const char* const names[] = {"middlebury", "wall_gap", "poles"};
+  for (int k = 0; k < 3; ++k) {
+    for (const ImageSize& s : kSizes) {
+      const int w = s.width, h = s.height;
+      const std::string prefix = std::string(names[k]) + "/" + size_name(w, h);
+      const int levels[] = {5, max_useful_top_level(w, h), kBruteForce};
+      for (const bool free_ray : {true, false}) {
+        for (int level : levels) {
+          add_benchmark(
+              "corridor/" + prefix + (free_ray ? "/free/" : "/blocked/") + method_name(level),
+              bench_one, scenes[k], w, h, free_ray, level);
+        }
+      }
+      for (int level : levels) {
+        add_benchmark("corridor_grid/" + prefix + "/" + method_name(level), bench_grid, scenes[k],
+                      w, h, level);
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return run_benchmarks(argc, argv, register_all); }

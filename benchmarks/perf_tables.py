@@ -1,0 +1,191 @@
+#!/usr/bin/env python3
+"""Markdown tables for docs/performance.md from the benchmarks' JSON output.
+
+Run the four binaries with --benchmark_repetitions=N --benchmark_report_aggregates_only=true
+--benchmark_out=<dir>/<binary>.json --benchmark_out_format=json, then:
+
+    python3 benchmarks/perf_tables.py <dir>
+
+Every figure is the median over the repetitions of the CPU time per iteration (Google
+Benchmark's "CPU" column); the ratios are taken within one run. Standard library only.
+"""
+
+import json
+import math
+import os
+import sys
+
+SIZES = ["640x480", "320x240", "160x120"]
+
+
+def load(directory, binary):
+    path = os.path.join(directory, binary + ".json")
+    if not os.path.exists(path):
+        return {}, {}
+    with open(path) as f:
+        data = json.load(f)
+    median, cv = {}, {}
+    for b in data["benchmarks"]:
+        agg = b.get("aggregate_name")
+        name = b.get("run_name", b["name"])
+        if agg == "median" or (agg is None and name not in median):
+            median[name] = b
+        elif agg == "cv":
+            cv[name] = b
+    return median, cv
+
+
+def us(b):
+    """CPU time of one iteration in microseconds."""
+    scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3, "s": 1e6}[b.get("time_unit", "ns")]
+    return b["cpu_time"] * scale
+
+
+def fmt_us(v):
+    if v is None:
+        return "–"
+    if v >= 100:
+        return f"{v:.0f}"
+    if v >= 10:
+        return f"{v:.1f}"
+    if v >= 1:
+        return f"{v:.2f}"
+    return f"{v:.3f}"
+
+
+def fmt_ratio(v):
+    if v is None or not math.isfinite(v):
+        return "–"
+    if v >= 100:
+        return f"{v:.0f}×"
+    return f"{v:.2f}×"
+
+
+def cv_pct(cv, name):
+    b = cv.get(name)
+    return f"{100 * b['cpu_time']:.1f} %" if b else "–"
+
+
+def speck_table(directory):
+    med, cv = load(directory, "bench_speck_filter")
+    if not med:
+        return ""
+    out = ["| size | copy (µs) | remove_specks 8-conn (µs) | remove_specks 4-conn (µs) | "
+           "cv::filterSpeckles (µs) | 8-conn / cv | 4-conn / cv | 8-conn / cv, copy subtracted | "
+           "pixels removed (8 / 4 / cv) | CV of the 8-conn, cv times |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for s in SIZES:
+        names = [f"copy/{s}", f"remove_specks/8-connected/{s}", f"remove_specks/4-connected/{s}",
+                 f"cv_filterSpeckles/{s}"]
+        if not all(n in med for n in names):
+            continue
+        c, e, f, o = (us(med[n]) for n in names)
+        removed = " / ".join(str(int(med[n]["removed_px"])) for n in names[1:])
+        out.append(f"| {s} | {fmt_us(c)} | {fmt_us(e)} | {fmt_us(f)} | {fmt_us(o)} | "
+                   f"{fmt_ratio(e / o)} | {fmt_ratio(f / o)} | {fmt_ratio((e - c) / (o - c))} | "
+                   f"{removed} | {cv_pct(cv, names[1])}, {cv_pct(cv, names[3])} |")
+    return "\n".join(out)
+
+
+def sky_table(directory):
+    med, _ = load(directory, "bench_sky_detector")
+    if not med:
+        return ""
+    out = ["| size | copy (µs) | detect_sky gray (µs) | detect_sky BGR (µs) | "
+           "gray + require_top_connected (µs) | sky px (gray / BGR / top-connected) |",
+           "|---|---|---|---|---|---|"]
+    for s in SIZES:
+        names = [f"copy/{s}", f"detect_sky/gray/{s}", f"detect_sky/bgr/{s}",
+                 f"detect_sky/gray/top_connected/{s}"]
+        if not all(n in med for n in names):
+            continue
+        t = [fmt_us(us(med[n])) for n in names]
+        px = " / ".join(str(int(med[n]["sky_px"])) for n in names[1:])
+        out.append(f"| {s} | " + " | ".join(t) + f" | {px} |")
+    return "\n".join(out)
+
+
+def pyramid_table(directory):
+    med, _ = load(directory, "bench_pyramid")
+    if not med:
+        return ""
+    out = ["| size | top level 5 (µs) | deepest useful top level | that level (µs) | "
+           "padded px at the deepest |", "|---|---|---|---|---|"]
+    for s in SIZES:
+        top5 = med.get(f"pyramid_build/top5/{s}")
+        deep = [b for n, b in med.items() if n.startswith("pyramid_build/top") and
+                n.endswith("/" + s) and n != f"pyramid_build/top5/{s}"]
+        if top5 is None or not deep:
+            continue
+        d = deep[0]
+        out.append(f"| {s} | {fmt_us(us(top5))} | {int(d['top_level'])} | {fmt_us(us(d))} | "
+                   f"{int(d['padded_px'])} |")
+    return "\n".join(out)
+
+
+def levels_of(med, prefix):
+    """The pyramid levels benchmarked under prefix, e.g. [5, 8]."""
+    levels = set()
+    for n in med:
+        if n.startswith(prefix + "pyramid_top"):
+            levels.add(int(n[len(prefix + "pyramid_top"):]))
+    return sorted(levels)
+
+
+def corridor_tables(directory):
+    med, _ = load(directory, "bench_corridor")
+    if not med:
+        return "", ""
+    one = ["| scene | size | ray | pyramid top 5 (µs) | pyramid deepest (µs) | brute force (µs) | "
+           "brute / top 5 | brute / deepest | cells visited (top 5 / deepest / brute) | free | "
+           "obstacle (m, brute) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    grid = ["| scene | size | queries | free fraction | pyramid top 5 (µs/query) | "
+            "pyramid deepest (µs/query) | brute force (µs/query) | brute / top 5 | "
+            "brute / deepest | mean cells visited (top 5 / deepest) |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    for scene in ["middlebury", "wall_gap", "poles"]:
+        for s in SIZES:
+            for ray in ["free", "blocked"]:
+                prefix = f"corridor/{scene}/{s}/{ray}/"
+                lv = levels_of(med, prefix)
+                brute = med.get(prefix + "brute_force")
+                if brute is None or not lv:
+                    continue
+                p5 = med.get(prefix + "pyramid_top5")
+                pd = med.get(prefix + f"pyramid_top{lv[-1]}")
+                cells = " / ".join(str(int(b["cells_visited"])) for b in (p5, pd, brute))
+                one.append(
+                    f"| {scene} | {s} | {ray} | {fmt_us(us(p5))} | {fmt_us(us(pd))} (top {lv[-1]}) | "
+                    f"{fmt_us(us(brute))} | {fmt_ratio(us(brute) / us(p5))} | "
+                    f"{fmt_ratio(us(brute) / us(pd))} | {cells} | "
+                    f"{'yes' if brute['free'] else 'no'} | {brute['obstacle_m']:.2f} |")
+            prefix = f"corridor_grid/{scene}/{s}/"
+            lv = levels_of(med, prefix)
+            brute = med.get(prefix + "brute_force")
+            if brute is None or not lv:
+                continue
+            p5 = med.get(prefix + "pyramid_top5")
+            pd = med.get(prefix + f"pyramid_top{lv[-1]}")
+            n = brute["queries"]
+            per = [us(b) / n for b in (p5, pd, brute)]
+            grid.append(
+                f"| {scene} | {s} | {int(n)} | {brute['free_fraction']:.2f} | {fmt_us(per[0])} | "
+                f"{fmt_us(per[1])} (top {lv[-1]}) | {fmt_us(per[2])} | "
+                f"{fmt_ratio(per[2] / per[0])} | {fmt_ratio(per[2] / per[1])} | "
+                f"{p5['cells_visited']:.1f} / {pd['cells_visited']:.1f} |")
+    return "\n".join(one), "\n".join(grid)
+
+
+def main():
+    directory = sys.argv[1] if len(sys.argv) > 1 else "."
+    one, grid = corridor_tables(directory)
+    for title, table in [("remove_specks vs cv::filterSpeckles", speck_table(directory)),
+                         ("detect_sky", sky_table(directory)),
+                         ("DisparityPyramid::build", pyramid_table(directory)),
+                         ("corridor, one query", one), ("corridor, 16-px grid of rays", grid)]:
+        if table:
+            print(f"### {title}\n\n{table}\n")
+
+
+if __name__ == "__main__":
+    main()
