@@ -34,5 +34,6 @@ add_test(NAME consumer_find_package
     -DBUILD_DIR=${PROJECT_BINARY_DIR}
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
     -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -DSANITIZE=${DEPTHAVOID_SANITIZE}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
