@@ -39,29 +39,8 @@ constexpr double kTol = 1e-12;
 const double kInf = std::numeric_limits<double>::infinity();
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// Runs `f`, expects it to throw depthavoid::Error, and returns the message.
-std::string error_message(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw a non-depthavoid exception: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "did not throw";
-  return "";
-}
-
-/// Expects an Error whose message starts with "depthavoid:" and contains every fragment.
-void expect_error(const std::function<void()>& f, std::initializer_list<std::string> fragments) {
-  const std::string message = error_message(f);
-  EXPECT_EQ(message.rfind("depthavoid:", 0), 0u) << message;
-  for (const std::string& fragment : fragments) {
-    EXPECT_NE(message.find(fragment), std::string::npos)
-        << "message '" << message << "' does not contain '" << fragment << "'";
-  }
-}
+using depthavoid::test::error_message;
+using depthavoid::test::expect_error;
 
 void expect_angles(const Vector3d& p, double azimuth, double elevation) {
   const DirectionAngles a = direction_angles(p);

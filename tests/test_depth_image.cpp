@@ -41,28 +41,8 @@ constexpr double kPi = 3.14159265358979323846;
 
 // ---- helpers -----------------------------------------------------------------------------------
 
-std::string error_message(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw a non-depthavoid exception: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "did not throw";
-  return "";
-}
-
-/// Expects an Error whose message starts with "depthavoid:" and contains every fragment.
-void expect_error(const std::function<void()>& f, std::initializer_list<std::string> fragments) {
-  const std::string message = error_message(f);
-  EXPECT_EQ(message.rfind("depthavoid:", 0), 0u) << message;
-  for (const std::string& fragment : fragments) {
-    EXPECT_NE(message.find(fragment), std::string::npos)
-        << "message '" << message << "' does not contain '" << fragment << "'";
-  }
-}
+using depthavoid::test::error_message;
+using depthavoid::test::expect_error;
 
 /// A per-test temporary directory, removed on destruction.
 class TempDir {

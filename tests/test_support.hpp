@@ -5,19 +5,47 @@
 // DEPTHAVOID_TEST_SCALE=K    multiplies every randomised test's case count by K (default 1)
 
 #include <cstdint>
+#include <functional>
+#include <initializer_list>
 #include <cstdlib>
 #include <random>
 #include <stdexcept>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "depthavoid/depth_image.hpp"
+#include "depthavoid/error.hpp"
 
 namespace depthavoid::test {
+
+/// Runs `f`, expects it to throw depthavoid::Error, and returns the message.
+inline std::string error_message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const depthavoid::Error& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "threw a non-depthavoid exception: " << e.what();
+    return "";
+  }
+  ADD_FAILURE() << "did not throw";
+  return "";
+}
+
+/// Expects an Error whose message starts with "depthavoid:" and contains every fragment.
+inline void expect_error(const std::function<void()>& f, std::initializer_list<std::string> fragments) {
+  const std::string message = error_message(f);
+  EXPECT_EQ(message.rfind("depthavoid:", 0), 0u) << message;
+  for (const std::string& fragment : fragments) {
+    EXPECT_NE(message.find(fragment), std::string::npos)
+        << "message '" << message << "' does not contain '" << fragment << "'";
+  }
+}
 
 inline std::uint64_t base_seed() {
   const char* s = std::getenv("DEPTHAVOID_TEST_SEED");
