@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
 """Markdown tables for docs/performance.md from the benchmarks' JSON output.
 
-Run the four binaries with --benchmark_repetitions=N --benchmark_report_aggregates_only=true
+Run the binaries with --benchmark_repetitions=N --benchmark_report_aggregates_only=true
 --benchmark_out=<dir>/<binary>.json --benchmark_out_format=json, then:
 
     python3 benchmarks/perf_tables.py <dir>
 
 Every figure is the median over the repetitions of the CPU time per iteration (Google
-Benchmark's "CPU" column); the ratios are taken within one run. Standard library only.
+Benchmark's "CPU" column); the ratios are taken within one run. The exceptions are the per-stage
+times of ObstacleAvoider::process() (bench_avoider): they are Decision::timings, wall clock
+inside process(), as the benchmark's counters give them (median over the repetitions of the mean
+over the iterations). Standard library only.
 """
 
 import json
@@ -176,13 +179,87 @@ def corridor_tables(directory):
     return "\n".join(one), "\n".join(grid)
 
 
+AVOIDER_SCENES = ["middlebury", "tree", "tree_sgbm", "forest", "forest_sgbm"]
+AVOIDER_CASES = ["v_free", "v_blocked", "v_blocked_reset"]
+STAGES = ["prepare_us", "speck_us", "sky_us", "pyramid_us", "tracking_us", "select_us"]
+PROCESS_GOAL_US = 2000.0  # process() at 640x480 on one core
+
+
+def matcher_pair(scene):
+    """The stereo pair a scene's frame comes from (tree_sgbm is tree's pair matched)."""
+    return scene.replace("_sgbm", "")
+
+
+def avoider_tables(directory):
+    """Per-size tables of process() by stage, and the matcher table with the ratios."""
+    med, cv = load(directory, "bench_avoider")
+    if not med:
+        return []
+    tables = []
+    for s in SIZES:
+        out = ["| scene | case | tracking | step | prepare | speck | sky | pyramid | tracking | "
+               "select | stages, wall (µs) | **CPU (µs)** | CV of CPU | CPU / SGBM | CPU / BM |",
+               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for scene in AVOIDER_SCENES:
+            sgbm = med.get(f"matcher/{matcher_pair(scene)}/{s}/sgbm")
+            bm = med.get(f"matcher/{matcher_pair(scene)}/{s}/bm")
+            for case in AVOIDER_CASES:
+                for tracking in ["on", "off"]:
+                    name = f"process/{scene}/{s}/{case}/tracking_{tracking}"
+                    b = med.get(name)
+                    if b is None:
+                        continue
+                    stages = " | ".join(fmt_us(b[k]) for k in STAGES)
+                    cpu = us(b)
+                    goal = "" if s != "640x480" or cpu <= PROCESS_GOAL_US else " ✗"
+                    out.append(
+                        f"| {scene} | {case} | {tracking} | {b.get('label', '?')} | {stages} | "
+                        f"{fmt_us(b['total_us'])} | **{fmt_us(cpu)}**{goal} | {cv_pct(cv, name)} | "
+                        f"{fmt_pct(cpu / us(sgbm)) if sgbm else '–'} | "
+                        f"{fmt_pct(cpu / us(bm)) if bm else '–'} |")
+        if len(out) > 2:
+            tables.append((f"ObstacleAvoider::process() at {s}, per stage (µs, wall clock)",
+                           "\n".join(out)))
+    out = ["| pair | size | cv::StereoSGBM (µs) | cv::StereoBM (µs) | SGBM disparities / block | "
+           "BM disparities / block | valid px (SGBM / BM) | process() CPU, all cases (µs) | "
+           "process / SGBM | process / BM |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for pair in ["middlebury", "tree", "forest"]:
+        for s in SIZES:
+            sgbm = med.get(f"matcher/{pair}/{s}/sgbm")
+            bm = med.get(f"matcher/{pair}/{s}/bm")
+            if sgbm is None or bm is None:
+                continue
+            procs = [us(b) for n, b in med.items()
+                     if n.startswith("process/") and n.split("/")[2] == s and
+                     matcher_pair(n.split("/")[1]) == pair]
+            lo, hi = (min(procs), max(procs)) if procs else (None, None)
+            out.append(
+                f"| {pair} | {s} | {fmt_us(us(sgbm))} | {fmt_us(us(bm))} | "
+                f"{int(sgbm['num_disparities'])} / {int(sgbm['block_size'])} | "
+                f"{int(bm['num_disparities'])} / {int(bm['block_size'])} | "
+                f"{100 * sgbm['valid_fraction']:.0f} % / {100 * bm['valid_fraction']:.0f} % | "
+                f"{fmt_us(lo)}–{fmt_us(hi)} | "
+                f"{fmt_pct(lo / us(sgbm)) if procs else '–'}–{fmt_pct(hi / us(sgbm)) if procs else '–'} | "
+                f"{fmt_pct(lo / us(bm)) if procs else '–'}–{fmt_pct(hi / us(bm)) if procs else '–'} |")
+    if len(out) > 2:
+        tables.append(("stereo matchers (one thread) beside process()", "\n".join(out)))
+    return tables
+
+
+def fmt_pct(v):
+    if v is None or not math.isfinite(v):
+        return "–"
+    return f"{100 * v:.1f} %"
+
+
 def main():
     directory = sys.argv[1] if len(sys.argv) > 1 else "."
     one, grid = corridor_tables(directory)
-    for title, table in [("remove_specks vs cv::filterSpeckles", speck_table(directory)),
-                         ("detect_sky", sky_table(directory)),
-                         ("DisparityPyramid::build", pyramid_table(directory)),
-                         ("corridor, one query", one), ("corridor, 16-px grid of rays", grid)]:
+    tables = [("remove_specks vs cv::filterSpeckles", speck_table(directory)),
+              ("detect_sky", sky_table(directory)),
+              ("DisparityPyramid::build", pyramid_table(directory)),
+              ("corridor, one query", one), ("corridor, 16-px grid of rays", grid)]
+    for title, table in tables + avoider_tables(directory):
         if table:
             print(f"### {title}\n\n{table}\n")
 

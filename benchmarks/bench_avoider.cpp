@@ -1,0 +1,367 @@
+// The whole frame: ObstacleAvoider::process() (speck removal → sky detection → pyramid → tracking
+// → decision steps, paper §4.3.4) at 640×480, 320×240 and 160×120, beside the stereo matchers
+// (cv::StereoSGBM and cv::StereoBM through StereoMatcher) on the same frame.
+//
+// Scenes (set up once per size, outside the timed loops):
+//   middlebury   the motorcycle pair's SGBM depth (bench_common, raw: specks still in) and its
+//                gray left image; the Middlebury calibration scaled to the size; the indoor config
+//                of examples/config/motorcycle.yaml (τ = 3 m, r = 0.1 m, target 3 m, sky off).
+//   tree         the paper's tree (§5: 10 m diameter) seen from 40 m (camera at (20, 0, 5) m, the
+//                tree's centre at (60, 0)), rendered by sim::Renderer on sim::paper_camera:
+//                ideal depth + textured left image; default AvoiderConfig (τ = 30 m, r = 1.5 m).
+//   forest       sim::random_forest as `depthavoid simulate --scenario forest` builds it (trees
+//                from x = 15 m to 115 m, seed 1), the camera on the flight's line (y = 0, 5 m up)
+//                20 m before the first trunk that blocks it, looking east; default AvoiderConfig.
+//   tree_sgbm, forest_sgbm   the same frames with the depth of the rendered stereo pair matched by
+//                StereoMatcher (default config: SGBM, speckle filter off), as a `--depth sgbm`
+//                flight sees it: invalid pixels in the textureless sky and the matcher's left band.
+//
+// Cases (the velocity v of the frame; no goal direction, so decision step 0 never runs):
+//   v_free           v along a ray whose corridor is free: step 1 keeps the direction.
+//   v_blocked        v along a ray that hits an obstacle within τ. The first frame takes the
+//                    quadtree; the same frame again then takes the tracked target (tracking on) or
+//                    the ring search around the previous target (tracking off).
+//   v_blocked_reset  the same, but reset() before every frame (no previous target or image, as on
+//                    the first frame or after a hover): the quadtree search of the whole image.
+// Steady state: the avoider processes the same frame over and over, after three warm-up frames;
+// every timed frame must take the same decision step (its name is the benchmark's label) or the
+// benchmark stops with an error. Tracking on/off is AvoiderConfig::tracking.
+//
+// Counters: the mean over the iterations of Decision::timings (wall clock inside process(), µs)
+// per stage, and the counts of the last frame. The benchmark's own CPU time is process()'s CPU
+// time. OpenCV runs on one thread (cv::setNumThreads(1) in main), so that CPU time is one core's
+// and the matchers are timed on one core too (StereoBM is otherwise parallel).
+
+#include <array>
+#include <cmath>
+#include <map>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "bench_common.hpp"
+#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/sim/flight.hpp"
+#include "depthavoid/sim/renderer.hpp"
+#include "depthavoid/sim/scene.hpp"
+#include "depthavoid/stereo_matcher.hpp"
+
+namespace {
+
+using namespace depthavoid;
+using namespace depthavoid::bench;
+
+// ---- the frames ----------------------------------------------------------------------------------
+
+struct AvoiderScene {
+  std::string name;
+  StereoGeometry geometry;
+  AvoiderConfig config;  ///< tracking is set per benchmark
+  cv::Mat left;          ///< CV_8UC1, the avoider's and the matcher's left image
+  cv::Mat right;         ///< CV_8UC1, the matcher's right image
+  DepthImage depth;      ///< the avoider's input depth image
+  Eigen::Vector3d v_free_cam = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d v_blocked_cam = Eigen::Vector3d::UnitZ();
+};
+
+enum class Case { kVelocityFree, kVelocityBlocked, kVelocityBlockedReset };
+
+const char* case_name(Case c) {
+  switch (c) {
+    case Case::kVelocityFree: return "v_free";
+    case Case::kVelocityBlocked: return "v_blocked";
+    case Case::kVelocityBlockedReset: return "v_blocked_reset";
+  }
+  return "?";
+}
+
+constexpr double kSpeedMps = 5.0;  // §5; only the direction matters to the avoider
+
+/// The direction of the ray through pixel (x, y), scaled to the vehicle's speed.
+Eigen::Vector3d velocity_toward(const StereoGeometry& g, double x_px, double y_px) {
+  return kSpeedMps * g.ray_direction(x_px, y_px);
+}
+
+/// The corridor along v, tested the way process() tests step 1 (on the avoider's own pyramid).
+CorridorResult corridor_along(const AvoiderScene& s, const Eigen::Vector3d& v_cam) {
+  ObstacleAvoider avoider(s.geometry, s.config);
+  Frame frame;
+  frame.left = s.left;
+  frame.depth = s.depth;
+  frame.v_cam = v_cam;
+  avoider.process(frame);
+  const Eigen::Vector2d px = s.geometry.pixel_from_point(v_cam);
+  const CorridorQuery q{px.x(), px.y(), s.config.corridor_radius_m, s.config.decision_distance_m};
+  return test_corridor(avoider.pyramid(), s.geometry, q);
+}
+
+AvoiderConfig motorcycle_config() {
+  // examples/config/motorcycle.yaml: an indoor scene 2–5 m deep.
+  AvoiderConfig c;
+  c.decision_distance_m = kIndoorDecisionM;
+  c.corridor_radius_m = kIndoorRadiusM;
+  c.target_distance_m = kIndoorDecisionM;
+  c.sky_detection = false;
+  return c;
+}
+
+const AvoiderScene& middlebury(int w, int h) {
+  static std::map<std::pair<int, int>, AvoiderScene> cache;
+  auto it = cache.find({w, h});
+  if (it != cache.end()) return it->second;
+  AvoiderScene s;
+  s.name = "middlebury";
+  s.geometry = motorcycle_geometry(w, h);
+  s.config = motorcycle_config();
+  const StereoPair& pair = motorcycle_pair(w, h);
+  s.left = pair.left_gray;
+  s.right = pair.right_gray;
+  s.depth = motorcycle_sgbm(w, h);
+  // The rays of bench_corridor's mixed scene: the far wall above the bike, and the bike.
+  s.v_free_cam = velocity_toward(s.geometry, kMixedFreeRay[0] * w - 0.5, kMixedFreeRay[1] * h - 0.5);
+  s.v_blocked_cam =
+      velocity_toward(s.geometry, kMixedBlockedRay[0] * w - 0.5, kMixedBlockedRay[1] * h - 0.5);
+  return cache.emplace(std::make_pair(w, h), std::move(s)).first->second;
+}
+
+sim::Scene forest_world() {
+  // As make_scenario("forest", seed 1, goal 120 m) in src/cli/simulate.cpp.
+  sim::ForestSpec spec;
+  spec.x0 = 15.0;
+  spec.x1 = 115.0;
+  spec.seed = 1;
+  sim::Scene scene = sim::random_forest(spec);
+  const Eigen::Vector2d goal(120.0, 0.0);
+  auto& trees = scene.cylinders;
+  trees.erase(std::remove_if(trees.begin(), trees.end(),
+                             [&](const sim::Cylinder& c) {
+                               return (c.centre_xy - goal).norm() < 5.0 + c.radius_m;
+                             }),
+              trees.end());
+  return scene;
+}
+
+/// A synthetic scene rendered on the paper's camera. With `sgbm_depth`, the avoider gets the
+/// StereoMatcher (default SGBM) depth of the rendered pair instead of the ideal depth.
+AvoiderScene render_scene(const std::string& name, const sim::Scene& world,
+                          const sim::CameraPose& pose, int w, int h, bool sgbm_depth) {
+  AvoiderScene s;
+  s.name = name;
+  s.geometry = sim::paper_camera(w, h);
+  s.config = AvoiderConfig{};  // τ = 30 m, r = 1.5 m
+  sim::Renderer renderer(world, s.geometry);
+  DepthImage ideal;
+  renderer.render_left(pose, ideal, s.left);
+  s.right = renderer.image(pose, true);
+  if (sgbm_depth) {
+    StereoMatcher matcher(s.geometry);
+    s.depth = matcher.compute(renderer.image(pose, false), s.right);
+  } else {
+    s.depth = ideal;
+  }
+  return s;
+}
+
+const AvoiderScene& tree(int w, int h, bool sgbm_depth) {
+  static std::map<std::tuple<int, int, bool>, AvoiderScene> cache;
+  auto it = cache.find({w, h, sgbm_depth});
+  if (it != cache.end()) return it->second;
+  // 40 m from the tree's centre (its near side at 35 m, beyond τ = 30 m): straight ahead is free.
+  const sim::CameraPose pose = sim::level_camera({20.0, 0.0, 5.0}, 0.0);
+  AvoiderScene s =
+      render_scene(sgbm_depth ? "tree_sgbm" : "tree", sim::paper_tree_scene(), pose, w, h, sgbm_depth);
+  // No ray into the tree is blocked from here, so only v_free (straight ahead) is benchmarked.
+  s.v_free_cam = kSpeedMps * Eigen::Vector3d::UnitZ();
+  return cache.emplace(std::make_tuple(w, h, sgbm_depth), std::move(s)).first->second;
+}
+
+/// Where the forest is seen from: on the flight's straight line y = 0, 20 m before the first
+/// trunk that blocks that line (its corridor of r = 1.5 m), so that flying on (v along the
+/// optical axis) is blocked. The same pose at every size.
+sim::CameraPose forest_pose(const sim::Scene& world, double corridor_radius_m) {
+  constexpr double kAheadM = 20.0, kHeightM = 5.0;
+  const sim::Cylinder* first = nullptr;
+  for (const sim::Cylinder& c : world.cylinders) {
+    if (std::abs(c.centre_xy.y()) >= corridor_radius_m + c.radius_m) continue;
+    const Eigen::Vector3d position(c.centre_xy.x() - kAheadM, 0.0, kHeightM);
+    if (position.x() < 0.0 || world.clearance(position) < 3.0) continue;
+    if (first == nullptr || c.centre_xy.x() < first->centre_xy.x()) first = &c;
+  }
+  if (first == nullptr) setup_failure("forest: no trunk blocks the line y = 0");
+  return sim::level_camera({first->centre_xy.x() - kAheadM, 0.0, kHeightM}, 0.0);
+}
+
+const AvoiderScene& forest(int w, int h, bool sgbm_depth) {
+  static std::map<std::tuple<int, int, bool>, AvoiderScene> cache;
+  auto it = cache.find({w, h, sgbm_depth});
+  if (it != cache.end()) return it->second;
+  const sim::Scene world = forest_world();
+  const sim::CameraPose pose = forest_pose(world, AvoiderConfig{}.corridor_radius_m);
+  AvoiderScene s = render_scene(sgbm_depth ? "forest_sgbm" : "forest", world, pose, w, h, sgbm_depth);
+  s.v_blocked_cam = kSpeedMps * Eigen::Vector3d::UnitZ();
+  // v_free: the ray the quadtree chooses on the first frame (on this scene's own depth image:
+  // the matcher's noise can block a ray that is free in the ideal depth).
+  ObstacleAvoider avoider(s.geometry, s.config);
+  Frame frame;
+  frame.left = s.left;
+  frame.depth = s.depth;
+  frame.v_cam = s.v_blocked_cam;
+  const Decision d = avoider.process(frame);
+  if (d.source != DecisionSource::kQuadtree) {
+    setup_failure(std::string("forest: the first frame with v blocked took ") + to_string(d.source) +
+                  ", not the quadtree, at " + size_name(w, h));
+  }
+  s.v_free_cam = kSpeedMps * d.target_cam.normalized();
+  return cache.emplace(std::make_tuple(w, h, sgbm_depth), std::move(s)).first->second;
+}
+
+const AvoiderScene& scene_of(const std::string& name, int w, int h) {
+  if (name == "middlebury") return middlebury(w, h);
+  if (name == "tree") return tree(w, h, false);
+  if (name == "tree_sgbm") return tree(w, h, true);
+  if (name == "forest") return forest(w, h, false);
+  if (name == "forest_sgbm") return forest(w, h, true);
+  setup_failure("unknown scene " + name);
+}
+
+// ---- process() ------------------------------------------------------------------------------------
+
+void bench_process(benchmark::State& state, std::string scene_name, int w, int h, Case c, bool tracking) {
+  const AvoiderScene& s = scene_of(scene_name, w, h);
+  AvoiderConfig config = s.config;
+  config.tracking = tracking;
+  ObstacleAvoider avoider(s.geometry, config);
+  Frame frame;
+  frame.left = s.left;
+  frame.depth = s.depth;
+  frame.v_cam = c == Case::kVelocityFree ? s.v_free_cam : s.v_blocked_cam;
+  const bool reset = c == Case::kVelocityBlockedReset;
+
+  // Setup checks: the velocity's corridor is what the case says, and the warm-up reaches a
+  // steady decision step.
+  const CorridorResult along = corridor_along(s, frame.v_cam);
+  if (along.free != (c == Case::kVelocityFree)) {
+    setup_failure(scene_name + " " + size_name(w, h) + " " + case_name(c) + ": the velocity's corridor is " +
+                  (along.free ? "free" : "blocked") + " (obstacle at " +
+                  std::to_string(along.obstacle_distance_m) + " m)");
+  }
+  Decision last;
+  std::array<DecisionSource, 3> warmup{};
+  for (DecisionSource& source : warmup) {
+    if (reset) avoider.reset();
+    last = avoider.process(frame);
+    source = last.source;
+  }
+  if (warmup[1] != warmup[2]) {
+    setup_failure(scene_name + " " + size_name(w, h) + " " + case_name(c) + ": no steady state (" +
+                  to_string(warmup[1]) + ", then " + to_string(warmup[2]) + ")");
+  }
+  const DecisionSource expected = warmup[2];
+
+  StageTimings sum;
+  for (auto _ : state) {
+    if (reset) avoider.reset();
+    last = avoider.process(frame);
+    if (last.source != expected) {
+      state.SkipWithError((std::string("the decision step changed from ") + to_string(expected) +
+                           " to " + to_string(last.source))
+                              .c_str());
+      break;
+    }
+    sum.prepare_us += last.timings.prepare_us;
+    sum.speck_us += last.timings.speck_us;
+    sum.sky_us += last.timings.sky_us;
+    sum.pyramid_us += last.timings.pyramid_us;
+    sum.tracking_us += last.timings.tracking_us;
+    sum.select_us += last.timings.select_us;
+    sum.total_us += last.timings.total_us;
+    benchmark::DoNotOptimize(last.pixel.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel(to_string(expected));
+  state.SetItemsProcessed(state.iterations() * w * h);
+  using benchmark::Counter;
+  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
+  state.counters["prepare_us"] = mean(sum.prepare_us);
+  state.counters["speck_us"] = mean(sum.speck_us);
+  state.counters["sky_us"] = mean(sum.sky_us);
+  state.counters["pyramid_us"] = mean(sum.pyramid_us);
+  state.counters["tracking_us"] = mean(sum.tracking_us);
+  state.counters["select_us"] = mean(sum.select_us);
+  state.counters["total_us"] = mean(sum.total_us);
+  state.counters["source"] = static_cast<double>(expected);
+  state.counters["corridors"] = last.counts.corridors_tested;
+  state.counters["candidates"] = last.counts.candidates;
+  state.counters["dark_cells"] = last.counts.dark_cells;
+  state.counters["specks_px"] = last.counts.specks_removed;
+  state.counters["sky_px"] = last.counts.sky_pixels;
+  state.counters["free_m"] = std::isfinite(last.free_distance_m) ? last.free_distance_m : -1.0;
+}
+
+// ---- the matchers -------------------------------------------------------------------------------
+
+void bench_matcher(benchmark::State& state, std::string scene_name, int w, int h, MatcherAlgorithm algorithm) {
+  const AvoiderScene& s = scene_of(scene_name, w, h);
+  StereoMatcherConfig config;
+  config.algorithm = algorithm;
+  StereoMatcher matcher(s.geometry, config);
+  DepthImage depth = matcher.compute(s.left, s.right);  // first call sizes OpenCV's buffers
+  for (auto _ : state) {
+    depth = matcher.compute(s.left, s.right);
+    benchmark::DoNotOptimize(depth.mat().data);
+    benchmark::ClobberMemory();
+  }
+  const StereoMatcherConfig& r = matcher.config();
+  state.SetItemsProcessed(state.iterations() * w * h);
+  state.counters["num_disparities"] = r.num_disparities;
+  state.counters["block_size"] = r.block_size;
+  state.counters["valid_fraction"] =
+      static_cast<double>(cv::countNonZero(depth.mat() >= 0)) / (static_cast<double>(w) * h);
+}
+
+void register_all() {
+  struct SceneCases {
+    const char* scene;
+    std::vector<Case> cases;
+  };
+  const std::vector<Case> all = {Case::kVelocityFree, Case::kVelocityBlocked, Case::kVelocityBlockedReset};
+  const std::vector<SceneCases> scenes = {
+      {"middlebury", all},
+      {"tree", {Case::kVelocityFree}},
+      {"forest", all},
+      {"tree_sgbm", {Case::kVelocityFree}},
+      {"forest_sgbm", all},
+  };
+  for (const ImageSize& size : kSizes) {
+    const int w = size.width, h = size.height;
+    const std::string sz = size_name(w, h);
+    for (const SceneCases& sc : scenes) {
+      for (Case c : sc.cases) {
+        for (bool tracking : {true, false}) {
+          add_benchmark(std::string("process/") + sc.scene + "/" + sz + "/" + case_name(c) +
+                            (tracking ? "/tracking_on" : "/tracking_off"),
+                        bench_process, std::string(sc.scene), w, h, c, tracking);
+        }
+      }
+    }
+    // The matchers, once per stereo pair (tree_sgbm and forest_sgbm share tree's and forest's).
+    for (const char* scene : {"middlebury", "tree", "forest"}) {
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm", bench_matcher, std::string(scene), w,
+                    h, MatcherAlgorithm::kSGBM);
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/bm", bench_matcher, std::string(scene), w, h,
+                    MatcherAlgorithm::kBM);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(1);  // one core: process() and the matchers alike
+  return run_benchmarks(argc, argv, register_all);
+}
