@@ -1,0 +1,118 @@
+// StereoMatcher and the image-pair sequence: derived parameters, the d = 0 rule with doffs, and
+// rectification of raw pairs inside a sequence.
+
+#include <cstdio>
+#include <filesystem>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "depthavoid/calibration.hpp"
+#include "depthavoid/stereo_matcher.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace depthavoid;
+using depthavoid::test::expect_error;
+
+namespace {
+
+int count_value(const DepthImage& d, std::int16_t v) {
+  int n = 0;
+  for (int y = 0; y < d.height(); ++y)
+    for (int x = 0; x < d.width(); ++x) n += d.at(x, y) == v;
+  return n;
+}
+
+}  // namespace
+
+TEST(StereoMatcherConfig, DerivesDisparitiesBlockAndPenalties) {
+  const StereoGeometry g = StereoGeometry::from_fov(640, 480, 64.0 * 3.14159265358979 / 180.0, 0.30);
+  const StereoMatcherConfig by_width = StereoMatcherConfig{}.resolved(g);
+  EXPECT_EQ(by_width.num_disparities, 80);  // 640 / 8
+  EXPECT_EQ(by_width.block_size, 5);
+  EXPECT_EQ(by_width.p1, 8 * 25);
+  EXPECT_EQ(by_width.p2, 32 * 25);
+  StereoMatcherConfig near;
+  near.nearest_distance_m = 2.0;  // b·f / Z = 0.3 · 512.1 / 2 = 76.8 px → 80
+  EXPECT_EQ(near.resolved(g).num_disparities, 80);
+  near.nearest_distance_m = 1.0;  // 153.6 px → 160
+  EXPECT_EQ(near.resolved(g).num_disparities, 160);
+  StereoMatcherConfig odd;
+  odd.block_size = 4;
+  expect_error([&] { odd.resolved(g); }, {"block_size", "odd"});
+  StereoMatcherConfig not16;
+  not16.num_disparities = 50;
+  expect_error([&] { not16.validate(); }, {"num_disparities", "multiple of 16"});
+}
+
+// With doffs ≠ 0 a match at δ = 0 is a finite depth, which d = 0 (infinitely far) would hide:
+// the matcher writes d = 1 there; with doffs = 0 it keeps d = 0.
+TEST(StereoMatcher, ZeroDisparityStaysAnObstacleWhenDoffsIsNonZero) {
+  const cv::Mat left = test::read_image("middlebury2014-motorcycle/left.png");
+  // A pair whose right image equals the left: every textured match is at δ = 0.
+  StereoGeometry g = read_middlebury_calibration(test::data_path("middlebury2014-motorcycle/calib.txt"));
+  StereoMatcherConfig c;
+  c.num_disparities = 16;
+  StereoMatcher with_doffs(g, c);
+  const DepthImage a = with_doffs.compute(left, left);
+  EXPECT_EQ(count_value(a, 0), 0);
+  EXPECT_GT(count_value(a, 1), a.width() * a.height() / 4);
+  g.doffs_px = 0.0;
+  StereoMatcher without(g, c);
+  const DepthImage b = without.compute(left, left);
+  EXPECT_GT(count_value(b, 0), b.width() * b.height() / 4);
+  EXPECT_EQ(count_value(a, 1), count_value(b, 0) + count_value(b, 1));
+}
+
+// A sequence of raw pairs with an OpenCV stereo calibration is rectified before matching: each
+// frame equals rectify + match done by hand.
+TEST(ImagePairSequence, RectifiesRawPairsWithTheCalibration) {
+  const fs::path dir = fs::temp_directory_path() / ("depthavoid_test_sequence_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "left");
+  fs::create_directories(dir / "right");
+  cv::Mat left = test::read_image("middlebury2014-motorcycle/left.png");
+  cv::Mat right = test::read_image("middlebury2014-motorcycle/right.png");
+  cv::resize(left, left, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(right, right, {320, 240}, 0, 0, cv::INTER_AREA);
+  for (int i = 0; i < 2; ++i) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%04d.png", i);
+    cv::imwrite((dir / "left" / name).string(), left);
+    cv::imwrite((dir / "right" / name).string(), right);
+  }
+  // Two cameras f = 430 px, 0.19 m apart, the right one turned by 1° about y.
+  const fs::path calib = dir / "stereo.yaml";
+  {
+    cv::FileStorage fs(calib.string(), cv::FileStorage::WRITE);
+    const cv::Mat M = (cv::Mat_<double>(3, 3) << 430, 0, 160, 0, 430, 120, 0, 0, 1);
+    const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
+    cv::Mat R;
+    cv::Rodrigues(cv::Vec3d(0, 0.0175, 0), R);
+    const cv::Mat T = (cv::Mat_<double>(3, 1) << -0.19, 0, 0);
+    fs << "M1" << M << "D1" << D << "M2" << M << "D2" << D << "R" << R << "T" << T << "image_width" << 320
+       << "image_height" << 240;
+  }
+  const Calibration c = load_calibration(calib.string(), {320, 240});
+  ASSERT_TRUE(c.rectifier.has_value());
+  ImagePairSequence sequence(dir.string(), c.geometry, {}, 10.0, c.rectifier);
+  ASSERT_EQ(sequence.size(), 2u);
+  StereoFrame frame;
+  ASSERT_TRUE(sequence.next(frame));
+  cv::Mat l, r;
+  c.rectifier->rectify(left, right, l, r);
+  StereoMatcher matcher(c.geometry);
+  const DepthImage expected = matcher.compute(l, r);
+  EXPECT_EQ(cv::norm(frame.depth.mat(), expected.mat(), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(frame.left, l, cv::NORM_INF), 0.0);
+  // Without the rectifier the frames differ: the maps were really applied.
+  ImagePairSequence raw(dir.string(), c.geometry);
+  StereoFrame unrectified;
+  ASSERT_TRUE(raw.next(unrectified));
+  EXPECT_GT(cv::norm(unrectified.left, l, cv::NORM_L1), 0.0);
+  fs::remove_all(dir);
+}
