@@ -73,8 +73,8 @@ std::vector<Resolution> parse_resolutions(const std::string& text) {
     Resolution r;
     int used = 0;
     char x = 0;
-    if (std::sscanf(item.c_str(), "%d%c%d%n", &r.width, &x, &r.height, &used) != 3 || (x != 'x' && x != 'X') ||
-        used != static_cast<int>(item.size())) {
+    if (std::sscanf(item.c_str(), "%d%c%d%n", &r.width, &x, &r.height, &used) != 3 ||
+        (x != 'x' && x != 'X') || used != static_cast<int>(item.size())) {
       detail::fail("--resolution '", item, "' is not WIDTHxHEIGHT (e.g. 320x240)");
     }
     if (r.width < 32 || r.height < 24 || r.width > 4096 || r.height > 4096) {
@@ -131,7 +131,8 @@ Scenario make_scenario(const std::string& name, std::uint64_t seed, double goal_
     sc.scene = sim::paper_tree_scene();
   } else if (name == "forest") {
     // Trees from x = 15 m to 5 m before the goal, 30 m either side, none within 5 m of the goal.
-    if (d < 25.0) detail::fail("--goal-distance ", d, " m is too short for the forest (at least 25 m)");
+    if (d < 25.0)
+      detail::fail("--goal-distance ", d, " m is too short for the forest (at least 25 m)");
     sim::ForestSpec spec;
     spec.x0 = 15.0;
     spec.x1 = d - 5.0;
@@ -158,7 +159,8 @@ Scenario make_scenario(const std::string& name, std::uint64_t seed, double goal_
     if (sc.scene.goal) sc.goal = *sc.scene.goal;
     if (goal_distance_m > 0) sc.goal = sc.start + Eigen::Vector3d(goal_distance_m, 0.0, 0.0);
   } else {
-    detail::fail("--scenario '", name, "' is not tree, forest, poles, wall, deadend or a .yaml scene file");
+    detail::fail("--scenario '", name,
+                 "' is not tree, forest, poles, wall, deadend or a .yaml scene file");
   }
   return sc;
 }
@@ -187,9 +189,9 @@ json stats_json(const std::vector<double>& v) {
           {"max", *std::max_element(v.begin(), v.end())}};
 }
 
-constexpr DecisionSource kSources[] = {DecisionSource::kGoal,  DecisionSource::kVelocity,
-                                            DecisionSource::kTracked, DecisionSource::kRing,
-                                            DecisionSource::kQuadtree, DecisionSource::kHover};
+constexpr DecisionSource kSources[] = {DecisionSource::kGoal,     DecisionSource::kVelocity,
+                                       DecisionSource::kTracked,  DecisionSource::kRing,
+                                       DecisionSource::kQuadtree, DecisionSource::kHover};
 
 std::vector<double> process_times(const sim::FlightResult& r) {
   std::vector<double> v;
@@ -207,12 +209,14 @@ std::vector<double> matching_times(const sim::FlightResult& r, sim::DepthSource 
 // Path length (plus the few metres left to the goal when the flight ended inside the goal radius)
 // over the straight line, minus 1.
 double path_overhead(const sim::FlightResult& r) {
-  return r.straight_line_m > 0 ? (r.path_length_m + r.final_goal_distance_m) / r.straight_line_m - 1.0
-                               : std::nan("");
+  return r.straight_line_m > 0
+             ? (r.path_length_m + r.final_goal_distance_m) / r.straight_line_m - 1.0
+             : std::nan("");
 }
 
-json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolution& res, sim::DepthSource source,
-                 const sim::FlightConfig& fc, std::uint64_t seed, double wall_s, bool frames) {
+json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolution& res,
+                 sim::DepthSource source, const sim::FlightConfig& fc, std::uint64_t seed,
+                 double wall_s, bool frames) {
   json j;
   j["scenario"] = sc.name;
   if (sc.seeded) j["seed"] = seed;
@@ -237,11 +241,13 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
   j["turn_time_s"] = r.turn_time_s;
   j["frames"] = r.samples.size();
   json by_source;
-  for (DecisionSource s : kSources) by_source[to_string(s)] = r.frames_by_source[static_cast<int>(s)];
+  for (DecisionSource s : kSources)
+    by_source[to_string(s)] = r.frames_by_source[static_cast<int>(s)];
   j["frames_by_source"] = by_source;
   j["max_speed_mps"] = r.max_speed_mps;
   j["max_acceleration_mps2"] = r.max_acceleration_mps2;
-  j["timings_us"] = {{"process", stats_json(process_times(r))}, {"matching", stats_json(matching_times(r, source))}};
+  j["timings_us"] = {{"process", stats_json(process_times(r))},
+                     {"matching", stats_json(matching_times(r, source))}};
   j["wall_time_s"] = wall_s;
   if (frames) {
     json list = json::array();
@@ -295,8 +301,8 @@ void write_png(const fs::path& path, const cv::Mat& image) {
 
 // ---- flights -----------------------------------------------------------------------------------
 
-sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o, const FileConfig& file,
-                                sim::DepthSource source) {
+sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o,
+                                const FileConfig& file, sim::DepthSource source) {
   sim::FlightConfig fc;
   fc.start = sc.start;
   fc.goal = sc.goal;
@@ -333,7 +339,8 @@ std::string track_label(const Resolution& res, sim::DepthSource source) {
 }
 
 cv::Mat top_view(const Scenario& sc, const std::vector<sim::FlightResult>& flights,
-                 const std::vector<sim::TrackStyle>& styles, const std::string& title, double vehicle_radius_m) {
+                 const std::vector<sim::TrackStyle>& styles, const std::string& title,
+                 double vehicle_radius_m) {
   sim::TopViewOptions opt;
   opt.start = sc.start;
   opt.goal = sc.goal;
@@ -363,14 +370,18 @@ int run_single(const SimulateOptions& o, const FileConfig& file) {
   for (const Resolution& res : resolutions) {
     for (sim::DepthSource source : depths) {
       const sim::FlightConfig fc = flight_config(sc, o, file, source);
-      std::fprintf(stderr, "flying %s at %s with %s depth ...\n", sc.name.c_str(), res.text().c_str(),
-                   sim::to_string(source));
+      std::fprintf(stderr, "flying %s at %s with %s depth ...\n", sc.name.c_str(),
+                   res.text().c_str(), sim::to_string(source));
       Timed t = timed_fly(sc.scene, res, fc);
       list.push_back(flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, false));
-      list_with_frames.push_back(flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, true));
+      list_with_frames.push_back(
+          flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, true));
       sim::TrackStyle style;
       style.label = track_label(res, source) + (t.result.collided ? " (collided)" : "");
       style.colour_bgr = sim::track_colour(static_cast<int>(flights.size()));
+      // Earlier tracks thicker, so that identical paths stay visible under later ones.
+      style.thickness_px =
+          2 + 2 * static_cast<int>(resolutions.size() * depths.size() - 1 - flights.size());
       flights.push_back(std::move(t.result));
       styles.push_back(style);
       last = fc;
@@ -391,9 +402,11 @@ int run_single(const SimulateOptions& o, const FileConfig& file) {
   if (!o.out.empty()) {
     flights.push_back(ref);
     styles.push_back(reference_style());
-    const std::string title = "scenario " + sc.name + (sc.seeded ? " seed " + std::to_string(o.seed) : "") +
+    const std::string title = "scenario " + sc.name +
+                              (sc.seeded ? " seed " + std::to_string(o.seed) : "") +
                               ": flown paths with avoidance (solid) and without (dotted)";
-    write_png(fs::path(o.out) / "top_view.png", top_view(sc, flights, styles, title, last.vehicle.radius_m));
+    write_png(fs::path(o.out) / "top_view.png",
+              top_view(sc, flights, styles, title, last.vehicle.radius_m));
     write_text(fs::path(o.out) / "summary.json", summary_file.dump(2) + "\n");
   }
   std::cout << summary.dump() << std::endl;
@@ -417,19 +430,23 @@ std::string fmt(const char* format, double v) {
 }
 
 const char* kCsvHeader =
-    "seed,collided,collision_time_s,reached_goal,min_clearance_m,path_length_m,straight_line_m,path_overhead,"
-    "time_s,final_goal_distance_m,hover_time_s,turn_time_s,frames,frames_goal,frames_velocity,frames_tracked,frames_ring,"
+    "seed,collided,collision_time_s,reached_goal,min_clearance_m,path_length_m,straight_line_m,"
+    "path_overhead,"
+    "time_s,final_goal_distance_m,hover_time_s,turn_time_s,frames,frames_goal,frames_velocity,"
+    "frames_tracked,frames_ring,"
     "frames_quadtree,frames_hover,median_process_us,median_matching_us,wall_s,obstacles";
 
 std::string csv_row(const BatchRow& b) {
   const sim::FlightResult& r = b.r;
   std::string s = std::to_string(b.seed) + "," + (r.collided ? "1" : "0") + "," +
-                  (r.collided ? fmt("%.2f", r.collision_time_s) : std::string()) + "," + (r.reached_goal ? "1" : "0") +
-                  "," + fmt("%.3f", r.min_clearance_m) + "," + fmt("%.2f", r.path_length_m) + "," +
-                  fmt("%.2f", r.straight_line_m) + "," + fmt("%.4f", path_overhead(r)) + "," + fmt("%.2f", r.time_s) +
-                  "," + fmt("%.2f", r.final_goal_distance_m) + "," + fmt("%.2f", r.hover_time_s) + "," +
+                  (r.collided ? fmt("%.2f", r.collision_time_s) : std::string()) + "," +
+                  (r.reached_goal ? "1" : "0") + "," + fmt("%.3f", r.min_clearance_m) + "," +
+                  fmt("%.2f", r.path_length_m) + "," + fmt("%.2f", r.straight_line_m) + "," +
+                  fmt("%.4f", path_overhead(r)) + "," + fmt("%.2f", r.time_s) + "," +
+                  fmt("%.2f", r.final_goal_distance_m) + "," + fmt("%.2f", r.hover_time_s) + "," +
                   fmt("%.2f", r.turn_time_s) + "," + std::to_string(r.samples.size());
-  for (DecisionSource src : kSources) s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
+  for (DecisionSource src : kSources)
+    s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
   s += "," + fmt("%.0f", b.median_process_us) + "," + fmt("%.0f", b.median_matching_us) + "," +
        fmt("%.2f", b.wall_s) + "," + std::to_string(b.trees);
   return s;
@@ -437,7 +454,8 @@ std::string csv_row(const BatchRow& b) {
 
 struct BatchTotals {
   int flights = 0, collisions = 0, reached = 0;
-  double median_overhead = std::nan(""), median_process_us = std::nan(""), median_matching_us = std::nan("");
+  double median_overhead = std::nan(""), median_process_us = std::nan(""),
+         median_matching_us = std::nan("");
   double min_clearance = std::nan(""), median_wall_s = std::nan("");
 };
 
@@ -464,57 +482,67 @@ BatchTotals totals(const std::vector<BatchRow>& rows, const std::vector<double>&
   return t;
 }
 
-json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res, sim::DepthSource source,
-                const sim::FlightConfig& fc, const SimulateOptions& o, int planned, double elapsed_s) {
+json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res,
+                sim::DepthSource source, const sim::FlightConfig& fc, const SimulateOptions& o,
+                int planned, double elapsed_s) {
   const double n = std::max(1, t.flights);
-  return {{"scenario", sc.name},
-          {"resolution", res.text()},
-          {"depth", sim::to_string(source)},
-          {"camera_rate_hz", fc.camera_rate_hz},
-          {"goal", vec(fc.goal)},
-          {"first_seed", o.seed},
-          {"flights_planned", planned},
-          {"flights", t.flights},
-          {"collisions", t.collisions},
-          {"collision_free_rate", t.flights > 0 ? json((t.flights - t.collisions) / n) : json(nullptr)},
-          {"goal_reached", t.reached},
-          {"goal_reached_rate", t.flights > 0 ? json(t.reached / n) : json(nullptr)},
-          {"median_path_overhead", number_or_null(t.median_overhead)},
-          {"min_clearance_m", number_or_null(t.min_clearance)},
-          {"median_process_us", number_or_null(t.median_process_us)},
-          {"median_matching_us", number_or_null(t.median_matching_us)},
-          {"median_wall_s_per_flight", number_or_null(t.median_wall_s)},
-          {"elapsed_s", elapsed_s}};
+  return {
+      {"scenario", sc.name},
+      {"resolution", res.text()},
+      {"depth", sim::to_string(source)},
+      {"camera_rate_hz", fc.camera_rate_hz},
+      {"goal", vec(fc.goal)},
+      {"first_seed", o.seed},
+      {"flights_planned", planned},
+      {"flights", t.flights},
+      {"collisions", t.collisions},
+      {"collision_free_rate", t.flights > 0 ? json((t.flights - t.collisions) / n) : json(nullptr)},
+      {"goal_reached", t.reached},
+      {"goal_reached_rate", t.flights > 0 ? json(t.reached / n) : json(nullptr)},
+      {"median_path_overhead", number_or_null(t.median_overhead)},
+      {"min_clearance_m", number_or_null(t.min_clearance)},
+      {"median_process_us", number_or_null(t.median_process_us)},
+      {"median_matching_us", number_or_null(t.median_matching_us)},
+      {"median_wall_s_per_flight", number_or_null(t.median_wall_s)},
+      {"elapsed_s", elapsed_s}};
 }
 
-std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& rows, const Scenario& sc,
-                           const Resolution& res, sim::DepthSource source, const sim::FlightConfig& fc, int planned) {
+std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& rows,
+                           const Scenario& sc, const Resolution& res, sim::DepthSource source,
+                           const sim::FlightConfig& fc, int planned) {
   std::ostringstream md;
   const double n = std::max(1, t.flights);
   md << "# Batch: " << sc.name << ", " << res.text() << ", " << sim::to_string(source) << " depth, "
      << fc.camera_rate_hz << " Hz\n\n";
-  md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", " << fc.start.y()
-     << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y() << ", " << fc.goal.z() << ").\n\n";
-  md << "| flights | collision-free | goal reached | median path overhead | min clearance (m) | median process() (ms) "
+  md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", "
+     << fc.start.y() << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y()
+     << ", " << fc.goal.z() << ").\n\n";
+  md << "| flights | collision-free | goal reached | median path overhead | min clearance (m) | "
+        "median process() (ms) "
         "| median matching (ms) | median wall time per flight (s) |\n";
   md << "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
-  md << "| " << t.flights << " | " << (t.flights - t.collisions) << " (" << fmt("%.1f", 100.0 * (t.flights - t.collisions) / n)
-     << " %) | " << t.reached << " (" << fmt("%.1f", 100.0 * t.reached / n) << " %) | "
-     << fmt("%.2f %%", 100.0 * t.median_overhead) << " | " << fmt("%.2f", t.min_clearance) << " | "
-     << fmt("%.2f", t.median_process_us / 1000.0) << " | "
-     << (std::isfinite(t.median_matching_us) ? fmt("%.2f", t.median_matching_us / 1000.0) : std::string("–")) << " | "
-     << fmt("%.1f", t.median_wall_s) << " |\n\n";
-  md << "Path overhead = path length / straight line − 1, over the flights that reached the goal. Frame times are "
-        "medians over every frame of every flight.\n\n";
-  md << "| seed | collided | reached goal | min clearance (m) | path overhead | time (s) | goal distance at end (m) "
-        "| hover (s) | frames goal/velocity/tracked/ring/quadtree/hover | median process() (ms) |\n";
+  md << "| " << t.flights << " | " << (t.flights - t.collisions) << " ("
+     << fmt("%.1f", 100.0 * (t.flights - t.collisions) / n) << " %) | " << t.reached << " ("
+     << fmt("%.1f", 100.0 * t.reached / n) << " %) | " << fmt("%.2f %%", 100.0 * t.median_overhead)
+     << " | " << fmt("%.2f", t.min_clearance) << " | " << fmt("%.2f", t.median_process_us / 1000.0)
+     << " | "
+     << (std::isfinite(t.median_matching_us) ? fmt("%.2f", t.median_matching_us / 1000.0)
+                                             : std::string("–"))
+     << " | " << fmt("%.1f", t.median_wall_s) << " |\n\n";
+  md << "Path overhead = (path length + distance left to the goal) / straight line − 1, over the "
+        "flights that reached the goal. Frame times are medians over every frame of every "
+        "flight.\n\n";
+  md << "| seed | collided | reached goal | min clearance (m) | path overhead | time (s) | goal "
+        "distance at end (m) "
+        "| hover (s) | frames goal/velocity/tracked/ring/quadtree/hover | median process() (ms) "
+        "|\n";
   md << "|---:|:-:|:-:|---:|---:|---:|---:|---:|:-:|---:|\n";
   for (const BatchRow& b : rows) {
     const sim::FlightResult& r = b.r;
-    md << "| " << b.seed << " | " << (r.collided ? "**yes**" : "no") << " | " << (r.reached_goal ? "yes" : "**no**")
-       << " | " << fmt("%.2f", r.min_clearance_m) << " | " << fmt("%.2f %%", 100.0 * path_overhead(r)) << " | "
-       << fmt("%.1f", r.time_s) << " | " << fmt("%.1f", r.final_goal_distance_m) << " | " << fmt("%.1f", r.hover_time_s)
-       << " | ";
+    md << "| " << b.seed << " | " << (r.collided ? "**yes**" : "no") << " | "
+       << (r.reached_goal ? "yes" : "**no**") << " | " << fmt("%.2f", r.min_clearance_m) << " | "
+       << fmt("%.2f %%", 100.0 * path_overhead(r)) << " | " << fmt("%.1f", r.time_s) << " | "
+       << fmt("%.1f", r.final_goal_distance_m) << " | " << fmt("%.1f", r.hover_time_s) << " | ";
     for (size_t k = 0; k < 6; ++k) md << (k ? "/" : "") << r.frames_by_source[k];
     md << " | " << fmt("%.2f", b.median_process_us / 1000.0) << " |\n";
   }
@@ -527,13 +555,15 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
   if (resolutions.size() != 1 || depths.size() != 1) {
     detail::fail("--batch flies one configuration: give one --resolution and one --depth");
   }
-  if (o.out.empty()) detail::fail("--batch needs --out DIR for batch.csv, batch.md and the failures' top views");
+  if (o.out.empty())
+    detail::fail("--batch needs --out DIR for batch.csv, batch.md and the failures' top views");
   const Resolution res = resolutions[0];
   const sim::DepthSource source = depths[0];
   prepare_out_dir(o.out);
   const fs::path root(o.out);
   // Validate everything once before the first flight.
-  const sim::FlightConfig fc0 = flight_config(make_scenario(o.scenario, o.seed, o.goal_distance_m), o, file, source);
+  const sim::FlightConfig fc0 =
+      flight_config(make_scenario(o.scenario, o.seed, o.goal_distance_m), o, file, source);
 
   std::ofstream csv(root / "batch.csv");
   if (!csv) detail::fail("cannot write '", (root / "batch.csv").string(), "'");
@@ -562,7 +592,8 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
     if (failed) {
       const sim::FlightResult ref = reference_flight(sc, fc);
       sim::TrackStyle style;
-      style.label = track_label(res, source) + (row.r.collided ? " (collided)" : " (goal not reached)");
+      style.label =
+          track_label(res, source) + (row.r.collided ? " (collided)" : " (goal not reached)");
       style.colour_bgr = sim::track_colour(0);
       const std::string title = "scenario " + sc.name + " seed " + std::to_string(seed) + ", " +
                                 track_label(res, source) + ": " +
@@ -579,16 +610,21 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
     write_text(root / "batch_summary.json",
                batch_json(tot, sc, res, source, fc0, o, o.batch, elapsed).dump(2) + "\n");
     const double eta = elapsed / (k + 1) * (o.batch - k - 1);
-    std::fprintf(stderr, "%sflight %d/%d, collisions %d, goal reached %d, seed %llu %s, %.1f s/flight, eta %.0f s%s",
-                 tty ? "\r" : "", k + 1, o.batch, tot.collisions, tot.reached, static_cast<unsigned long long>(seed),
-                 rows.back().r.collided ? "COLLIDED" : (rows.back().r.reached_goal ? "ok" : "GOAL NOT REACHED"),
-                 elapsed / (k + 1), eta, tty ? "   " : "\n");
+    std::fprintf(
+        stderr,
+        "%sflight %d/%d, collisions %d, goal reached %d, seed %llu %s, %.1f s/flight, eta %.0f s%s",
+        tty ? "\r" : "", k + 1, o.batch, tot.collisions, tot.reached,
+        static_cast<unsigned long long>(seed),
+        rows.back().r.collided ? "COLLIDED"
+                               : (rows.back().r.reached_goal ? "ok" : "GOAL NOT REACHED"),
+        elapsed / (k + 1), eta, tty ? "   " : "\n");
     std::fflush(stderr);
   }
   if (tty) std::fprintf(stderr, "\n");
   const BatchTotals tot = totals(rows, all_process, all_matching);
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-  std::cout << batch_json(tot, make_scenario(o.scenario, o.seed, o.goal_distance_m), res, source, fc0, o, o.batch, elapsed)
+  std::cout << batch_json(tot, make_scenario(o.scenario, o.seed, o.goal_distance_m), res, source,
+                          fc0, o, o.batch, elapsed)
                    .dump()
             << std::endl;
   return 0;
@@ -604,23 +640,33 @@ int run(const SimulateOptions& o) {
 
 void add_simulate_command(CLI::App& app) {
   auto o = std::make_shared<SimulateOptions>();
-  CLI::App* sim = app.add_subcommand(
-      "simulate", "closed-loop flights in the simulator: top view (like Fig. 13) and a JSON summary, or a batch");
+  CLI::App* sim = app.add_subcommand("simulate",
+                                     "closed-loop flights in the simulator: top view (like Fig. "
+                                     "13) and a JSON summary, or a batch");
   sim->add_option("--scenario", o->scenario, "tree | forest | poles | wall | deadend | SCENE.yaml")
       ->capture_default_str();
-  sim->add_option("--resolution", o->resolution, "image size WxH, or a comma-separated list (single mode)")
+  sim->add_option("--resolution", o->resolution,
+                  "image size WxH, or a comma-separated list (single mode)")
       ->capture_default_str();
   sim->add_option("--depth", o->depth, "ideal | sgbm | bm, or a comma-separated list (single mode)")
       ->capture_default_str();
-  sim->add_option("--seed", o->seed, "seed of the forest / pole field (batch: the first seed)")->capture_default_str();
+  sim->add_option("--seed", o->seed, "seed of the forest / pole field (batch: the first seed)")
+      ->capture_default_str();
   sim->add_option("--config", o->config, "YAML config (see `depthavoid config`)");
-  sim->add_option("--out", o->out, "directory for top_view.png and summary.json (batch: batch.csv, batch.md, ...)");
-  sim->add_option("--batch", o->batch, "fly N seeds from --seed and write a table")->check(CLI::NonNegativeNumber);
-  sim->add_option("--rate", o->rate_hz, "camera rate (frames/s)")->check(CLI::PositiveNumber)->capture_default_str();
-  sim->add_option("--max-time", o->max_time_s, "longest flight (s)")->check(CLI::PositiveNumber)->capture_default_str();
+  sim->add_option("--out", o->out,
+                  "directory for top_view.png and summary.json (batch: batch.csv, batch.md, ...)");
+  sim->add_option("--batch", o->batch, "fly N seeds from --seed and write a table")
+      ->check(CLI::NonNegativeNumber);
+  sim->add_option("--rate", o->rate_hz, "camera rate (frames/s)")
+      ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
+  sim->add_option("--max-time", o->max_time_s, "longest flight (s)")
+      ->check(CLI::Range(0.1, 1e5))
+      ->capture_default_str();
   sim->add_option("--goal-distance", o->goal_distance_m,
-                  "goal this far east of the start (m); default 120 (forest: trees from 15 m to 5 m before it)")
-      ->check(CLI::PositiveNumber);
+                  "goal this far east of the start (m); default 120 (forest: trees from 15 m to 5 "
+                  "m before it)")
+      ->check(CLI::Range(1.0, 1e5));
   sim->callback([o]() {
     int code = 2;
     try {

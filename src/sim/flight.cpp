@@ -31,7 +31,11 @@ struct Carrot {
   bool goal_in_view = false;
 };
 
-Carrot planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal_cam) {
+// `left_margin_px`, `right_margin_px`: a stereo matcher measures nothing in the leftmost
+// numDisparities columns (BM also half a block on either side), so a carrot there would only ever
+// see invalid pixels (never free): it is kept inside the measured part of the image.
+Carrot planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal_cam, double left_margin_px,
+                         double right_margin_px) {
   const double margin = 2.0;
   double x, y;
   if (to_goal_cam.z() > 1e-9) {
@@ -42,9 +46,10 @@ Carrot planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal
     y = g.cy_px;
   }
   Carrot c;
-  c.goal_in_view = to_goal_cam.z() > 1e-9 && x >= margin && x <= g.width - 1 - margin && y >= margin &&
-                   y <= g.height - 1 - margin;
-  x = std::clamp(x, margin, g.width - 1 - margin);
+  const double left = std::min(std::max(margin, left_margin_px), 0.5 * g.width);
+  const double right = g.width - 1 - std::min(std::max(margin, right_margin_px), 0.25 * g.width);
+  c.goal_in_view = to_goal_cam.z() > 1e-9 && x >= left && x <= right && y >= margin && y <= g.height - 1 - margin;
+  x = std::clamp(x, left, right);
   y = std::clamp(y, margin, g.height - 1 - margin);
   c.direction_cam = g.point_from_pixel(x, y, 1.0);
   return c;
@@ -118,6 +123,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
   std::optional<Renderer> renderer;
   std::optional<ObstacleAvoider> avoider;
   std::optional<StereoMatcher> matcher;
+  double carrot_left_margin_px = 2.0, carrot_right_margin_px = 2.0;
   if (config.avoidance) {
     renderer.emplace(scene, geometry, config.render);
     AvoiderConfig ac = config.avoider;
@@ -128,6 +134,12 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       StereoMatcherConfig mc = config.matcher;
       mc.algorithm = config.depth_source == DepthSource::kStereoBM ? MatcherAlgorithm::kBM : MatcherAlgorithm::kSGBM;
       matcher.emplace(geometry, mc);
+      // The matcher's blind band on the left: SGBM gives disparities from column numDisparities +
+      // minDisparity on, BM half a block later (measured on rendered pairs).
+      const StereoMatcherConfig rc = mc.resolved(geometry);
+      const int half_block = mc.algorithm == MatcherAlgorithm::kBM ? rc.block_size / 2 : 0;
+      carrot_left_margin_px = rc.num_disparities + rc.min_disparity + half_block + 2.0;
+      carrot_right_margin_px = half_block + 2.0;
     }
   }
 
@@ -170,7 +182,9 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       }
       frame.v_cam = R_cam_world * state.velocity;
       if (config.use_goal_direction) {
-        const Carrot carrot = planner_direction(geometry, R_cam_world * (config.goal - pose.t_world_cam));
+        const Carrot carrot =
+            planner_direction(geometry, R_cam_world * (config.goal - pose.t_world_cam), carrot_left_margin_px,
+                              carrot_right_margin_px);
         frame.goal_direction_cam = carrot.direction_cam;
         goal_in_view = carrot.goal_in_view;
       }

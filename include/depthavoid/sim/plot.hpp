@@ -18,9 +18,9 @@ namespace depthavoid::sim {
 
 /// How one flight is drawn.
 struct TrackStyle {
-  std::string label;                           ///< legend text (empty: not in the legend)
+  std::string label;  ///< legend text (empty: not in the legend)
   cv::Scalar colour_bgr = cv::Scalar(200, 90, 20);
-  bool dotted = false;                         ///< dotted line (the reference), else solid
+  bool dotted = false;  ///< dotted line (the reference), else solid
   int thickness_px = 2;
 };
 
