@@ -319,40 +319,25 @@ TEST(DisparityPyramid, SgbmOutput) {
 
 // ---- errors ------------------------------------------------------------------------------------
 
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const depthavoid::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
-  }
-  return "NO EXCEPTION";
-}
-
-void expect_error_naming(const std::string& message, const std::string& what) {
-  EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
-  EXPECT_NE(message.find(what), std::string::npos)
-      << "'" << message << "' should mention '" << what << "'";
-}
+using depthavoid::test::error_message;
+using depthavoid::test::expect_error_naming;
 
 TEST(DisparityPyramid, BadInputThrows) {
   const DepthImage d(16, 8, 5);
   for (int bad : {-1, -100, 13, 31, 32, INT_MIN, INT_MAX}) {
-    const std::string m = error_of([&] { DisparityPyramid p(d, bad); });
+    const std::string m = error_message([&] { DisparityPyramid p(d, bad); });
     expect_error_naming(m, "top_level");
     expect_error_naming(m, std::to_string(bad));
     DisparityPyramid p;
-    expect_error_naming(error_of([&] { p.build(d, bad); }), "top_level");
+    expect_error_naming(error_message([&] { p.build(d, bad); }), "top_level");
   }
   EXPECT_NO_THROW(DisparityPyramid(d, 0));
   EXPECT_NO_THROW(DisparityPyramid(d, DisparityPyramid::kMaxTopLevel));
   const DepthImage empty;
-  expect_error_naming(error_of([&] { DisparityPyramid p(empty, 2); }), "empty");
+  expect_error_naming(error_message([&] { DisparityPyramid p(empty, 2); }), "empty");
   DepthImage replaced(16, 8);
   replaced.mat() = cv::Mat(8, 16, CV_32FC1, cv::Scalar(1));
-  expect_error_naming(error_of([&] { DisparityPyramid p(replaced, 2); }), "CV_16SC1");
+  expect_error_naming(error_message([&] { DisparityPyramid p(replaced, 2); }), "CV_16SC1");
   // A failed rebuild of a built pyramid: the error is reported (the old contents are not relied
   // on).
   DisparityPyramid built(d, 3);

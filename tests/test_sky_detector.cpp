@@ -386,30 +386,15 @@ TEST(SkyDetector, TopConnectedIgnoresColumnZero) {
 
 // ---- errors ------------------------------------------------------------------------------------
 
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const depthavoid::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
-  }
-  return "NO EXCEPTION";
-}
-
-void expect_error_naming(const std::string& message, const std::string& what) {
-  EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
-  EXPECT_NE(message.find(what), std::string::npos)
-      << "'" << message << "' should mention '" << what << "'";
-}
+using depthavoid::test::error_message;
+using depthavoid::test::expect_error_naming;
 
 TEST(SkyDetector, BadInputThrows) {
   const cv::Mat d0(20, 30, CV_16SC1, cv::Scalar(-16));
   const cv::Mat left(20, 30, CV_8UC1, cv::Scalar(200));
   SkyDetectorWorkspace ws;
   auto call = [&](const cv::Mat& l, const SkyDetectorConfig& c) {
-    return error_of([&] {
+    return error_message([&] {
       DepthImage depth(d0.clone());
       depthavoid::detect_sky(depth, l, c, ws);
     });
@@ -455,10 +440,10 @@ TEST(SkyDetector, BadInputThrows) {
   EXPECT_EQ(count_changed(depth.mat(), d0), 0);
   // A depth image that is empty or not CV_16SC1.
   DepthImage empty;
-  expect_error_naming(error_of([&] { depthavoid::detect_sky(empty, left); }), "empty");
+  expect_error_naming(error_message([&] { depthavoid::detect_sky(empty, left); }), "empty");
   DepthImage replaced(30, 20);
   replaced.mat() = cv::Mat(20, 30, CV_32FC1, cv::Scalar(-1));
-  expect_error_naming(error_of([&] { depthavoid::detect_sky(replaced, left); }), "CV_16SC1");
+  expect_error_naming(error_message([&] { depthavoid::detect_sky(replaced, left); }), "CV_16SC1");
 }
 
 }  // namespace

@@ -531,22 +531,8 @@ TEST(SpeckFilter, WorksOnRoiViews) {
 // ---- errors
 // --------------------------------------------------------------------------------------
 
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const depthavoid::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("WRONG EXCEPTION TYPE: ") + e.what();
-  }
-  return "NO EXCEPTION";
-}
-
-void expect_error_naming(const std::string& message, const std::string& field) {
-  EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
-  EXPECT_NE(message.find(field), std::string::npos) << "'" << message << "' should name " << field;
-}
+using depthavoid::test::error_message;
+using depthavoid::test::expect_error_naming;
 
 TEST(SpeckFilter, BadConfigThrowsNamingTheField) {
   const cv::Mat input(10, 10, CV_16SC1, cv::Scalar(100));
@@ -555,17 +541,17 @@ TEST(SpeckFilter, BadConfigThrowsNamingTheField) {
     SpeckFilterConfig c;
     c.max_difference = bad;
     SpeckFilterWorkspace ws;
-    const std::string message = error_of([&] { depthavoid::remove_specks(depth, c, ws); });
+    const std::string message = error_message([&] { depthavoid::remove_specks(depth, c, ws); });
     expect_error_naming(message, "max_difference");
     expect_error_naming(message, std::to_string(bad));
     EXPECT_TRUE(mats_equal(depth.mat(), input)) << "a rejected call must not touch the image";
-    expect_error_naming(error_of([&] { c.validate(); }), "max_difference");
+    expect_error_naming(error_message([&] { c.validate(); }), "max_difference");
   }
   for (int bad : {-1, INT_MIN, (1 << 28) + 1, INT_MAX}) {
     DepthImage depth(input.clone());
     SpeckFilterConfig c;
     c.min_segment_size = bad;
-    const std::string message = error_of([&] { depthavoid::remove_specks(depth, c); });
+    const std::string message = error_message([&] { depthavoid::remove_specks(depth, c); });
     expect_error_naming(message, "min_segment_size");
     expect_error_naming(message, std::to_string(bad));
     EXPECT_TRUE(mats_equal(depth.mat(), input));
@@ -574,7 +560,7 @@ TEST(SpeckFilter, BadConfigThrowsNamingTheField) {
     DepthImage depth(input.clone());
     SpeckFilterConfig c;
     c.connectivity = static_cast<Connectivity>(bad);
-    expect_error_naming(error_of([&] { depthavoid::remove_specks(depth, c); }), "connectivity");
+    expect_error_naming(error_message([&] { depthavoid::remove_specks(depth, c); }), "connectivity");
   }
   // The bounds themselves are accepted.
   for (const auto& [k, s] : {std::pair<int, int>{0, 0}, {32768, 1 << 28}}) {
@@ -600,7 +586,7 @@ TEST(SpeckFilter, WrongMatTypeIsRejected) {
       {cv::Mat(0, 5, CV_16SC1), "empty 0x5"},
   };
   for (const auto& b : bad) {
-    const std::string message = error_of([&] { DepthImage d(b.mat); });
+    const std::string message = error_message([&] { DepthImage d(b.mat); });
     EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << b.name << ": " << message;
     EXPECT_NE(message.find("DepthImage"), std::string::npos) << b.name << ": " << message;
     if (!b.mat.empty()) {
@@ -611,10 +597,10 @@ TEST(SpeckFilter, WrongMatTypeIsRejected) {
   }
   // remove_specks itself rejects a DepthImage whose matrix was replaced, or an empty one.
   DepthImage empty;
-  expect_error_naming(error_of([&] { depthavoid::remove_specks(empty); }), "empty");
+  expect_error_naming(error_message([&] { depthavoid::remove_specks(empty); }), "empty");
   DepthImage replaced(4, 4);
   replaced.mat() = cv::Mat(4, 4, CV_32FC1, cv::Scalar(1));
-  expect_error_naming(error_of([&] { depthavoid::remove_specks(replaced); }), "CV_16SC1");
+  expect_error_naming(error_message([&] { depthavoid::remove_specks(replaced); }), "CV_16SC1");
 }
 
 }  // namespace

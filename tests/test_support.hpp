@@ -59,6 +59,12 @@ inline int case_count(int default_count) {
   return default_count * static_cast<int>(scale > 0 ? scale : 1);
 }
 
+/// Expects `message` to come from depthavoid::Error ("depthavoid: " prefix) and to mention `what`.
+inline void expect_error_naming(const std::string& message, const std::string& what) {
+  EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
+  EXPECT_NE(message.find(what), std::string::npos) << "'" << message << "' should mention '" << what << "'";
+}
+
 /// A generator seeded from the base seed and a per-test salt, so tests do not share streams.
 inline std::mt19937_64 rng(std::uint64_t salt) { return std::mt19937_64(base_seed() ^ (salt * 0x9E3779B97F4A7C15ULL)); }
 
