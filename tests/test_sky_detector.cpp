@@ -447,3 +447,21 @@ TEST(SkyDetector, BadInputThrows) {
 }
 
 }  // namespace
+
+// The gray conversion of colour left images equals cv::cvtColor bit for bit, for every colour.
+TEST(SkyDetector, GrayConversionEqualsCvtColor) {
+  cv::Mat all(256 * 256, 256, CV_8UC3);
+  for (int r = 0; r < all.rows; ++r) {
+    for (int c = 0; c < 256; ++c) {
+      all.at<cv::Vec3b>(r, c) = cv::Vec3b(static_cast<uchar>(c), static_cast<uchar>(r % 256), static_cast<uchar>(r / 256));
+    }
+  }
+  for (const int code : {cv::COLOR_BGR2GRAY, cv::COLOR_BGRA2GRAY}) {
+    cv::Mat input = all;
+    if (code == cv::COLOR_BGRA2GRAY) cv::cvtColor(all, input, cv::COLOR_BGR2BGRA);
+    cv::Mat expected, converted;
+    cv::cvtColor(input, expected, code);
+    const cv::Mat& gray = depthavoid::detail::gray_of(input, input.size(), converted, "test");
+    EXPECT_EQ(cv::countNonZero(expected != gray), 0);
+  }
+}

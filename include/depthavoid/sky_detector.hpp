@@ -58,7 +58,18 @@ inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat
          size.width, "x", size.height);
   }
   if (left.channels() == 1) return left;
-  cv::cvtColor(left, converted, left.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGRA2GRAY);
+  // OpenCV's 8-bit BGR→gray formula (Y = (3735·B + 19235·G + 9798·R + 2^14) >> 15, bit for bit
+  // what cv::cvtColor computes; tested), written out: cvtColor runs on a thread pool, whose workers
+  // allocate their thread-local state the first time they run, which may be any frame.
+  converted.create(left.size(), CV_8UC1);
+  const int channels = left.channels();
+  for (int y = 0; y < left.rows; ++y) {
+    const std::uint8_t* in = left.ptr<std::uint8_t>(y);
+    std::uint8_t* out = converted.ptr<std::uint8_t>(y);
+    for (int x = 0; x < left.cols; ++x, in += channels) {
+      out[x] = static_cast<std::uint8_t>((3735 * in[0] + 19235 * in[1] + 9798 * in[2] + (1 << 14)) >> 15);
+    }
+  }
   return converted;
 }
 
