@@ -4,7 +4,9 @@
 // DEPTHAVOID_TEST_SEED=N     changes the base seed of every randomised test (default 20261214)
 // DEPTHAVOID_TEST_SCALE=K    multiplies every randomised test's case count by K (default 1)
 
+#include <atomic>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <initializer_list>
 #include <cstdlib>
@@ -64,6 +66,32 @@ inline void expect_error_naming(const std::string& message, const std::string& w
   EXPECT_EQ(message.rfind("depthavoid: ", 0), 0u) << message;
   EXPECT_NE(message.find(what), std::string::npos) << "'" << message << "' should mention '" << what << "'";
 }
+
+/// A fresh temporary directory named after the running test, removed (with its contents) on
+/// destruction.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const std::string test = info != nullptr ? std::string(info->test_suite_name()) + "_" + info->name() : "none";
+    path_ = std::filesystem::temp_directory_path() /
+            ("depthavoid_test_" + test + "_" + std::to_string(std::random_device{}()) + "_" +
+             std::to_string(counter.fetch_add(1)));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
 
 /// A generator seeded from the base seed and a per-test salt, so tests do not share streams.
 inline std::mt19937_64 rng(std::uint64_t salt) { return std::mt19937_64(base_seed() ^ (salt * 0x9E3779B97F4A7C15ULL)); }
