@@ -36,7 +36,18 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   AvoiderConfig& a = c.avoider;
   v.number("decision_distance_m", a.decision_distance_m, "m; tau: an obstacle at or nearer than this blocks");
   v.number("corridor_radius_m", a.corridor_radius_m, "m; r: vehicle half-size plus safety margin");
-  v.number("target_distance_m", a.target_distance_m, "m; depth of the target on the chosen ray");
+  v.number("target_distance_m", a.target_distance_m, "m; depth of the target on the chosen ray, <= tau");
+  v.model("corridor_model", a.corridor_model, "safe (free means seen) or paper (eq. 10, no observation check)");
+  v.number("near_distance_m", a.near_distance_m, "m; z_near: corridors must be observed from here to tau");
+  v.number("max_unseen_fraction", a.max_unseen_fraction, "0..1; largest unseen share of a depth slice");
+  v.flag("allow_outside_image", a.allow_outside_image, "0/1; may a corridor leave the image (as unseen)");
+  v.begin("vehicle");
+  v.number("max_speed_mps", a.vehicle.max_speed_mps, "m/s; speed flown toward a target");
+  v.number("max_acceleration_mps2", a.vehicle.max_acceleration_mps2, "m/s^2; acceleration limit");
+  v.number("latency_s", a.vehicle.latency_s, "s; image to reaction");
+  v.end();
+  v.integer("unseen_left_columns", a.unseen_left_columns, "px; left columns the matcher cannot match");
+  v.integer("unseen_right_columns", a.unseen_right_columns, "px; right columns the matcher cannot match");
   v.flag("speck_removal", a.speck_removal, "0/1; paper 3.3.1");
   v.begin("speck");
   v.integer("max_difference", a.speck.max_difference, "raw d units (16 = 1 px); similar when |dd| < this");
@@ -135,14 +146,30 @@ class Reader {
     if (v != 4 && v != 8) fail(name, "4 or 8");
     value = static_cast<Connectivity>(v);
   }
-  void algorithm(const char* name, MatcherAlgorithm& value, const char*) {
+  // A string value, or "" when absent or not a string.
+  std::string word(const char* name) const {
     const cv::FileNode n = node(name);
-    if (n.empty()) return;
-    std::string s = n.isString() ? static_cast<std::string>(n) : std::string();
+    std::string s = !n.empty() && n.isString() ? static_cast<std::string>(n) : std::string();
     // OpenCV keeps a comment after an unquoted string ("sgbm  # ...") as part of it: cut it.
     const size_t comment = s.find(" #");
     if (comment != std::string::npos) s.erase(comment);
     while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.pop_back();
+    return s;
+  }
+  void model(const char* name, CorridorModel& value, const char*) {
+    if (node(name).empty()) return;
+    const std::string s = word(name);
+    if (s == "safe") {
+      value = CorridorModel::kSafe;
+    } else if (s == "paper") {
+      value = CorridorModel::kPaper;
+    } else {
+      fail(name, "safe or paper");
+    }
+  }
+  void algorithm(const char* name, MatcherAlgorithm& value, const char*) {
+    if (node(name).empty()) return;
+    const std::string s = word(name);
     if (s == "sgbm") {
       value = MatcherAlgorithm::kSGBM;
     } else if (s == "bm") {
@@ -207,6 +234,8 @@ class Reader {
     void connectivity(const char* name, T&, const char*) { known.insert(full(name)); }
     template <typename T>
     void algorithm(const char* name, T&, const char*) { known.insert(full(name)); }
+    template <typename T>
+    void model(const char* name, T&, const char*) { known.insert(full(name)); }
     void matrix(const char* name, double*, int, const char*) { known.insert(full(name)); }
   };
 
@@ -258,7 +287,10 @@ class Writer {
     line(name, std::to_string(static_cast<int>(v)), c);
   }
   void algorithm(const char* name, MatcherAlgorithm& v, const char* c) {
-    line(name, v == MatcherAlgorithm::kSGBM ? "\"sgbm\"" : "\"bm\"", c);  // quoted: see Reader::algorithm
+    line(name, v == MatcherAlgorithm::kSGBM ? "\"sgbm\"" : "\"bm\"", c);  // quoted: see Reader::word
+  }
+  void model(const char* name, CorridorModel& v, const char* c) {
+    line(name, v == CorridorModel::kSafe ? "\"safe\"" : "\"paper\"", c);
   }
   void matrix(const char* name, double* data, int count, const char* c) {
     const int side = count == 9 ? 3 : 1;

@@ -48,6 +48,18 @@ void AvoiderConfig::validate() const {
   require_finite_positive("decision_distance_m", decision_distance_m, " m");
   require_finite_positive("corridor_radius_m", corridor_radius_m, " m");
   require_finite_positive("target_distance_m", target_distance_m, " m");
+  if (target_distance_m > decision_distance_m) {
+    detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m, " m must be <= decision_distance_m = ",
+                 decision_distance_m, " m (a target beyond tau lies where no obstacle was looked for)");
+  }
+  if (corridor_model != CorridorModel::kSafe && corridor_model != CorridorModel::kPaper) {
+    detail::fail("AvoiderConfig.corridor_model = ", static_cast<int>(corridor_model), " is not a CorridorModel");
+  }
+  require_finite_positive("near_distance_m", near_distance_m, " m");
+  detail::require_in_range("AvoiderConfig.max_unseen_fraction", max_unseen_fraction, 0.0, 1.0);
+  vehicle.validate();
+  detail::require_in_range("AvoiderConfig.unseen_left_columns", unseen_left_columns, 0, 1 << 15, " px");
+  detail::require_in_range("AvoiderConfig.unseen_right_columns", unseen_right_columns, 0, 1 << 15, " px");
   speck.validate();
   sky.validate();
   detail::require_in_range("AvoiderConfig.pyramid_top_level", pyramid_top_level, 0,
@@ -70,6 +82,11 @@ ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderCo
     : geometry_(geometry), config_(config) {
   geometry_.validate();
   config_.validate();
+  if (config_.unseen_left_columns + config_.unseen_right_columns > geometry_.width) {
+    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
+                 config_.unseen_left_columns + config_.unseen_right_columns, " px exceeds the image width ",
+                 geometry_.width, " px");
+  }
   ring_ = RingPattern(config_.ring);
   tracker_ = TargetTracker(config_.tracker);
   size_buffers();
@@ -90,6 +107,8 @@ void ObstacleAvoider::size_buffers() {
 void ObstacleAvoider::reset() {
   target_px_.reset();
   tracker_.reset();
+  hovering_ = false;
+  held_hint_ = YawHint::kNone;
 }
 
 std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::Vector3d& dir_cam) const {
@@ -99,13 +118,72 @@ std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::
   return px;
 }
 
+double ObstacleAvoider::corridor_radius(double x_px, double y_px) const {
+  if (config_.corridor_model == CorridorModel::kPaper) return config_.corridor_radius_m;
+  return config_.corridor_radius_m +
+         path_offset_m(config_.vehicle, v_cam_, geometry_.point_from_pixel(x_px, y_px, 1.0));
+}
+
 CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
-  const CorridorQuery query{x_px, y_px, config_.corridor_radius_m, config_.decision_distance_m};
+  CorridorQuery query;
+  query.x_px = x_px;
+  query.y_px = y_px;
+  query.radius_m = corridor_radius(x_px, y_px);
+  query.decision_distance_m = tau_;
+  query.model = config_.corridor_model;
+  query.near_distance_m = config_.near_distance_m;
+  query.max_unseen_fraction = config_.max_unseen_fraction;
+  query.allow_outside_image = config_.allow_outside_image;
   const CorridorResult r = test_corridor(pyramid_, geometry_, query);
   ++decision.counts.corridors_tested;
+  if (!r.seen) ++decision.counts.corridors_unseen;
   decision.counts.cells_visited += r.cells_visited;
-  if (tested_.size() < tested_.capacity()) tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m});
+  if (tested_.size() < tested_.capacity()) {
+    tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m, query.radius_m, r.seen, r.unseen_fraction});
+  }
   return r;
+}
+
+bool ObstacleAvoider::footprint_observable(double x_px, double y_px) const {
+  // The bounding box of the cross-section at z_near (that of the exact ellipse: half-width
+  // R·√(f² + Δx²), R = r/z_near) inside the image and right/left of the blind columns.
+  const double R = corridor_radius(x_px, y_px) / config_.near_distance_m;
+  const double f2 = geometry_.focal_px * geometry_.focal_px;
+  const double dx = x_px - geometry_.cx_px, dy = y_px - geometry_.cy_px;
+  const double hx = R * std::sqrt(f2 + dx * dx), hy = R * std::sqrt(f2 + dy * dy);
+  return std::ceil(x_px - hx) >= config_.unseen_left_columns &&
+         std::floor(x_px + hx) <= geometry_.width - 1 - config_.unseen_right_columns &&
+         std::ceil(y_px - hy) >= 0 && std::floor(y_px + hy) <= geometry_.height - 1;
+}
+
+std::optional<Eigen::Vector2d> ObstacleAvoider::goal_pixel(const Eigen::Vector3d& dir_cam, bool& clamped) const {
+  clamped = false;
+  if (config_.corridor_model == CorridorModel::kPaper) return pixel_of_direction(dir_cam);
+  // Where the goal's direction meets the image plane; a goal beside or behind the camera is
+  // taken as a direction far out on its side (4 f from the centre, 76° off the axis).
+  const Eigen::Vector2d centre(geometry_.cx_px, geometry_.cy_px);
+  Eigen::Vector2d far;
+  if (dir_cam.z() > 1e-6 * dir_cam.norm()) {
+    far = geometry_.pixel_from_point(dir_cam);
+    const double reach = (far - centre).norm(), limit = 4.0 * geometry_.focal_px;
+    if (reach > limit) far = centre + (far - centre) * (limit / reach);
+  } else {
+    far = centre + Eigen::Vector2d(dir_cam.x() >= 0 ? 4.0 * geometry_.focal_px : -4.0 * geometry_.focal_px, 0.0);
+  }
+  if (dir_cam.z() > 1e-6 * dir_cam.norm() && geometry_.contains(far.x(), far.y()) &&
+      footprint_observable(far.x(), far.y())) {
+    return far;
+  }
+  // The farthest point toward it, from the image centre, whose corridor can be observed.
+  if (!footprint_observable(centre.x(), centre.y())) return std::nullopt;
+  double lo = 0.0, hi = 1.0;
+  for (int i = 0; i < 20; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    const Eigen::Vector2d p = centre + mid * (far - centre);
+    (footprint_observable(p.x(), p.y()) ? lo : hi) = mid;
+  }
+  clamped = true;
+  return centre + lo * (far - centre);
 }
 
 ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& candidates,
@@ -118,7 +196,7 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
   // this lower bound and stopping once it reaches the best cost found gives the argmin of
   // eq. 12 over all free candidates with far fewer corridor tests.
   const double distance_floor = w.distance_per_m >= 0
-                                    ? w.distance_per_m * std::min(config_.decision_distance_m, w.distance_cap_m)
+                                    ? w.distance_per_m * std::min(tau_, w.distance_cap_m)
                                     : w.distance_per_m * w.distance_cap_m;
   order_.clear();
   for (size_t i = 0; i < candidates.size(); ++i) {
@@ -150,7 +228,9 @@ void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x
   decision.source = source;
   decision.pixel = {x_px, y_px};
   decision.free_distance_m = free_m;
-  const double z = std::min(config_.target_distance_m, free_m);
+  // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor.
+  const double cap = config_.corridor_model == CorridorModel::kSafe ? free_m - config_.corridor_radius_m : free_m;
+  const double z = std::min(config_.target_distance_m, cap);
   decision.target_cam = geometry_.point_from_pixel(x_px, y_px, z);
   decision.target_vehicle = config_.R_vehicle_cam * decision.target_cam + config_.t_vehicle_cam;  // eq. 18
 }
@@ -210,6 +290,14 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const Clock::time_point t1 = Clock::now();
   if (config_.sky_detection) decision.counts.sky_pixels = detect_sky(filtered_, gray, config_.sky, sky_ws_);
   const Clock::time_point t2 = Clock::now();
+  // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
+  if (config_.unseen_left_columns > 0 || config_.unseen_right_columns > 0) {
+    for (int y = 0; y < filtered_.height(); ++y) {
+      std::int16_t* row = filtered_.row(y);
+      std::fill(row, row + config_.unseen_left_columns, DepthImage::kInvalid);
+      std::fill(row + filtered_.width() - config_.unseen_right_columns, row + filtered_.width(), DepthImage::kInvalid);
+    }
+  }
   pyramid_.build(filtered_, config_.pyramid_top_level);
   const Clock::time_point t3 = Clock::now();
 
@@ -225,11 +313,17 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   Eigen::Vector3d v_dir = frame.v_cam;
   if (!(v_dir.norm() > 1e-9) || !(v_dir.z() > 0)) v_dir = Eigen::Vector3d::UnitZ();
   const std::optional<Eigen::Vector2d> v_px = pixel_of_direction(v_dir);
+  v_cam_ = frame.v_cam;
+  tau_ = config_.decision_distance_m;
+  if (config_.corridor_model == CorridorModel::kSafe) {
+    tau_ = std::max(tau_, stopping_distance_m(config_.vehicle, frame.v_cam.norm(), config_.corridor_radius_m));
+  }
+  decision.decision_distance_m = tau_;
 
   bool decided = false;
   // Step 0 (extension): back to the route of the global planner.
   if (frame.goal_direction_cam) {
-    if (const auto g_px = pixel_of_direction(*frame.goal_direction_cam)) {
+    if (const auto g_px = goal_pixel(*frame.goal_direction_cam, decision.goal_clamped)) {
       ++decision.counts.candidates;
       const CorridorResult r = test(g_px->x(), g_px->y(), DecisionSource::kGoal, decision);
       if (r.free) {
@@ -275,7 +369,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   }
   // Step 4: the quadtree search of the whole image.
   if (!decided) {
-    quadtree_candidates(pyramid_, geometry_, config_.decision_distance_m, config_.quadtree, quadtree_candidates_);
+    quadtree_candidates(pyramid_, geometry_, tau_, config_.quadtree, quadtree_candidates_);
     decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
     const Choice c = best_of(quadtree_candidates_, v_dir, DecisionSource::kQuadtree, decision);
     if (c.found) {
@@ -291,9 +385,12 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
     decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
     decision.free_distance_m = 0.0;
-    decision.yaw_hint = yaw_hint();
+    // Hysteresis: the hint of the first hover frame holds while the hover lasts.
+    decision.yaw_hint = hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : yaw_hint();
+    held_hint_ = decision.yaw_hint;
     target_px_.reset();
   }
+  hovering_ = !decided;
 
   const Clock::time_point t4 = Clock::now();
   decision.timings.prepare_us = micros(t0, t_prepared);

@@ -89,6 +89,14 @@ StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const
   return c;
 }
 
+StereoMatcher::UnmatchedColumns StereoMatcher::unmatched_columns() const {
+  const int half_block = config_.algorithm == MatcherAlgorithm::kBM ? config_.block_size / 2 : 0;
+  UnmatchedColumns c;
+  c.left = std::clamp(config_.num_disparities + config_.min_disparity + half_block, 0, geometry_.width);
+  c.right = std::clamp(half_block, 0, geometry_.width - c.left);
+  return c;
+}
+
 struct StereoMatcher::Impl {
   cv::Ptr<cv::StereoMatcher> matcher;
   cv::Mat left_gray, right_gray, disparity;

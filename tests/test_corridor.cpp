@@ -57,6 +57,7 @@ StereoGeometry motorcycle_calibration() {
 
 CorridorQuery query(double x, double y, double radius_m, double decision_distance_m) {
   CorridorQuery q;
+  q.model = depthavoid::CorridorModel::kPaper;
   q.x_px = x;
   q.y_px = y;
   q.radius_m = radius_m;
@@ -1114,7 +1115,8 @@ TEST(CorridorVisitor, SeesEveryVisitedCell) {
     for (int y = 0; y < 72; ++y)
       for (int x = 0; x < 96; ++x) depth.at(x, y) = static_cast<std::int16_t>(value(rng) * ((x / 16 + y / 16) % 3));
     const depthavoid::DisparityPyramid pyramid(depth, 4);
-    const depthavoid::CorridorQuery q{px(rng), py(rng), radius(rng), tau(rng)};
+    depthavoid::CorridorQuery q{px(rng), py(rng), radius(rng), tau(rng)};
+    q.model = depthavoid::CorridorModel::kPaper;
     int seen = 0, inside = 0;
     double last_inside_m = 0;
     const auto r = depthavoid::test_corridor(pyramid, g, q, [&](int level, int i, int j, depthavoid::CellOutcome o) {

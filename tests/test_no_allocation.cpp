@@ -396,8 +396,12 @@ struct Coverage {
   int by_source[6] = {0, 0, 0, 0, 0, 0};
 };
 
-void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, Coverage& run) {
+void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, Coverage& run,
+                          depthavoid::CorridorModel model = depthavoid::CorridorModel::kPaper) {
   AvoiderConfig c;
+  c.corridor_model = model;
+  // The safe model's blind columns and observation check run on every frame too.
+  if (model == depthavoid::CorridorModel::kSafe) c.unseen_left_columns = w / 10;
   c.tracking = false;
   c.sky_detection = true;
   c.sky.require_top_connected = sky_top_connected;
@@ -442,34 +446,51 @@ TEST(NoAllocation, Process320x240Gray) {
   Coverage run;
   expect_no_allocation(320, 240, LeftKind::kGray, false, run);
   expect_no_allocation(320, 240, LeftKind::kGray, true, run);
-  expect_paths_covered(run);
+  expect_paths_covered(run);  // the scenes are made for the paper model's steps
+  Coverage safe;
+  expect_no_allocation(320, 240, LeftKind::kGray, false, safe, depthavoid::CorridorModel::kSafe);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kVelocity)], 0);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kHover)], 0);
 }
 
 TEST(NoAllocation, Process320x240Bgr) {
   Coverage run;
   expect_no_allocation(320, 240, LeftKind::kBgr, false, run);
   expect_no_allocation(320, 240, LeftKind::kBgra, true, run);
-  expect_paths_covered(run);
+  expect_paths_covered(run);  // the scenes are made for the paper model's steps
+  Coverage safe;
+  expect_no_allocation(320, 240, LeftKind::kBgr, false, safe, depthavoid::CorridorModel::kSafe);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kVelocity)], 0);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kHover)], 0);
 }
 
 TEST(NoAllocation, Process640x480Gray) {
   Coverage run;
   expect_no_allocation(640, 480, LeftKind::kGray, false, run);
   expect_no_allocation(640, 480, LeftKind::kGray, true, run);
-  expect_paths_covered(run);
+  expect_paths_covered(run);  // the scenes are made for the paper model's steps
+  Coverage safe;
+  expect_no_allocation(640, 480, LeftKind::kGray, false, safe, depthavoid::CorridorModel::kSafe);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kVelocity)], 0);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kHover)], 0);
 }
 
 TEST(NoAllocation, Process640x480Bgr) {
   Coverage run;
   expect_no_allocation(640, 480, LeftKind::kBgr, false, run);
   expect_no_allocation(640, 480, LeftKind::kBgra, true, run);
-  expect_paths_covered(run);
+  expect_paths_covered(run);  // the scenes are made for the paper model's steps
+  Coverage safe;
+  expect_no_allocation(640, 480, LeftKind::kBgr, false, safe, depthavoid::CorridorModel::kSafe);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kVelocity)], 0);
+  EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kHover)], 0);
 }
 
 TEST(AllocationCounter, SeesTheTrackerAllocateInsideProcess) {
   // The control at the level of process(): with tracking on, the optical flow allocates (its
   // point vectors and OpenCV's scratch), and the counter must see it.
   AvoiderConfig c;
+  c.corridor_model = depthavoid::CorridorModel::kPaper;  // the scenes' quadtree step
   c.tracking = true;
   const std::vector<Frame> frames = scenes(320, 240, LeftKind::kGray, 5);
   ObstacleAvoider a(rig(320, 240), c);

@@ -89,14 +89,17 @@ Frame make_frame(const cv::Mat& left, const DepthImage& depth, const Eigen::Vect
   return f;
 }
 
+/// The paper's avoider: CorridorModel::kPaper (the step tests below are the paper's §4.3.4).
 AvoiderConfig paper_config() {
   AvoiderConfig c;
   c.decision_distance_m = 30.0;  // τ of §5
+  c.corridor_model = depthavoid::CorridorModel::kPaper;
   return c;
 }
 
 CorridorResult brute(const ObstacleAvoider& a, double x, double y) {
-  const CorridorQuery q{x, y, a.config().corridor_radius_m, a.config().decision_distance_m};
+  CorridorQuery q{x, y, a.config().corridor_radius_m, a.config().decision_distance_m};
+  q.model = depthavoid::CorridorModel::kPaper;
   return depthavoid::test_corridor_brute_force(a.filtered_depth(), a.geometry(), q);
 }
 
@@ -209,12 +212,13 @@ TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   c.R_vehicle_cam =
       Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   c.t_vehicle_cam = Eigen::Vector3d(0.12, -0.05, 0.4);
+  c.decision_distance_m = 50.0;
   c.target_distance_m = 50.0;
   const Eigen::Vector3d v(1.0, 0.5, 5.0);
   const Eigen::Vector2d v_px = g.pixel_from_point(v);
-  // Background at ≈100 m; a slab at ≈40 m (beyond τ) around the velocity's ray.
+  // Background at ≈100 m; a slab at ≈60 m (beyond τ = 50 m) around the velocity's ray.
   DepthImage depth(kW, kH, d_of(g, 100.0));
-  const std::int16_t d40 = d_of(g, 40.0);
+  const std::int16_t d40 = d_of(g, 60.0);
   fill_rect(depth, static_cast<int>(v_px.x()) - 20, static_cast<int>(v_px.y()) - 20,
             static_cast<int>(v_px.x()) + 20, static_cast<int>(v_px.y()) + 20, d40);
   const double z40 = z_of(g, d40);
@@ -226,8 +230,8 @@ TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   EXPECT_DOUBLE_EQ(d.pixel.y(), v_px.y());
   EXPECT_DOUBLE_EQ(d.free_distance_m, z40);
   expect_consistent_target(a, d);
-  // The target is capped by the free distance: Z = 40.96 m < 50 m, on the velocity's ray.
-  EXPECT_DOUBLE_EQ(d.target_cam.z(), z40);
+  // The target at target_distance_m (< the free distance), on the velocity's ray.
+  EXPECT_DOUBLE_EQ(d.target_cam.z(), 50.0);
   EXPECT_LT((d.target_cam.normalized() - v.normalized()).norm(), 1e-12);
   // Eq. 18, numerically: R·p + t with the rotation written out.
   const Eigen::Vector3d expected_vehicle = eq18(c.R_vehicle_cam, d.target_cam, c.t_vehicle_cam);
@@ -640,7 +644,7 @@ TEST(AvoiderSequence, ReplayCameraFeedsTheAvoider) {
   std::vector<depthavoid::StereoFrame> frames;
   for (int k = 0; k < 3; ++k) frames.push_back({left, wall_scene(g, 40), 0.1 * k});
   depthavoid::ReplayCamera camera(g, frames);
-  ObstacleAvoider a(camera.geometry());
+  ObstacleAvoider a(camera.geometry(), paper_config());
   depthavoid::StereoFrame sf;
   std::vector<DecisionSource> sources;
   while (camera.next(sf)) {
@@ -748,9 +752,10 @@ RandomScene random_scene(Rng& rng, const StereoGeometry& g, double tau) {
 
 AvoiderConfig random_config(Rng& rng) {
   AvoiderConfig c;
+  c.corridor_model = depthavoid::CorridorModel::kPaper;
   c.decision_distance_m = uniform_real(rng, 5.0, 60.0);
   c.corridor_radius_m = uniform_real(rng, 0.2, 3.0);
-  c.target_distance_m = uniform_real(rng, 1.0, 80.0);
+  c.target_distance_m = uniform_real(rng, 1.0, c.decision_distance_m);
   c.speck_removal = chance(rng, 0.5);
   c.speck.min_segment_size = uniform(rng, 0, 120);
   c.speck.max_difference = uniform(rng, 1, 64);

@@ -306,16 +306,30 @@ TEST(PaperTree, PassedWithAMisalignedCamera) {
   expect_tree_passed(r, fc);
 }
 
-TEST(DeadEnd, EndsInHoverWithoutCollision) {
+// The dead end (walls left, right and ahead from x = 20 m to 75 m): the avoider hovers in front
+// of the end wall, and its yaw hint, held while it hovers, turns the vehicle round; it flies
+// back out of the corridor instead of dithering in it for ever, and never touches a wall.
+TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
   FlightConfig fc;
-  fc.max_time_s = 30.0;
+  fc.max_time_s = 60.0;
   const FlightResult r = fly(dead_end(), paper_camera(160, 120), fc);
   EXPECT_FALSE(r.collided) << "collision at t = " << r.collision_time_s << " s at ("
                            << r.collision_position.x() << ", " << r.collision_position.y() << ")";
-  EXPECT_FALSE(r.reached_goal);
   EXPECT_GE(r.frames_by_source[static_cast<int>(DecisionSource::kHover)], 1);
   EXPECT_GT(r.hover_time_s, 0.0);
+  EXPECT_LT(r.hover_time_s, 0.5 * r.time_s);  // not hovered in for ever
   EXPECT_GT(r.min_clearance_m, fc.vehicle.radius_m);
+  // After the first hover it turned round (heading west, |yaw| > 2.5 rad) and left the corridor
+  // (x < 20 m) or went round it to the goal.
+  bool hovered = false, turned = false, left = false;
+  for (const FlightSample& s : r.samples) {
+    hovered = hovered || s.source == DecisionSource::kHover;
+    if (!hovered) continue;
+    turned = turned || std::abs(s.yaw_rad) > 2.5;
+    left = left || (turned && s.position.x() < 20.0);
+  }
+  EXPECT_TRUE(turned);
+  EXPECT_TRUE(left || r.reached_goal);
 }
 
 TEST(Flight, SameSeedSameFlight) {

@@ -6,6 +6,11 @@
 // point, and invalid < sky (0) < any disparity, so the maximum is well defined: a cell's value is
 // its nearest point, 0 when it holds only sky and invalid, < 0 when it holds only invalid.
 // A level-L cell (i, j) covers the level-0 pixels x in [i·2^L, i·2^L + 2^L − 1], y likewise.
+//
+// Beside the maxima the pyramid keeps what the corridor's coverage check needs (docs/algorithm.md,
+// "Free means seen"): a summed-area table of the number of valid pixels (d ≥ 0, sky included)
+// per 2×2 block, so that the valid pixels of any block-aligned rectangle are counted with four
+// reads.
 
 #include <algorithm>
 #include <cstdint>
@@ -58,6 +63,7 @@ class DisparityPyramid {
       const std::int16_t* in = depth.row(y);
       max_value_ = std::max(max_value_, *std::max_element(in, in + image_width_));
     }
+    build_coverage();
     for (int k = 1; k <= top_level; ++k) {
       const cv::Mat& below = levels_[static_cast<size_t>(k) - 1];
       cv::Mat& here = levels_[static_cast<size_t>(k)];
@@ -88,8 +94,65 @@ class DisparityPyramid {
   /// Largest d of level-k cell (i, j).
   std::int16_t at(int k, int i, int j) const { return level(k).ptr<std::int16_t>(j)[i]; }
 
+  /// Side (px) of the blocks whose valid pixels the coverage table counts.
+  static constexpr int kCoverageBlock = 2;
+  /// Blocks across and down (the image, not the padding, rounded up to whole blocks).
+  int coverage_width() const { return coverage_.cols - 1; }
+  int coverage_height() const { return coverage_.rows - 1; }
+  /// Valid pixels (d ≥ 0) of the image inside the blocks bx0..bx1 × by0..by1 (inclusive; block
+  /// (bx, by) covers pixels x in [2·bx, 2·bx + 1], y likewise). Requires
+  /// 0 ≤ bx0 ≤ bx1 < coverage_width() and 0 ≤ by0 ≤ by1 < coverage_height().
+  std::int32_t valid_in_blocks(int bx0, int by0, int bx1, int by1) const {
+    const std::int32_t* top = coverage_.ptr<std::int32_t>(by0);
+    const std::int32_t* bottom = coverage_.ptr<std::int32_t>(by1 + 1);
+    return bottom[bx1 + 1] - bottom[bx0] - top[bx1 + 1] + top[bx0];
+  }
+
  private:
+  // The summed-area table: entry (j, i) = valid pixels in blocks [0, i) × [0, j), read from
+  // level 0 (whose padding is invalid, so partial blocks at the right and bottom count only
+  // their image pixels).
+  void build_coverage() {
+    const int bw = (image_width_ + 1) / 2, bh = (image_height_ + 1) / 2;
+    coverage_.create(bh + 1, bw + 1, CV_32SC1);
+    std::int32_t* first = coverage_.ptr<std::int32_t>(0);
+    std::fill(first, first + bw + 1, 0);
+    const cv::Mat& l0 = levels_[0];
+    // Level 0 is padded to an even size whenever the image is odd and top_level ≥ 1; for
+    // top_level 0 the last row or column of an odd image has no partner.
+    const bool pair_rows = l0.rows >= 2 * bh, pair_cols = l0.cols >= 2 * bw;
+    for (int j = 0; j < bh; ++j) {
+      const std::int16_t* a = l0.ptr<std::int16_t>(2 * j);
+      const std::int16_t* b = (pair_rows || 2 * j + 1 < l0.rows) ? l0.ptr<std::int16_t>(2 * j + 1) : nullptr;
+      const std::int32_t* above = coverage_.ptr<std::int32_t>(j);
+      std::int32_t* out = coverage_.ptr<std::int32_t>(j + 1);
+      out[0] = 0;
+      std::int32_t run = 0;
+      const int full = pair_cols ? bw : bw - 1;
+      if (b != nullptr) {
+        for (int i = 0; i < full; ++i) {
+          run += (a[2 * i] >= 0) + (a[2 * i + 1] >= 0) + (b[2 * i] >= 0) + (b[2 * i + 1] >= 0);
+          out[i + 1] = above[i + 1] + run;
+        }
+        if (full < bw) {
+          run += (a[2 * full] >= 0) + (b[2 * full] >= 0);
+          out[bw] = above[bw] + run;
+        }
+      } else {
+        for (int i = 0; i < full; ++i) {
+          run += (a[2 * i] >= 0) + (a[2 * i + 1] >= 0);
+          out[i + 1] = above[i + 1] + run;
+        }
+        if (full < bw) {
+          run += (a[2 * full] >= 0);
+          out[bw] = above[bw] + run;
+        }
+      }
+    }
+  }
+
   std::vector<cv::Mat> levels_;
+  cv::Mat coverage_;  // CV_32SC1, (blocks down + 1) × (blocks across + 1)
   int top_level_ = 0;
   std::int16_t max_value_ = DepthImage::kInvalid;
   int image_width_ = 0;

@@ -10,6 +10,14 @@
 //   4. the quadtree search of the whole image (§4.3.1), best by cost against the velocity;
 //   5. hover, with a hint which way to yaw (the side with more far area).
 // The target is a point on the chosen ray, in the camera frame and, by eq. 18, the vehicle frame.
+//
+// By default (CorridorModel::kSafe) "free" means seen (docs/algorithm.md): each corridor must be
+// observed between z_near and τ (no part outside the image, at most a small share invalid,
+// the matcher's blind columns counted as invalid), its cross-section is the cylinder's exact
+// one, its radius is widened by how far the vehicle's path onto the ray (latency, then a turn
+// at the acceleration limit) leaves it, τ is at least the stopping distance at the current
+// speed, and the target stays r short of the nearest obstacle. CorridorModel::kPaper
+// reproduces the paper.
 
 #include <array>
 #include <cstdint>
@@ -25,6 +33,7 @@
 #include "depthavoid/cost.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/disparity_pyramid.hpp"
+#include "depthavoid/flight_path.hpp"
 #include "depthavoid/selectors/quadtree.hpp"
 #include "depthavoid/selectors/ring.hpp"
 #include "depthavoid/selectors/tracker.hpp"
@@ -40,8 +49,33 @@ struct AvoiderConfig {
   /// r (m): corridor radius = vehicle half-size plus a safety margin. The paper gives none;
   /// 1.5 m suits a small helicopter (ARTIS: about 2 m rotor diameter) with 0.5 m of margin.
   double corridor_radius_m = 1.5;
-  /// m: depth of the target point on the chosen ray (capped by the corridor's free distance).
+  /// m: depth of the target point on the chosen ray, ≤ τ. Safe model: capped at the corridor's
+  /// free distance − r; paper model: at the free distance.
   double target_distance_m = 30.0;
+
+  /// The corridor rule: kSafe (free means seen, the default) or kPaper (eq. 10 and the paper's
+  /// evidence rule, no observation, path or stopping check; for reproducing the paper).
+  CorridorModel corridor_model = CorridorModel::kSafe;
+  /// z_near (m), safe model: corridors must be observed from this depth to τ; nearer than it the
+  /// vehicle relies on earlier frames. Must exceed r / tan(half the vertical field of view) for
+  /// any corridor to fit into the image (3.2 m for r = 1.5 m and the paper's 50°); larger values
+  /// let corridors lie nearer the image border but trust more of the old view (docs/tuning.md).
+  double near_distance_m = 5.0;
+  /// Safe model: the largest share (0–1) of a depth slice of a corridor that may be unseen
+  /// (invalid pixels and the matcher's blind columns; sky counts as seen).
+  double max_unseen_fraction = 0.05;
+  /// Safe model: whether a corridor's cross-section may leave the image (its outside part then
+  /// counts as unseen). Off: no part of it may.
+  bool allow_outside_image = false;
+  /// Safe model: the vehicle the decisions are flown by (speed, acceleration, reaction latency):
+  /// widens each corridor by the offset of the path onto it and raises τ to the stopping
+  /// distance v²/(2a) + v·latency + r when that is larger.
+  VehicleLimits vehicle;
+  /// px: columns at the left / right border that the stereo matcher never matches
+  /// (StereoMatcher::unmatched_columns()); they are set invalid after sky detection, so that
+  /// the safe model counts them as unseen.
+  int unseen_left_columns = 0;
+  int unseen_right_columns = 0;
 
   bool speck_removal = true;  ///< run remove_specks (§3.3.1)
   SpeckFilterConfig speck;
@@ -80,7 +114,9 @@ struct Frame {
 enum class DecisionSource { kGoal, kVelocity, kTracked, kRing, kQuadtree, kHover };
 const char* to_string(DecisionSource source);
 
-/// Which way to yaw while hovering: toward the half of the image with more far area.
+/// Which way to yaw while hovering: toward the half of the image with more far area. The hint
+/// of the first hover frame is kept while the avoider keeps hovering (hysteresis), so that a
+/// symmetric dead end is turned out of rather than dithered in.
 enum class YawHint { kNone, kLeft, kRight };
 const char* to_string(YawHint hint);
 
@@ -101,6 +137,7 @@ struct DecisionCounts {
   int dark_cells = 0;         ///< quadtree candidates (0 when the quadtree did not run)
   int candidates = 0;         ///< candidate pixels proposed by all steps that ran
   int corridors_tested = 0;   ///< corridor tests run
+  int corridors_unseen = 0;   ///< of those, refused because not observed (safe model)
   long cells_visited = 0;     ///< pyramid cells visited by all corridor tests
 };
 
@@ -115,6 +152,12 @@ struct Decision {
   /// Nearest obstacle inside the chosen corridor (m), +inf when none; 0 when hovering.
   double free_distance_m = 0.0;
   YawHint yaw_hint = YawHint::kNone;  ///< set when hovering
+  /// τ used for this frame (m): the configured one, or the stopping distance at the frame's
+  /// speed when that is larger (safe model).
+  double decision_distance_m = 0.0;
+  /// Step 0 tested not the goal's own ray but the nearest observable ray toward it (the goal
+  /// is out of view, or its corridor would leave the image; safe model).
+  bool goal_clamped = false;
   StageTimings timings;
   DecisionCounts counts;
 
@@ -127,6 +170,9 @@ struct TestedCorridor {
   DecisionSource step = DecisionSource::kHover;
   bool free = false;
   double obstacle_distance_m = 0;
+  double radius_m = 0;          ///< r, widened by the path offset in the safe model
+  bool seen = true;             ///< observed enough (always true in the paper model)
+  double unseen_fraction = 0;   ///< CorridorResult::unseen_fraction
 };
 
 /// The obstacle avoider of one camera. It keeps state between frames (the tracked target and
@@ -164,7 +210,10 @@ class ObstacleAvoider {
     double free_distance_m = 0;
   };
   CorridorResult test(double x_px, double y_px, DecisionSource step, Decision& decision);
+  double corridor_radius(double x_px, double y_px) const;
+  bool footprint_observable(double x_px, double y_px) const;
   std::optional<Eigen::Vector2d> pixel_of_direction(const Eigen::Vector3d& dir_cam) const;
+  std::optional<Eigen::Vector2d> goal_pixel(const Eigen::Vector3d& dir_cam, bool& clamped) const;
   Choice best_of(const std::vector<Candidate>& candidates, const Eigen::Vector3d& reference_cam,
                  DecisionSource step, Decision& decision);
   void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m);
@@ -181,6 +230,10 @@ class ObstacleAvoider {
   TargetTracker tracker_;
   cv::Mat gray_;
   std::optional<Eigen::Vector2d> target_px_;
+  Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
+  double tau_ = 0;                                   // this frame's decision distance
+  bool hovering_ = false;                            // the last frame hovered
+  YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
   std::vector<Candidate> quadtree_candidates_, ring_candidates_;
   struct Scored {
     double cost_lower_bound;

@@ -61,6 +61,16 @@ class StereoMatcher {
   DepthImage compute(const cv::Mat& left, const cv::Mat& right);
   const StereoMatcherConfig& config() const { return config_; }
 
+  /// Columns at the image borders that this matcher never matches: SGBM leaves the first
+  /// numDisparities + minDisparity columns invalid (their match would lie left of the right
+  /// image), BM also half a block at either side. Give them to the avoider
+  /// (AvoiderConfig::unseen_left_columns / unseen_right_columns), which treats them as unseen.
+  struct UnmatchedColumns {
+    int left = 0;   ///< px from the left border
+    int right = 0;  ///< px from the right border
+  };
+  UnmatchedColumns unmatched_columns() const;
+
  private:
   struct Impl;
   StereoGeometry geometry_;

@@ -49,6 +49,7 @@ struct SimulateOptions {
   double rate_hz = 10.0;
   double max_time_s = 80.0;
   double goal_distance_m = 0.0;  // 0: the scenario's own (120 m)
+  std::string yaw = "velocity";  // velocity | target
 };
 
 // ---- parsing -----------------------------------------------------------------------------------
@@ -238,7 +239,6 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
   j["time_s"] = r.time_s;
   j["final_goal_distance_m"] = r.final_goal_distance_m;
   j["hover_time_s"] = r.hover_time_s;
-  j["turn_time_s"] = r.turn_time_s;
   j["frames"] = r.samples.size();
   json by_source;
   for (DecisionSource s : kSources)
@@ -308,6 +308,13 @@ sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o,
   fc.goal = sc.goal;
   fc.camera_rate_hz = o.rate_hz;
   fc.max_time_s = o.max_time_s;
+  if (o.yaw == "velocity") {
+    fc.yaw_policy = sim::YawPolicy::kFollowVelocity;
+  } else if (o.yaw == "target") {
+    fc.yaw_policy = sim::YawPolicy::kTowardTarget;
+  } else {
+    detail::fail("--yaw '", o.yaw, "' is not one of velocity, target");
+  }
   fc.depth_source = source;
   fc.avoider = file.avoider;
   fc.matcher = file.matcher;
@@ -432,7 +439,7 @@ std::string fmt(const char* format, double v) {
 const char* kCsvHeader =
     "seed,collided,collision_time_s,reached_goal,min_clearance_m,path_length_m,straight_line_m,"
     "path_overhead,"
-    "time_s,final_goal_distance_m,hover_time_s,turn_time_s,frames,frames_goal,frames_velocity,"
+    "time_s,final_goal_distance_m,hover_time_s,frames,frames_goal,frames_velocity,"
     "frames_tracked,frames_ring,"
     "frames_quadtree,frames_hover,median_process_us,median_matching_us,wall_s,obstacles";
 
@@ -444,7 +451,7 @@ std::string csv_row(const BatchRow& b) {
                   fmt("%.2f", r.path_length_m) + "," + fmt("%.2f", r.straight_line_m) + "," +
                   fmt("%.4f", path_overhead(r)) + "," + fmt("%.2f", r.time_s) + "," +
                   fmt("%.2f", r.final_goal_distance_m) + "," + fmt("%.2f", r.hover_time_s) + "," +
-                  fmt("%.2f", r.turn_time_s) + "," + std::to_string(r.samples.size());
+                  std::to_string(r.samples.size());
   for (DecisionSource src : kSources)
     s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
   s += "," + fmt("%.0f", b.median_process_us) + "," + fmt("%.0f", b.median_matching_us) + "," +
@@ -454,6 +461,8 @@ std::string csv_row(const BatchRow& b) {
 
 struct BatchTotals {
   int flights = 0, collisions = 0, reached = 0;
+  int timed_out = 0;  // neither collided nor reached the goal
+  double median_hover_s = std::nan(""), mean_hover_s = std::nan("");
   double median_overhead = std::nan(""), median_process_us = std::nan(""),
          median_matching_us = std::nan("");
   double min_clearance = std::nan(""), median_wall_s = std::nan("");
@@ -462,11 +471,15 @@ struct BatchTotals {
 BatchTotals totals(const std::vector<BatchRow>& rows, const std::vector<double>& process_us,
                    const std::vector<double>& matching_us) {
   BatchTotals t;
-  std::vector<double> overhead, walls;
+  std::vector<double> overhead, walls, hover;
   double mc = std::numeric_limits<double>::infinity();
+  double hover_sum = 0;
   for (const BatchRow& b : rows) {
     ++t.flights;
     if (b.r.collided) ++t.collisions;
+    if (!b.r.collided && !b.r.reached_goal) ++t.timed_out;
+    hover.push_back(b.r.hover_time_s);
+    hover_sum += b.r.hover_time_s;
     if (b.r.reached_goal) {
       ++t.reached;
       overhead.push_back(path_overhead(b.r));
@@ -478,6 +491,8 @@ BatchTotals totals(const std::vector<BatchRow>& rows, const std::vector<double>&
   t.median_process_us = quantile(process_us, 0.5);
   t.median_matching_us = quantile(matching_us, 0.5);
   t.median_wall_s = quantile(walls, 0.5);
+  t.median_hover_s = quantile(hover, 0.5);
+  t.mean_hover_s = rows.empty() ? std::nan("") : hover_sum / static_cast<double>(rows.size());
   t.min_clearance = rows.empty() ? std::nan("") : mc;
   return t;
 }
@@ -499,6 +514,11 @@ json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res,
       {"collision_free_rate", t.flights > 0 ? json((t.flights - t.collisions) / n) : json(nullptr)},
       {"goal_reached", t.reached},
       {"goal_reached_rate", t.flights > 0 ? json(t.reached / n) : json(nullptr)},
+      {"timed_out", t.timed_out},
+      {"median_hover_s", number_or_null(t.median_hover_s)},
+      {"mean_hover_s", number_or_null(t.mean_hover_s)},
+      {"yaw_policy", sim::to_string(fc.yaw_policy)},
+      {"corridor_model", to_string(fc.avoider.corridor_model)},
       {"median_path_overhead", number_or_null(t.median_overhead)},
       {"min_clearance_m", number_or_null(t.min_clearance)},
       {"median_process_us", number_or_null(t.median_process_us)},
@@ -517,13 +537,16 @@ std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& ro
   md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", "
      << fc.start.y() << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y()
      << ", " << fc.goal.z() << ").\n\n";
-  md << "| flights | collision-free | goal reached | median path overhead | min clearance (m) | "
-        "median process() (ms) "
+  md << "Corridor model " << to_string(fc.avoider.corridor_model) << ", yaw policy "
+     << sim::to_string(fc.yaw_policy) << ".\n\n";
+  md << "| flights | collision-free | goal reached | timed out | mean hover (s) | median path overhead | "
+        "min clearance (m) | median process() (ms) "
         "| median matching (ms) | median wall time per flight (s) |\n";
-  md << "|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  md << "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   md << "| " << t.flights << " | " << (t.flights - t.collisions) << " ("
      << fmt("%.1f", 100.0 * (t.flights - t.collisions) / n) << " %) | " << t.reached << " ("
-     << fmt("%.1f", 100.0 * t.reached / n) << " %) | " << fmt("%.2f %%", 100.0 * t.median_overhead)
+     << fmt("%.1f", 100.0 * t.reached / n) << " %) | " << t.timed_out << " | " << fmt("%.1f", t.mean_hover_s)
+     << " | " << fmt("%.2f %%", 100.0 * t.median_overhead)
      << " | " << fmt("%.2f", t.min_clearance) << " | " << fmt("%.2f", t.median_process_us / 1000.0)
      << " | "
      << (std::isfinite(t.median_matching_us) ? fmt("%.2f", t.median_matching_us / 1000.0)
@@ -657,6 +680,8 @@ void add_simulate_command(CLI::App& app) {
                   "directory for top_view.png and summary.json (batch: batch.csv, batch.md, ...)");
   sim->add_option("--batch", o->batch, "fly N seeds from --seed and write a table")
       ->check(CLI::NonNegativeNumber);
+  sim->add_option("--yaw", o->yaw, "yaw policy while flying: velocity (follow the flight direction) | target "
+                  "(toward the target at the yaw-rate limit)");
   sim->add_option("--rate", o->rate_hz, "camera rate (frames/s)")
       ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();

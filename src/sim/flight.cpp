@@ -23,39 +23,15 @@ double wrap(double a) {
 
 using Clock = std::chrono::steady_clock;
 
-// The global planner's carrot: the direction to the goal, or, when the goal is out of view, the
-// nearest direction inside the image (a few pixels in from the border) on the goal's side. The
-// avoider skips a goal outside the image; the planner steers the view back toward it.
-struct Carrot {
-  Eigen::Vector3d direction_cam;
-  bool goal_in_view = false;
-};
-
-// `left_margin_px`, `right_margin_px`: a stereo matcher measures nothing in the leftmost
-// numDisparities columns (BM also half a block on either side), so a carrot there would only ever
-// see invalid pixels (never free): it is kept inside the measured part of the image.
-Carrot planner_direction(const StereoGeometry& g, const Eigen::Vector3d& to_goal_cam, double left_margin_px,
-                         double right_margin_px) {
-  const double margin = 2.0;
-  double x, y;
-  if (to_goal_cam.z() > 1e-9) {
-    x = g.focal_px * to_goal_cam.x() / to_goal_cam.z() + g.cx_px;
-    y = g.focal_px * to_goal_cam.y() / to_goal_cam.z() + g.cy_px;
-  } else {
-    x = to_goal_cam.x() >= 0 ? g.width : -1.0;
-    y = g.cy_px;
-  }
-  Carrot c;
-  const double left = std::min(std::max(margin, left_margin_px), 0.5 * g.width);
-  const double right = g.width - 1 - std::min(std::max(margin, right_margin_px), 0.25 * g.width);
-  c.goal_in_view = to_goal_cam.z() > 1e-9 && x >= left && x <= right && y >= margin && y <= g.height - 1 - margin;
-  x = std::clamp(x, left, right);
-  y = std::clamp(y, margin, g.height - 1 - margin);
-  c.direction_cam = g.point_from_pixel(x, y, 1.0);
-  return c;
-}
-
 }  // namespace
+
+const char* to_string(YawPolicy policy) {
+  switch (policy) {
+    case YawPolicy::kFollowVelocity: return "velocity";
+    case YawPolicy::kTowardTarget: return "target";
+  }
+  return "unknown";
+}
 
 const char* to_string(DepthSource source) {
   switch (source) {
@@ -123,33 +99,28 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
   std::optional<Renderer> renderer;
   std::optional<ObstacleAvoider> avoider;
   std::optional<StereoMatcher> matcher;
-  double carrot_left_margin_px = 2.0, carrot_right_margin_px = 2.0;
   if (config.avoidance) {
     renderer.emplace(scene, geometry, config.render);
+    // The integration a flight stack does once: the camera mounting, the vehicle's limits and,
+    // for stereo, the columns the matcher cannot match.
     AvoiderConfig ac = config.avoider;
     ac.R_vehicle_cam = vc.R_vehicle_cam;
     ac.t_vehicle_cam = vc.t_vehicle_cam;
-    avoider.emplace(geometry, ac);
+    ac.vehicle.max_speed_mps = vc.max_speed_mps;
+    ac.vehicle.max_acceleration_mps2 = vc.max_acceleration_mps2;
     if (config.depth_source != DepthSource::kIdeal) {
       StereoMatcherConfig mc = config.matcher;
       mc.algorithm = config.depth_source == DepthSource::kStereoBM ? MatcherAlgorithm::kBM : MatcherAlgorithm::kSGBM;
       matcher.emplace(geometry, mc);
-      // The matcher's blind band on the left: SGBM gives disparities from column numDisparities +
-      // minDisparity on, BM half a block later (measured on rendered pairs).
-      const StereoMatcherConfig rc = mc.resolved(geometry);
-      const int half_block = mc.algorithm == MatcherAlgorithm::kBM ? rc.block_size / 2 : 0;
-      carrot_left_margin_px = rc.num_disparities + rc.min_disparity + half_block + 2.0;
-      carrot_right_margin_px = half_block + 2.0;
+      const StereoMatcher::UnmatchedColumns band = matcher->unmatched_columns();
+      ac.unseen_left_columns = std::max(ac.unseen_left_columns, band.left);
+      ac.unseen_right_columns = std::max(ac.unseen_right_columns, band.right);
     }
+    avoider.emplace(geometry, ac);
   }
 
   Eigen::Vector3d target_world = config.goal;
   bool hovering = false;
-  // The carrot at the border won while the goal itself is out of view: the corridor toward it
-  // is only partly in view (its near part lies outside the field of view), so the planner does
-  // not fly there blind; it stops and turns toward the goal first, as for a hover.
-  bool turning_to_goal = false;
-  bool goal_in_view = true;
   double hover_turn = 1.0;  // +1 counter-clockwise (left), −1 clockwise
   const double frame_period = 1.0 / config.camera_rate_hz;
   double next_frame = 0.0;
@@ -181,20 +152,13 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
         renderer->render_left(pose, frame.depth, frame.left);
       }
       frame.v_cam = R_cam_world * state.velocity;
-      if (config.use_goal_direction) {
-        const Carrot carrot =
-            planner_direction(geometry, R_cam_world * (config.goal - pose.t_world_cam), carrot_left_margin_px,
-                              carrot_right_margin_px);
-        frame.goal_direction_cam = carrot.direction_cam;
-        goal_in_view = carrot.goal_in_view;
-      }
+      if (config.use_goal_direction) frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
       frame.timestamp_s = t;
       const Decision d = avoider->process(frame);
       hovering = d.hover();
-      turning_to_goal = config.turn_toward_unseen_goal && d.source == DecisionSource::kGoal && !goal_in_view;
       if (hovering) {
         if (d.yaw_hint != YawHint::kNone) hover_turn = d.yaw_hint == YawHint::kLeft ? 1.0 : -1.0;
-      } else if (!turning_to_goal) {
+      } else {
         // The vehicle frame's origin is the vehicle: eq. 18 put the target there.
         target_world = state.position + R_wv * d.target_vehicle;
       }
@@ -213,16 +177,13 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
 
     Eigen::Vector3d command = Eigen::Vector3d::Zero();
     double desired_yaw = state.yaw_rad;
-    if (hovering || turning_to_goal) {
-      // Brake with the camera still looking along the motion; yaw (hovering: toward the side with
-      // more far area; else toward the goal) only once nearly stopped. Yawing while still moving
-      // would fly blind.
+    if (hovering) {
+      // Brake (zero setpoint) and yaw toward the avoider's hint, at once or, with
+      // hover_yaw_max_speed_mps, once nearly stopped.
       if (state.velocity.norm() <= vc.hover_yaw_max_speed_mps) {
-        const Eigen::Vector3d to_goal = config.goal - state.position;
-        desired_yaw = hovering ? state.yaw_rad + hover_turn * vc.max_yaw_rate_radps * config.physics_dt_s
-                               : std::atan2(to_goal.y(), to_goal.x());
+        desired_yaw = state.yaw_rad + hover_turn * vc.max_yaw_rate_radps * config.physics_dt_s;
       }
-      (hovering ? result.hover_time_s : result.turn_time_s) += config.physics_dt_s;
+      result.hover_time_s += config.physics_dt_s;
     } else {
       const Eigen::Vector3d to_target = target_world - state.position;
       const double distance = to_target.norm();
@@ -230,12 +191,13 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
         // Full speed, slowing down only on the last metres to a goal.
         command = to_target / distance * std::min(vc.max_speed_mps, std::max(0.5, distance));
       }
-      // Yaw follows the flight direction: the velocity, once the vehicle is moving. Yawing toward
-      // the command instead turns the camera faster (max_yaw_rate) than the acceleration limit
-      // turns the path (a/v = 0.4 rad/s at 5 m/s, 2 m/s²), so the path ahead would leave the
-      // field of view on the outside of every turn and the vehicle would fly blind.
+      // kFollowVelocity: the yaw follows the flight direction, the velocity, once the vehicle is
+      // moving (the camera then turns no faster than the path, a/v = 0.4 rad/s at 5 m/s and
+      // 2 m/s²). kTowardTarget: toward the target at the yaw-rate limit (step_vehicle limits it).
       const Eigen::Vector2d v_xy = state.velocity.head<2>();
-      if (v_xy.norm() > vc.yaw_from_velocity_above_mps) {
+      if (config.yaw_policy == YawPolicy::kTowardTarget) {
+        if (to_target.head<2>().norm() > 0.3) desired_yaw = std::atan2(to_target.y(), to_target.x());
+      } else if (v_xy.norm() > vc.yaw_from_velocity_above_mps) {
         desired_yaw = std::atan2(v_xy.y(), v_xy.x());
       } else if (command.head<2>().norm() > 0.3) {
         desired_yaw = std::atan2(command.y(), command.x());

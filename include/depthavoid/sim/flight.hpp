@@ -1,6 +1,9 @@
 #pragma once
-// Closed-loop flight: a point-mass vehicle with speed and acceleration limits flies toward the
-// avoider's target at camera rate, yaw follows the flight direction, the camera looks forward.
+// Closed-loop flight: a point-mass vehicle with speed and acceleration limits flies the avoider's
+// decisions as a flight stack would, at camera rate: a target becomes a velocity setpoint toward
+// it at full speed, hover a zero setpoint (brake) and a yaw toward the hint; the yaw follows the
+// flight direction or, by YawPolicy, turns toward the target. Nothing in the loop overrides or
+// filters a decision: what the vehicle flies is what ObstacleAvoider said.
 
 #include <limits>
 #include <string>
@@ -24,10 +27,10 @@ struct VehicleConfig {
   /// m/s: above this speed the yaw follows the velocity (the flight direction, so the camera sees
   /// the path ahead); below it, the commanded direction. +inf: always the command.
   double yaw_from_velocity_above_mps = 1.0;
-  /// m/s: when hovering (or stopping to turn toward an unseen goal), the vehicle yaws only when
-  /// slower than this; until then it brakes with the camera looking along its motion. Default
-  /// +inf: it yaws at once while braking (docs/simulation.md compares 0.5 m/s).
-  double hover_yaw_max_speed_mps = std::numeric_limits<double>::infinity();
+  /// m/s: when hovering, the vehicle yaws toward the hint only when slower than this; until then
+  /// it brakes with the camera looking along its motion. Default +inf: it yaws at once while
+  /// braking.
+  double hover_yaw_max_speed_mps = 0.5;
   /// Camera mounting misalignment (eq. 18): p_vehicle = R_vehicle_cam · p_cam + t_vehicle_cam,
   /// vehicle axes x right, y down, z forward (the camera's when aligned).
   Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
@@ -55,6 +58,17 @@ void step_vehicle(VehicleState& state, const Eigen::Vector3d& commanded_velocity
 enum class DepthSource { kIdeal, kStereoSGBM, kStereoBM };
 const char* to_string(DepthSource source);
 
+/// How the vehicle yaws while it flies toward a target.
+enum class YawPolicy {
+  /// The yaw follows the velocity (the flight direction) above yaw_from_velocity_above_mps,
+  /// below it the setpoint's direction: the camera looks along the path.
+  kFollowVelocity,
+  /// The yaw turns toward the target at the yaw-rate limit, independently of the path (as a
+  /// helicopter may): the camera can turn faster than the path.
+  kTowardTarget,
+};
+const char* to_string(YawPolicy policy);
+
 struct FlightConfig {
   Eigen::Vector3d start = {0.0, 0.0, 5.0};   ///< m (world)
   Eigen::Vector3d goal = {120.0, 0.0, 5.0};  ///< m (world)
@@ -63,16 +77,17 @@ struct FlightConfig {
   double physics_dt_s = 0.02;
   double max_time_s = 80.0;
   double goal_radius_m = 3.0;        ///< the flight ends when this close to the goal
-  bool use_goal_direction = true;    ///< give the avoider the goal direction (global planner)
+  /// Give the avoider the direction to the goal (a global planner's), in view or not.
+  bool use_goal_direction = true;
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
-  /// When the goal is out of view and the planner's carrot (at the image border) wins, stop and
-  /// turn toward the goal instead of flying toward the border, whose corridor is mostly unseen.
-  bool turn_toward_unseen_goal = true;
+  YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
   DepthSource depth_source = DepthSource::kIdeal;
   StereoMatcherConfig matcher;
   RenderConfig render;
   VehicleConfig vehicle;
-  AvoiderConfig avoider;  ///< R_vehicle_cam / t_vehicle_cam are taken from `vehicle`
+  /// R_vehicle_cam, t_vehicle_cam and the vehicle limits' speed and acceleration are taken from
+  /// `vehicle`; with stereo depth, the blind columns from the matcher.
+  AvoiderConfig avoider;
 
   void validate() const;
 };
@@ -102,8 +117,6 @@ struct FlightResult {
   double time_s = 0;
   double final_goal_distance_m = 0;
   double hover_time_s = 0;                  ///< time in hover decisions (braking, then yawing)
-  /// Time stopped to turn toward a goal out of view (the planner's carrot at the image border won).
-  double turn_time_s = 0;
   int frames_by_source[6] = {0, 0, 0, 0, 0, 0};  ///< indexed by DecisionSource
   double max_speed_mps = 0;                 ///< largest speed seen (≤ the limit)
   double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)

@@ -1,0 +1,702 @@
+// Tests of the safe corridor model, "free means seen" (docs/algorithm.md):
+//
+//  1. The pyramid's coverage table against a direct count.
+//  2. The exact cross-section: the library's quadratic form against the cylinder in 3-D, and the
+//     corner obstacle at 0.95 r that eq. 10 misses.
+//  3. The pyramid search against the brute-force reference (exact cylinder over every pixel,
+//     out-of-image and invalid positions counted per depth slice) on random cases: never free
+//     where the reference is not, and the same distance when both are free.
+//  4. The path onto a new ray: path_offset_m against a step-by-step integration of the vehicle.
+//  5. Hand-built cases through the avoider: the image border, the matcher's blind band, an
+//     all-invalid corridor, the curved-path trunk, the target on a wall at 30.35 m, τ raised
+//     to the stopping distance, the sticky hover hint, the out-of-view goal, and validation.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <iostream>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "depthavoid/camera.hpp"
+#include "depthavoid/corridor.hpp"
+#include "depthavoid/depth_image.hpp"
+#include "depthavoid/disparity_pyramid.hpp"
+#include "depthavoid/flight_path.hpp"
+#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/sim/renderer.hpp"
+#include "depthavoid/sim/scene.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using depthavoid::AvoiderConfig;
+using depthavoid::CorridorModel;
+using depthavoid::CorridorQuery;
+using depthavoid::CorridorResult;
+using depthavoid::Decision;
+using depthavoid::DecisionSource;
+using depthavoid::DepthImage;
+using depthavoid::DisparityPyramid;
+using depthavoid::Frame;
+using depthavoid::ObstacleAvoider;
+using depthavoid::StereoGeometry;
+using depthavoid::VehicleLimits;
+using depthavoid::YawHint;
+using Rng = std::mt19937_64;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::int16_t kSky = DepthImage::kInfinity;
+constexpr std::int16_t kInvalid = DepthImage::kInvalid;
+
+double deg(double a) { return a * kPi / 180.0; }
+double uniform(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+int uniform_int(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
+bool chance(Rng& rng, double p) { return std::bernoulli_distribution(p)(rng); }
+
+/// The paper's camera (64° horizontal, b = 0.30 m).
+StereoGeometry paper_camera(int w, int h) { return StereoGeometry::from_fov(w, h, deg(64.0), 0.30); }
+
+std::int16_t d_of(const StereoGeometry& g, double z) {
+  return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z));
+}
+double z_of(const StereoGeometry& g, std::int16_t d) { return depthavoid::detail::depth_of(d, g); }
+
+CorridorQuery safe_query(double x, double y, double r, double tau) {
+  CorridorQuery q;
+  q.x_px = x;
+  q.y_px = y;
+  q.radius_m = r;
+  q.decision_distance_m = tau;
+  return q;  // the defaults are the safe model's
+}
+
+cv::Mat texture(int w, int h, std::uint64_t seed) {
+  cv::Mat m(h, w, CV_8UC1);
+  cv::RNG r(seed);
+  r.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+Frame frame_of(const DepthImage& depth, const Eigen::Vector3d& v,
+               std::optional<Eigen::Vector3d> goal = std::nullopt) {
+  Frame f;
+  f.left = texture(depth.width(), depth.height(), 7);  // textured: sky detection never fires
+  f.depth = depth;
+  f.v_cam = v;
+  f.goal_direction_cam = goal;
+  return f;
+}
+
+// =============================================================================================
+// 1. The coverage table
+// =============================================================================================
+
+TEST(CoverageTable, CountsTheValidPixelsOfEveryBlockRectangle) {
+  Rng rng = depthavoid::test::rng(91);
+  for (int image = 0; image < 200; ++image) {
+    const int w = uniform_int(rng, 1, 70), h = uniform_int(rng, 1, 50);
+    DepthImage depth(w, h);
+    const double p_invalid = uniform(rng, 0.0, 1.0);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        depth.at(x, y) = chance(rng, p_invalid) ? kInvalid
+                                                : static_cast<std::int16_t>(uniform_int(rng, 0, 300));
+    const DisparityPyramid pyramid(depth, uniform_int(rng, 0, 5));
+    ASSERT_EQ(pyramid.coverage_width(), (w + 1) / 2);
+    ASSERT_EQ(pyramid.coverage_height(), (h + 1) / 2);
+    for (int k = 0; k < 20; ++k) {
+      const int bx0 = uniform_int(rng, 0, pyramid.coverage_width() - 1);
+      const int bx1 = uniform_int(rng, bx0, pyramid.coverage_width() - 1);
+      const int by0 = uniform_int(rng, 0, pyramid.coverage_height() - 1);
+      const int by1 = uniform_int(rng, by0, pyramid.coverage_height() - 1);
+      int expected = 0;
+      for (int y = 2 * by0; y <= std::min(2 * by1 + 1, h - 1); ++y)
+        for (int x = 2 * bx0; x <= std::min(2 * bx1 + 1, w - 1); ++x) expected += depth.at(x, y) >= 0;
+      ASSERT_EQ(pyramid.valid_in_blocks(bx0, by0, bx1, by1), expected)
+          << w << "x" << h << " top " << pyramid.top_level() << " blocks " << bx0 << ".." << bx1 << " x "
+          << by0 << ".." << by1;
+    }
+  }
+}
+
+// =============================================================================================
+// 2. The exact cross-section
+// =============================================================================================
+
+// The quadratic form the pyramid search uses, written out from the cylinder |P × u| ≤ r, must
+// agree with the 3-D distance for every pixel that is not within rounding of the boundary.
+TEST(SafeCrossSection, QuadraticFormIsTheCylinder) {
+  Rng rng = depthavoid::test::rng(92);
+  int inside = 0, outside = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const int w = uniform_int(rng, 40, 1280), h = uniform_int(rng, 30, 960);
+    const StereoGeometry g = StereoGeometry::from_fov(w, h, deg(uniform(rng, 30.0, 150.0)), 0.3);
+    const double xp = uniform(rng, -0.3 * w, 1.3 * w), yp = uniform(rng, -0.3 * h, 1.3 * h);
+    const double r = uniform(rng, 0.1, 5.0), z = uniform(rng, 1.0, 80.0);
+    const double reach = 2.0 * g.focal_px * r / z * (1.0 + std::hypot(xp - g.cx_px, yp - g.cy_px) / g.focal_px);
+    const double x = xp + uniform(rng, -reach, reach), y = yp + uniform(rng, -reach, reach);
+    const depthavoid::CorridorQuadric quad = depthavoid::corridor_quadric(g, xp, yp, CorridorModel::kSafe);
+    const double form = quad(x - xp, y - yp) / ((r / z) * (r / z));
+    const Eigen::Vector3d u = g.point_from_pixel(xp, yp, 1.0).normalized();
+    const Eigen::Vector3d p = g.point_from_pixel(x, y, z);
+    const double dist = (p - p.dot(u) * u).norm() / r;  // written independently of the library
+    if (std::abs(dist * dist - 1.0) < 1e-9) continue;
+    EXPECT_EQ(form <= 1.0, dist <= 1.0) << "form " << form << " distance/r " << dist;
+    EXPECT_NEAR(form, dist * dist, 1e-9 * std::max(1.0, form));
+    (dist <= 1.0 ? inside : outside) += 1;
+  }
+  EXPECT_GT(inside, 1000);
+  EXPECT_GT(outside, 1000);
+}
+
+// An obstacle 0.95 r from the axis of a ray near the image corner, on the radial line through
+// the principal point: inside the cylinder, but outside eq. 10's axis-aligned ellipse (about
+// 0.91 of the cylinder there).
+TEST(SafeCrossSection, CornerObstacleAt095RadiusBlocksOnlyTheSafeModel) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const double xp = 30.0, yp = 25.0, r = 1.5, z_target = 15.0;
+  const Eigen::Vector3d u = g.point_from_pixel(xp, yp, 1.0).normalized();
+  // In the plane of depth Z a radial offset s from the axis point is s·cos θ from the axis
+  // (cos θ = u_z), so s = 0.95 r / cos θ puts the point 0.95 r from it.
+  const Eigen::Vector3d axis_point = g.point_from_pixel(xp, yp, z_target);
+  const Eigen::Vector2d radial = Eigen::Vector2d(xp - g.cx_px, yp - g.cy_px).normalized();
+  const double s = -0.95 * r / u.z();  // inward, so that the pixel stays in the image
+  const Eigen::Vector3d p(axis_point.x() + s * radial.x(), axis_point.y() + s * radial.y(), z_target);
+  const Eigen::Vector2d px = g.pixel_from_point(p);
+  const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+  ASSERT_TRUE(x >= 0 && y >= 0 && x < g.width && y < g.height) << x << ", " << y;
+  DepthImage depth(g.width, g.height, kSky);
+  depth.at(x, y) = d_of(g, z_target);
+  const double z = z_of(g, depth.at(x, y));
+  // The pixel as encoded is inside the cylinder and outside eq. 10's ellipse.
+  const Eigen::Vector3d q = g.point_from_pixel(x, y, z);
+  const double dist = (q - q.dot(u) * u).norm();
+  ASSERT_GT(dist, 0.9 * r);
+  ASSERT_LT(dist, r);
+  const Eigen::Vector2d axes = depthavoid::corridor_ellipse_px(g, xp, yp, r, z);
+  ASSERT_GT(std::pow((x - xp) / axes.x(), 2) + std::pow((y - yp) / axes.y(), 2), 1.0);
+
+  const DisparityPyramid pyramid(depth, 5);
+  CorridorQuery safe = safe_query(xp, yp, r, 30.0);
+  safe.allow_outside_image = true;  // the corner corridor leaves the image: isolate the geometry
+  safe.max_unseen_fraction = 1.0;
+  CorridorQuery paper = safe;
+  paper.model = CorridorModel::kPaper;
+  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, safe),
+                                    depthavoid::test_corridor_brute_force(depth, g, safe)}) {
+    EXPECT_FALSE(res.free);
+    EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z);
+  }
+  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, paper),
+                                    depthavoid::test_corridor_brute_force(depth, g, paper)}) {
+    EXPECT_TRUE(res.free);
+    EXPECT_EQ(res.obstacle_distance_m, kInf);
+  }
+}
+
+// =============================================================================================
+// 3. The pyramid search against the brute force
+// =============================================================================================
+
+struct RandomCase {
+  DepthImage depth;
+  StereoGeometry g;
+  int top = 0;
+};
+
+/// Random depth images with the structures that matter here: far background, sky, invalid
+/// holes and bands, near blobs, and noise.
+RandomCase random_case(Rng& rng) {
+  RandomCase c;
+  const int w = uniform_int(rng, 8, 96), h = uniform_int(rng, 6, 72);
+  c.g = StereoGeometry::from_fov(w, h, deg(uniform(rng, 40.0, 120.0)), uniform(rng, 0.05, 0.5));
+  c.g.cx_px += uniform(rng, -0.1, 0.1) * w;
+  c.g.cy_px += uniform(rng, -0.1, 0.1) * h;
+  if (chance(rng, 0.2)) c.g.doffs_px = uniform(rng, 0.0, 4.0);
+  c.depth = DepthImage(w, h, chance(rng, 0.3) ? kSky : d_of(c.g, uniform(rng, 20.0, 200.0)));
+  const int blobs = uniform_int(rng, 0, 8);
+  for (int b = 0; b < blobs; ++b) {
+    const int x0 = uniform_int(rng, -4, w - 1), y0 = uniform_int(rng, -4, h - 1);
+    const int x1 = x0 + uniform_int(rng, 1, std::max(2, w / 2)), y1 = y0 + uniform_int(rng, 1, std::max(2, h / 2));
+    const int kind = uniform_int(rng, 0, 3);
+    const std::int16_t v = kind == 0   ? kInvalid
+                           : kind == 1 ? kSky
+                                       : std::max<std::int16_t>(1, d_of(c.g, uniform(rng, 2.0, 60.0)));
+    for (int y = std::max(0, y0); y < std::min(h, y1); ++y)
+      for (int x = std::max(0, x0); x < std::min(w, x1); ++x) c.depth.at(x, y) = v;
+  }
+  if (chance(rng, 0.3)) {  // a matcher's blind band
+    const int band = uniform_int(rng, 1, w / 3 + 1);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < band; ++x) c.depth.at(x, y) = kInvalid;
+  }
+  const double noise = chance(rng, 0.5) ? uniform(rng, 0.0, 0.2) : 0.0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (chance(rng, noise)) c.depth.at(x, y) = chance(rng, 0.5) ? kInvalid : d_of(c.g, uniform(rng, 3.0, 100.0));
+  c.top = uniform_int(rng, 0, 6);
+  return c;
+}
+
+/// True when some obstacle pixel lies within rounding (1e-9 r) of the cylinder's surface at a
+/// depth ≤ τ: then the two implementations may legitimately disagree on it.
+bool boundary_tie(const DepthImage& depth, const StereoGeometry& g, const CorridorQuery& q) {
+  const Eigen::Vector3d u = g.point_from_pixel(q.x_px, q.y_px, 1.0).normalized();
+  for (int y = 0; y < depth.height(); ++y)
+    for (int x = 0; x < depth.width(); ++x) {
+      if (depth.at(x, y) <= 0) continue;
+      const double z = z_of(g, depth.at(x, y));
+      const Eigen::Vector3d p = g.point_from_pixel(x, y, z);
+      if (std::abs((p - p.dot(u) * u).norm() - q.radius_m) <= 1e-9 * std::max(1.0, q.radius_m)) return true;
+    }
+  return false;
+}
+
+TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
+  Rng rng = depthavoid::test::rng(93);
+  const int total = depthavoid::test::case_count(10000);
+  int cases = 0, both_free = 0, brute_free = 0, refused_extra = 0, unseen = 0, blocked = 0, ties = 0,
+      failures = 0;
+  double extra_share_sum = 0;
+  while (cases < total && failures < 10) {
+    const RandomCase c = random_case(rng);
+    const DisparityPyramid pyramid(c.depth, c.top);
+    for (int k = 0; k < 6 && cases < total; ++k) {
+      const int w = c.g.width, h = c.g.height;
+      CorridorQuery q = safe_query(uniform(rng, -0.2 * w, 1.2 * w), uniform(rng, -0.2 * h, 1.2 * h),
+                                   uniform(rng, 0.05, 2.0), std::exp(uniform(rng, std::log(3.0), std::log(120.0))));
+      // z_near such that the nearest slice spans at most about 50 px (the brute force enumerates it).
+      const double reach_at_1m = c.g.focal_px * q.radius_m * 3.0;
+      q.near_distance_m = std::max(reach_at_1m / 50.0, uniform(rng, 0.2, 1.2) * q.decision_distance_m);
+      const double limits[] = {0.0, 0.02, 0.05, 0.2, 0.5, 1.0};
+      q.max_unseen_fraction = limits[uniform_int(rng, 0, 5)];
+      q.allow_outside_image = chance(rng, 0.3);
+      const CorridorResult fast = depthavoid::test_corridor(pyramid, c.g, q);
+      const CorridorResult ref = depthavoid::test_corridor_brute_force(c.depth, c.g, q);
+      ++cases;
+      if (ref.free) ++brute_free;
+      if (!ref.seen) ++unseen;
+      if (ref.seen && !ref.free) ++blocked;
+      std::ostringstream err;
+      if (fast.unseen_fraction < ref.unseen_fraction - 1e-12) err << "unseen share below the reference; ";
+      if (ref.leaves_image && !fast.leaves_image) err << "leaves the image but the pyramid says not; ";
+      if (fast.seen && !ref.seen) err << "seen where the reference is not; ";
+      if (fast.free && ref.free && fast.obstacle_distance_m != ref.obstacle_distance_m) err << "free distance differs; ";
+      if (fast.free && !ref.free && ref.seen) err << "free where the reference is blocked; ";
+      if (fast.seen && !fast.free &&
+          !(fast.obstacle_distance_m <= q.decision_distance_m && fast.obstacle_distance_m >= ref.obstacle_distance_m))
+        err << "blocked distance not an obstacle <= tau; ";
+      if (ref.free && fast.free) ++both_free;
+      if (ref.free && !fast.free) {
+        ++refused_extra;
+        extra_share_sum += fast.unseen_fraction - ref.unseen_fraction;
+      }
+      if (err.str().empty()) continue;
+      if (boundary_tie(c.depth, c.g, q) && fast.seen == ref.seen) {
+        ++ties;
+        continue;
+      }
+      ++failures;
+      ADD_FAILURE() << err.str() << " case " << cases << ": " << w << "x" << h << " f " << c.g.focal_px << " ray ("
+                    << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m
+                    << " near " << q.near_distance_m << " max unseen " << q.max_unseen_fraction << " outside "
+                    << q.allow_outside_image << " | fast free " << fast.free << " seen " << fast.seen << " unseen "
+                    << fast.unseen_fraction << " obstacle " << fast.obstacle_distance_m << " | ref free " << ref.free
+                    << " seen " << ref.seen << " unseen " << ref.unseen_fraction << " obstacle "
+                    << ref.obstacle_distance_m;
+    }
+  }
+  std::cout << "[ safe equivalence ] " << cases << " cases: " << brute_free << " free by the reference ("
+            << both_free << " also by the pyramid, " << refused_extra << " refused by its conservative "
+            << "coverage bound, mean excess share " << (refused_extra ? extra_share_sum / refused_extra : 0.0)
+            << "), " << blocked << " blocked, " << unseen << " unseen, " << ties << " boundary ties\n";
+  RecordProperty("cases", cases);
+  RecordProperty("refused_extra", refused_extra);
+  EXPECT_EQ(failures, 0);
+  EXPECT_GE(cases, total);
+  EXPECT_GT(brute_free, total / 10);
+  EXPECT_GT(blocked, total / 10);
+  EXPECT_GT(unseen, total / 10);
+  // The bound is conservative, not useless: it refuses few corridors that are free.
+  EXPECT_LT(refused_extra, brute_free / 10);
+}
+
+// The paper's camera at 320×240 on a plain scene: the fast coverage bound is tight there.
+TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
+  const StereoGeometry g = paper_camera(320, 240);
+  Rng rng = depthavoid::test::rng(94);
+  DepthImage depth(320, 240, d_of(g, 80.0));
+  for (int k = 0; k < 60; ++k) {  // invalid holes of 1–6 px
+    const int x = uniform_int(rng, 0, 314), y = uniform_int(rng, 0, 234), s = uniform_int(rng, 1, 6);
+    for (int yy = y; yy < y + s; ++yy)
+      for (int xx = x; xx < x + s; ++xx) depth.at(xx, yy) = kInvalid;
+  }
+  const DisparityPyramid pyramid(depth, 5);
+  double worst_excess = 0;
+  for (int k = 0; k < 200; ++k) {
+    CorridorQuery q = safe_query(uniform(rng, 60, 260), uniform(rng, 60, 180), 1.5, 30.0);
+    q.near_distance_m = 8.0;
+    q.max_unseen_fraction = 1.0;
+    const CorridorResult fast = depthavoid::test_corridor(pyramid, g, q);
+    const CorridorResult ref = depthavoid::test_corridor_brute_force(depth, g, q);
+    ASSERT_GE(fast.unseen_fraction, ref.unseen_fraction - 1e-12);
+    worst_excess = std::max(worst_excess, fast.unseen_fraction - ref.unseen_fraction);
+  }
+  std::cout << "[ coverage bound ] largest excess of the pyramid's unseen share over the reference: "
+            << worst_excess << "\n";
+  EXPECT_LT(worst_excess, 0.1);
+}
+
+// =============================================================================================
+// 4. The path onto a new ray
+// =============================================================================================
+
+/// Flies the vehicle model step by step: the velocity held for the latency, then moved toward
+/// v_max·u by at most a·dt per step. Returns the largest distance of the path from the ray's
+/// line and the largest backward excursion along it (m).
+std::array<double, 2> fly_path(const VehicleLimits& lim, const Eigen::Vector3d& v0, const Eigen::Vector3d& u) {
+  const double dt = 1e-4;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = v0;
+  const Eigen::Vector3d v1 = lim.max_speed_mps * u;
+  double off = 0, back = 0;
+  for (double t = 0; t < lim.latency_s + 2.0 * (v1 - v0).norm() / lim.max_acceleration_mps2 + 0.5; t += dt) {
+    if (t >= lim.latency_s) {
+      Eigen::Vector3d dv = v1 - v;
+      const double m = lim.max_acceleration_mps2 * dt;
+      if (dv.norm() > m) dv *= m / dv.norm();
+      p += (v + 0.5 * dv) * dt;  // exact for a constant acceleration over the step
+      v += dv;
+    } else {
+      p += v * dt;
+    }
+    off = std::max(off, (p - p.dot(u) * u).norm());
+    back = std::max(back, -p.dot(u));
+  }
+  return {off, back};
+}
+
+TEST(FlightPath, OffsetBoundsTheFlownPathAndIsTight) {
+  Rng rng = depthavoid::test::rng(95);
+  for (int k = 0; k < 300; ++k) {
+    VehicleLimits lim;
+    lim.max_speed_mps = uniform(rng, 1.0, 8.0);
+    lim.max_acceleration_mps2 = uniform(rng, 0.5, 5.0);
+    lim.latency_s = chance(rng, 0.2) ? 0.0 : uniform(rng, 0.0, 0.4);
+    const Eigen::Vector3d v0 = Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -0.3, 0.3), uniform(rng, -0.3, 1))
+                                   .normalized() * uniform(rng, 0.0, lim.max_speed_mps);
+    const Eigen::Vector3d u = Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -0.5, 0.5), 1.0).normalized();
+    const double bound = depthavoid::path_offset_m(lim, v0, u);
+    const std::array<double, 2> flown = fly_path(lim, v0, u);
+    SCOPED_TRACE("v0 (" + std::to_string(v0.x()) + ", " + std::to_string(v0.y()) + ", " + std::to_string(v0.z()) + ")");
+    EXPECT_LE(flown[0], bound + 1e-3);
+    if (v0.dot(u) >= 0) {
+      EXPECT_NEAR(flown[0], bound, 2e-3 * std::max(1.0, bound));  // exact: the offset at the end of the turn
+    } else {
+      EXPECT_LE(flown[0] + flown[1], bound + 2e-3);
+    }
+  }
+  // The example: 5 m/s, 2 m/s², a new ray 30° away: the path ends 1.6 m beside the ray
+  // without latency (12.5 m · sin 30° · sin 15°), more than the 1.5 m corridor radius.
+  VehicleLimits lim;
+  lim.latency_s = 0;
+  const Eigen::Vector3d u(std::sin(deg(30)), 0, std::cos(deg(30)));
+  EXPECT_NEAR(depthavoid::path_offset_m(lim, {0, 0, 5}, u), 12.5 * 0.5 * std::sin(deg(15)), 1e-12);
+  EXPECT_DOUBLE_EQ(depthavoid::path_offset_m(lim, {0, 0, 5}, {0, 0, 3}), 0.0);
+  EXPECT_DOUBLE_EQ(depthavoid::path_offset_m(lim, {0, 0, 0}, u), 0.0);
+  EXPECT_DOUBLE_EQ(depthavoid::stopping_distance_m(lim, 5.0, 1.5), 6.25 + 1.5);
+}
+
+// =============================================================================================
+// 5. Hand-built cases through the corridor test and the avoider
+// =============================================================================================
+
+// A quadtree pick near the border of a 320×240 image: 28–46 % of its width unseen at 5–25 m.
+TEST(FreeMeansSeen, CorridorAtTheImageBorderIsNotFree) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const DepthImage depth(320, 240, d_of(g, 100.0));
+  const DisparityPyramid pyramid(depth, 5);
+  CorridorQuery q = safe_query(15.5, 239.5, 1.5, 30.0);
+  for (const CorridorResult& r : {depthavoid::test_corridor(pyramid, g, q),
+                                  depthavoid::test_corridor_brute_force(depth, g, q)}) {
+    EXPECT_FALSE(r.free);
+    EXPECT_FALSE(r.seen);
+    EXPECT_TRUE(r.leaves_image);
+    EXPECT_GT(r.unseen_fraction, 0.25);
+  }
+  q.model = CorridorModel::kPaper;
+  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);  // the paper frees it
+  // The same ray in the middle of the image is free in both models.
+  q = safe_query(159.5, 119.5, 1.5, 30.0);
+  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);
+  EXPECT_TRUE(depthavoid::test_corridor_brute_force(depth, g, q).free);
+}
+
+// All invalid but the ray pixel, which is far: the paper frees it (evidence), the safe model not.
+TEST(FreeMeansSeen, CorridorSeenOnlyThroughInvalidPixelsIsNotFree) {
+  const StereoGeometry g = paper_camera(320, 240);
+  DepthImage depth(320, 240, kInvalid);
+  depth.at(160, 120) = d_of(g, 200.0);
+  const DisparityPyramid pyramid(depth, 5);
+  CorridorQuery q = safe_query(160, 120, 1.5, 30.0);
+  const CorridorResult safe = depthavoid::test_corridor(pyramid, g, q);
+  EXPECT_FALSE(safe.free);
+  EXPECT_FALSE(safe.seen);
+  EXPECT_GT(safe.unseen_fraction, 0.99);
+  q.model = CorridorModel::kPaper;
+  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);
+}
+
+// The matcher's blind band: with the band's columns configured, a corridor over it is unseen
+// even when the depth image has (made-up) far values there; without, it is free.
+TEST(FreeMeansSeen, MatcherBlindBandIsUnseen) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const DepthImage depth(320, 240, d_of(g, 100.0));
+  AvoiderConfig c;
+  c.tracking = false;
+  // The velocity's ray 80 px left of the centre: its z_near cross-section (77 px half-width)
+  // reaches into the first 48 columns.
+  const Eigen::Vector3d v = g.point_from_pixel(80.0, 119.5, 5.0);
+  {
+    ObstacleAvoider a(g, c);
+    const Decision d = a.process(frame_of(depth, v));
+    EXPECT_EQ(d.source, DecisionSource::kVelocity);
+  }
+  c.unseen_left_columns = 48;
+  ObstacleAvoider a(g, c);
+  const Decision d = a.process(frame_of(depth, v));
+  EXPECT_NE(d.source, DecisionSource::kVelocity);
+  ASSERT_FALSE(a.tested_corridors().empty());
+  EXPECT_EQ(a.tested_corridors().front().step, DecisionSource::kVelocity);
+  EXPECT_FALSE(a.tested_corridors().front().seen);
+  EXPECT_GT(a.tested_corridors().front().unseen_fraction, c.max_unseen_fraction);
+  for (int y = 0; y < 240; ++y) {
+    ASSERT_LT(a.filtered_depth().at(0, y), 0);
+    ASSERT_LT(a.filtered_depth().at(47, y), 0);
+    ASSERT_GE(a.filtered_depth().at(48, y), 0);
+  }
+  // The chosen corridor (if any) keeps its cross-section off the band.
+  if (!d.hover()) {
+    EXPECT_GT(d.pixel.x(), 48.0);
+  }
+}
+
+// A wall straight ahead at 30.35 m with τ = 30 m: free, but the target stops r before it.
+TEST(FreeMeansSeen, TargetStopsTheRadiusShortOfTheWall) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const DepthImage depth(320, 240, d_of(g, 30.35));
+  const double z_wall = z_of(g, d_of(g, 30.35));
+  AvoiderConfig c;
+  ObstacleAvoider a(g, c);
+  const Decision d = a.process(frame_of(depth, {0, 0, 1}));
+  ASSERT_EQ(d.source, DecisionSource::kVelocity);
+  EXPECT_DOUBLE_EQ(d.free_distance_m, z_wall);
+  EXPECT_NEAR(d.target_cam.z(), z_wall - c.corridor_radius_m, 1e-9);
+  EXPECT_LT(d.target_cam.norm(), z_wall - c.corridor_radius_m + 1e-6);
+  c.corridor_model = CorridorModel::kPaper;
+  ObstacleAvoider p(g, c);
+  EXPECT_NEAR(p.process(frame_of(depth, {0, 0, 1})).target_cam.z(), 30.0, 1e-9);
+  // A target beyond τ is refused: no obstacle was looked for there.
+  c.target_distance_m = 31.0;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"target_distance_m", "31", "30"});
+}
+
+// τ is raised to the stopping distance: at 10 m/s with 1 m/s² and 0.5 s of latency the vehicle
+// needs 50 + 5 + 1.5 m, so a wall at 45 m blocks although it is beyond the configured 30 m.
+TEST(FreeMeansSeen, DecisionDistanceCoversTheStoppingDistance) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const DepthImage depth(320, 240, d_of(g, 45.0));
+  AvoiderConfig c;
+  c.vehicle.max_speed_mps = 10.0;
+  c.vehicle.max_acceleration_mps2 = 1.0;
+  c.vehicle.latency_s = 0.5;
+  c.tracking = false;
+  ObstacleAvoider a(g, c);
+  const Decision slow = a.process(frame_of(depth, {0, 0, 2}));
+  EXPECT_EQ(slow.source, DecisionSource::kVelocity);
+  EXPECT_DOUBLE_EQ(slow.decision_distance_m, 30.0);
+  const Decision fast = a.process(frame_of(depth, {0, 0, 10}));
+  EXPECT_DOUBLE_EQ(fast.decision_distance_m, 56.5);
+  EXPECT_TRUE(fast.hover());
+  // The paper model keeps τ = 30 m.
+  c.corridor_model = CorridorModel::kPaper;
+  ObstacleAvoider p(g, c);
+  EXPECT_EQ(p.process(frame_of(depth, {0, 0, 10})).source, DecisionSource::kVelocity);
+}
+
+// The vehicle flies 5 m/s along the optical axis toward a wall; the first corridor clear of
+// the wall lies about 27° to the right, but a pole stands on the outside of the turn onto it:
+// outside that straight corridor, inside the path the vehicle would sweep. The paper takes the
+// ray; the safe model does not (it finds another or hovers), and whatever it takes keeps the
+// pole out of the swept path.
+TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
+  namespace sim = depthavoid::sim;
+  const StereoGeometry g = StereoGeometry::from_fov(320, 240, deg(120.0), 0.30);
+  sim::Scene scene;
+  // Camera at the origin looking along world +x (level camera, yaw 0), 5 m up.
+  // The wall: 12 m ahead, from 30 m left to 12·tan 20° = 4.4 m right of the axis.
+  sim::Box wall;
+  wall.min_corner = {12.0, -4.37, 0.0};
+  wall.max_corner = {12.5, 30.0, 20.0};
+  scene.boxes.push_back(wall);
+  // The pole: 10 m ahead, 2.45 m right (world y = −2.45), radius 0.1 m.
+  sim::Cylinder pole;
+  pole.centre_xy = {10.0, -2.45};
+  pole.radius_m = 0.1;
+  scene.cylinders.push_back(pole);
+  sim::RenderConfig rc;
+  sim::Renderer renderer(scene, g, rc);
+  const sim::CameraPose pose = sim::level_camera({0, 0, 5}, 0.0);
+  DepthImage depth;
+  cv::Mat left;
+  renderer.render_left(pose, depth, left);
+  const Eigen::Vector3d v_cam(0, 0, 5);
+  const Eigen::Matrix3d R_cam_world = pose.R_world_cam.transpose();
+  const Eigen::Vector3d pole_cam = R_cam_world * (Eigen::Vector3d(10.0, -2.45, 5.0) - pose.t_world_cam);
+
+  AvoiderConfig paper;
+  paper.corridor_model = CorridorModel::kPaper;
+  paper.tracking = false;
+  ObstacleAvoider pa(g, paper);
+  Frame f;
+  f.left = left;
+  f.depth = depth;
+  f.v_cam = v_cam;
+  const Decision dp = pa.process(f);
+  ASSERT_FALSE(dp.hover());
+  ASSERT_NE(dp.source, DecisionSource::kVelocity);
+  const Eigen::Vector3d u_paper = dp.target_cam.normalized();
+  // The pole is outside the paper's straight corridor but inside the swept path.
+  const double pole_from_ray = (pole_cam - pole_cam.dot(u_paper) * u_paper).norm();
+  EXPECT_GT(pole_from_ray, paper.corridor_radius_m);
+  // Distance from the pole to the flown path, sampled.
+  auto pole_to_path = [&](const Eigen::Vector3d& u) {
+    const VehicleLimits& lim = paper.vehicle;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = v_cam;
+    double best = kInf;
+    for (double t = 0; t < 6.0; t += 1e-3) {
+      if (t >= lim.latency_s) {
+        Eigen::Vector3d dv = lim.max_speed_mps * u - v;
+        const double m = lim.max_acceleration_mps2 * 1e-3;
+        if (dv.norm() > m) dv *= m / dv.norm();
+        v += dv;
+      }
+      p += v * 1e-3;
+      best = std::min(best, (p - pole_cam).norm());
+    }
+    return best;
+  };
+  EXPECT_LT(pole_to_path(u_paper), paper.corridor_radius_m);
+
+  AvoiderConfig safe;
+  safe.tracking = false;
+  ObstacleAvoider sa(g, safe);
+  const Decision ds = sa.process(f);
+  if (!ds.hover()) {
+    const Eigen::Vector3d u = ds.target_cam.normalized();
+    EXPECT_GT(pole_to_path(u), safe.corridor_radius_m);
+  }
+  // The paper's ray is refused by the safe model because of the swept path: its straight
+  // corridor of radius r is free, the one widened by the path offset is not.
+  CorridorQuery q = safe_query(dp.pixel.x(), dp.pixel.y(), safe.corridor_radius_m, ds.decision_distance_m);
+  q.near_distance_m = safe.near_distance_m;
+  q.max_unseen_fraction = 1.0;  // the geometry alone
+  q.allow_outside_image = true;
+  EXPECT_TRUE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
+  q.radius_m += depthavoid::path_offset_m(safe.vehicle, v_cam, u_paper);
+  EXPECT_GT(q.radius_m, pole_from_ray);
+  EXPECT_FALSE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
+  EXPECT_FALSE(depthavoid::test_corridor_brute_force(sa.filtered_depth(), g, q).free);
+  std::cout << "[ curved path ] paper: " << depthavoid::to_string(dp.source) << " at "
+            << std::atan2(u_paper.x(), u_paper.z()) * 180 / kPi << " deg, pole " << pole_from_ray
+            << " m from its ray, " << pole_to_path(u_paper) << " m from its path; safe: "
+            << depthavoid::to_string(ds.source) << "\n";
+}
+
+// The dead end is symmetric: without hysteresis the hint flips with every frame. While the
+// avoider keeps hovering, the first hint holds.
+TEST(FreeMeansSeen, HoverHintIsStickyWhileHovering) {
+  const StereoGeometry g = paper_camera(160, 120);
+  AvoiderConfig c;
+  c.tracking = false;
+  ObstacleAvoider a(g, c);
+  // Near walls everywhere, a far strip on the left first, then on the right.
+  DepthImage left_open(160, 120, d_of(g, 5.0)), right_open(160, 120, d_of(g, 5.0));
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 20; ++x) {
+      left_open.at(x, y) = d_of(g, 100.0);
+      right_open.at(159 - x, y) = d_of(g, 100.0);
+    }
+  const Decision d1 = a.process(frame_of(left_open, {0, 0, 0}));
+  ASSERT_TRUE(d1.hover());
+  EXPECT_EQ(d1.yaw_hint, YawHint::kLeft);
+  const Decision d2 = a.process(frame_of(right_open, {0, 0, 0}));
+  ASSERT_TRUE(d2.hover());
+  EXPECT_EQ(d2.yaw_hint, YawHint::kLeft);  // held
+  // A fresh avoider (or one that flew in between) reads the scene anew.
+  ObstacleAvoider b(g, c);
+  EXPECT_EQ(b.process(frame_of(right_open, {0, 0, 0})).yaw_hint, YawHint::kRight);
+  a.reset();
+  EXPECT_EQ(a.process(frame_of(right_open, {0, 0, 0})).yaw_hint, YawHint::kRight);
+}
+
+// A goal outside the image: the safe model tests the nearest observable ray toward it (the
+// planner's carrot, moved into the library) and says so; the paper model skips the step.
+TEST(FreeMeansSeen, GoalOutOfViewIsClampedToAnObservableRay) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const DepthImage depth(320, 240, d_of(g, 100.0));
+  AvoiderConfig c;
+  c.tracking = false;
+  ObstacleAvoider a(g, c);
+  const Eigen::Vector3d goal(10, 0, 1);  // 84° to the right
+  const Decision d = a.process(frame_of(depth, {0, 0, 0}, goal));
+  ASSERT_EQ(d.source, DecisionSource::kGoal);
+  EXPECT_TRUE(d.goal_clamped);
+  EXPECT_GT(d.pixel.x(), 159.5 + 40.0);  // toward the goal …
+  EXPECT_NEAR(d.pixel.y(), 119.5, 1e-9);
+  // … as far as the cross-section at z_near stays in the image.
+  const Eigen::Vector2d half = depthavoid::corridor_ellipse_px(g, d.pixel.x(), d.pixel.y(), c.corridor_radius_m,
+                                                               c.near_distance_m);
+  EXPECT_LT(d.pixel.x() + half.x(), 320.0);  // no pixel position x ≥ 320 inside
+  EXPECT_GT(d.pixel.x() + half.x(), 319.0);
+  c.corridor_model = CorridorModel::kPaper;
+  ObstacleAvoider p(g, c);
+  EXPECT_NE(p.process(frame_of(depth, {0, 0, 0}, goal)).source, DecisionSource::kGoal);
+  // A goal behind the camera turns toward its side.
+  const Decision behind = a.process(frame_of(depth, {0, 0, 0}, Eigen::Vector3d(-1, 0, -5)));
+  ASSERT_EQ(behind.source, DecisionSource::kGoal);
+  EXPECT_LT(behind.pixel.x(), 159.5 - 40.0);
+}
+
+TEST(FreeMeansSeen, NewFieldsAreValidated) {
+  const StereoGeometry g = paper_camera(160, 120);
+  auto bad = [&](auto mutate, std::initializer_list<std::string> words) {
+    AvoiderConfig c;
+    mutate(c);
+    depthavoid::test::expect_error([&] { ObstacleAvoider a(g, c); }, words);
+  };
+  bad([](AvoiderConfig& c) { c.near_distance_m = 0; }, {"near_distance_m"});
+  bad([](AvoiderConfig& c) { c.max_unseen_fraction = 1.5; }, {"max_unseen_fraction", "1.5"});
+  bad([](AvoiderConfig& c) { c.vehicle.max_speed_mps = 0; }, {"max_speed_mps"});
+  bad([](AvoiderConfig& c) { c.vehicle.max_acceleration_mps2 = -1; }, {"max_acceleration_mps2"});
+  bad([](AvoiderConfig& c) { c.vehicle.latency_s = -0.1; }, {"latency_s"});
+  bad([](AvoiderConfig& c) { c.unseen_left_columns = -1; }, {"unseen_left_columns"});
+  bad([](AvoiderConfig& c) { c.unseen_left_columns = 100; c.unseen_right_columns = 61; },
+      {"unseen_left_columns", "161", "160"});
+  bad([](AvoiderConfig& c) { c.corridor_model = static_cast<CorridorModel>(7); }, {"corridor_model"});
+  CorridorQuery q = safe_query(1, 1, 1, 10);
+  q.near_distance_m = -1;
+  depthavoid::test::expect_error([&] { q.validate(); }, {"near_distance_m"});
+  q = safe_query(1, 1, 1, 10);
+  q.max_unseen_fraction = -0.1;
+  depthavoid::test::expect_error([&] { q.validate(); }, {"max_unseen_fraction"});
+}
+
+}  // namespace
