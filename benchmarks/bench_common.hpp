@@ -164,8 +164,11 @@ inline std::int16_t raw_d_of_depth(const StereoGeometry& g, double depth_m) {
   return static_cast<std::int16_t>(std::clamp(d, 0.0, 32767.0));
 }
 
+/// The scenes' queries are the paper model's (eq. 10, the paper's evidence rule); the safe
+/// model's benchmarks set their own fields (bench_corridor.cpp, safe_query()).
 inline CorridorQuery heli_query(double x_px, double y_px) {
   CorridorQuery q;
+  q.model = CorridorModel::kPaper;
   q.x_px = x_px;
   q.y_px = y_px;
   q.radius_m = kHeliRadiusM;
@@ -294,6 +297,7 @@ inline const Scene& mixed_scene(int width, int height) {
   s.geometry = motorcycle_geometry(width, height);
   auto indoor = [&](const double(&frac)[2]) {
     CorridorQuery q;
+    q.model = CorridorModel::kPaper;
     q.x_px = frac[0] * width - 0.5;
     q.y_px = frac[1] * height - 0.5;
     q.radius_m = kIndoorRadiusM;

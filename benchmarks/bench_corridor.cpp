@@ -14,6 +14,15 @@
 // Setup checks, once per scene and size before its first benchmark (not timed): the free ray is
 // free and the blocked ray blocked by the brute force, and both pyramid searches agree with the
 // brute force on every ray benchmarked (the two rays and the grid).
+//
+// The price of "free means seen": corridor_model/<scene>/<size>/<free|blocked>/<paper|safe|
+// safe_brute_force> times the same two rays at pyramid top level 5 in the paper model (the
+// queries above) and in the safe model (exact cross-section, observation of the depth slices
+// from z_near to τ; z_near = 5 m outdoors, 1 m for the indoor scene, and at most 15 % of a
+// slice unseen, since the scenes' invalid specks cover about 6 % of the image), and the safe
+// brute force; corridor_model_grid/<scene>/<size>/<paper|safe> the 16-px grid. Setup check: the
+// safe pyramid search never frees a ray that the safe brute force does not, and agrees on the
+// distance where both free it.
 
 #include <limits>
 #include <map>
@@ -148,6 +157,73 @@ void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top
   state.counters["free_fraction"] = free_count / n;
 }
 
+CorridorQuery safe_query(const CorridorQuery& paper) {
+  CorridorQuery q = paper;
+  q.model = CorridorModel::kSafe;
+  q.near_distance_m = q.decision_distance_m > 10.0 ? 5.0 : 1.0;
+  q.max_unseen_fraction = 0.15;
+  return q;
+}
+
+void check_safe(const Scene& scene, const CorridorQuery& q) {
+  const CorridorResult fast = test_corridor(pyramid_of(scene, 5), scene.geometry, q);
+  const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, q);
+  if ((fast.free && !brute.free) || (fast.free && brute.obstacle_distance_m != fast.obstacle_distance_m)) {
+    setup_failure("the safe pyramid search frees what the brute force does not, or at another distance, on " +
+                  describe(scene, q));
+  }
+}
+
+enum class Model { kPaper, kSafe, kSafeBrute };
+
+void bench_model(benchmark::State& state, SceneFn scene_fn, int w, int h, bool free_ray, Model model) {
+  const Scene& scene = checked_scene(scene_fn, w, h);
+  const CorridorQuery& paper = free_ray ? scene.free_ray : scene.blocked_ray;
+  const CorridorQuery q = model == Model::kPaper ? paper : safe_query(paper);
+  const DisparityPyramid& pyramid = pyramid_of(scene, 5);
+  if (model != Model::kPaper) check_safe(scene, q);
+  CorridorResult r;
+  for (auto _ : state) {
+    r = model == Model::kSafeBrute ? test_corridor_brute_force(scene.depth, scene.geometry, q)
+                                   : test_corridor(pyramid, scene.geometry, q);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["cells_visited"] = r.cells_visited;
+  state.counters["free"] = r.free ? 1 : 0;
+  state.counters["seen"] = r.seen ? 1 : 0;
+  state.counters["unseen_fraction"] = r.unseen_fraction;
+  state.counters["obstacle_m"] = r.obstacle_distance_m;
+}
+
+void bench_model_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, Model model) {
+  const Scene& scene = checked_scene(scene_fn, w, h);
+  std::vector<CorridorQuery> queries = grid_queries(scene);
+  if (model != Model::kPaper) {
+    for (CorridorQuery& q : queries) q = safe_query(q);
+    for (const CorridorQuery& q : queries) check_safe(scene, q);
+  }
+  const DisparityPyramid& pyramid = pyramid_of(scene, 5);
+  long cells = 0;
+  int free_count = 0;
+  for (auto _ : state) {
+    cells = 0;
+    free_count = 0;
+    for (const CorridorQuery& q : queries) {
+      const CorridorResult r = test_corridor(pyramid, scene.geometry, q);
+      cells += r.cells_visited;
+      free_count += r.free ? 1 : 0;
+    }
+    benchmark::DoNotOptimize(cells);
+  }
+  const auto n = static_cast<double>(queries.size());
+  state.SetItemsProcessed(state.iterations() * static_cast<long>(queries.size()));
+  state.counters["queries"] = n;
+  state.counters["per_query"] = benchmark::Counter(
+      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["cells_visited"] = static_cast<double>(cells) / n;
+  state.counters["free_fraction"] = free_count / n;
+}
+
 void register_all() {
   const SceneFn scenes[] = {mixed_scene, wall_scene, poles_scene};
   const char* const names[] = {"middlebury", "wall_gap", "poles"};
@@ -167,6 +243,14 @@ void register_all() {
         add_benchmark("corridor_grid/" + prefix + "/" + method_name(level), bench_grid, scenes[k],
                       w, h, level);
       }
+      for (const bool free_ray : {true, false}) {
+        const std::string p = "corridor_model/" + prefix + (free_ray ? "/free/" : "/blocked/");
+        add_benchmark(p + "paper", bench_model, scenes[k], w, h, free_ray, Model::kPaper);
+        add_benchmark(p + "safe", bench_model, scenes[k], w, h, free_ray, Model::kSafe);
+        add_benchmark(p + "safe_brute_force", bench_model, scenes[k], w, h, free_ray, Model::kSafeBrute);
+      }
+      add_benchmark("corridor_model_grid/" + prefix + "/paper", bench_model_grid, scenes[k], w, h, Model::kPaper);
+      add_benchmark("corridor_model_grid/" + prefix + "/safe", bench_model_grid, scenes[k], w, h, Model::kSafe);
     }
   }
 }

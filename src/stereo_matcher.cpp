@@ -90,9 +90,11 @@ StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const
 }
 
 StereoMatcher::UnmatchedColumns StereoMatcher::unmatched_columns() const {
+  // Measured on real pairs (tests/test_stereo_matcher.cpp): SGBM's first match is in column
+  // numDisparities + minDisparity, BM's half a block − 1 later; BM's last is half a block in.
   const int half_block = config_.algorithm == MatcherAlgorithm::kBM ? config_.block_size / 2 : 0;
   UnmatchedColumns c;
-  c.left = std::clamp(config_.num_disparities + config_.min_disparity + half_block, 0, geometry_.width);
+  c.left = std::clamp(config_.num_disparities + config_.min_disparity + std::max(0, half_block - 1), 0, geometry_.width);
   c.right = std::clamp(half_block, 0, geometry_.width - c.left);
   return c;
 }

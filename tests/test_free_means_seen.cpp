@@ -286,7 +286,9 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
       if (!ref.seen) ++unseen;
       if (ref.seen && !ref.free) ++blocked;
       std::ostringstream err;
-      if (fast.unseen_fraction < ref.unseen_fraction - 1e-12) err << "unseen share below the reference; ";
+      if (fast.seen && fast.unseen_fraction < ref.unseen_fraction - 1e-12) err << "unseen share below the reference; ";
+      if (!fast.seen && !(fast.unseen_fraction > q.max_unseen_fraction) && !(fast.leaves_image && !q.allow_outside_image))
+        err << "not seen without a reason; ";
       if (ref.leaves_image && !fast.leaves_image) err << "leaves the image but the pyramid says not; ";
       if (fast.seen && !ref.seen) err << "seen where the reference is not; ";
       if (fast.free && ref.free && fast.obstacle_distance_m != ref.obstacle_distance_m) err << "free distance differs; ";

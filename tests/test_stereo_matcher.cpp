@@ -116,3 +116,39 @@ TEST(ImagePairSequence, RectifiesRawPairsWithTheCalibration) {
   EXPECT_GT(cv::norm(unrectified.left, l, cv::NORM_L1), 0.0);
   fs::remove_all(dir);
 }
+
+// The blind columns the matcher reports (for AvoiderConfig::unseen_left/right_columns) hold no
+// match in its output, and the first column after them does hold matches: SGBM and BM on a
+// real pair at two sizes.
+TEST(StereoMatcher, UnmatchedColumnsAreTheColumnsWithoutMatches) {
+  const cv::Mat left_full = test::read_image("middlebury2003-cones/left.png");
+  const cv::Mat right_full = test::read_image("middlebury2003-cones/right.png");
+  for (const cv::Size size : {cv::Size(320, 240), cv::Size(450, 375)}) {
+    cv::Mat left, right;
+    cv::resize(left_full, left, size, 0, 0, cv::INTER_AREA);
+    cv::resize(right_full, right, size, 0, 0, cv::INTER_AREA);
+    const StereoGeometry g = StereoGeometry::from_fov(size.width, size.height, 1.0, 0.16);
+    for (const MatcherAlgorithm algorithm : {MatcherAlgorithm::kSGBM, MatcherAlgorithm::kBM}) {
+      StereoMatcherConfig c;
+      c.algorithm = algorithm;
+      StereoMatcher m(g, c);
+      const DepthImage d = m.compute(left, right);
+      const StereoMatcher::UnmatchedColumns band = m.unmatched_columns();
+      SCOPED_TRACE(std::string(algorithm == MatcherAlgorithm::kBM ? "BM " : "SGBM ") + std::to_string(size.width));
+      const StereoMatcherConfig& rc = m.config();
+      EXPECT_EQ(band.left, rc.num_disparities + rc.min_disparity +
+                               (algorithm == MatcherAlgorithm::kBM ? rc.block_size / 2 - 1 : 0));
+      auto valid_in_column = [&](int x) {
+        int n = 0;
+        for (int y = 0; y < d.height(); ++y) n += d.at(x, y) >= 0;
+        return n;
+      };
+      for (int x = 0; x < band.left; ++x) ASSERT_EQ(valid_in_column(x), 0) << "column " << x << " of " << band.left;
+      for (int x = d.width() - band.right; x < d.width(); ++x) ASSERT_EQ(valid_in_column(x), 0) << "column " << x;
+      // Right after the band the matches begin (a few columns in, most rows have one).
+      EXPECT_GT(valid_in_column(band.left), 0);
+      EXPECT_GT(valid_in_column(d.width() - 1 - band.right), 0);
+      EXPECT_GT(valid_in_column(band.left + 3), d.height() / 4);
+    }
+  }
+}

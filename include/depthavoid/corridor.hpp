@@ -102,7 +102,9 @@ struct CorridorResult {
   double obstacle_distance_m = std::numeric_limits<double>::infinity();
   bool evidence = false;   ///< the ray pixel is valid, or an obstacle was found inside
   /// Safe model: the largest share of unseen pixel positions over the depth slices (the brute
-  /// force exactly, the pyramid search an upper bound of it); 0 in the paper model.
+  /// force exactly, the pyramid search an upper bound of it); 0 in the paper model. When the
+  /// corridor is not seen the pyramid search stops at the first slice over max_unseen_fraction,
+  /// so its value is then only known to exceed that bound.
   double unseen_fraction = 0.0;
   /// Safe model: some pixel position of the z_near cross-section lies outside the image (the
   /// pyramid search may also say so when the cross-section's bounding box reaches a pixel
@@ -331,6 +333,19 @@ namespace detail {
 /// Strips per depth slice in the pyramid's coverage bound.
 inline constexpr int kCoverageStrips = 8;
 
+/// std::floor and std::ceil without the library call that x86-64 makes for them without
+/// SSE4.1; exact for |v| < 2^52, std::floor / std::ceil beyond.
+inline double floor_of(double v) {
+  if (!(std::abs(v) < 4.0e15)) return std::floor(v);
+  const double t = static_cast<double>(static_cast<long long>(v));
+  return t > v ? t - 1.0 : t;
+}
+inline double ceil_of(double v) {
+  if (!(std::abs(v) < 4.0e15)) return std::ceil(v);
+  const double t = static_cast<double>(static_cast<long long>(v));
+  return t < v ? t + 1.0 : t;
+}
+
 /// An upper bound of one slice's unseen share (threshold t = (r/Z)²) from the pyramid's
 /// coverage table, and whether the slice may reach a pixel position outside the image.
 ///
@@ -343,6 +358,9 @@ inline constexpr int kCoverageStrips = 8;
 struct SliceBound {
   double unseen_fraction = 0;
   bool leaves = false;
+  /// The slice's bounding box lies in the image on valid pixels only: this slice and every
+  /// farther one (they are nested inside it) are fully seen.
+  bool clean = false;
 };
 
 inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const CorridorQuadric& quad, double xp,
@@ -350,10 +368,22 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   SliceBound out;
   const double w_img = pyramid.image_width(), h_img = pyramid.image_height();
   const double hx = std::sqrt(t * quad.width2), hy = std::sqrt(t * quad.height2);
-  const double ylo = std::ceil(yp - hy), yhi = std::floor(yp + hy);
-  const double xlo = std::ceil(xp - hx), xhi = std::floor(xp + hx);
+  const double ylo = ceil_of(yp - hy), yhi = floor_of(yp + hy);
+  const double xlo = ceil_of(xp - hx), xhi = floor_of(xp + hx);
   if (!(ylo <= yhi) || !(xlo <= xhi)) return out;  // no pixel position inside
   out.leaves = xlo < 0 || ylo < 0 || xhi >= w_img || yhi >= h_img;
+  const int bw = pyramid.coverage_width(), bh = pyramid.coverage_height();
+  if (!out.leaves) {
+    // One look at the (block-aligned) bounding box: no invalid pixel in it, nothing unseen.
+    const int bx0 = static_cast<int>(xlo) / 2, bx1 = static_cast<int>(xhi) / 2;
+    const int by0 = static_cast<int>(ylo) / 2, by1 = static_cast<int>(yhi) / 2;
+    const double px = std::min(2.0 * bx1 + 1, w_img - 1) - 2.0 * bx0 + 1;
+    const double py = std::min(2.0 * by1 + 1, h_img - 1) - 2.0 * by0 + 1;
+    if (pyramid.valid_in_blocks(bx0, by0, bx1, by1) == px * py) {
+      out.clean = true;
+      return out;
+    }
+  }
   const double a = quad.a, b = quad.b, c = quad.c;
   const double det = a * c - b * b;
   const double t_a = t / a, det_a2 = det / (a * a), b_a = b / a;
@@ -366,17 +396,16 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   const double dy_right = -b * hx / c, dy_left = -dy_right;
   const double rows = yhi - ylo + 1;
   const int n = rows < kCoverageStrips ? static_cast<int>(rows) : kCoverageStrips;
-  const int bw = pyramid.coverage_width(), bh = pyramid.coverage_height();
   double unseen = 0, positions = 0;
   for (int k = 0; k < n; ++k) {
-    const double r0 = ylo + std::floor(k * rows / n), r1 = ylo + std::floor((k + 1) * rows / n) - 1;
+    const double r0 = ylo + floor_of(k * rows / n), r1 = ylo + floor_of((k + 1) * rows / n) - 1;
     const double d0 = r0 - yp, d1 = r1 - yp;
     const double w0 = half(d0), w1 = half(d1);
     const double c0 = -b_a * d0, c1 = -b_a * d1;
     const double right_outer = (dy_right >= d0 && dy_right <= d1) ? hx : std::max(c0 + w0, c1 + w1);
     const double left_outer = (dy_left >= d0 && dy_left <= d1) ? -hx : std::min(c0 - w0, c1 - w1);
     const double nr = r1 - r0 + 1;
-    const double ox0 = std::ceil(xp + left_outer), ox1 = std::floor(xp + right_outer);
+    const double ox0 = ceil_of(xp + left_outer), ox1 = floor_of(xp + right_outer);
     if (ox0 <= ox1) {
       const double total = nr * (ox1 - ox0 + 1);
       const double cx0 = std::max(ox0, 0.0), cx1 = std::min(ox1, w_img - 1);
@@ -392,8 +421,8 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
       }
       unseen += total - inside_image;
     }
-    const double ix0 = std::ceil(xp + std::max(c0 - w0, c1 - w1));
-    const double ix1 = std::floor(xp + std::min(c0 + w0, c1 + w1));
+    const double ix0 = ceil_of(xp + std::max(c0 - w0, c1 - w1));
+    const double ix1 = floor_of(xp + std::min(c0 + w0, c1 + w1));
     if (ix0 <= ix1) positions += nr * (ix1 - ix0 + 1);
   }
   out.unseen_fraction = positions > 0 ? std::min(1.0, unseen / positions) : (unseen > 0 ? 1.0 : 0.0);
@@ -479,6 +508,9 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
       const detail::SliceBound bound = detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z);
       if (s == 0) result.leaves_image = bound.leaves;
       result.unseen_fraction = std::max(result.unseen_fraction, bound.unseen_fraction);
+      if (bound.clean) break;  // the farther slices lie inside this one
+      if (result.unseen_fraction > q.max_unseen_fraction) break;  // decided: not seen
+      if (result.leaves_image && !q.allow_outside_image) break;
     }
     result.seen = result.unseen_fraction <= q.max_unseen_fraction && (q.allow_outside_image || !result.leaves_image);
     if (!result.seen) return result;  // not searched: free = false, obstacle distance +inf

@@ -63,7 +63,7 @@ class StereoMatcher {
 
   /// Columns at the image borders that this matcher never matches: SGBM leaves the first
   /// numDisparities + minDisparity columns invalid (their match would lie left of the right
-  /// image), BM also half a block at either side. Give them to the avoider
+  /// image), BM half a block − 1 more on the left and half a block on the right. Give them to the avoider
   /// (AvoiderConfig::unseen_left_columns / unseen_right_columns), which treats them as unseen.
   struct UnmatchedColumns {
     int left = 0;   ///< px from the left border
