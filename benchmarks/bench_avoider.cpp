@@ -27,6 +27,13 @@
 // every timed frame must take the same decision step (its name is the benchmark's label) or the
 // benchmark stops with an error. Tracking on/off is AvoiderConfig::tracking.
 //
+// Corridor model: process/… runs the paper model (CorridorModel::kPaper, as these benchmarks were
+// first measured); process_model/<scene>/640x480/<case>/<paper|safe> runs every scene and case
+// at 640×480 with tracking on in both models, the safe one with its defaults (free means seen;
+// for the SGBM scenes the matcher's blind columns set as the command and the simulator set
+// them). The safe model may decide another step on the same frame (it refuses unseen corridors
+// and widens them by the path offset); the label says which.
+//
 // Counters: the mean over the iterations of Decision::timings (wall clock inside process(), µs)
 // per stage, and the counts of the last frame. The benchmark's own CPU time is process()'s CPU
 // time. OpenCV runs on one thread (cv::setNumThreads(1) in main), so that CPU time is one core's
@@ -96,13 +103,13 @@ CorridorResult corridor_along(const AvoiderScene& s, const Eigen::Vector3d& v_ca
   frame.v_cam = v_cam;
   avoider.process(frame);
   const Eigen::Vector2d px = s.geometry.pixel_from_point(v_cam);
-  const CorridorQuery q{px.x(), px.y(), s.config.corridor_radius_m, s.config.decision_distance_m};
-  return test_corridor(avoider.pyramid(), s.geometry, q);
+  return test_corridor(avoider.pyramid(), s.geometry, avoider.query_for(px.x(), px.y()));
 }
 
 AvoiderConfig motorcycle_config() {
   // examples/config/motorcycle.yaml: an indoor scene 2–5 m deep.
   AvoiderConfig c;
+  c.corridor_model = CorridorModel::kPaper;
   c.decision_distance_m = kIndoorDecisionM;
   c.corridor_radius_m = kIndoorRadiusM;
   c.target_distance_m = kIndoorDecisionM;
@@ -154,6 +161,7 @@ AvoiderScene render_scene(const std::string& name, const sim::Scene& world,
   s.name = name;
   s.geometry = sim::paper_camera(w, h);
   s.config = AvoiderConfig{};  // τ = 30 m, r = 1.5 m
+  s.config.corridor_model = CorridorModel::kPaper;
   sim::Renderer renderer(world, s.geometry);
   DepthImage ideal;
   renderer.render_left(pose, ideal, s.left);
@@ -161,6 +169,8 @@ AvoiderScene render_scene(const std::string& name, const sim::Scene& world,
   if (sgbm_depth) {
     StereoMatcher matcher(s.geometry);
     s.depth = matcher.compute(renderer.image(pose, false), s.right);
+    s.config.unseen_left_columns = matcher.unmatched_columns().left;  // used by the safe model
+    s.config.unseen_right_columns = matcher.unmatched_columns().right;
   } else {
     s.depth = ideal;
   }
@@ -231,10 +241,13 @@ const AvoiderScene& scene_of(const std::string& name, int w, int h) {
 
 // ---- process() ------------------------------------------------------------------------------------
 
-void bench_process(benchmark::State& state, std::string scene_name, int w, int h, Case c, bool tracking) {
+void bench_process(benchmark::State& state, std::string scene_name, int w, int h, Case c, bool tracking,
+                   CorridorModel model) {
   const AvoiderScene& s = scene_of(scene_name, w, h);
   AvoiderConfig config = s.config;
   config.tracking = tracking;
+  config.corridor_model = model;
+  if (model == CorridorModel::kSafe && scene_name == "middlebury") config.near_distance_m = 1.5;  // motorcycle.yaml
   ObstacleAvoider avoider(s.geometry, config);
   Frame frame;
   frame.left = s.left;
@@ -245,7 +258,7 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
   // Setup checks: the velocity's corridor is what the case says, and the warm-up reaches a
   // steady decision step.
   const CorridorResult along = corridor_along(s, frame.v_cam);
-  if (along.free != (c == Case::kVelocityFree)) {
+  if (model == CorridorModel::kPaper && along.free != (c == Case::kVelocityFree)) {
     setup_failure(scene_name + " " + size_name(w, h) + " " + case_name(c) + ": the velocity's corridor is " +
                   (along.free ? "free" : "blocked") + " (obstacle at " +
                   std::to_string(along.obstacle_distance_m) + " m)");
@@ -345,7 +358,18 @@ void register_all() {
         for (bool tracking : {true, false}) {
           add_benchmark(std::string("process/") + sc.scene + "/" + sz + "/" + case_name(c) +
                             (tracking ? "/tracking_on" : "/tracking_off"),
-                        bench_process, std::string(sc.scene), w, h, c, tracking);
+                        bench_process, std::string(sc.scene), w, h, c, tracking, CorridorModel::kPaper);
+        }
+      }
+    }
+    if (w == 640) {
+      for (const SceneCases& sc : scenes) {
+        for (Case c : sc.cases) {
+          for (const CorridorModel model : {CorridorModel::kPaper, CorridorModel::kSafe}) {
+            add_benchmark(std::string("process_model/") + sc.scene + "/" + sz + "/" + case_name(c) + "/" +
+                              to_string(model),
+                          bench_process, std::string(sc.scene), w, h, c, true, model);
+          }
         }
       }
     }

@@ -124,16 +124,21 @@ double ObstacleAvoider::corridor_radius(double x_px, double y_px) const {
          path_offset_m(config_.vehicle, v_cam_, geometry_.point_from_pixel(x_px, y_px, 1.0));
 }
 
-CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
+CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
   CorridorQuery query;
   query.x_px = x_px;
   query.y_px = y_px;
   query.radius_m = corridor_radius(x_px, y_px);
-  query.decision_distance_m = tau_;
+  query.decision_distance_m = tau_ > 0 ? tau_ : config_.decision_distance_m;
   query.model = config_.corridor_model;
   query.near_distance_m = config_.near_distance_m;
   query.max_unseen_fraction = config_.max_unseen_fraction;
   query.allow_outside_image = config_.allow_outside_image;
+  return query;
+}
+
+CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
+  const CorridorQuery query = query_for(x_px, y_px);
   const CorridorResult r = test_corridor(pyramid_, geometry_, query);
   ++decision.counts.corridors_tested;
   if (!r.seen) ++decision.counts.corridors_unseen;

@@ -155,13 +155,16 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   // (e) corridors: every dark region's, plus those the decision steps tested.
   cv::Mat e = c.clone();
   e *= 0.45;
-  int kept = 0, rejected = 0;
-  auto mark = [&](double x, double y, bool free) {
+  int kept = 0, rejected = 0, unseen = 0;
+  auto mark = [&](double x, double y, bool free, bool seen) {
     const cv::Point2d p(x, y);
     const int s = 3 * thick;
     if (free) {
       cv::circle(e, p, s, kGreen, thick, cv::LINE_AA);
       ++kept;
+    } else if (!seen) {  // not observed enough: a gray square
+      cv::rectangle(e, p + cv::Point2d(-s, -s), p + cv::Point2d(s, s), cv::Scalar(170, 170, 170), thick, cv::LINE_AA);
+      ++unseen;
     } else {
       cv::line(e, p + cv::Point2d(-s, -s), p + cv::Point2d(s, s), kRed, thick, cv::LINE_AA);
       cv::line(e, p + cv::Point2d(-s, s), p + cv::Point2d(s, -s), kRed, thick, cv::LINE_AA);
@@ -169,12 +172,11 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     }
   };
   for (const Candidate& cell : dark) {
-    const CorridorResult r = test_corridor(avoider.pyramid(), g,
-                                           {cell.x_px, cell.y_px, cfg.corridor_radius_m, cfg.decision_distance_m});
-    mark(cell.x_px, cell.y_px, r.free);
+    const CorridorResult r = test_corridor(avoider.pyramid(), g, avoider.query_for(cell.x_px, cell.y_px));
+    mark(cell.x_px, cell.y_px, r.free, r.seen);
   }
   for (const TestedCorridor& t : avoider.tested_corridors()) {
-    if (t.step != DecisionSource::kQuadtree) mark(t.x_px, t.y_px, t.free);
+    if (t.step != DecisionSource::kQuadtree) mark(t.x_px, t.y_px, t.free, t.seen);
   }
 
   // (f) the decision.
@@ -195,7 +197,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     }
   } else {
     const double x = decision.pixel.x(), y = decision.pixel.y();
-    draw_corridor(f, g, x, y, cfg.corridor_radius_m, cfg.decision_distance_m, kGreen, 2 * thick);
+    const CorridorQuery q = avoider.query_for(x, y);
+    draw_corridor(f, g, x, y, q.radius_m, q.decision_distance_m, kGreen, 2 * thick);
     const int s = 8 * thick;
     cv::line(f, cv::Point2d(x - s, y), cv::Point2d(x + s, y), kGreen, 2 * thick, cv::LINE_AA);
     cv::line(f, cv::Point2d(x, y - s), cv::Point2d(x, y + s), kGreen, 2 * thick, cv::LINE_AA);
@@ -207,7 +210,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   label(c, "(c) filtered: " + std::to_string(decision.counts.specks_removed) + " speck px, " +
                std::to_string(decision.counts.sky_pixels) + " sky px");
   label(d, "(d) dark regions: " + std::to_string(dark.size()));
-  label(e, "(e) corridors: " + std::to_string(kept) + " free, " + std::to_string(rejected) + " blocked");
+  label(e, "(e) corridors: " + std::to_string(kept) + " free, " + std::to_string(rejected) + " blocked" +
+               (cfg.corridor_model == CorridorModel::kSafe ? ", " + std::to_string(unseen) + " unseen" : std::string()));
   label(f, "(f) " + headline);
 
   cv::Mat top, bottom, grid;

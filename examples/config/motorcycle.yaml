@@ -6,3 +6,8 @@ decision_distance_m: 3.0   # m
 corridor_radius_m: 0.1     # m
 target_distance_m: 3.0     # m
 sky_detection: 0           # indoors: no sky; the rule would turn the bright floor into "infinitely far"
+near_distance_m: 1.5       # m; corridors must be observed from 1.5 m to tau (half of tau; a 0.1 m corridor fits from 0.14 m)
+vehicle:
+  max_speed_mps: 1.0       # m/s; a slow ground robot
+  max_acceleration_mps2: 1.0
+  latency_s: 0.1

@@ -200,6 +200,10 @@ class ObstacleAvoider {
   const std::vector<Candidate>& dark_cells() const { return quadtree_candidates_; }
   /// Corridors tested in the last frame, in order.
   const std::vector<TestedCorridor>& tested_corridors() const { return tested_; }
+  /// The corridor query the last process() would run for ray pixel (x, y): its model, radius
+  /// (widened by the path offset at the frame's velocity in the safe model), τ and observation
+  /// bounds. For diagnostics and pictures.
+  CorridorQuery query_for(double x_px, double y_px) const;
   /// The target that the next frame will track, if any (px).
   const std::optional<Eigen::Vector2d>& target_pixel() const { return target_px_; }
 

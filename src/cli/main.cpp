@@ -44,13 +44,16 @@ json decision_json(const Decision& d, double matching_us) {
   j["target_vehicle"] = vec(d.target_vehicle);
   j["free_distance_m"] = number_or_null(d.free_distance_m);  // null: no obstacle in the corridor
   j["yaw_hint"] = to_string(d.yaw_hint);
+  j["decision_distance_m"] = d.decision_distance_m;
+  j["goal_clamped"] = d.goal_clamped;
   j["timings_us"] = {{"matching", matching_us},       {"prepare", d.timings.prepare_us},
                      {"speck", d.timings.speck_us},     {"sky", d.timings.sky_us},
                      {"pyramid", d.timings.pyramid_us}, {"tracking", d.timings.tracking_us},
                      {"select", d.timings.select_us},   {"total", d.timings.total_us}};
   j["counts"] = {{"specks_removed", d.counts.specks_removed}, {"sky_pixels", d.counts.sky_pixels},
                  {"dark_cells", d.counts.dark_cells},         {"candidates", d.counts.candidates},
-                 {"corridors_tested", d.counts.corridors_tested}, {"cells_visited", d.counts.cells_visited}};
+                 {"corridors_tested", d.counts.corridors_tested}, {"corridors_unseen", d.counts.corridors_unseen},
+                 {"cells_visited", d.counts.cells_visited}};
   return j;
 }
 
@@ -167,6 +170,14 @@ void write_outputs(const std::string& dir, const json& decision, const cv::Mat& 
 
 // ---- subcommands -------------------------------------------------------------------------------
 
+// The avoider's blind columns: the config's, or the matcher's when it leaves more unmatched.
+AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher) {
+  const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
+  config.unseen_left_columns = std::max(config.unseen_left_columns, band.left);
+  config.unseen_right_columns = std::max(config.unseen_right_columns, band.right);
+  return config;
+}
+
 int run_pair(const std::string& left_path, const std::string& right_path, const Common& c, bool skip_check) {
   const FileConfig config = load_config(c);
   cv::Mat left = read_image(left_path), right = read_image(right_path);
@@ -186,7 +197,7 @@ int run_pair(const std::string& left_path, const std::string& right_path, const 
   const Clock::time_point t0 = Clock::now();
   const DepthImage depth = matcher.compute(left, right);
   const double matching_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
-  ObstacleAvoider avoider(calib.geometry, config.avoider);
+  ObstacleAvoider avoider(calib.geometry, with_unmatched_columns(config.avoider, matcher));
   const Frame frame = make_frame(left, depth, c, 0.0);
   const Decision d = avoider.process(frame);
   const json j = decision_json(d, matching_us);
@@ -242,7 +253,10 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
   }
   const size_t total = pairs ? static_cast<ImagePairSequence*>(camera.get())->size()
                              : static_cast<DepthFileSequence*>(camera.get())->size();
-  ObstacleAvoider avoider(calib.geometry, config.avoider);
+  // Pairs are matched by the sequence's own StereoMatcher, whose blind columns are these.
+  ObstacleAvoider avoider(calib.geometry, pairs ? with_unmatched_columns(config.avoider,
+                                                                         StereoMatcher(calib.geometry, config.matcher))
+                                                : config.avoider);
   prepare_out_dir(c.out);
   std::ofstream lines;
   size_t n = 0;
