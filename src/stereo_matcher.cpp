@@ -65,6 +65,7 @@ void StereoMatcherConfig::validate() const {
   detail::require_in_range("StereoMatcherConfig.speckle_window_size", speckle_window_size, 0, 1 << 20, " px");
   detail::require_in_range("StereoMatcherConfig.speckle_range", speckle_range, 0, 1024);
   detail::require_in_range("StereoMatcherConfig.bm_texture_threshold", bm_texture_threshold, 0, 1 << 20);
+  detail::require_in_range("StereoMatcherConfig.min_texture", min_texture, 0.0, 255.0, " gray levels");
 }
 
 StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const {
@@ -155,6 +156,7 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   cv::Mat disparity;  // a new buffer per frame: the DepthImage shares it with the caller
   impl_->matcher->compute(*l, *r, disparity);
   DepthImage depth = DepthImage::from_matcher(disparity, config_.min_disparity);
+  if (config_.min_texture > 0) invalidate_weak_texture(depth, *l, config_.block_size, config_.min_texture);
   if (geometry_.doffs_px != 0.0) {
     for (int y = 0; y < depth.height(); ++y) {
       std::int16_t* row = depth.row(y);
@@ -164,6 +166,42 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
     }
   }
   return depth;
+}
+
+int invalidate_weak_texture(DepthImage& depth, const cv::Mat& left, int window, double min_texture) {
+  if (window < 1 || window % 2 == 0) detail::fail("invalidate_weak_texture: window = ", window, " must be odd and >= 1");
+  if (!(min_texture >= 0) || !std::isfinite(min_texture)) {
+    detail::fail("invalidate_weak_texture: min_texture = ", min_texture, " must be finite and >= 0");
+  }
+  DepthImage::check_raw(depth.mat(), "invalidate_weak_texture: depth");
+  if (left.empty() || left.size() != depth.size() || left.depth() != CV_8U ||
+      (left.channels() != 1 && left.channels() != 3 && left.channels() != 4)) {
+    detail::fail("invalidate_weak_texture: the left image must be 8-bit gray, BGR or BGRA of the depth image's size ",
+                 depth.width(), "x", depth.height());
+  }
+  const cv::Mat gray = to_gray(left);
+  // |g(x+1) − g(x−1)| / 2 per pixel (0 in the first and last column), then its block mean.
+  cv::Mat gradient(gray.size(), CV_32FC1, cv::Scalar(0));
+  for (int y = 0; y < gray.rows; ++y) {
+    const std::uint8_t* g = gray.ptr<std::uint8_t>(y);
+    float* o = gradient.ptr<float>(y);
+    for (int x = 1; x + 1 < gray.cols; ++x) o[x] = 0.5f * static_cast<float>(std::abs(int(g[x + 1]) - int(g[x - 1])));
+  }
+  cv::Mat mean;
+  cv::blur(gradient, mean, cv::Size(window, window), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  int count = 0;
+  const float limit = static_cast<float>(min_texture);
+  for (int y = 0; y < depth.height(); ++y) {
+    std::int16_t* row = depth.row(y);
+    const float* m = mean.ptr<float>(y);
+    for (int x = 0; x < depth.width(); ++x) {
+      if (row[x] >= 0 && m[x] < limit) {
+        row[x] = DepthImage::kInvalid;
+        ++count;
+      }
+    }
+  }
+  return count;
 }
 
 double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right) {

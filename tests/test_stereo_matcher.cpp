@@ -152,3 +152,45 @@ TEST(StereoMatcher, UnmatchedColumnsAreTheColumnsWithoutMatches) {
     }
   }
 }
+
+// The texture check invalidates matches in flat regions (a clear sky) and keeps them where the
+// left image has texture; the block mean is computed here by hand.
+TEST(StereoMatcher, WeakTextureBecomesInvalid) {
+  cv::Mat left(60, 80, CV_8UC1, cv::Scalar(220));  // flat bright top half: "sky"
+  cv::RNG rng(5);
+  cv::Mat textured(30, 80, CV_8UC1);
+  rng.fill(textured, cv::RNG::UNIFORM, 0, 256);
+  textured.copyTo(left(cv::Rect(0, 30, 80, 30)));
+  DepthImage depth(80, 60, 40);  // every pixel "matched" at 2.5 px
+  const int window = 5;
+  const double min_texture = 2.0;
+  DepthImage expected = depth.clone();
+  int expected_count = 0;
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < 80; ++x) {
+      double sum = 0;
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          const int yy = std::clamp(y + dy, 0, 59), xx = std::clamp(x + dx, 0, 79);
+          if (xx == 0 || xx == 79) continue;  // the gradient is 0 in the first and last column
+          sum += 0.5 * std::abs(int(left.at<std::uint8_t>(yy, xx + 1)) - int(left.at<std::uint8_t>(yy, xx - 1)));
+        }
+      if (sum / 25.0 < min_texture) {
+        expected.at(x, y) = DepthImage::kInvalid;
+        ++expected_count;
+      }
+    }
+  const int count = invalidate_weak_texture(depth, left, window, min_texture);
+  EXPECT_EQ(count, expected_count);
+  EXPECT_GT(count, 80 * 25);       // the flat half, less the rows next to the texture
+  EXPECT_LT(count, 80 * 30 + 1);
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < 80; ++x) ASSERT_EQ(depth.at(x, y), expected.at(x, y)) << x << ", " << y;
+  // Bad input.
+  expect_error([&] { invalidate_weak_texture(depth, left, 4, 1.0); }, {"window", "odd"});
+  expect_error([&] { invalidate_weak_texture(depth, left(cv::Rect(0, 0, 40, 60)), 5, 1.0); }, {"left image"});
+  expect_error([&] { invalidate_weak_texture(depth, left, 5, -1.0); }, {"min_texture"});
+  StereoMatcherConfig c;
+  c.min_texture = 300;
+  expect_error([&] { c.validate(); }, {"min_texture", "300"});
+}

@@ -39,6 +39,11 @@ struct StereoMatcherConfig {
   int speckle_range = 2;
   bool sgbm_full_dp = false;  ///< SGBM MODE_HH (full two-pass); more memory
   int bm_texture_threshold = 10;  ///< BM only
+  /// Gray levels; 0: off. After matching, a pixel whose left-image texture is weaker than this
+  /// becomes invalid: the mean of |g(x+1, y) − g(x−1, y)| / 2 over the block around it
+  /// (invalidate_weak_texture). SGBM otherwise fills textureless regions (a clear sky) with the
+  /// disparity of their textured neighbours; invalid, the sky rule can recognise them.
+  double min_texture = 0.0;
 
   void validate() const;
   /// A copy with every derived (zero) field filled in for `geometry`.
@@ -77,6 +82,13 @@ class StereoMatcher {
   StereoMatcherConfig config_;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Sets invalid every pixel of `depth` whose left-image texture is weaker than `min_texture`
+/// gray levels: the mean over a window × window block of |g(x+1, y) − g(x−1, y)| / 2 (the
+/// horizontal gradient a matcher aligns). For any matcher's output and its rectified left image
+/// (8-bit gray, BGR or BGRA, the depth image's size). Returns how many pixels it invalidated.
+/// Throws Error for mismatched sizes, a bad type, an even or non-positive window.
+int invalidate_weak_texture(DepthImage& depth, const cv::Mat& left, int window, double min_texture);
 
 /// Median vertical offset (px) between matching features of the left and right image: about 0
 /// for a rectified pair. Uses Shi–Tomasi corners tracked by Lucas–Kanade; NaN when fewer than
