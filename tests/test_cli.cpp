@@ -327,7 +327,9 @@ TEST(CliPair, ConfigRoundTrip) {
   const std::string rewritten = dir.file("rewritten.yaml");
   write_text(rewritten, depthavoid::config_to_yaml(motorcycle_config()));
   const std::string hand_written = dir.file("hand.yaml");
-  write_text(hand_written, "decision_distance_m: 3.0\ncorridor_radius_m: 0.1\ntarget_distance_m: 3\nsky_detection: 0\n");
+  write_text(hand_written,
+             "decision_distance_m: 3.0\ncorridor_radius_m: 0.1\ntarget_distance_m: 3\nsky_detection: 0\n"
+             "near_distance_m: 1.5\nvehicle:\n  max_speed_mps: 1\n  max_acceleration_mps2: 1\n  latency_s: 0.1\n");
   const json original = single_json(
       run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
   EXPECT_NE(original["source"], "hover");

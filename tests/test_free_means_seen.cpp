@@ -17,6 +17,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <iostream>
 #include <limits>
 #include <random>
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "depthavoid/camera.hpp"
+#include "depthavoid/config_io.hpp"
 #include "depthavoid/corridor.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/disparity_pyramid.hpp"
@@ -699,6 +701,51 @@ TEST(FreeMeansSeen, NewFieldsAreValidated) {
   q = safe_query(1, 1, 1, 10);
   q.max_unseen_fraction = -0.1;
   depthavoid::test::expect_error([&] { q.validate(); }, {"max_unseen_fraction"});
+}
+
+}  // namespace
+
+namespace {
+
+// The config file carries the new fields: names, units, the model as a word; bad values name
+// the key.
+TEST(FreeMeansSeen, ConfigFileReadsAndRejectsTheNewKeys) {
+  depthavoid::test::TempDir dir;
+  const std::string path = dir.file("safe.yaml");
+  {
+    std::ofstream out(path);
+    out << "corridor_model: paper\nnear_distance_m: 7.5\nmax_unseen_fraction: 0.1\nallow_outside_image: 1\n"
+           "vehicle:\n  max_speed_mps: 3\n  max_acceleration_mps2: 1.5\n  latency_s: 0.25\n"
+           "unseen_left_columns: 40\nunseen_right_columns: 2\nmatcher:\n  min_texture: 2.5\n";
+  }
+  depthavoid::FileConfig c;
+  depthavoid::read_config(path, c);
+  EXPECT_EQ(c.avoider.corridor_model, CorridorModel::kPaper);
+  EXPECT_DOUBLE_EQ(c.avoider.near_distance_m, 7.5);
+  EXPECT_DOUBLE_EQ(c.avoider.max_unseen_fraction, 0.1);
+  EXPECT_TRUE(c.avoider.allow_outside_image);
+  EXPECT_DOUBLE_EQ(c.avoider.vehicle.max_speed_mps, 3.0);
+  EXPECT_DOUBLE_EQ(c.avoider.vehicle.max_acceleration_mps2, 1.5);
+  EXPECT_DOUBLE_EQ(c.avoider.vehicle.latency_s, 0.25);
+  EXPECT_EQ(c.avoider.unseen_left_columns, 40);
+  EXPECT_EQ(c.avoider.unseen_right_columns, 2);
+  EXPECT_DOUBLE_EQ(c.matcher.min_texture, 2.5);
+  // Written out and read back: the same config.
+  const std::string again = dir.file("again.yaml");
+  {
+    std::ofstream out(again);
+    out << depthavoid::config_to_yaml(c);
+  }
+  depthavoid::FileConfig d;
+  depthavoid::read_config(again, d);
+  EXPECT_EQ(depthavoid::config_to_yaml(d), depthavoid::config_to_yaml(c));
+  const std::string bad = dir.file("bad.yaml");
+  {
+    std::ofstream out(bad);
+    out << "corridor_model: careful\n";
+  }
+  depthavoid::FileConfig e;
+  depthavoid::test::expect_error([&] { depthavoid::read_config(bad, e); }, {"corridor_model", "safe or paper"});
 }
 
 }  // namespace
