@@ -749,3 +749,47 @@ TEST(FreeMeansSeen, ConfigFileReadsAndRejectsTheNewKeys) {
 }
 
 }  // namespace
+
+namespace {
+
+// Radii, distances and ray positions far beyond any real use are still valid input: the safe
+// search must neither crash nor overflow (the sanitizer build checks float-to-int conversions)
+// and must never free a corridor whose cross-section leaves the image.
+TEST(SafeEquivalence, ExtremeQueriesStayDefined) {
+  const StereoGeometry g = paper_camera(64, 48);
+  DepthImage depth(64, 48, d_of(g, 50.0));
+  for (int x = 0; x < 10; ++x) depth.at(x, 20) = kInvalid;
+  const DisparityPyramid pyramid(depth, 3);
+  int cases = 0;
+  for (const double r : {0.0, 1e-9, 1.5, 1e6, 1e200}) {
+    for (const double x : {-1e12, -5.0, 31.5, 70.0, 1e12}) {
+      for (const double tau : {1e-6, 30.0, 1e300}) {
+        for (const double near : {1e-300, 1e-3, 5.0, 1e300}) {
+          for (const bool outside : {false, true}) {
+            CorridorQuery q = safe_query(x, 23.5, r, tau);
+            q.near_distance_m = near;
+            q.allow_outside_image = outside;
+            const CorridorResult res = depthavoid::test_corridor(pyramid, g, q);
+            ++cases;
+            EXPECT_TRUE(res.unseen_fraction >= 0.0 && res.unseen_fraction <= 1.0) << res.unseen_fraction;
+            EXPECT_FALSE(res.free && !outside && res.leaves_image);
+            EXPECT_FALSE(res.free && !res.seen);
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 5 * 5 * 3 * 4 * 2);
+  std::array<double, depthavoid::kMaxCorridorSlices> z{}, w{};
+  EXPECT_EQ(depthavoid::corridor_slices(1e-300, 1e300, z, w), depthavoid::kMaxCorridorSlices);
+  EXPECT_EQ(depthavoid::corridor_slices(5.0, 30.0, z, w), 6);
+  EXPECT_DOUBLE_EQ(z[0], 5.0);
+  EXPECT_DOUBLE_EQ(z[5], 30.0);
+  double sum = 0;
+  for (int k = 0; k < 6; ++k) sum += w[static_cast<size_t>(k)];
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  EXPECT_EQ(depthavoid::corridor_slices(40.0, 30.0, z, w), 1);
+  EXPECT_DOUBLE_EQ(z[0], 30.0);
+}
+
+}  // namespace

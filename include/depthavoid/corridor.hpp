@@ -133,8 +133,9 @@ inline int corridor_slices(double near_distance_m, double decision_distance_m,
     return 1;
   }
   const double ratio = decision_distance_m / near_distance_m;
-  const int n = std::min(kMaxCorridorSlices - 1,
-                         std::max(1, static_cast<int>(std::ceil(std::log(ratio) / std::log(1.5) - 1e-9))));
+  // Clamped while still double: a huge ratio (or +inf) must not reach the int conversion.
+  const double steps = std::ceil(std::log(ratio) / std::log(1.5) - 1e-9);
+  const int n = !(steps < kMaxCorridorSlices - 1) ? kMaxCorridorSlices - 1 : steps < 1 ? 1 : static_cast<int>(steps);
   for (int k = 0; k < n; ++k) {
     depths[static_cast<size_t>(k)] = near_distance_m * std::pow(ratio, static_cast<double>(k) / n);
   }
