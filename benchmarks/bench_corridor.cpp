@@ -131,9 +131,8 @@ void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool fre
   state.counters["obstacle_m"] = r.obstacle_distance_m;
 }
 
-void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top_level) {
-  const Scene& scene = checked_scene(scene_fn, w, h);
-  const std::vector<CorridorQuery> queries = grid_queries(scene);
+// Times one pass over `queries` per iteration; per_query is the mean time of one query.
+void time_queries(benchmark::State& state, const Scene& scene, int top_level, const std::vector<CorridorQuery>& queries) {
   if (top_level != kBruteForce) pyramid_of(scene, top_level);
   long cells = 0;
   int free_count = 0;
@@ -155,6 +154,11 @@ void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top
       n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.counters["cells_visited"] = static_cast<double>(cells) / n;
   state.counters["free_fraction"] = free_count / n;
+}
+
+void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top_level) {
+  const Scene& scene = checked_scene(scene_fn, w, h);
+  time_queries(state, scene, top_level, grid_queries(scene));
 }
 
 CorridorQuery safe_query(const CorridorQuery& paper) {
@@ -202,26 +206,7 @@ void bench_model_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, M
     for (CorridorQuery& q : queries) q = safe_query(q);
     for (const CorridorQuery& q : queries) check_safe(scene, q);
   }
-  const DisparityPyramid& pyramid = pyramid_of(scene, 5);
-  long cells = 0;
-  int free_count = 0;
-  for (auto _ : state) {
-    cells = 0;
-    free_count = 0;
-    for (const CorridorQuery& q : queries) {
-      const CorridorResult r = test_corridor(pyramid, scene.geometry, q);
-      cells += r.cells_visited;
-      free_count += r.free ? 1 : 0;
-    }
-    benchmark::DoNotOptimize(cells);
-  }
-  const auto n = static_cast<double>(queries.size());
-  state.SetItemsProcessed(state.iterations() * static_cast<long>(queries.size()));
-  state.counters["queries"] = n;
-  state.counters["per_query"] = benchmark::Counter(
-      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
-  state.counters["cells_visited"] = static_cast<double>(cells) / n;
-  state.counters["free_fraction"] = free_count / n;
+  time_queries(state, scene, 5, queries);
 }
 
 void register_all() {
