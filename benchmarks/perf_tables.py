@@ -246,6 +246,53 @@ def avoider_tables(directory):
     return tables
 
 
+SOURCES = ["goal", "velocity", "tracked", "ring", "quadtree", "hover"]
+
+
+def model_tables(directory):
+    """The safe model beside the paper model: corridor_model* (bench_corridor) and
+    process_model* (bench_avoider)."""
+    tables = []
+    med, _ = load(directory, "bench_corridor")
+    one = ["| scene | size | ray | paper (µs) | safe (µs) | safe brute force (µs) | safe: free | "
+           "safe: unseen share (bound) | brute / safe |", "|---|---|---|---:|---:|---:|---|---:|---:|"]
+    grid = ["| scene | size | queries | paper (µs/query) | safe (µs/query) | free share, paper | "
+            "free share, safe |", "|---|---|---:|---:|---:|---:|---:|"]
+    for scene in ["middlebury", "wall_gap", "poles"]:
+        for s in SIZES:
+            for ray in ["free", "blocked"]:
+                prefix = f"corridor_model/{scene}/{s}/{ray}/"
+                a, b, c = (med.get(prefix + m) for m in ("paper", "safe", "safe_brute_force"))
+                if not (a and b and c):
+                    continue
+                one.append(f"| {scene} | {s} | {ray} | {fmt_us(us(a))} | {fmt_us(us(b))} | {fmt_us(us(c))} | "
+                           f"{'yes' if b['free'] else 'no'} | {b['unseen_fraction']:.3f} | "
+                           f"{fmt_ratio(us(c) / us(b))} |")
+            prefix = f"corridor_model_grid/{scene}/{s}/"
+            a, b = med.get(prefix + "paper"), med.get(prefix + "safe")
+            if a and b:
+                n = a["queries"]
+                grid.append(f"| {scene} | {s} | {int(n)} | {fmt_us(us(a) / n)} | {fmt_us(us(b) / n)} | "
+                            f"{a['free_fraction']:.2f} | {b['free_fraction']:.2f} |")
+    if len(one) > 2:
+        tables.append(("corridor query, paper and safe model", "\n".join(one)))
+    if len(grid) > 2:
+        tables.append(("corridor grid, paper and safe model", "\n".join(grid)))
+    med, _ = load(directory, "bench_avoider")
+    rows = ["| scene / case | paper: step | paper (µs) | pyramid (µs) | select (µs) | safe: step | safe (µs) | "
+            "pyramid (µs) | select (µs) | safe / paper |", "|---|---|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for name in sorted({k.rsplit("/", 1)[0] for k in med if k.startswith("process_model/")}):
+        a, b = med.get(name + "/paper"), med.get(name + "/safe")
+        if not (a and b):
+            continue
+        rows.append(f"| {name[len('process_model/'):]} | {SOURCES[int(a['source'])]} | {us(a):.0f} | "
+                    f"{a['pyramid_us']:.0f} | {a['select_us']:.0f} | {SOURCES[int(b['source'])]} | {us(b):.0f} | "
+                    f"{b['pyramid_us']:.0f} | {b['select_us']:.0f} | {us(b) / us(a):.2f} |")
+    if len(rows) > 2:
+        tables.append(("process(), paper and safe model", "\n".join(rows)))
+    return tables
+
+
 def fmt_pct(v):
     if v is None or not math.isfinite(v):
         return "–"
@@ -259,7 +306,7 @@ def main():
               ("detect_sky", sky_table(directory)),
               ("DisparityPyramid::build", pyramid_table(directory)),
               ("corridor, one query", one), ("corridor, 16-px grid of rays", grid)]
-    for title, table in tables + avoider_tables(directory):
+    for title, table in tables + avoider_tables(directory) + model_tables(directory):
         if table:
             print(f"### {title}\n\n{table}\n")
 
