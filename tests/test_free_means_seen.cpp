@@ -407,7 +407,7 @@ TEST(FlightPath, OffsetBoundsTheFlownPathAndIsTight) {
       EXPECT_LE(flown[0] + flown[1], bound + 2e-3);
     }
   }
-  // The example: 5 m/s, 2 m/s², a new ray 30° away: the path ends 1.6 m beside the ray
+  // The paper's vehicle: 5 m/s, 2 m/s², a new ray 30° away: the path ends 1.6 m beside the ray
   // without latency (12.5 m · sin 30° · sin 15°), more than the 1.5 m corridor radius.
   VehicleLimits lim;
   lim.latency_s = 0;
