@@ -150,12 +150,11 @@ CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource st
 }
 
 bool ObstacleAvoider::footprint_observable(double x_px, double y_px) const {
-  // The bounding box of the cross-section at z_near (that of the exact ellipse: half-width
-  // R·√(f² + Δx²), R = r/z_near) inside the image and right/left of the blind columns.
+  // The bounding box of the cross-section at z_near (half-widths (r/z_near)·√(f² + Δx²) and
+  // likewise in y) inside the image and right/left of the blind columns.
   const double R = corridor_radius(x_px, y_px) / config_.near_distance_m;
-  const double f2 = geometry_.focal_px * geometry_.focal_px;
-  const double dx = x_px - geometry_.cx_px, dy = y_px - geometry_.cy_px;
-  const double hx = R * std::sqrt(f2 + dx * dx), hy = R * std::sqrt(f2 + dy * dy);
+  const CorridorQuadric quad = corridor_quadric(geometry_, x_px, y_px, CorridorModel::kSafe);
+  const double hx = R * std::sqrt(quad.width2), hy = R * std::sqrt(quad.height2);
   return std::ceil(x_px - hx) >= config_.unseen_left_columns &&
          std::floor(x_px + hx) <= geometry_.width - 1 - config_.unseen_right_columns &&
          std::ceil(y_px - hy) >= 0 && std::floor(y_px + hy) <= geometry_.height - 1;

@@ -306,6 +306,24 @@ TEST(PaperTree, PassedWithAMisalignedCamera) {
   expect_tree_passed(r, fc);
 }
 
+// The yaw policy "toward the target": the paper's tree is still passed, and the camera turns
+// independently of the path (its yaw trace differs from the one that follows the velocity).
+TEST(PaperTree, PassedWithTheYawTowardTheTarget) {
+  FlightConfig fc;
+  fc.yaw_policy = YawPolicy::kTowardTarget;
+  const FlightResult toward = fly_tree(160, 120, DepthSource::kIdeal, fc);
+  expect_tree_passed(toward, fc);
+  const FlightResult follow = fly_tree(160, 120, DepthSource::kIdeal, FlightConfig{});
+  double largest = 0;
+  for (size_t k = 0; k < std::min(toward.samples.size(), follow.samples.size()); ++k) {
+    largest = std::max(largest, std::abs(toward.samples[k].yaw_rad - follow.samples[k].yaw_rad));
+  }
+  EXPECT_GT(largest, 0.05);
+  FlightConfig bad;
+  bad.yaw_policy = static_cast<YawPolicy>(9);
+  EXPECT_THROW(bad.validate(), Error);
+}
+
 // The dead end (walls left, right and ahead from x = 20 m to 75 m): the avoider hovers in front
 // of the end wall, and its yaw hint, held while it hovers, turns the vehicle round; it flies
 // back out of the corridor instead of dithering in it for ever, and never touches a wall.

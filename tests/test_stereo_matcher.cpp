@@ -2,6 +2,7 @@
 // rectification of raw pairs inside a sequence.
 
 #include <cstdio>
+#include <iostream>
 #include <filesystem>
 
 #include <unistd.h>
@@ -193,4 +194,30 @@ TEST(StereoMatcher, WeakTextureBecomesInvalid) {
   StereoMatcherConfig c;
   c.min_texture = 300;
   expect_error([&] { c.validate(); }, {"min_texture", "300"});
+  // Through StereoMatcher::compute: the right image is the left one shifted by 4 px; with the
+  // check on, nothing in the flat top half (away from the texture) keeps a match.
+  cv::Mat right(60, 80, CV_8UC1, cv::Scalar(220));
+  left(cv::Rect(4, 0, 76, 60)).copyTo(right(cv::Rect(0, 0, 76, 60)));
+  const StereoGeometry g = StereoGeometry::from_fov(80, 60, 1.0, 0.1);
+  StereoMatcherConfig off;
+  off.num_disparities = 16;
+  off.block_size = 5;
+  StereoMatcherConfig on = off;
+  on.min_texture = min_texture;
+  const DepthImage plain = StereoMatcher(g, off).compute(left, right);
+  const DepthImage checked = StereoMatcher(g, on).compute(left, right);
+  int flat_valid_plain = 0, flat_valid_checked = 0;
+  for (int y = 0; y < 24; ++y)
+    for (int x = 20; x < 76; ++x) {
+      flat_valid_plain += plain.at(x, y) >= 0;
+      flat_valid_checked += checked.at(x, y) >= 0;
+    }
+  EXPECT_EQ(flat_valid_checked, 0);
+  // Where the texture is, the check keeps what the plain matcher found.
+  for (int y = 36; y < 60; ++y)
+    for (int x = 20; x < 76; ++x)
+      if (plain.at(x, y) >= 0) {
+        ASSERT_EQ(checked.at(x, y), plain.at(x, y)) << x << ", " << y;
+      }
+  std::cout << "[ texture ] flat region: " << flat_valid_plain << " matches without the check, 0 with it\n";
 }

@@ -98,8 +98,6 @@ class DisparityPyramid {
   /// Largest d of level-k cell (i, j).
   std::int16_t at(int k, int i, int j) const { return level(k).ptr<std::int16_t>(j)[i]; }
 
-  /// Side (px) of the blocks whose valid pixels the coverage table counts.
-  static constexpr int kCoverageBlock = 2;
   /// Blocks across and down (the image, not the padding, rounded up to whole blocks).
   int coverage_width() const { return coverage_.cols - 1; }
   int coverage_height() const { return coverage_.rows - 1; }
@@ -113,90 +111,89 @@ class DisparityPyramid {
   }
 
  private:
-  // The summed-area table: entry (j, i) = valid pixels in blocks [0, i) × [0, j), read from
-  // level 0 (whose padding is invalid, so partial blocks at the right and bottom count only
-  // their image pixels).
+  // The summed-area table: entry (j, i) = valid pixels in blocks [0, i) × [0, j) of 2×2 pixels.
+  // Partial blocks at the right and bottom count only their image pixels.
+  void start_coverage() {
+    const int bw = (image_width_ + 1) / 2, bh = (image_height_ + 1) / 2;
+    coverage_.create(bh + 1, bw + 1, CV_32SC1);
+    std::int32_t* first = coverage_.ptr<std::int32_t>(0);
+    std::fill(first, first + bw + 1, 0);
+  }
+
+  // Row j + 1 of the table from block row j's counts (block_counts_) and row j.
+  void accumulate_coverage_row(int j) {
+    const int bw = coverage_width();
+    const std::int16_t* __restrict counts = block_counts_.data();
+    const std::int32_t* __restrict above = coverage_.ptr<std::int32_t>(j);
+    std::int32_t* __restrict sums = coverage_.ptr<std::int32_t>(j + 1);
+    sums[0] = 0;
+    std::int32_t run = 0;
+    int i = 0;
+    // The running sum four blocks at a time: one dependent add per four instead of per block.
+    for (; i + 4 <= bw; i += 4) {
+      const std::int32_t c0 = counts[i], c01 = c0 + counts[i + 1], c2 = counts[i + 2];
+      const std::int32_t c23 = c2 + counts[i + 3];
+      sums[i + 1] = above[i + 1] + run + c0;
+      sums[i + 2] = above[i + 2] + run + c01;
+      sums[i + 3] = above[i + 3] + run + c01 + c2;
+      sums[i + 4] = above[i + 4] + run + c01 + c23;
+      run += c01 + c23;
+    }
+    for (; i < bw; ++i) {
+      run += counts[i];
+      sums[i + 1] = above[i + 1] + run;
+    }
+  }
+
   // Level 1 and the coverage table in one pass over level 0 (padded to even sides here, with
   // invalid padding, so every block has its four pixels): a pixel is valid when d ≥ 0, i.e.
   // when its sign bit (d >> 15, 0 or −1) is clear.
   void build_level1_and_coverage() {
     const cv::Mat& l0 = levels_[0];
     cv::Mat& l1 = levels_[1];
-    const int bw = (image_width_ + 1) / 2, bh = (image_height_ + 1) / 2;
-    coverage_.create(bh + 1, bw + 1, CV_32SC1);
-    block_counts16_.resize(static_cast<size_t>(l1.cols));
-    std::int32_t* first = coverage_.ptr<std::int32_t>(0);
-    std::fill(first, first + bw + 1, 0);
+    start_coverage();
+    block_counts_.resize(static_cast<size_t>(l1.cols));
     for (int j = 0; j < l1.rows; ++j) {
       const std::int16_t* __restrict a = l0.ptr<std::int16_t>(2 * j);
       const std::int16_t* __restrict b = l0.ptr<std::int16_t>(2 * j + 1);
       std::int16_t* __restrict out = l1.ptr<std::int16_t>(j);
-      std::int16_t* __restrict counts = block_counts16_.data();
+      std::int16_t* __restrict counts = block_counts_.data();
       const int n = l1.cols;
       for (int i = 0; i < n; ++i) {
         const std::int16_t a0 = a[2 * i], a1 = a[2 * i + 1], b0 = b[2 * i], b1 = b[2 * i + 1];
         out[i] = std::max(std::max(a0, a1), std::max(b0, b1));
         counts[i] = static_cast<std::int16_t>(4 + (a0 >> 15) + (a1 >> 15) + (b0 >> 15) + (b1 >> 15));
       }
-      if (j >= bh) continue;
-      const std::int32_t* __restrict above = coverage_.ptr<std::int32_t>(j);
-      std::int32_t* __restrict sums = coverage_.ptr<std::int32_t>(j + 1);
-      sums[0] = 0;
-      std::int32_t run = 0;
-      int i = 0;
-      // The running sum four blocks at a time: one dependent add per four instead of per block.
-      for (; i + 4 <= bw; i += 4) {
-        const std::int32_t c0 = counts[i], c01 = c0 + counts[i + 1], c2 = counts[i + 2];
-        const std::int32_t c23 = c2 + counts[i + 3];
-        sums[i + 1] = above[i + 1] + run + c0;
-        sums[i + 2] = above[i + 2] + run + c01;
-        sums[i + 3] = above[i + 3] + run + c01 + c2;
-        sums[i + 4] = above[i + 4] + run + c01 + c23;
-        run += c01 + c23;
-      }
-      for (; i < bw; ++i) {
-        run += counts[i];
-        sums[i + 1] = above[i + 1] + run;
-      }
+      if (j < coverage_height()) accumulate_coverage_row(j);
     }
   }
 
-  // The same table straight from level 0 (for top_level 0, where level 0 is not padded).
+  // The same table straight from level 0, for top_level 0: level 0 is not padded then, and the
+  // last column or row of an odd image has no partner.
   void build_coverage() {
-    const int bw = (image_width_ + 1) / 2, bh = (image_height_ + 1) / 2;
-    coverage_.create(bh + 1, bw + 1, CV_32SC1);
+    start_coverage();
+    const int bw = coverage_width();
     block_counts_.resize(static_cast<size_t>(bw));
-    std::int32_t* first = coverage_.ptr<std::int32_t>(0);
-    std::fill(first, first + bw + 1, 0);
     const cv::Mat& l0 = levels_[0];
-    // Level 0 is padded (invalid) to an even size whenever top_level ≥ 1; with top_level 0 the
-    // last column or row of an odd image has no partner, which counts as invalid.
     const int pairs = std::min(bw, l0.cols / 2);
-    for (int j = 0; j < bh; ++j) {
+    for (int j = 0; j < coverage_height(); ++j) {
       const std::int16_t* a = l0.ptr<std::int16_t>(2 * j);
-      const std::int16_t* b = 2 * j + 1 < l0.rows ? l0.ptr<std::int16_t>(2 * j + 1) : a;
-      const int b_weight = 2 * j + 1 < l0.rows ? 1 : 0;
-      std::int32_t* counts = block_counts_.data();
-      // Counts per block first (vectorisable), then the running sums.
+      const bool has_b = 2 * j + 1 < l0.rows;
+      const std::int16_t* b = has_b ? l0.ptr<std::int16_t>(2 * j + 1) : a;
+      const int b_weight = has_b ? 1 : 0;
+      std::int16_t* counts = block_counts_.data();
       for (int i = 0; i < pairs; ++i) {
-        counts[i] = (a[2 * i] >= 0) + (a[2 * i + 1] >= 0) + b_weight * ((b[2 * i] >= 0) + (b[2 * i + 1] >= 0));
+        counts[i] = static_cast<std::int16_t>((a[2 * i] >= 0) + (a[2 * i + 1] >= 0) +
+                                              b_weight * ((b[2 * i] >= 0) + (b[2 * i + 1] >= 0)));
       }
-      for (int i = pairs; i < bw; ++i) counts[i] = (a[2 * i] >= 0) + b_weight * (b[2 * i] >= 0);
-      const std::int32_t* above = coverage_.ptr<std::int32_t>(j);
-      std::int32_t* out = coverage_.ptr<std::int32_t>(j + 1);
-      out[0] = 0;
-      std::int32_t run = 0;
-      for (int i = 0; i < bw; ++i) {
-        run += counts[i];
-        out[i + 1] = above[i + 1] + run;
-      }
+      for (int i = pairs; i < bw; ++i) counts[i] = static_cast<std::int16_t>((a[2 * i] >= 0) + b_weight * (b[2 * i] >= 0));
+      accumulate_coverage_row(j);
     }
   }
 
   std::vector<cv::Mat> levels_;
   cv::Mat coverage_;  // CV_32SC1, (blocks down + 1) × (blocks across + 1)
-  std::vector<std::int32_t> block_counts_;    // one block row's counts (scratch)
-  std::vector<std::int16_t> block_counts16_;  // the same for the fused level-1 pass
+  std::vector<std::int16_t> block_counts_;  // one block row's counts (scratch)
   int top_level_ = 0;
   std::int16_t max_value_ = DepthImage::kInvalid;
   int image_width_ = 0;

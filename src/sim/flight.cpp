@@ -64,6 +64,9 @@ void FlightConfig::validate() const {
   detail::require_in_range("FlightConfig.physics_dt_s", physics_dt_s, 1e-4, 0.5, " s");
   detail::require_in_range("FlightConfig.max_time_s", max_time_s, 0.0, 1e5, " s");
   detail::require_in_range("FlightConfig.goal_radius_m", goal_radius_m, 0.0, 1e4, " m");
+  if (yaw_policy != YawPolicy::kFollowVelocity && yaw_policy != YawPolicy::kTowardTarget) {
+    detail::fail("FlightConfig.yaw_policy = ", static_cast<int>(yaw_policy), " is not a YawPolicy");
+  }
   vehicle.validate();
 }
 
