@@ -48,6 +48,12 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.end();
   v.integer("unseen_left_columns", a.unseen_left_columns, "px; left columns the matcher cannot match");
   v.integer("unseen_right_columns", a.unseen_right_columns, "px; right columns the matcher cannot match");
+  v.begin("near_field");
+  v.flag("enabled", a.near_field.enabled, "0/1; remember near obstacles across frames (needs Frame::pose)");
+  v.number("range_m", a.near_field.range_m, "m; obstacle points within this distance are remembered");
+  v.number("max_age_s", a.near_field.max_age_s, "s; older points are forgotten");
+  v.integer("capacity", a.near_field.capacity, "points remembered at most");
+  v.end();
   v.flag("speck_removal", a.speck_removal, "0/1; paper 3.3.1");
   v.begin("speck");
   v.integer("max_difference", a.speck.max_difference, "raw d units (16 = 1 px); similar when |dd| < this");

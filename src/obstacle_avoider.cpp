@@ -68,18 +68,12 @@ void AvoiderConfig::validate() const {
   ring.validate();
   tracker.validate();
   cost.validate();
-  if (!R_vehicle_cam.allFinite() || !t_vehicle_cam.allFinite()) {
-    detail::fail("AvoiderConfig.R_vehicle_cam and t_vehicle_cam must be finite");
-  }
-  const double orthogonality = (R_vehicle_cam.transpose() * R_vehicle_cam - Eigen::Matrix3d::Identity()).norm();
-  if (orthogonality > 1e-6 || R_vehicle_cam.determinant() < 0) {
-    detail::fail("AvoiderConfig.R_vehicle_cam is not a rotation (|R^T R - I| = ", orthogonality,
-                 ", det = ", R_vehicle_cam.determinant(), "; expected 0 and +1)");
-  }
+  near_field.validate();
+  detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
-    : geometry_(geometry), config_(config) {
+    : geometry_(geometry), config_(config), memory_(config.near_field) {
   geometry_.validate();
   config_.validate();
   if (config_.unseen_left_columns + config_.unseen_right_columns > geometry_.width) {
@@ -109,6 +103,8 @@ void ObstacleAvoider::reset() {
   tracker_.reset();
   hovering_ = false;
   held_hint_ = YawHint::kNone;
+  memory_.reset();
+  memory_active_ = false;
 }
 
 std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::Vector3d& dir_cam) const {
@@ -139,7 +135,18 @@ CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
 
 CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
   const CorridorQuery query = query_for(x_px, y_px);
-  const CorridorResult r = test_corridor(pyramid_, geometry_, query);
+  CorridorResult r = test_corridor(pyramid_, geometry_, query);
+  if (memory_active_) {
+    // Near-field memory: a point seen in an earlier frame, inside the cylinder before τ, blocks
+    // it (its distance is the depth of the axis point beside it, like the pyramid's).
+    const Eigen::Vector3d u = geometry_.ray_direction(x_px, y_px);
+    const double t = memory_.nearest_in_cylinder(u, query.radius_m, query.decision_distance_m / u.z());
+    if (t * u.z() < r.obstacle_distance_m) {
+      r.obstacle_distance_m = t * u.z();
+      if (r.free) ++decision.counts.corridors_remembered;
+      r.free = false;
+    }
+  }
   ++decision.counts.corridors_tested;
   if (!r.seen) ++decision.counts.corridors_unseen;
   decision.counts.cells_visited += r.cells_visited;
@@ -279,6 +286,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     detail::fail("ObstacleAvoider::process: frame.v_cam = (", frame.v_cam.x(), ", ", frame.v_cam.y(), ", ",
                  frame.v_cam.z(), ") must be finite");
   }
+  if (frame.pose) frame.pose->validate("ObstacleAvoider::process: frame.pose");
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
   }
@@ -303,6 +311,13 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   pyramid_.build(filtered_, config_.pyramid_top_level);
+  // Near-field memory (safe model, frames with a camera pose).
+  memory_active_ = config_.corridor_model == CorridorModel::kSafe && config_.near_field.enabled && frame.pose;
+  if (memory_active_) {
+    memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_left_columns,
+                   config_.unseen_right_columns);
+    decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
+  }
   const Clock::time_point t3 = Clock::now();
 
   // §4.3.2: the previous target, moved by the optical flow.

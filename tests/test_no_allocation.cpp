@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -27,6 +28,7 @@
 #include <execinfo.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -405,8 +407,19 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
   c.tracking = false;
   c.sky_detection = true;
   c.sky.require_top_connected = sky_top_connected;
-  const std::vector<Frame> frames =
+  std::vector<Frame> frames =
       scenes(w, h, kind, static_cast<std::uint64_t>(w * 7 + static_cast<int>(kind)));
+  if (model == depthavoid::CorridorModel::kSafe) {
+    // A camera pose per frame, turning and moving: the near-field memory keeps, forgets and (the
+    // scenes' near planes fill it) overflows, all inside the measured region.
+    for (size_t i = 0; i < frames.size(); ++i) {
+      depthavoid::CameraPose pose;
+      pose.R_world_cam = Eigen::AngleAxisd(0.35 * static_cast<double>(i), Eigen::Vector3d::UnitY()).toRotationMatrix();
+      pose.t_world_cam = Eigen::Vector3d(0.2 * static_cast<double>(i), 0, 0.5 * static_cast<double>(i));
+      frames[i].pose = pose;
+      frames[i].timestamp_s = 0.2 * static_cast<double>(i);
+    }
+  }
   for (int test_all = 0; test_all < 2; ++test_all) {
     c.test_all_candidates = test_all == 1;
     ObstacleAvoider a(rig(w, h), c);
@@ -426,6 +439,11 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
         ++run.by_source[static_cast<int>(decisions[i].source)];
         ++run.frames;
       }
+    }
+    if (model == depthavoid::CorridorModel::kSafe) {
+      int remembered = 0;
+      for (const Decision& d : decisions) remembered = std::max(remembered, d.counts.remembered_points);
+      EXPECT_GT(remembered, 0);  // the memory did work in the measured frames
     }
     EXPECT_GT(decisions[1].counts.sky_pixels, 0);  // sky detection did run on the band
     EXPECT_GT(decisions[1].counts.specks_removed, 0);

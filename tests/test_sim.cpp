@@ -350,6 +350,28 @@ TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
   EXPECT_TRUE(left || r.reached_goal);
 }
 
+// The near-field memory on the flight that collided without it: forest seed 23 at 320×240 with
+// SGBM. Without the memory the vehicle, hovering beside a trunk, yaws it out of the image (or
+// into SGBM's blind band) and then flies into it at walking speed (63 s into the flight); with
+// the camera pose in each frame the avoider remembers the trunk and the flight reaches the goal.
+TEST(Forest, SgbmSeed23PassesWithTheNearFieldMemoryAndCollidesWithout) {
+  FlightConfig fc;
+  fc.goal = Eigen::Vector3d(80, 0, 5);
+  fc.camera_rate_hz = 5.0;
+  fc.depth_source = DepthSource::kStereoSGBM;
+  const Scene forest = goal_forest(23, fc.goal.x());
+  const FlightResult with = fly(forest, paper_camera(320, 240), fc);
+  EXPECT_FALSE(with.collided) << "collision at t = " << with.collision_time_s << " s";
+  EXPECT_TRUE(with.reached_goal) << "ended " << with.final_goal_distance_m << " m from the goal";
+  EXPECT_GT(with.min_clearance_m, fc.vehicle.radius_m);
+  FlightConfig without = fc;
+  without.avoider.near_field.enabled = false;
+  without.max_time_s = 70.0;
+  const FlightResult r = fly(forest, paper_camera(320, 240), without);
+  EXPECT_TRUE(r.collided);
+  EXPECT_GT(r.hover_time_s, 10.0);  // after hovering
+}
+
 TEST(Flight, SameSeedSameFlight) {
   ForestSpec spec;
   spec.x1 = 75;

@@ -9,6 +9,7 @@
 #include <string>
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include "depthavoid/error.hpp"
 
@@ -116,5 +117,30 @@ struct StereoGeometry {
 /// Reads a Middlebury 2014 `calib.txt` (cam0, cam1, doffs, baseline in mm, width, height).
 /// Throws Error for a missing file or a missing/malformed field.
 StereoGeometry read_middlebury_calibration(const std::string& path);
+
+/// Pose of the (left) camera in a fixed world frame, e.g. a flight stack's odometry frame:
+/// p_world = R_world_cam · p_cam + t_world_cam (camera axes x right, y down, z forward).
+struct CameraPose {
+  Eigen::Matrix3d R_world_cam = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_world_cam = Eigen::Vector3d::Zero();  ///< m
+
+  /// Throws Error unless R is a rotation and both are finite; `what` names the pose.
+  void validate(const char* what) const;
+};
+
+namespace detail {
+/// Throws Error naming `what` unless R and t are finite and R is a rotation (|RᵀR − I| ≤ 1e-6,
+/// det R = +1).
+inline void require_rigid(const char* what, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  if (!R.allFinite() || !t.allFinite()) fail(what, ": R and t must be finite");
+  const double orthogonality = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
+  if (orthogonality > 1e-6 || R.determinant() < 0) {
+    fail(what, ": R is not a rotation (|R^T R - I| = ", orthogonality, ", det = ", R.determinant(),
+         "; expected 0 and +1)");
+  }
+}
+}  // namespace detail
+
+inline void CameraPose::validate(const char* what) const { detail::require_rigid(what, R_world_cam, t_world_cam); }
 
 }  // namespace depthavoid

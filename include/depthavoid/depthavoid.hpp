@@ -9,6 +9,8 @@
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/disparity_pyramid.hpp"
 #include "depthavoid/error.hpp"
+#include "depthavoid/flight_path.hpp"
+#include "depthavoid/near_field.hpp"
 #include "depthavoid/obstacle_avoider.hpp"
 #include "depthavoid/selectors/candidate.hpp"
 #include "depthavoid/selectors/quadtree.hpp"

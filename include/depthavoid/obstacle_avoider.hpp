@@ -16,8 +16,9 @@
 // the matcher's blind columns counted as invalid), its cross-section is the cylinder's exact
 // one, its radius is widened by how far the vehicle's path onto the ray (latency, then a turn
 // at the acceleration limit) leaves it, τ is at least the stopping distance at the current
-// speed, and the target stays r short of the nearest obstacle. CorridorModel::kPaper
-// reproduces the paper.
+// speed, and the target stays r short of the nearest obstacle; with a camera pose per frame,
+// obstacles seen near the vehicle in earlier frames block the corridors they lie in
+// (NearFieldMemory). CorridorModel::kPaper reproduces the paper.
 
 #include <array>
 #include <cstdint>
@@ -34,6 +35,7 @@
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/disparity_pyramid.hpp"
 #include "depthavoid/flight_path.hpp"
+#include "depthavoid/near_field.hpp"
 #include "depthavoid/selectors/quadtree.hpp"
 #include "depthavoid/selectors/ring.hpp"
 #include "depthavoid/selectors/tracker.hpp"
@@ -76,6 +78,9 @@ struct AvoiderConfig {
   /// the safe model counts them as unseen.
   int unseen_left_columns = 0;
   int unseen_right_columns = 0;
+  /// Safe model: remember obstacles near the vehicle across frames (frames that carry a
+  /// Frame::pose), so that a corridor beside a trunk the camera no longer sees is blocked.
+  NearFieldConfig near_field;
 
   bool speck_removal = true;  ///< run remove_specks (§3.3.1)
   SpeckFilterConfig speck;
@@ -109,6 +114,9 @@ struct Frame {
   /// Optional direction (camera frame, any length) toward the goal of a global planner.
   std::optional<Eigen::Vector3d> goal_direction_cam;
   double timestamp_s = 0.0;  ///< s
+  /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
+  /// the safe model remembers near obstacles across frames (AvoiderConfig::near_field).
+  std::optional<CameraPose> pose;
 };
 
 enum class DecisionSource { kGoal, kVelocity, kTracked, kRing, kQuadtree, kHover };
@@ -138,6 +146,9 @@ struct DecisionCounts {
   int candidates = 0;         ///< candidate pixels proposed by all steps that ran
   int corridors_tested = 0;   ///< corridor tests run
   int corridors_unseen = 0;   ///< of those, refused because not observed (safe model)
+  /// Of those, free in this frame's depth but blocked by a remembered near obstacle.
+  int corridors_remembered = 0;
+  int remembered_points = 0;  ///< near obstacle points kept from earlier frames (0: no memory)
   long cells_visited = 0;     ///< pyramid cells visited by all corridor tests
 };
 
@@ -204,6 +215,8 @@ class ObstacleAvoider {
   /// (widened by the path offset at the frame's velocity in the safe model), τ and observation
   /// bounds. For diagnostics and pictures.
   CorridorQuery query_for(double x_px, double y_px) const;
+  /// The near-field memory (its points are those of the last frame with a pose).
+  const NearFieldMemory& near_field() const { return memory_; }
   /// The target that the next frame will track, if any (px).
   const std::optional<Eigen::Vector2d>& target_pixel() const { return target_px_; }
 
@@ -236,6 +249,8 @@ class ObstacleAvoider {
   std::optional<Eigen::Vector2d> target_px_;
   Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
   double tau_ = 0;                                   // this frame's decision distance
+  NearFieldMemory memory_;
+  bool memory_active_ = false;                       // this frame tests the memory
   bool hovering_ = false;                            // the last frame hovered
   YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
   std::vector<Candidate> quadtree_candidates_, ring_candidates_;

@@ -131,20 +131,9 @@ Scenario make_scenario(const std::string& name, std::uint64_t seed, double goal_
   if (name == "tree") {
     sc.scene = sim::paper_tree_scene();
   } else if (name == "forest") {
-    // Trees from x = 15 m to 5 m before the goal, 30 m either side, none within 5 m of the goal.
     if (d < 25.0)
       detail::fail("--goal-distance ", d, " m is too short for the forest (at least 25 m)");
-    sim::ForestSpec spec;
-    spec.x0 = 15.0;
-    spec.x1 = d - 5.0;
-    spec.seed = seed;
-    sc.scene = sim::random_forest(spec);
-    auto& trees = sc.scene.cylinders;
-    trees.erase(std::remove_if(trees.begin(), trees.end(),
-                               [&](const sim::Cylinder& c) {
-                                 return (c.centre_xy - sc.goal.head<2>()).norm() < 5.0 + c.radius_m;
-                               }),
-                trees.end());
+    sc.scene = sim::goal_forest(seed, d);
     sc.seeded = true;
   } else if (name == "poles") {
     sc.scene = sim::pole_field(seed);

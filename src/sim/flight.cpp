@@ -157,6 +157,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       frame.v_cam = R_cam_world * state.velocity;
       if (config.use_goal_direction) frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
       frame.timestamp_s = t;
+      frame.pose = pose;  // the odometry a flight stack has (exact here)
       const Decision d = avoider->process(frame);
       hovering = d.hover();
       if (hovering) {

@@ -106,6 +106,22 @@ Scene random_forest(const ForestSpec& spec) {
   return s;
 }
 
+Scene goal_forest(std::uint64_t seed, double goal_distance_m) {
+  const double d = goal_distance_m;
+  if (!(d >= 25.0)) detail::fail("the forest's goal distance ", d, " m is too short (at least 25 m)");
+  ForestSpec spec;
+  spec.x0 = 15.0;
+  spec.x1 = d - 5.0;
+  spec.seed = seed;
+  Scene scene = random_forest(spec);
+  const Eigen::Vector2d goal(d, 0.0);
+  auto& trees = scene.cylinders;
+  trees.erase(std::remove_if(trees.begin(), trees.end(),
+                             [&](const Cylinder& c) { return (c.centre_xy - goal).norm() < 5.0 + c.radius_m; }),
+              trees.end());
+  return scene;
+}
+
 Scene pole_field(std::uint64_t seed) {
   ForestSpec spec;
   spec.x0 = 35;

@@ -14,12 +14,8 @@
 
 namespace depthavoid::sim {
 
-/// Pose of the left camera: p_world = R_world_cam · p_cam + t_world_cam (camera axes x right,
-/// y down, z forward).
-struct CameraPose {
-  Eigen::Matrix3d R_world_cam = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t_world_cam = Eigen::Vector3d::Zero();
-};
+/// Pose of the left camera (the library's CameraPose, camera.hpp).
+using depthavoid::CameraPose;
 
 /// A level camera at `position` looking along heading `yaw_rad` (0 = east, counter-clockwise).
 CameraPose level_camera(const Eigen::Vector3d& position, double yaw_rad);

@@ -62,6 +62,11 @@ struct ForestSpec {
 };
 Scene random_forest(const ForestSpec& spec);
 
+/// The Monte-Carlo's forest (docs/simulation.md): trees from x = 15 m to 5 m before a goal at
+/// (goal_distance_m, 0), 30 m either side, none within 5 m of the goal. Throws Error for a goal
+/// nearer than 25 m.
+Scene goal_forest(std::uint64_t seed, double goal_distance_m);
+
 /// A field of thin poles (radius 0.1–0.2 m) across the path.
 Scene pole_field(std::uint64_t seed);
 /// A wall across the path with a gap of `gap_m` (m) wide, offset sideways.
