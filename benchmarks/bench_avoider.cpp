@@ -34,14 +34,23 @@
 // them). The safe model may decide another step on the same frame (it refuses unseen corridors
 // and widens them by the path offset); the label says which.
 //
+// Near-field memory: near_field/trunk/640x480/<ideal|sgbm>/<memory|no_pose> alternates two frames
+// rendered in the forest 3 m beside a trunk (its surface), the vehicle at rest: A looks at the
+// trunk, B is yawed 1 rad to the left, so that the trunk is out of view and remembered. With
+// `memory` the frames carry their camera pose (the memory updates and tests every corridor),
+// with `no_pose` they do not; the decision steps may differ between A and B (the label is the
+// last frame's), and the mean is over both.
+//
 // Counters: the mean over the iterations of Decision::timings (wall clock inside process(), µs)
 // per stage, and the counts of the last frame. The benchmark's own CPU time is process()'s CPU
 // time. OpenCV runs on one thread (cv::setNumThreads(1) in main), so that CPU time is one core's
 // and the matchers are timed on one core too (StereoBM is otherwise parallel).
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -136,22 +145,7 @@ const AvoiderScene& middlebury(int w, int h) {
   return cache.emplace(std::make_pair(w, h), std::move(s)).first->second;
 }
 
-sim::Scene forest_world() {
-  // As make_scenario("forest", seed 1, goal 120 m) in src/cli/simulate.cpp.
-  sim::ForestSpec spec;
-  spec.x0 = 15.0;
-  spec.x1 = 115.0;
-  spec.seed = 1;
-  sim::Scene scene = sim::random_forest(spec);
-  const Eigen::Vector2d goal(120.0, 0.0);
-  auto& trees = scene.cylinders;
-  trees.erase(std::remove_if(trees.begin(), trees.end(),
-                             [&](const sim::Cylinder& c) {
-                               return (c.centre_xy - goal).norm() < 5.0 + c.radius_m;
-                             }),
-              trees.end());
-  return scene;
-}
+sim::Scene forest_world() { return sim::goal_forest(1, 120.0); }  // --scenario forest, seed 1
 
 /// A synthetic scene rendered on the paper's camera. With `sgbm_depth`, the avoider gets the
 /// StereoMatcher (default SGBM) depth of the rendered pair instead of the ideal depth.
@@ -316,6 +310,86 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
   state.counters["free_m"] = std::isfinite(last.free_distance_m) ? last.free_distance_m : -1.0;
 }
 
+// ---- the near-field memory ---------------------------------------------------------------------------
+
+struct TrunkFrames {
+  StereoGeometry geometry;
+  AvoiderConfig config;
+  std::array<Frame, 2> frames;
+};
+
+const TrunkFrames& trunk_frames(int w, int h, bool sgbm_depth) {
+  static std::map<std::tuple<int, int, bool>, TrunkFrames> cache;
+  auto it = cache.find({w, h, sgbm_depth});
+  if (it != cache.end()) return it->second;
+  const sim::Scene world = forest_world();
+  // The first trunk beyond x = 20 m; the camera 3 m west of its surface, looking at it.
+  const sim::Cylinder* trunk = nullptr;
+  for (const sim::Cylinder& c : world.cylinders) {
+    if (c.centre_xy.x() > 20.0 && (trunk == nullptr || c.centre_xy.x() < trunk->centre_xy.x())) trunk = &c;
+  }
+  if (trunk == nullptr) setup_failure("near_field: no trunk beyond x = 20 m");
+  const Eigen::Vector3d position(trunk->centre_xy.x() - trunk->radius_m - 3.0, trunk->centre_xy.y(), 5.0);
+  TrunkFrames t;
+  t.geometry = sim::paper_camera(w, h);
+  sim::Renderer renderer(world, t.geometry);
+  std::optional<StereoMatcher> matcher;
+  if (sgbm_depth) {
+    matcher.emplace(t.geometry);
+    t.config.unseen_left_columns = matcher->unmatched_columns().left;
+    t.config.unseen_right_columns = matcher->unmatched_columns().right;
+  }
+  for (int k = 0; k < 2; ++k) {
+    const sim::CameraPose pose = sim::level_camera(position, k == 0 ? 0.0 : 1.0);
+    Frame& f = t.frames[static_cast<size_t>(k)];
+    DepthImage ideal;
+    renderer.render_left(pose, ideal, f.left);
+    f.depth = sgbm_depth ? matcher->compute(f.left, renderer.image(pose, true)) : ideal;
+    f.pose = pose;
+  }
+  return cache.emplace(std::make_tuple(w, h, sgbm_depth), std::move(t)).first->second;
+}
+
+void bench_near_field(benchmark::State& state, int w, int h, bool sgbm_depth, bool with_pose) {
+  const TrunkFrames& t = trunk_frames(w, h, sgbm_depth);
+  ObstacleAvoider avoider(t.geometry, t.config);
+  std::array<Frame, 2> frames = t.frames;
+  if (!with_pose) {
+    for (Frame& f : frames) f.pose.reset();
+  }
+  double time_s = 0;
+  Decision last;
+  int warm_remembered = 0;
+  for (int k = 0; k < 4; ++k) {  // warm-up: the memory fills
+    frames[static_cast<size_t>(k % 2)].timestamp_s = time_s += 0.2;
+    last = avoider.process(frames[static_cast<size_t>(k % 2)]);
+    warm_remembered = std::max(warm_remembered, last.counts.remembered_points);
+  }
+  if (with_pose && warm_remembered == 0) setup_failure("near_field: the memory kept no point: the trunk is not near");
+  double total_us = 0, select_us = 0, remembered = 0, corridors = 0, blocked = 0;
+  size_t k = 0;
+  for (auto _ : state) {
+    Frame& f = frames[k++ % 2];
+    f.timestamp_s = time_s += 0.2;
+    last = avoider.process(f);
+    total_us += last.timings.total_us;
+    select_us += last.timings.select_us;
+    remembered += last.counts.remembered_points;
+    corridors += last.counts.corridors_tested;
+    blocked += last.counts.corridors_remembered;
+    benchmark::DoNotOptimize(last.pixel.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel(to_string(last.source));
+  using benchmark::Counter;
+  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
+  state.counters["total_us"] = mean(total_us);
+  state.counters["select_us"] = mean(select_us);
+  state.counters["remembered_points"] = mean(remembered);
+  state.counters["corridors"] = mean(corridors);
+  state.counters["corridors_remembered"] = mean(blocked);
+}
+
 // ---- the matchers -------------------------------------------------------------------------------
 
 void bench_matcher(benchmark::State& state, std::string scene_name, int w, int h, MatcherAlgorithm algorithm) {
@@ -370,6 +444,15 @@ void register_all() {
                               to_string(model),
                           bench_process, std::string(sc.scene), w, h, c, true, model);
           }
+        }
+      }
+    }
+    if (w == 640) {
+      for (const bool sgbm_depth : {false, true}) {
+        for (const bool with_pose : {true, false}) {
+          add_benchmark(std::string("near_field/trunk/") + sz + (sgbm_depth ? "/sgbm" : "/ideal") +
+                            (with_pose ? "/memory" : "/no_pose"),
+                        bench_near_field, w, h, sgbm_depth, with_pose);
         }
       }
     }

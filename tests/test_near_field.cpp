@@ -58,7 +58,8 @@ double lateral(const Eigen::Vector3d& p, const Eigen::Vector3d& u) { return (p -
 // looks elsewhere and sees nothing valid, so every remembered point is kept. For random rays,
 // radii and τ in pose 2's camera, the memory's distance is never larger than that of the
 // nearest pixel inside the cylinder: for every pixel when the camera only turned (same
-// viewpoint), and for each cell's nearest pixel when it also moved.
+// viewpoint), and for each block's nearest pixels when it also moved (what was hidden behind
+// a nearer surface in its cell is not known from another viewpoint).
 TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
   const StereoGeometry g = rig(160, 120);
   NearFieldConfig nc;
@@ -77,11 +78,11 @@ TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
       const int x0 = static_cast<int>(unit(rng) * g.width), y0 = static_cast<int>(unit(rng) * g.height);
       const int x1 = std::min(g.width, x0 + 1 + static_cast<int>(unit(rng) * 40));
       const int y1 = std::min(g.height, y0 + 1 + static_cast<int>(unit(rng) * 60));
-      const bool invalid = unit(rng) < 0.2;
-      const double z0 = 1.0 + 11.0 * unit(rng), slope = (unit(rng) - 0.5) * 0.1;
+      const bool invalid = unit(rng) < 0.2, flat = unit(rng) < 0.5;
+      const double z0 = 1.0 + 11.0 * unit(rng), slope = flat ? 0.0 : (unit(rng) - 0.5) * 0.1;
       for (int y = y0; y < y1; ++y) {
         for (int x = x0; x < x1; ++x) {
-          depth.row(y)[x] = invalid ? DepthImage::kInvalid : raw_of(g, z0 + slope * (x - x0) + 0.02 * (y % 7));
+          depth.row(y)[x] = invalid ? DepthImage::kInvalid : raw_of(g, z0 + slope * (x - x0) + (flat ? 0.0 : 0.02 * (y % 7)));
         }
       }
     }
@@ -101,10 +102,11 @@ TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
     memory.update(pose2, 0.2, nothing, nothing_pyramid, g, 0, 0);
     ASSERT_EQ(memory.kept_points_cam().size(), memory.points().size());
 
-    // The reference pixels: all of them (turned only) or each cell's nearest (moved), within
-    // the range less the largest widening so that their cell was remembered.
-    const int level = NearFieldMemory::sample_level(pyramid, g.width), side = 1 << level;
-    const double margin = 0.5 * std::sqrt(2.0) * side * (nc.range_m / g.focal_px) * 1.5;
+    // The reference pixels: all of them (turned only), or (moved) those as near as the nearest
+    // of their top-level pyramid block, which any cell the memory keeps for them holds too;
+    // within the range less the largest widening, so that their cell was remembered.
+    const int side = 1 << pyramid.top_level();
+    const double margin = 0.5;
     std::vector<Eigen::Vector3d> reference;  // in pose 2's camera
     const Eigen::Matrix3d R21 = pose2.R_world_cam.transpose() * pose1.R_world_cam;
     const Eigen::Vector3d t21 = pose2.R_world_cam.transpose() * (pose1.t_world_cam - pose2.t_world_cam);
@@ -112,14 +114,14 @@ TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
       for (int x = 0; x < g.width; ++x) {
         const std::int16_t d = depth.row(y)[x];
         if (d <= 0) continue;
-        if (moved) {  // only a cell's nearest pixel
-          std::int16_t cell_max = d;
+        if (moved) {
+          std::int16_t block_max = d;
           for (int yy = (y / side) * side; yy < std::min(g.height, (y / side + 1) * side); ++yy) {
             for (int xx = (x / side) * side; xx < std::min(g.width, (x / side + 1) * side); ++xx) {
-              cell_max = std::max(cell_max, depth.row(yy)[xx]);
+              block_max = std::max(block_max, depth.row(yy)[xx]);
             }
           }
-          if (d != cell_max) continue;
+          if (d != block_max) continue;
         }
         const Eigen::Vector3d p1 = g.point_from_pixel(x, y, depth_of_raw(g, d));
         const Eigen::Vector3d p2 = R21 * p1 + t21;
@@ -250,15 +252,16 @@ TEST(NearFieldMemory, AgeRangeTimeAndCapacity) {
   const size_t fresh = alone.points().size();
   ASSERT_GT(fresh, 20u);
   NearFieldConfig small;
-  small.capacity = static_cast<int>(seen) + 10;
+  ASSERT_GT(seen, 10u);
+  small.capacity = static_cast<int>(fresh) + 10;  // room for the new frame and 10 old points
   NearFieldMemory s(small);
   s.update(CameraPose{}, 0.0, obstacle.depth, obstacle.pyramid, g, 0, 0);
-  ASSERT_EQ(s.points().size(), seen);
+  ASSERT_EQ(s.points().size(), std::min(seen, fresh + 10));
   s.update(CameraPose{}, 0.2, other.depth, other.pyramid, g, 0, 0);  // the first patch is not re-observed
   EXPECT_EQ(s.points().size(), static_cast<size_t>(small.capacity));
   size_t old = 0;
   for (const RememberedPoint& p : s.points()) old += p.time_s == 0.0 ? 1 : 0;
-  EXPECT_EQ(old, seen + 10 - fresh);
+  EXPECT_EQ(old, 10u);
   EXPECT_EQ(s.kept_points_cam().size(), old);
   EXPECT_EQ(s.points().back().time_s, 0.2);
 }

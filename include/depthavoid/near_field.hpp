@@ -11,9 +11,9 @@
 //      than `max_age_s` or farther than `range_m`, and those the current frame observes again
 //      (their pixel, outside the blind columns, holds a valid depth or sky: the current frame's
 //      depth supersedes them; an obstacle still there comes back in step 2);
-//   2. adds the current frame's obstacles nearer than `range_m`: one point per cell of a pyramid
-//      level with cells of about 1/80 of the image width (the cell's nearest depth at its
-//      centre, widened by half the cell's diagonal at that depth);
+//   2. adds the current frame's obstacles nearer than `range_m`: one point per pyramid cell no
+//      wider than `cell_size_m` at its nearest depth (the cell's nearest depth at its centre,
+//      widened by half the cell's diagonal at that depth);
 //   3. blocks a corridor when a point kept from an earlier frame reaches into its cylinder
 //      (distance from the ray ≤ r + widening, along-ray distance within [0, τ] ± widening) — a
 //      test in 3-D, beside the pyramid's test of the current frame.
@@ -26,6 +26,7 @@
 // they are full the oldest points go first.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -50,12 +51,19 @@ struct NearFieldConfig {
   /// s: points older than this are forgotten (odometry drifts; obstacles move). Frames with
   /// timestamp 0 throughout never age.
   double max_age_s = 20.0;
-  /// Points remembered at most (the oldest go first): about 36 bytes each.
+  /// m: each remembered point stands for a cell of the image no wider than this at its nearest
+  /// depth (the pyramid's cells, split until they are); the point is widened by half the
+  /// cell's diagonal. Smaller: more points, less widening.
+  double cell_size_m = 0.2;
+  /// Points remembered at most (the oldest go first): about 40 bytes each.
   int capacity = 8192;
 
   void validate() const {
     if (!(range_m > 0) || !std::isfinite(range_m)) detail::fail("NearFieldConfig.range_m = ", range_m, " must be finite and > 0 m");
     if (!(max_age_s > 0)) detail::fail("NearFieldConfig.max_age_s = ", max_age_s, " must be > 0 s");
+    if (!(cell_size_m > 0) || !std::isfinite(cell_size_m)) {
+      detail::fail("NearFieldConfig.cell_size_m = ", cell_size_m, " must be finite and > 0 m");
+    }
     detail::require_in_range("NearFieldConfig.capacity", capacity, 1, 1 << 22);
   }
 };
@@ -89,13 +97,6 @@ class NearFieldMemory {
     last_time_s_ = -std::numeric_limits<double>::infinity();
   }
 
-  /// The pyramid level whose cells are about width/80 px wide (≥ 1 px, ≤ the top level).
-  static int sample_level(const DisparityPyramid& pyramid, int width) {
-    int level = 0;
-    while (level < pyramid.top_level() && (2 << level) * 80 <= width) ++level;
-    return level;
-  }
-
   /// Steps 1 and 2 for one frame. `filtered` is the frame's cleaned depth image (blind columns
   /// already invalid), `pyramid` built from it; `unseen_left/right` the blind columns. A
   /// timestamp earlier than the previous frame's forgets everything first.
@@ -127,28 +128,50 @@ class NearFieldMemory {
       kept_cam_.push_back(c);
       kept_widening_.push_back(p.widening_m);
     }
-    // Step 2: the current frame's near obstacles, after the kept points (the oldest first).
+    // Step 2: the current frame's near obstacles, after the kept points (the oldest first): a
+    // descent of the pyramid from its top level that stops at cells no wider than cell_size_m
+    // at their nearest depth (or at level 0), one point per such cell.
     fresh_.clear();
-    const int level = sample_level(pyramid, g.width);
-    const int side = 1 << level;
-    const double half_diagonal_px = 0.5 * std::sqrt(2.0) * side;
     const double min_disparity = g.disparity_from_depth(config_.range_m);
-    for (int j = 0; j < pyramid.height(level) && fresh_.size() < capacity; ++j) {
-      for (int i = 0; i < pyramid.width(level) && fresh_.size() < capacity; ++i) {
-        const std::int16_t d = pyramid.at(level, i, j);
-        if (d <= 0 || DepthImage::disparity_px(d) < min_disparity) continue;
-        const double z = g.depth_from_disparity(DepthImage::disparity_px(d));
-        if (!(z > 0) || !std::isfinite(z)) continue;
-        const double x_px = std::min(i * side + 0.5 * (side - 1), g.width - 1.0);
-        const double y_px = std::min(j * side + 0.5 * (side - 1), g.height - 1.0);
-        const Eigen::Vector3d c = g.point_from_pixel(x_px, y_px, z);
-        if (c.squaredNorm() > range2) continue;
-        // Every pixel of the cell is within half its diagonal of the centre: at depth z that is
-        // half_diagonal·z/f metres; |c| ≥ z keeps it conservative off the axis. Pixels of the
-        // cell that are farther lie behind this nearest point, inside any cylinder from the
-        // camera that holds them only if the cylinder holds their nearer ray point too.
-        const double widening = half_diagonal_px * c.norm() / g.focal_px;
-        fresh_.push_back({pose.R_world_cam * c + pose.t_world_cam, static_cast<float>(widening), timestamp_s});
+    struct Cell {
+      int level, i, j;
+    };
+    std::array<Cell, 4 * (DisparityPyramid::kMaxTopLevel + 1)> stack;
+    const int top = pyramid.top_level();
+    for (int tj = 0; tj < pyramid.height(top); ++tj) {
+      for (int ti = 0; ti < pyramid.width(top); ++ti) {
+        size_t n = 0;
+        stack[n++] = {top, ti, tj};
+        while (n > 0 && fresh_.size() < capacity) {
+          const Cell cell = stack[--n];
+          const std::int16_t d = pyramid.at(cell.level, cell.i, cell.j);
+          if (d <= 0 || DepthImage::disparity_px(d) < min_disparity) continue;  // nothing near in it
+          const double z = g.depth_from_disparity(DepthImage::disparity_px(d));
+          if (!(z > 0) || !std::isfinite(z)) continue;
+          const int side = 1 << cell.level;
+          if (cell.level > 0 && side * z / g.focal_px > config_.cell_size_m) {
+            for (int c = 3; c >= 0; --c) {  // the four children that exist, in row order
+              const int ci = 2 * cell.i + (c & 1), cj = 2 * cell.j + (c >> 1);
+              if (ci < pyramid.width(cell.level - 1) && cj < pyramid.height(cell.level - 1)) {
+                stack[n++] = {cell.level - 1, ci, cj};
+              }
+            }
+            continue;
+          }
+          // The centre of the cell's part inside the image; every pixel of it is within half
+          // the cell's diagonal of there.
+          const int x0 = cell.i * side, y0 = cell.j * side;
+          const double x_px = 0.5 * (x0 + std::min(x0 + side, g.width) - 1);
+          const double y_px = 0.5 * (y0 + std::min(y0 + side, g.height) - 1);
+          const Eigen::Vector3d c = g.point_from_pixel(x_px, y_px, z);
+          if (c.squaredNorm() > range2) continue;
+          // Half the diagonal at depth z is (√2/2)·side·z/f metres; |c| ≥ z keeps it
+          // conservative off the axis. Pixels of the cell that are farther lie behind this
+          // nearest point: a cylinder from the camera (convex, holding the camera) that holds
+          // them holds their nearer ray point, within the widening of this one, too.
+          const double widening = 0.5 * std::sqrt(2.0) * side * c.norm() / g.focal_px;
+          fresh_.push_back({pose.R_world_cam * c + pose.t_world_cam, static_cast<float>(widening), timestamp_s});
+        }
       }
     }
     // Full: the oldest kept points go first.
