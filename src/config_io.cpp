@@ -52,6 +52,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.flag("enabled", a.near_field.enabled, "0/1; remember near obstacles across frames (needs Frame::pose)");
   v.number("range_m", a.near_field.range_m, "m; obstacle points within this distance are remembered");
   v.number("max_age_s", a.near_field.max_age_s, "s; older points are forgotten");
+  v.number("cell_size_m", a.near_field.cell_size_m, "m; one point per image cell no wider than this");
   v.integer("capacity", a.near_field.capacity, "points remembered at most");
   v.end();
   v.flag("speck_removal", a.speck_removal, "0/1; paper 3.3.1");

@@ -8,8 +8,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +19,7 @@
 #include <opencv2/core.hpp>
 
 #include "depthavoid/camera.hpp"
+#include "depthavoid/config_io.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/disparity_pyramid.hpp"
 #include "depthavoid/error.hpp"
@@ -276,6 +279,7 @@ TEST(NearFieldMemory, ConfigIsValidated) {
   bad([](NearFieldConfig& c) { c.range_m = std::numeric_limits<double>::infinity(); }, "NearFieldConfig.range_m");
   bad([](NearFieldConfig& c) { c.max_age_s = -1; }, "NearFieldConfig.max_age_s");
   bad([](NearFieldConfig& c) { c.capacity = 0; }, "NearFieldConfig.capacity");
+  bad([](NearFieldConfig& c) { c.cell_size_m = 0; }, "NearFieldConfig.cell_size_m");
   AvoiderConfig a;
   a.near_field.capacity = -3;
   test::expect_error([&] { a.validate(); }, {"NearFieldConfig.capacity"});
@@ -285,6 +289,31 @@ TEST(NearFieldMemory, ConfigIsValidated) {
   p = CameraPose{};
   p.t_world_cam.x() = std::numeric_limits<double>::quiet_NaN();
   test::expect_error([&] { p.validate("frame.pose"); }, {"frame.pose", "finite"});
+}
+
+// The config file's keys: read, written back the same, a bad value named.
+TEST(NearFieldMemory, ConfigFileKeys) {
+  test::TempDir dir;
+  const std::string path = dir.file("near.yaml");
+  {
+    std::ofstream out(path);
+    out << "near_field:\n  enabled: 0\n  range_m: 12.5\n  max_age_s: 4\n  cell_size_m: 0.1\n  capacity: 500\n";
+  }
+  FileConfig c;
+  read_config(path, c);
+  EXPECT_FALSE(c.avoider.near_field.enabled);
+  EXPECT_DOUBLE_EQ(c.avoider.near_field.range_m, 12.5);
+  EXPECT_DOUBLE_EQ(c.avoider.near_field.max_age_s, 4.0);
+  EXPECT_DOUBLE_EQ(c.avoider.near_field.cell_size_m, 0.1);
+  EXPECT_EQ(c.avoider.near_field.capacity, 500);
+  EXPECT_NE(config_to_yaml(c).find("cell_size_m: 0.1"), std::string::npos);
+  const std::string bad = dir.file("bad.yaml");
+  {
+    std::ofstream out(bad);
+    out << "near_field:\n  cell_size_m: -1\n";
+  }
+  FileConfig e;
+  test::expect_error([&] { read_config(bad, e); }, {"cell_size_m"});
 }
 
 // ---- the avoider --------------------------------------------------------------------------------
