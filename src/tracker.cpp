@@ -18,7 +18,11 @@ void TargetTracker::push_frame(const cv::Mat& gray) {
   std::swap(previous_, current_);
   has_previous_ = has_current_;
   const cv::Size window(config_.window_px, config_.window_px);
-  cv::buildOpticalFlowPyramid(gray, current_, window, config_.pyramid_levels, true);
+  // tryReuseInputImage = false: level 0 is a copy, never a view of the caller's memory (a
+  // driver's reused buffer would otherwise change the previous frame under the tracker). The
+  // levels' buffers are reused from frame to frame.
+  cv::buildOpticalFlowPyramid(gray, current_, window, config_.pyramid_levels, /*withDerivatives=*/true,
+                              cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, /*tryReuseInputImage=*/false);
   has_current_ = true;
 }
 

@@ -107,6 +107,24 @@ TEST(TargetTracker, RecoversAKnownSubPixelShift) {
   EXPECT_NEAR(q->y(), 98.7, 0.01);
 }
 
+// A camera driver that hands out views into one reused buffer: each frame is an ROI of the same
+// memory, overwritten by the next. The tracker must not keep a reference to it: the 2 px shift
+// between the frames must still read as 2 px after the buffer holds the second frame (it read
+// as 0 px when the image pyramid reused the caller's ROI as its level 0: the argument meant to
+// switch that off had been passed as withDerivatives).
+TEST(TargetTracker, IndependentOfTheCallersReusedBuffer) {
+  const cv::Mat big = smooth_texture(0x7ACA, kW + 2 * kMargin, kH + 2 * kMargin);
+  const auto [a, b] = shifted_pair(big, kMargin, 2.0, 0.0);
+  cv::Mat driver(kH + 64, kW + 64, CV_8UC1, cv::Scalar(0));  // the driver's buffer, with a border
+  cv::Mat view = driver(cv::Rect(32, 32, kW, kH));
+  TargetTracker t;
+  a.copyTo(view);
+  t.push_frame(view);
+  b.copyTo(view);  // the driver writes the next frame into the same memory
+  t.push_frame(view);
+  expect_shift_recovered(t, 2.0, 0.0, 0.1);
+}
+
 TEST(TargetTracker, RecoversRandomShiftsUpToEightPixels) {
   const cv::Mat big = smooth_texture(0x7AC1, kW + 2 * kMargin, kH + 2 * kMargin);
   auto rng = depthavoid::test::rng(0x7AC2);
