@@ -75,19 +75,31 @@ void DepthImage::check_raw(const cv::Mat& raw, const char* what) {
   }
 }
 
-DepthImage DepthImage::from_matcher(const cv::Mat& matcher_output, int min_disparity) {
-  check_raw(matcher_output, "DepthImage::from_matcher");
+DepthImage& DepthImage::apply_matcher_rules(DepthImage& depth, int min_disparity, double doffs_px) {
   detail::require_in_range("min_disparity", min_disparity, -2048, 2047, " px");
-  if (min_disparity == 0) return DepthImage(matcher_output);
+  if (!std::isfinite(doffs_px)) detail::fail("DepthImage::from_matcher: doffs_px = ", doffs_px, " must be finite");
   const int lowest_valid = kSubpixel * std::max(min_disparity, 0);
-  DepthImage out(matcher_output.clone());
-  for (int y = 0; y < out.height(); ++y) {
-    std::int16_t* r = out.row(y);
-    for (int x = 0; x < out.width(); ++x) {
-      if (r[x] < lowest_valid) r[x] = kInvalid;
+  const bool remap_zero = doffs_px != 0.0;
+  if (min_disparity == 0 && !remap_zero) return depth;  // OpenCV writes -16 for no match
+  for (int y = 0; y < depth.height(); ++y) {
+    std::int16_t* r = depth.row(y);
+    for (int x = 0; x < depth.width(); ++x) {
+      if (r[x] < lowest_valid) {
+        r[x] = kInvalid;
+      } else if (r[x] == 0 && remap_zero) {
+        r[x] = 1;  // δ = 0 with doffs ≠ 0: the finite depth b·f / doffs, not "infinitely far"
+      }
     }
   }
-  return out;
+  return depth;
+}
+
+DepthImage DepthImage::from_matcher(const cv::Mat& matcher_output, int min_disparity, double doffs_px) {
+  check_raw(matcher_output, "DepthImage::from_matcher");
+  detail::require_in_range("min_disparity", min_disparity, -2048, 2047, " px");
+  if (min_disparity == 0 && doffs_px == 0.0) return DepthImage(matcher_output);
+  DepthImage out(matcher_output.clone());
+  return apply_matcher_rules(out, min_disparity, doffs_px);
 }
 
 DepthImage DepthImage::from_disparity(const cv::Mat& disparity_px) {

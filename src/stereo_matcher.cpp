@@ -155,16 +155,10 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   }
   cv::Mat disparity;  // a new buffer per frame: the DepthImage shares it with the caller
   impl_->matcher->compute(*l, *r, disparity);
-  DepthImage depth = DepthImage::from_matcher(disparity, config_.min_disparity);
+  // The same rules as DepthImage::from_matcher, in place on this frame's own buffer.
+  DepthImage depth(disparity);
+  DepthImage::apply_matcher_rules(depth, config_.min_disparity, geometry_.doffs_px);
   if (config_.min_texture > 0) invalidate_weak_texture(depth, *l, config_.block_size, config_.min_texture);
-  if (geometry_.doffs_px != 0.0) {
-    for (int y = 0; y < depth.height(); ++y) {
-      std::int16_t* row = depth.row(y);
-      for (int x = 0; x < depth.width(); ++x) {
-        if (row[x] == 0) row[x] = 1;
-      }
-    }
-  }
   return depth;
 }
 

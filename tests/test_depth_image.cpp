@@ -403,6 +403,18 @@ TEST(DepthImageMatcher, PositiveMinDisparityMapsNoMatchToInvalid) {
   EXPECT_EQ(neg.at(1, 0), -16);
   EXPECT_EQ(neg.at(2, 0), 0);
   EXPECT_EQ(neg.at(3, 0), 5);
+  // doffs ≠ 0: a match at δ = 0 is a finite depth, d = 1 (nearest side), in a copy; invalid and
+  // positive values as they were; a non-finite doffs is refused.
+  const cv::Mat raw0 = (cv::Mat_<std::int16_t>(1, 5) << -16, 0, 1, 40, 0);
+  const DepthImage with_doffs = DepthImage::from_matcher(raw0, 0, 3.5);
+  EXPECT_EQ(with_doffs.mat().at<std::int16_t>(0, 0), -16);
+  EXPECT_EQ(with_doffs.mat().at<std::int16_t>(0, 1), 1);
+  EXPECT_EQ(with_doffs.mat().at<std::int16_t>(0, 2), 1);
+  EXPECT_EQ(with_doffs.mat().at<std::int16_t>(0, 3), 40);
+  EXPECT_EQ(with_doffs.mat().at<std::int16_t>(0, 4), 1);
+  EXPECT_EQ(raw0.at<std::int16_t>(0, 1), 0);  // the input is unchanged
+  EXPECT_EQ(DepthImage::from_matcher(raw0, 0, 0.0).mat().at<std::int16_t>(0, 1), 0);
+  expect_error([&] { (void)DepthImage::from_matcher(raw0, 0, std::nan("")); }, {"doffs_px", "finite"});
 }
 
 TEST(DepthImageMatcher, RealSgbmWithMinDisparity) {

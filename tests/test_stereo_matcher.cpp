@@ -62,11 +62,19 @@ TEST(StereoMatcher, ZeroDisparityStaysAnObstacleWhenDoffsIsNonZero) {
   const DepthImage a = with_doffs.compute(left, left);
   EXPECT_EQ(count_value(a, 0), 0);
   EXPECT_GT(count_value(a, 1), a.width() * a.height() / 4);
+  const double doffs = g.doffs_px;
   g.doffs_px = 0.0;
   StereoMatcher without(g, c);
   const DepthImage b = without.compute(left, left);
   EXPECT_GT(count_value(b, 0), b.width() * b.height() / 4);
   EXPECT_EQ(count_value(a, 1), count_value(b, 0) + count_value(b, 1));
+  // One rule: DepthImage::from_matcher with the geometry's doffs turns the doffs-free output
+  // into exactly what compute() gives with doffs, and leaves its input as it was.
+  const cv::Mat b_before = b.mat().clone();
+  const DepthImage converted = DepthImage::from_matcher(b.mat(), 0, doffs);
+  EXPECT_EQ(cv::norm(converted.mat(), a.mat(), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(b.mat(), b_before, cv::NORM_INF), 0.0);
+  EXPECT_NE(converted.mat().data, b.mat().data);
 }
 
 // A sequence of raw pairs with an OpenCV stereo calibration is rectified before matching: each

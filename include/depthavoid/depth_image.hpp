@@ -42,10 +42,13 @@ class DepthImage {
   explicit DepthImage(const cv::Mat& raw) : mat_(raw) { check_raw(raw, "DepthImage"); }
 
   /// OpenCV matcher output (StereoBM / StereoSGBM::compute, CV_16SC1, already 16·δ). Its
-  /// "no match" value is (min_disparity − 1)·16. With min_disparity == 0 the pixels are shared,
-  /// not copied; otherwise every d < 16·max(min_disparity, 0) becomes kInvalid in a copy
-  /// (negative disparities cannot be encoded).
-  static DepthImage from_matcher(const cv::Mat& matcher_output, int min_disparity = 0);
+  /// "no match" value is (min_disparity − 1)·16. Every d < 16·max(min_disparity, 0) becomes
+  /// kInvalid (negative disparities cannot be encoded). With doffs ≠ 0 (the geometry's
+  /// doffs_px) a match at δ = 0 is a finite depth b·f / doffs, not "infinitely far": it becomes
+  /// d = 1 (1/16 px, the nearest side of the encoding). StereoMatcher::compute applies exactly
+  /// this. When nothing needs to change (min_disparity == 0 and doffs == 0) the pixels are
+  /// shared, not copied; otherwise the caller's image is left as it is and a copy is changed.
+  static DepthImage from_matcher(const cv::Mat& matcher_output, int min_disparity = 0, double doffs_px = 0.0);
 
   /// Float disparity in px (CV_32FC1 or CV_64FC1). Non-finite or negative values become
   /// invalid; δ ≥ 0 becomes round(16·δ), which must fit int16 (δ < 2048) or Error is thrown.
@@ -98,6 +101,10 @@ class DepthImage {
     out.mat_ = mat_.clone();
     return out;
   }
+
+  /// from_matcher's rules applied in place to a CV_16SC1 matcher output (StereoMatcher uses it
+  /// on its own buffer); returns the image.
+  static DepthImage& apply_matcher_rules(DepthImage& depth, int min_disparity, double doffs_px);
 
   static constexpr bool is_valid(std::int16_t d) { return d >= 0; }
   static constexpr bool is_infinitely_far(std::int16_t d) { return d == 0; }
