@@ -1,14 +1,45 @@
 // Calibration readers (camera.hpp).
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <sstream>
 
+#include "depthavoid/calibration.hpp"
 #include "depthavoid/camera.hpp"
 
 namespace depthavoid {
+namespace {
+
+/// The plausibility check of every reader: `baseline_hint` says what a baseline out of range
+/// probably means in this format (too small, too large).
+void require_plausible(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
+                       const char* too_large_hint) {
+  if (g.baseline_m < kMinBaselineM) {
+    detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is below ", kMinBaselineM * 1e3,
+                 " mm: ", too_small_hint);
+  }
+  if (g.baseline_m > kMaxBaselineM) {
+    detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is above ", kMaxBaselineM, " m: ",
+                 too_large_hint);
+  }
+  const double side = std::max(g.width, g.height);
+  const double hfov_deg = 2.0 * std::atan(0.5 * g.width / g.focal_px) * 180.0 / 3.14159265358979323846;
+  if (g.focal_px < side / kFocalFactor) {
+    detail::fail("calibration '", path, "': focal length ", g.focal_px, " px is below 1/", kFocalFactor, " of the ",
+                 g.width, "x", g.height, " image (a ", hfov_deg,
+                 " deg field of view): is it in millimetres, or the calibration of a smaller image?");
+  }
+  if (g.focal_px > side * kFocalFactor) {
+    detail::fail("calibration '", path, "': focal length ", g.focal_px, " px is above ", kFocalFactor, " x the ",
+                 g.width, "x", g.height, " image (a ", hfov_deg,
+                 " deg field of view): is it the calibration of a larger image?");
+  }
+}
+
+}  // namespace
 
 StereoGeometry read_middlebury_calibration(const std::string& path) {
   std::ifstream in(path);
@@ -67,6 +98,8 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
   g.width = size("width");
   g.height = size("height");
   g.validate();
+  require_plausible(g, path, "Middlebury's baseline is in millimetres; is the value in metres?",
+                    "Middlebury's baseline is in millimetres; is the value in micrometres?");
   return g;
 }
 
@@ -149,12 +182,31 @@ double number_field(const cv::FileStorage& fs, const char* name, const std::stri
 
 }  // namespace
 
+const char* to_string(LengthUnit unit) {
+  switch (unit) {
+    case LengthUnit::kMetre: return "m";
+    case LengthUnit::kMillimetre: return "mm";
+  }
+  return "unknown";
+}
+
+LengthUnit length_unit_from_string(const std::string& text, const char* what) {
+  if (text == "m") return LengthUnit::kMetre;
+  if (text == "mm") return LengthUnit::kMillimetre;
+  detail::fail(what, " = '", text, "' is not a length unit (m or mm)");
+}
+
 void StereoRectifier::rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left, cv::Mat& right) const {
   cv::remap(left_raw, left, left_map_x, left_map_y, cv::INTER_LINEAR);
   cv::remap(right_raw, right, right_map_x, right_map_y, cv::INTER_LINEAR);
 }
 
-Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha) {
+Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha,
+                                           LengthUnit translation_unit) {
+  if (translation_unit != LengthUnit::kMetre && translation_unit != LengthUnit::kMillimetre) {
+    detail::fail("read_opencv_stereo_calibration: translation_unit = ", static_cast<int>(translation_unit),
+                 " is not a LengthUnit");
+  }
   cv::FileStorage fs = open_storage(path);
   const cv::Mat M1 = matrix_field(fs, "M1", 3, 3, path), M2 = matrix_field(fs, "M2", 3, 3, path);
   const cv::Mat D1 = matrix_field(fs, "D1", 1, 5, path, true), D2 = matrix_field(fs, "D2", 1, 5, path, true);
@@ -188,11 +240,20 @@ Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size ima
   c.geometry.focal_px = P1.at<double>(0, 0);
   c.geometry.cx_px = P1.at<double>(0, 2);
   c.geometry.cy_px = P1.at<double>(1, 2);
-  c.geometry.baseline_m = std::abs(P2.at<double>(0, 3)) / P2.at<double>(0, 0);  // T in metres expected
+  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
+  c.geometry.baseline_m = t_to_m * std::abs(P2.at<double>(0, 3)) / P2.at<double>(0, 0);
   c.geometry.doffs_px = P2.at<double>(0, 2) - P1.at<double>(0, 2);
   c.geometry.width = size.width;
   c.geometry.height = size.height;
   c.geometry.validate();
+  require_plausible(c.geometry, path,
+                    translation_unit == LengthUnit::kMillimetre
+                        ? "T is probably in metres, not millimetres (read it with unit m)"
+                        : "T is probably in metres of a tiny rig or in kilometres; check the calibration",
+                    translation_unit == LengthUnit::kMillimetre
+                        ? "T is probably in micrometres; check the calibration"
+                        : "T is probably in millimetres (read it with unit mm: --calib-unit mm, "
+                          "LengthUnit::kMillimetre)");
   StereoRectifier rect;
   cv::initUndistortRectifyMap(M1, D1, R1, P1, size, CV_32FC1, rect.left_map_x, rect.left_map_y);
   cv::initUndistortRectifyMap(M2, D2, R2, P2, size, CV_32FC1, rect.right_map_x, rect.right_map_y);
@@ -211,6 +272,8 @@ StereoGeometry read_geometry_yaml(const std::string& path) {
   g.width = static_cast<int>(number_field(fs, "width", path));
   g.height = static_cast<int>(number_field(fs, "height", path));
   g.validate();
+  require_plausible(g, path, "baseline_m is in metres; is the value in kilometres?",
+                    "baseline_m is in metres; is the value in millimetres?");
   return g;
 }
 
@@ -222,7 +285,7 @@ void write_geometry_yaml(const std::string& path, const StereoGeometry& g) {
      << "doffs_px" << g.doffs_px << "width" << g.width << "height" << g.height;
 }
 
-Calibration load_calibration(const std::string& path, cv::Size image_size) {
+Calibration load_calibration(const std::string& path, cv::Size image_size, LengthUnit translation_unit) {
   std::ifstream in(path);
   if (!in) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -231,7 +294,7 @@ Calibration load_calibration(const std::string& path, cv::Size image_size) {
     c.geometry = read_middlebury_calibration(path);
     c.format = "middlebury";
   } else if (text.find("M1") != std::string::npos) {
-    return read_opencv_stereo_calibration(path, image_size);
+    return read_opencv_stereo_calibration(path, image_size, 0.0, translation_unit);
   } else if (text.find("focal_px") != std::string::npos) {
     c.geometry = read_geometry_yaml(path);
     c.format = "depthavoid";

@@ -460,4 +460,53 @@ TEST(LoadCalibration, UnknownOrMissingFileIsAnError) {
   expect_error([&] { depthavoid::read_middlebury_calibration(missing); }, {missing});
 }
 
+// ---- plausibility -------------------------------------------------------------------------------
+
+// A baseline outside 1 mm – 5 m or a focal length more than 10× off the image size is refused
+// by every reader, with the value and the likely unit mistake; an OpenCV stereo file whose T is
+// in millimetres reads right with the unit said.
+TEST(CalibrationPlausibility, UnitMistakesAreNamed) {
+  TempDir dir;
+  const std::string mb = dir.file("calib.txt");
+  const std::string camera = "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nwidth=741\nheight=497\n";
+  write_text(mb, camera + "baseline=0.193\n");  // metres where Middlebury uses mm
+  expect_error([&] { depthavoid::read_middlebury_calibration(mb); }, {"baseline", "0.000193", "below 1 mm", "metres"});
+  expect_error([&] { depthavoid::load_calibration(mb); }, {"baseline", "below 1 mm"});
+  write_text(mb, camera + "baseline=193000000\n");
+  expect_error([&] { depthavoid::load_calibration(mb); }, {"baseline", "193000 m", "above 5 m"});
+  write_text(mb, "cam0=[4.2 0 294.182; 0 4.2 252.932; 0 0 1]\ndoffs=0\nwidth=741\nheight=497\nbaseline=193\n");
+  expect_error([&] { depthavoid::load_calibration(mb); }, {"focal length 4.2 px", "741x497", "millimetres"});
+  write_text(mb, "cam0=[99942 0 294.182; 0 99942 252.932; 0 0 1]\ndoffs=0\nwidth=741\nheight=497\nbaseline=193\n");
+  expect_error([&] { depthavoid::load_calibration(mb); }, {"focal length 99942 px", "larger image"});
+  // The edges of the range are accepted: 1 mm, 5 m, f = side / 10 and side · 10.
+  write_text(mb, "cam0=[74.1 0 294.182; 0 74.1 252.932; 0 0 1]\ndoffs=0\nwidth=741\nheight=497\nbaseline=1\n");
+  EXPECT_NO_THROW(depthavoid::load_calibration(mb));
+  write_text(mb, "cam0=[7410 0 294.182; 0 7410 252.932; 0 0 1]\ndoffs=0\nwidth=741\nheight=497\nbaseline=5000\n");
+  EXPECT_NO_THROW(depthavoid::load_calibration(mb));
+
+  // OpenCV stereo: T = 120 (mm) read as metres is a 120 m rig.
+  Rig rig = make_rig(false);
+  rig.T = (cv::Mat_<double>(3, 1) << -120.0, 0.0, 0.0);
+  const std::string cv_mm = dir.file("stereo_mm.yaml");
+  write_rig(cv_mm, rig);
+  expect_error([&] { depthavoid::load_calibration(cv_mm); },
+               {"baseline 120 m", "above 5 m", "millimetres", "--calib-unit mm"});
+  const Calibration mm = depthavoid::load_calibration(cv_mm, {}, depthavoid::LengthUnit::kMillimetre);
+  EXPECT_NEAR(mm.geometry.baseline_m, 0.12, 1e-9);
+  EXPECT_NEAR(depthavoid::read_opencv_stereo_calibration(cv_mm, {}, 0.0, depthavoid::LengthUnit::kMillimetre)
+                  .geometry.baseline_m,
+              0.12, 1e-9);
+  // ... and a file in metres read as millimetres is a 0.12 mm rig.
+  const std::string cv_m = dir.file("stereo_m.yaml");
+  write_rig(cv_m, make_rig(false));
+  expect_error([&] { depthavoid::load_calibration(cv_m, {}, depthavoid::LengthUnit::kMillimetre); },
+               {"below 1 mm", "in metres, not millimetres"});
+  // The project's YAML: baseline_m in millimetres.
+  const std::string own = dir.file("geometry.yaml");
+  write_text(own, "%YAML:1.0\nfocal_px: 500\ncx_px: 320\ncy_px: 240\nbaseline_m: 120\nwidth: 640\nheight: 480\n");
+  expect_error([&] { depthavoid::load_calibration(own); }, {"baseline 120 m", "baseline_m", "millimetres"});
+  EXPECT_EQ(depthavoid::length_unit_from_string("mm", "unit"), depthavoid::LengthUnit::kMillimetre);
+  expect_error([] { (void)depthavoid::length_unit_from_string("cm", "--calib-unit"); }, {"--calib-unit", "'cm'", "m or mm"});
+}
+
 }  // namespace

@@ -375,6 +375,33 @@ TEST(CliPair, OpenCvCalibrationRectifiesTheRawPair) {
   const DepthImage raw = DepthImage::load((out / "depth_raw.pfm").string());
   const double valid = cv::countNonZero(raw.mat() >= 0) / static_cast<double>(raw.mat().total());
   EXPECT_GT(valid, 0.5) << "the rectified pair hardly matches";
+
+  // The same rig with T in millimetres: refused as a 193 m baseline, read right with
+  // --calib-unit mm, and a unit the command does not know is an error.
+  const std::string calib_mm = dir.file("stereo_mm.yaml");
+  {
+    cv::FileStorage in(calib, cv::FileStorage::READ), fs(calib_mm, cv::FileStorage::WRITE);
+    for (const char* name : {"M1", "D1", "M2", "D2", "R"}) {
+      cv::Mat m;
+      in[name] >> m;
+      fs << name << m;
+    }
+    fs << "T" << (cv::Mat_<double>(3, 1) << -1000.0 * g.baseline_m, 0, 0);
+    fs << "image_width" << g.width << "image_height" << g.height;
+  }
+  const CliRun refused = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--config",
+                                  kMotorcycleConfig});
+  EXPECT_EQ(refused.code, 2) << describe(refused);
+  EXPECT_NE(refused.err.find("above 5 m"), std::string::npos) << describe(refused);
+  EXPECT_NE(refused.err.find("--calib-unit mm"), std::string::npos) << describe(refused);
+  const CliRun mm = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--calib-unit", "mm",
+                             "--config", kMotorcycleConfig});
+  const json from_mm = single_json(mm), from_m = single_json(r);
+  for (const char* key : {"source", "pixel", "target_vehicle", "free_distance_m"}) EXPECT_EQ(from_mm[key], from_m[key]) << key;
+  const CliRun unknown = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--calib-unit", "cm",
+                                  "--config", kMotorcycleConfig});
+  EXPECT_EQ(unknown.code, 2) << describe(unknown);
+  EXPECT_NE(unknown.err.find("--calib-unit = 'cm'"), std::string::npos) << describe(unknown);
 }
 
 // ---- depth ---------------------------------------------------------------------------------------

@@ -81,11 +81,14 @@ constexpr const char* kSingleOut = "directory for decision.json, depth_raw.pfm, 
 // Options shared by the subcommands that decide.
 struct Common {
   std::string calib, config, out, velocity, goal;
+  std::string calib_unit = "m";
+  LengthUnit unit() const { return length_unit_from_string(calib_unit, "--calib-unit"); }
 };
 
 void add_common(CLI::App* app, Common& c, const char* out_help) {
   app->add_option("--calib", c.calib, "calibration: Middlebury calib.txt, OpenCV stereo YAML/XML, or depthavoid YAML")
       ->required();
+  app->add_option("--calib-unit", c.calib_unit, "unit of an OpenCV stereo calibration's T: m (default) or mm");
   app->add_option("--config", c.config, "YAML config (see `depthavoid config`)");
   app->add_option("--out", c.out, out_help);
   app->add_option("--velocity", c.velocity, "velocity in the camera frame, m/s: X,Y,Z (default: optical axis)");
@@ -185,7 +188,7 @@ int run_pair(const std::string& left_path, const std::string& right_path, const 
     throw Error("the left image is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
                 " but the right image is " + std::to_string(right.cols) + "x" + std::to_string(right.rows));
   }
-  const Calibration calib = load_calibration(c.calib, left.size());
+  const Calibration calib = load_calibration(c.calib, left.size(), c.unit());
   if (calib.rectifier) {
     cv::Mat l, r;
     calib.rectifier->rectify(left, right, l, r);
@@ -210,7 +213,7 @@ int run_pair(const std::string& left_path, const std::string& right_path, const 
 int run_depth(const std::string& depth_path, const std::string& left_path, const Common& c) {
   const FileConfig config = load_config(c);
   const DepthImage depth = DepthImage::load(depth_path);
-  const Calibration calib = load_calibration(c.calib, depth.size());
+  const Calibration calib = load_calibration(c.calib, depth.size(), c.unit());
   cv::Mat left = left_path.empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64))
                                    : read_image(left_path);
   if (left.size() != depth.size()) {
@@ -245,7 +248,7 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
     if (first.empty()) throw Error("'" + dir + "' holds no frames");
     size = pairs ? read_image(first.string()).size() : DepthImage::load(first.string()).size();
   }
-  const Calibration calib = load_calibration(c.calib, size);
+  const Calibration calib = load_calibration(c.calib, size, c.unit());
   if (pairs) {
     camera = std::make_unique<ImagePairSequence>(dir, calib.geometry, config.matcher, fps, calib.rectifier);
   } else {
