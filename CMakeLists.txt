@@ -40,6 +40,11 @@ add_library(depthavoid
   src/visualize.cpp
 )
 add_library(depthavoid::depthavoid ALIAS depthavoid)
+# The metric depth conversion's row loop is branch-free; without FP traps (which the library
+# never enables) GCC and Clang vectorise its float comparisons.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/depth_image_io.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+endif()
 target_compile_features(depthavoid PUBLIC cxx_std_17)
 set_target_properties(depthavoid PROPERTIES
   CXX_EXTENSIONS OFF

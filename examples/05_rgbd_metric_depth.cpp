@@ -11,8 +11,11 @@
 // δ = b·f / Z through a StereoGeometry. An RGB-D sensor has no baseline: give it a virtual one.
 // Any b works when the same geometry serves the conversion and the avoider, because the
 // corridor test (§4.2) converts back to metres, Z = b·f / δ. b only sets the encoding's limits:
-// d is rounded to 1/16 px, a depth error up to Z²/(32·b·f) (1 mm at 2 m, 1 cm at 6 m for
-// b·f = 100 m·px), and d ≤ 32767 means Z ≥ 16·b·f / 32767 (5 cm here).
+// d is rounded up to the next 1/16 px (toward the nearer side, so no obstacle moves outward),
+// a depth error up to Z²/(16·b·f) (2 mm at 2 m, 2 cm at 6 m for b·f = 100 m·px), and d ≤ 32767
+// means Z ≥ 16·b·f / 32767 (5 cm here; nearer pixels are clamped to it and counted). A sensor
+// that writes 0xFFFF for "beyond range" says so with MetricDepthOptions::infinity_code; a live
+// loop keeps one MetricDepthConverter and converts into the same DepthImage every frame.
 
 #include <cmath>
 #include <cstdint>
@@ -86,7 +89,10 @@ int main(int argc, char** argv) try {
   sensor.baseline_m = 0.1;  // m, virtual; any value, used for conversion and avoider alike
   sensor.doffs_px = 0.0;    // a depth sensor has no second principal point
 
-  const depthavoid::DepthImage depth = depthavoid::DepthImage::from_metric_depth(mm, sensor);
+  depthavoid::MetricDepthCounts counts;
+  const depthavoid::DepthImage depth = depthavoid::DepthImage::from_metric_depth(mm, sensor, {}, &counts);
+  std::printf("metric depth: %ld invalid, %ld infinitely far, %ld nearer than encodable (clamped)\n",
+              counts.invalid, counts.infinitely_far, counts.clamped_near);
   // Without a colour image the left image is flat gray: no sky, nothing to track.
   const cv::Mat left = color_path.empty() ? cv::Mat(mm.size(), CV_8UC1, cv::Scalar(64))
                                           : depthavoid::read_image(color_path);

@@ -134,43 +134,155 @@ DepthImage DepthImage::from_disparity(const cv::Mat& disparity_px) {
   return out;
 }
 
-DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry) {
-  require_non_empty(depth, "DepthImage::from_metric_depth");
-  geometry.validate();
-  if (depth.cols != geometry.width || depth.rows != geometry.height) {
+void MetricDepthOptions::validate() const {
+  if (!(metres_per_count > 0) || !std::isfinite(metres_per_count)) {
+    detail::fail("MetricDepthOptions.metres_per_count = ", metres_per_count, " must be finite and > 0");
+  }
+  if (std::isinf(infinity_code)) {
+    detail::fail("MetricDepthOptions.infinity_code = ", infinity_code, " must be finite or NaN (none)");
+  }
+}
+
+namespace {
+
+// d = ⌈16·(b·f/Z − doffs) − ε⌉ with ε = 3e-7·(v + 16·|doffs|) + 1e-6: ε absorbs the rounding of
+// the float input and of this arithmetic (a value that is exactly a code stays that code, so a
+// depth written by to_metric_depth reads back the same), never more than 1e-6 of a code past
+// the input's own precision. In float: vectorisable, and well inside the 2^24 of its mantissa.
+struct MetricKernel {
+  float k, c, c_abs;  // 16·b·f, 16·doffs, |16·doffs|
+  explicit MetricKernel(const StereoGeometry& g)
+      : k(static_cast<float>(16.0 * g.bf())),
+        c(static_cast<float>(16.0 * g.doffs_px)),
+        c_abs(static_cast<float>(std::abs(16.0 * g.doffs_px))) {}
+  // d for a finite Z > 0 (clamped to 0..32767); `near` set when clamped at 32767.
+  std::int16_t operator()(float z, bool& near) const {
+    const float v = k / z - c;
+    const float lowered = v - (3e-7f * (std::abs(v) + c_abs) + 1e-6f);
+    near = lowered > 32767.0f;
+    if (near) return 32767;
+    if (!(lowered > 0.0f)) return 0;
+    const int t = static_cast<int>(lowered);  // truncation = floor for positive values
+    return static_cast<std::int16_t>(t + (static_cast<float>(t) < lowered ? 1 : 0));
+  }
+};
+
+void check_metric_input(const cv::Mat& depth, const StereoGeometry& g) {
+  if (depth.empty()) detail::fail("DepthImage::from_metric_depth: the depth image is empty");
+  if (depth.cols != g.width || depth.rows != g.height) {
     detail::fail("DepthImage::from_metric_depth: depth image is ", depth.cols, "x", depth.rows,
-                 " but the geometry is ", geometry.width, "x", geometry.height);
+                 " but the geometry is ", g.width, "x", g.height);
   }
   if (depth.type() != CV_32FC1 && depth.type() != CV_16UC1) {
     detail::fail("DepthImage::from_metric_depth: expected CV_32FC1 metres or CV_16UC1 "
-                 "millimetres, got ", type_name(depth.type()));
+                 "millimetres (counts), got ", type_name(depth.type()));
   }
-  DepthImage out(depth.cols, depth.rows);
+}
+
+}  // namespace
+
+MetricDepthConverter::MetricDepthConverter(const StereoGeometry& geometry, const MetricDepthOptions& options)
+    : geometry_(geometry), options_(options) {
+  geometry_.validate();
+  options_.validate();
+  // The table of every 16-bit count, in double (exact for integer counts).
+  const MetricKernel kernel(geometry_);
+  table_.resize(65536);
+  near_count_limit_ = 0;
+  for (std::uint32_t n = 1; n < 65536; ++n) {
+    const double z = n * options_.metres_per_count;
+    const double v = 16.0 * (geometry_.bf() / z - geometry_.doffs_px);
+    const double lowered = v - (3e-7 * (std::abs(v) + kernel.c_abs) + 1e-6);
+    std::int16_t d;
+    if (lowered > 32767.0) {
+      d = 32767;
+      near_count_limit_ = n + 1;  // counts grow with depth: the clamped ones come first
+    } else {
+      d = lowered > 0 ? static_cast<std::int16_t>(std::ceil(lowered)) : std::int16_t{0};
+    }
+    table_[n] = d;
+  }
+  table_[0] = DepthImage::kInvalid;
+  if (!std::isnan(options_.infinity_code) && options_.infinity_code >= 0 && options_.infinity_code <= 65535 &&
+      options_.infinity_code == std::floor(options_.infinity_code)) {
+    table_[static_cast<size_t>(options_.infinity_code)] = 0;
+  }
+}
+
+MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage& out) const {
+  check_metric_input(depth, geometry_);
+  if (out.mat().empty() || out.width() != depth.cols || out.height() != depth.rows) {
+    out = DepthImage(depth.cols, depth.rows);
+  }
+  MetricDepthCounts counts;
+  if (depth.type() == CV_16UC1) {
+    const std::int16_t* table = table_.data();
+    const std::uint32_t near_limit = near_count_limit_;
+    for (int y = 0; y < depth.rows; ++y) {
+      const std::uint16_t* in = depth.ptr<std::uint16_t>(y);
+      std::int16_t* o = out.row(y);
+      for (int x = 0; x < depth.cols; ++x) o[x] = table[in[x]];  // the table holds every rule
+      // The counts in separate, vectorisable passes.
+      int invalid = 0, near = 0, far = 0;
+      for (int x = 0; x < depth.cols; ++x) {
+        invalid += in[x] == 0;
+        near += static_cast<std::uint32_t>(in[x]) - 1u < near_limit - 1u;  // 1 ≤ n < limit
+      }
+      for (int x = 0; x < depth.cols; ++x) far += o[x] == 0;
+      counts.invalid += invalid;
+      counts.clamped_near += near_limit > 1 ? near : 0;
+      counts.infinitely_far += far;
+    }
+    return counts;
+  }
+  // Float: branch-free per pixel so that the compiler can vectorise the row.
+  const MetricKernel kernel(geometry_);
+  const bool has_code = !std::isnan(options_.infinity_code);
+  const float code = has_code ? static_cast<float>(options_.infinity_code) : std::numeric_limits<float>::infinity();
+  const float inf = std::numeric_limits<float>::infinity();
   for (int y = 0; y < depth.rows; ++y) {
+    const float* in = depth.ptr<float>(y);
     std::int16_t* o = out.row(y);
     for (int x = 0; x < depth.cols; ++x) {
-      double z_m;
-      if (depth.type() == CV_32FC1) {
-        z_m = depth.at<float>(y, x);
-      } else {
-        const std::uint16_t mm = depth.at<std::uint16_t>(y, x);
-        z_m = mm == 0 ? std::numeric_limits<double>::quiet_NaN() : mm * 1e-3;
-      }
-      if (std::isnan(z_m) || z_m <= 0) {
-        o[x] = kInvalid;
-        continue;
-      }
-      const double disparity = std::isinf(z_m) ? 0.0 : geometry.disparity_from_depth(z_m);
-      const double d = std::round(std::max(disparity, 0.0) * kSubpixel);
-      if (d > 32767) {
-        detail::fail("DepthImage::from_metric_depth: depth ", z_m, " m at (", x, ", ", y,
-                     ") is nearer than the nearest encodable depth ",
-                     geometry.depth_from_disparity(32767.0 / kSubpixel), " m");
-      }
-      o[x] = static_cast<std::int16_t>(d);
+      const float z = in[x];
+      const float v = kernel.k / z - kernel.c;
+      const float lowered = v - (3e-7f * (std::abs(v) + kernel.c_abs) + 1e-6f);
+      // max(·, 0) first: a NaN (z NaN) becomes 0 there and is sorted out by `valid` below.
+      const float bounded = std::min(std::max(lowered, 0.0f), 32767.0f);
+      int t = static_cast<int>(bounded);
+      t += static_cast<int>(static_cast<float>(t) < bounded);  // ceil of a value ≥ 0
+      // Masks (all ones or zero) instead of branches.
+      const int valid = -static_cast<int>(z > 0.0f);
+      const int is_far = -static_cast<int>((z == inf) | (z == code));
+      o[x] = static_cast<std::int16_t>(((t & valid) | (DepthImage::kInvalid & ~valid)) & ~is_far);
     }
+    // The counts from the written codes, in a vectorisable pass of their own.
+    int invalid = 0, near = 0, far = 0;
+    for (int x = 0; x < depth.cols; ++x) {
+      invalid += o[x] < 0;
+      near += o[x] == 32767;
+      far += o[x] == 0;
+    }
+    counts.invalid += invalid;
+    counts.clamped_near += near;
+    counts.infinitely_far += far;
   }
+  return counts;
+}
+
+DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry,
+                                         const MetricDepthOptions& options, MetricDepthCounts* counts) {
+  geometry.validate();
+  check_metric_input(depth, geometry);
+  const MetricDepthConverter converter(geometry, options);
+  DepthImage out;
+  const MetricDepthCounts c = converter.convert(depth, out);
+  if (counts != nullptr) *counts = c;
   return out;
+}
+
+DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry) {
+  return from_metric_depth(depth, geometry, MetricDepthOptions{});
 }
 
 DepthImage DepthImage::from_kitti(const cv::Mat& kitti_u16) {

@@ -723,42 +723,51 @@ TEST(DepthImageMetric, MetresRoundTrip) {
   }
 }
 
-TEST(DepthImageMetric, FromMetresMatchesEquation3) {
+/// The rule of a metric conversion, checked on its result alone: d is the code of the depth
+/// rounded toward the nearer side (one code less would mean a depth beyond Z), 32767 for a Z
+/// nearer than the encoding holds, 0 when the disparity is ≤ 0. Tolerance: the input's own
+/// precision (float: 1e-7 relative; here 1e-6).
+void expect_metric_rule(double z, int d, const StereoGeometry& g, const std::string& where) {
+  const auto depth_of_code = [&](double code) {
+    const double s = code / 16.0 + g.doffs_px;
+    return s > 0 ? g.bf() / s : std::numeric_limits<double>::infinity();
+  };
+  ASSERT_GE(d, 0) << where;
+  ASSERT_LE(d, 32767) << where;
+  if (d == 32767) {
+    EXPECT_LE(z, depth_of_code(32766) * (1 + 1e-6)) << where << ": clamped, so nearer than the encoding holds";
+    return;
+  }
+  // Never farther than Z: the code's depth is at most Z.
+  EXPECT_LE(depth_of_code(d), z * (1 + 1e-6)) << where << " d = " << d;
+  // Tight: one code less would read farther than Z (or d is 0).
+  if (d > 0) {
+    EXPECT_GT(depth_of_code(d - 1), z * (1 - 1e-6)) << where << " d = " << d;
+  }
+}
+
+TEST(DepthImageMetric, FromMetresRoundsTowardTheNearerSide) {
   auto gen = depthavoid::test::rng(210);
   for (const StereoGeometry& g : test_geometries()) {
     SCOPED_TRACE(g.doffs_px);
-    // Depths from the nearest encodable one to far beyond the farthest finite one.
-    const double z_near = g.bf() / (2047.0 + g.doffs_px);
-    std::uniform_real_distribution<double> log_z(std::log(z_near), std::log(10000.0));
+    // Depths from half the nearest encodable one (clamped) to far beyond the farthest finite one.
+    const double z_near = g.bf() / (2047.9375 + g.doffs_px);
+    std::uniform_real_distribution<double> log_z(std::log(0.5 * z_near), std::log(10000.0));
     cv::Mat z(g.height, g.width, CV_32FC1);
     for (int y = 0; y < g.height; ++y)
       for (int x = 0; x < g.width; ++x) z.at<float>(y, x) = static_cast<float>(std::exp(log_z(gen)));
     const float specials[] = {kNaN, 0.0f, -1.0f, -kInf, kInf, -0.0f};
     for (int i = 0; i < 6; ++i) z.at<float>(1, i) = specials[i];
-    const DepthImage d = DepthImage::from_metric_depth(z, g);
+    depthavoid::MetricDepthCounts counts;
+    const DepthImage d = DepthImage::from_metric_depth(z, g, {}, &counts);
+    long nearer = 0, far = 0;
     for (int y = 0; y < g.height; ++y) {
       for (int x = 0; x < g.width; ++x) {
+        if (y == 1 && x < 6) continue;
         const double zm = static_cast<double>(z.at<float>(y, x));
-        int expected;
-        if (std::isnan(zm) || zm <= 0) {
-          expected = DepthImage::kInvalid;
-        } else if (std::isinf(zm)) {
-          expected = 0;
-        } else {
-          expected = static_cast<int>(std::lround(std::max(g.bf() / zm - g.doffs_px, 0.0) * 16.0));
-        }
-        ASSERT_EQ(d.at(x, y), expected) << "Z = " << zm << " at " << x << "," << y;
-        if (expected > 0) {
-          // The depth the encoded disparity means, Z = b·f / (d/16 + doffs), lies between the
-          // depths of the input's disparity ± 1/32 px (half a sixteenth).
-          const double z_of_d = g.baseline_m * g.focal_px / (d.at(x, y) / 16.0 + g.doffs_px);
-          const double delta = g.baseline_m * g.focal_px / zm - g.doffs_px;
-          const double z_lo = g.bf() / (delta + 1.0 / 32.0 + g.doffs_px);
-          const double s_hi = delta - 1.0 / 32.0 + g.doffs_px;
-          const double z_hi = s_hi > 0 ? g.bf() / s_hi : std::numeric_limits<double>::infinity();
-          EXPECT_GE(z_of_d, z_lo * (1 - 1e-12));
-          EXPECT_LE(z_of_d, z_hi * (1 + 1e-12));
-        }
+        expect_metric_rule(zm, d.at(x, y), g, "Z = " + std::to_string(zm));
+        nearer += zm < z_near ? 1 : 0;
+        far += d.at(x, y) == 0 ? 1 : 0;
       }
     }
     EXPECT_EQ(d.at(0, 1), DepthImage::kInvalid);  // NaN
@@ -767,49 +776,105 @@ TEST(DepthImageMetric, FromMetresMatchesEquation3) {
     EXPECT_EQ(d.at(3, 1), DepthImage::kInvalid);  // −inf
     EXPECT_EQ(d.at(4, 1), 0);                     // +inf: infinitely far
     EXPECT_EQ(d.at(5, 1), DepthImage::kInvalid);  // −0
+    EXPECT_GT(nearer, 0);
+    EXPECT_EQ(counts.clamped_near, nearer);  // clamped and counted, not refused
+    EXPECT_EQ(counts.invalid, 5);
+    EXPECT_EQ(counts.infinitely_far, far + 1);
   }
+  // The case of the report: a wall at 29.5 m with f = 385 px, b = 0.05 m reads at most 29.5 m
+  // (rounding to nearest gave 30.8 m, so that τ = 30 m saw it free).
+  StereoGeometry g = StereoGeometry::from_fov(64, 48, 1.0, 0.05);
+  g.focal_px = 385.0;
+  const DepthImage wall = DepthImage::from_metric_depth(cv::Mat(48, 64, CV_32FC1, cv::Scalar(29.5f)), g);
+  EXPECT_LE(g.depth_from_disparity(wall.at(3, 3) / 16.0), 29.5);
+  EXPECT_GT(g.depth_from_disparity(wall.at(3, 3) / 16.0), 25.0);
+  // An infinity code for float input.
+  depthavoid::MetricDepthOptions o;
+  o.infinity_code = 0.0;
+  cv::Mat coded(48, 64, CV_32FC1, cv::Scalar(3.0f));
+  coded.at<float>(2, 2) = 0.0f;
+  EXPECT_EQ(DepthImage::from_metric_depth(coded, g, o).at(2, 2), 0);
+  EXPECT_EQ(DepthImage::from_metric_depth(coded, g).at(2, 2), DepthImage::kInvalid);
 }
 
 TEST(DepthImageMetric, FromMillimetres) {
   for (const StereoGeometry& g : test_geometries()) {
     SCOPED_TRACE(g.doffs_px);
     cv::Mat mm(g.height, g.width, CV_16UC1);
-    // Every millimetre value from the nearest encodable depth upwards, cycling through the image.
-    const int mm_near = static_cast<int>(std::ceil(1000.0 * g.bf() / (2047.0 + g.doffs_px)));
-    int value = mm_near;
+    // Every millimetre value cycling through the image, from 1 mm (nearer than encodable) up.
+    int value = 1;
     for (int y = 0; y < g.height; ++y) {
       for (int x = 0; x < g.width; ++x) {
         mm.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(value);
-        value = value >= 65535 - 37 ? mm_near : value + 37;
+        value = value >= 65535 - 37 ? 1 : value + 37;
       }
     }
     mm.at<std::uint16_t>(0, 0) = 0;
     mm.at<std::uint16_t>(0, 1) = 65535;
-    const DepthImage d = DepthImage::from_metric_depth(mm, g);
+    depthavoid::MetricDepthCounts counts;
+    const DepthImage d = DepthImage::from_metric_depth(mm, g, {}, &counts);
+    const double z_near = g.bf() / (2047.9375 + g.doffs_px);
+    long nearer = 0;
     for (int y = 0; y < g.height; ++y) {
       for (int x = 0; x < g.width; ++x) {
         const int v = mm.at<std::uint16_t>(y, x);
-        const int expected =
-            v == 0 ? DepthImage::kInvalid
-                   : static_cast<int>(std::lround(std::max(g.bf() / (v / 1000.0) - g.doffs_px, 0.0) * 16.0));
-        ASSERT_EQ(d.at(x, y), expected) << v << " mm";
+        if (v == 0) {
+          EXPECT_EQ(d.at(x, y), DepthImage::kInvalid);
+          continue;
+        }
+        expect_metric_rule(v / 1000.0, d.at(x, y), g, std::to_string(v) + " mm");
+        nearer += v / 1000.0 < z_near ? 1 : 0;
       }
     }
-    EXPECT_EQ(d.at(0, 0), DepthImage::kInvalid);
-    // A depth nearer than the nearest encodable one (1 mm) does not fit int16.
-    mm.at<std::uint16_t>(2, 3) = 1;
-    expect_error([&] { DepthImage::from_metric_depth(mm, g); }, {"from_metric_depth", "(3, 2)"});
+    EXPECT_EQ(counts.invalid, 1);
+    EXPECT_EQ(counts.clamped_near, nearer);
+    EXPECT_GT(nearer, 0);
+    // 65535 is 65.5 m unless it is the sensor's code for "beyond range".
+    if (g.bf() / 65.535 - g.doffs_px > 1.0 / 16) {
+      EXPECT_GT(d.at(1, 0), 0);
+    }
+    depthavoid::MetricDepthOptions o;
+    o.infinity_code = 65535;
+    EXPECT_EQ(DepthImage::from_metric_depth(mm, g, o).at(1, 0), 0);
+    // Another unit: counts of 0.1 mm read as ten times nearer.
+    o = {};
+    o.metres_per_count = 1e-4;
+    const DepthImage tenth = DepthImage::from_metric_depth(mm, g, o);
+    expect_metric_rule(mm.at<std::uint16_t>(3, 3) * 1e-4, tenth.at(3, 3), g, "0.1 mm counts");
   }
-  // The real Middlebury geometry: 193.001 mm · 999.421 px / Z − 32.778 px.
+  // The real Middlebury geometry: 193.001 mm · 999.421 px / Z − 32.778 px, rounded up.
   const StereoGeometry m = middlebury_geometry();
   cv::Mat mm(m.height, m.width, CV_16UC1, cv::Scalar(2000));
   mm.at<std::uint16_t>(7, 9) = 3000;
   const DepthImage d = DepthImage::from_metric_depth(mm, m);
-  EXPECT_EQ(d.at(0, 0), std::lround((193.001 * 999.421 / 2000.0 - 32.778) * 16.0));
-  EXPECT_EQ(d.at(9, 7), std::lround((193.001 * 999.421 / 3000.0 - 32.778) * 16.0));
+  EXPECT_EQ(d.at(0, 0), static_cast<int>(std::ceil((193.001 * 999.421 / 2000.0 - 32.778) * 16.0)));
+  EXPECT_EQ(d.at(9, 7), static_cast<int>(std::ceil((193.001 * 999.421 / 3000.0 - 32.778) * 16.0)));
   // Beyond bf / doffs (about 5.9 m) the disparity would be negative: infinitely far.
   mm.at<std::uint16_t>(0, 0) = 6000;
   EXPECT_EQ(DepthImage::from_metric_depth(mm, m).at(0, 0), 0);
+}
+
+// The converter writes into the caller's image: the same buffer frame after frame, reallocated
+// only for another size; bad options are named.
+TEST(DepthImageMetric, ConverterWritesIntoTheCallersImage) {
+  const StereoGeometry g = StereoGeometry::from_fov(64, 48, 1.1, 0.3);
+  const depthavoid::MetricDepthConverter converter(g);
+  DepthImage out(64, 48);
+  const std::int16_t* buffer = out.row(0);
+  converter.convert(cv::Mat(48, 64, CV_32FC1, cv::Scalar(4.0f)), out);
+  converter.convert(cv::Mat(48, 64, CV_16UC1, cv::Scalar(4000)), out);
+  EXPECT_EQ(out.row(0), buffer);
+  EXPECT_EQ(out.at(5, 5), DepthImage::from_metric_depth(cv::Mat(48, 64, CV_16UC1, cv::Scalar(4000)), g).at(5, 5));
+  DepthImage empty;
+  converter.convert(cv::Mat(48, 64, CV_16UC1, cv::Scalar(4000)), empty);
+  EXPECT_EQ(empty.width(), 64);
+  depthavoid::MetricDepthOptions bad;
+  bad.metres_per_count = 0;
+  expect_error([&] { depthavoid::MetricDepthConverter(g, bad); }, {"metres_per_count"});
+  bad = {};
+  bad.infinity_code = std::numeric_limits<double>::infinity();
+  expect_error([&] { depthavoid::MetricDepthConverter(g, bad); }, {"infinity_code"});
+  expect_error([&] { converter.convert(cv::Mat(48, 64, CV_8UC1, cv::Scalar(4)), out); }, {"CV_32FC1", "CV_16UC1"});
 }
 
 TEST(DepthImageMetric, SizeMismatchWithGeometryThrows) {

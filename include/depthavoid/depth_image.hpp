@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -16,6 +17,9 @@
 #include "depthavoid/error.hpp"
 
 namespace depthavoid {
+
+struct MetricDepthOptions;
+struct MetricDepthCounts;
 
 /// Owns (or shares, cv::Mat style) a CV_16SC1 image of raw d values.
 ///
@@ -54,9 +58,10 @@ class DepthImage {
   /// invalid; δ ≥ 0 becomes round(16·δ), which must fit int16 (δ < 2048) or Error is thrown.
   static DepthImage from_disparity(const cv::Mat& disparity_px);
 
-  /// Metric depth from an RGB-D sensor: CV_32FC1 metres (NaN, ≤ 0: invalid; +inf: infinitely
-  /// far) or CV_16UC1 millimetres (0: invalid). δ = b·f / Z − doffs, clamped at 0 (infinitely far).
-  /// The geometry's size must equal the image's.
+  /// Metric depth from an RGB-D sensor or a depth network, in a new image: as
+  /// MetricDepthConverter (below) with `options`; `counts`, when given, receives what it did.
+  static DepthImage from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry,
+                                      const MetricDepthOptions& options, MetricDepthCounts* counts = nullptr);
   static DepthImage from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry);
 
   /// KITTI 16-bit PNG encoding as a CV_16UC1 image: v = 256·δ, v == 0 invalid.
@@ -115,6 +120,49 @@ class DepthImage {
 
  private:
   cv::Mat mat_;
+};
+
+/// How metric depth is read (MetricDepthConverter, DepthImage::from_metric_depth).
+struct MetricDepthOptions {
+  /// A raw input value that means "beyond the sensor's range, infinitely far" (d = 0): for
+  /// CV_16UC1 a count (e.g. 65535, which several sensors write), for CV_32FC1 metres. NaN: none.
+  /// Float +inf is infinitely far always; 16-bit 0, float NaN and Z ≤ 0 are invalid always.
+  double infinity_code = std::numeric_limits<double>::quiet_NaN();
+  /// Metres per count of a CV_16UC1 input (0.001: millimetres).
+  double metres_per_count = 0.001;
+  /// Throws Error naming the field.
+  void validate() const;
+};
+
+/// What one conversion did (pixel counts).
+struct MetricDepthCounts {
+  long invalid = 0;         ///< no depth (16-bit 0; float NaN, Z ≤ 0)
+  long infinitely_far = 0;  ///< +inf, the infinity code, or a disparity ≤ 0 (with doffs > 0)
+  /// at or nearer than the nearest encodable depth b·f / (2047.9375 + doffs): written as
+  /// d = 32767, the nearest the encoding holds, not refused
+  long clamped_near = 0;
+};
+
+/// Metric depth Z → d = ⌈16·(b·f / Z − doffs)⌉: rounded toward the larger disparity, so that a
+/// pixel never reads farther than its depth (up to the input's own precision, 1e-7 relative for
+/// float), clamped to 0 (infinitely far) and 32767 (counted). For CV_16UC1 a table of all 65 536
+/// codes is built once per converter; convert() writes into the caller's DepthImage, allocating
+/// only when its size differs, and is safe to call from several threads on different outputs.
+class MetricDepthConverter {
+ public:
+  /// Throws Error for an invalid geometry or options.
+  explicit MetricDepthConverter(const StereoGeometry& geometry, const MetricDepthOptions& options = {});
+  /// Converts CV_32FC1 metres or CV_16UC1 counts of the geometry's size into `out`. Throws Error
+  /// for another type or size.
+  MetricDepthCounts convert(const cv::Mat& depth, DepthImage& out) const;
+  const StereoGeometry& geometry() const { return geometry_; }
+  const MetricDepthOptions& options() const { return options_; }
+
+ private:
+  StereoGeometry geometry_;
+  MetricDepthOptions options_;
+  std::vector<std::int16_t> table_;  // CV_16UC1: d per count
+  std::uint32_t near_count_limit_ = 0;  // counts 1 .. limit-1 are clamped near
 };
 
 /// Reads a PFM file (Pf grayscale, either endianness; rows are stored bottom-up and returned
