@@ -392,10 +392,15 @@ void bench_near_field(benchmark::State& state, int w, int h, bool sgbm_depth, bo
 
 // ---- the matchers -------------------------------------------------------------------------------
 
-void bench_matcher(benchmark::State& state, std::string scene_name, int w, int h, MatcherAlgorithm algorithm) {
+enum class Confidence { kNone, kTexture, kLeftRight };
+
+void bench_matcher(benchmark::State& state, std::string scene_name, int w, int h, MatcherAlgorithm algorithm,
+                   Confidence confidence) {
   const AvoiderScene& s = scene_of(scene_name, w, h);
   StereoMatcherConfig config;
   config.algorithm = algorithm;
+  if (confidence == Confidence::kTexture) config.min_texture = 1.0;
+  if (confidence == Confidence::kLeftRight) config.lr_max_difference_px = 1.0;
   StereoMatcher matcher(s.geometry, config);
   DepthImage depth = matcher.compute(s.left, s.right);  // first call sizes OpenCV's buffers
   for (auto _ : state) {
@@ -459,9 +464,14 @@ void register_all() {
     // The matchers, once per stereo pair (tree_sgbm and forest_sgbm share tree's and forest's).
     for (const char* scene : {"middlebury", "tree", "forest"}) {
       add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm", bench_matcher, std::string(scene), w,
-                    h, MatcherAlgorithm::kSGBM);
+                    h, MatcherAlgorithm::kSGBM, Confidence::kNone);
       add_benchmark(std::string("matcher/") + scene + "/" + sz + "/bm", bench_matcher, std::string(scene), w, h,
-                    MatcherAlgorithm::kBM);
+                    MatcherAlgorithm::kBM, Confidence::kNone);
+      // The confidence checks after matching, beside plain SGBM (min_texture 1, left–right 1 px).
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_texture", bench_matcher, std::string(scene),
+                    w, h, MatcherAlgorithm::kSGBM, Confidence::kTexture);
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_lr", bench_matcher, std::string(scene), w,
+                    h, MatcherAlgorithm::kSGBM, Confidence::kLeftRight);
     }
   }
 }

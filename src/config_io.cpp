@@ -112,6 +112,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.flag("sgbm_full_dp", m.sgbm_full_dp, "0/1; SGBM MODE_HH");
   v.integer("bm_texture_threshold", m.bm_texture_threshold, "BM only");
   v.number("min_texture", m.min_texture, "gray levels; 0: off; weaker block texture becomes invalid");
+  v.number("lr_max_difference_px", m.lr_max_difference_px, "px; left-right check after matching (<= 0: off)");
   v.end();
 }
 

@@ -66,6 +66,9 @@ void StereoMatcherConfig::validate() const {
   detail::require_in_range("StereoMatcherConfig.speckle_range", speckle_range, 0, 1024);
   detail::require_in_range("StereoMatcherConfig.bm_texture_threshold", bm_texture_threshold, 0, 1 << 20);
   detail::require_in_range("StereoMatcherConfig.min_texture", min_texture, 0.0, 255.0, " gray levels");
+  if (!std::isfinite(lr_max_difference_px)) {
+    detail::fail("StereoMatcherConfig.lr_max_difference_px = ", lr_max_difference_px, " must be finite (<= 0: off)");
+  }
 }
 
 StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const {
@@ -103,6 +106,7 @@ StereoMatcher::UnmatchedColumns StereoMatcher::unmatched_columns() const {
 struct StereoMatcher::Impl {
   cv::Ptr<cv::StereoMatcher> matcher;
   cv::Mat left_gray, right_gray, disparity;
+  cv::Mat left_mirror, right_mirror, right_disparity_mirror, right_disparity;  // the left–right check
 };
 
 StereoMatcher::StereoMatcher(const StereoGeometry& geometry, const StereoMatcherConfig& config)
@@ -158,8 +162,58 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   // The same rules as DepthImage::from_matcher, in place on this frame's own buffer.
   DepthImage depth(disparity);
   DepthImage::apply_matcher_rules(depth, config_.min_disparity, geometry_.doffs_px);
-  if (config_.min_texture > 0) invalidate_weak_texture(depth, *l, config_.block_size, config_.min_texture);
+  removed_ = {};
+  if (config_.lr_max_difference_px > 0) {
+    // The right image as reference: both mirrored, the right one matched against the left one;
+    // mirrored back, its disparity δ_R(x_R) points to x_R + δ_R in the left image.
+    cv::flip(*l, impl_->left_mirror, 1);
+    cv::flip(*r, impl_->right_mirror, 1);
+    impl_->matcher->compute(impl_->right_mirror, impl_->left_mirror, impl_->right_disparity_mirror);
+    cv::flip(impl_->right_disparity_mirror, impl_->right_disparity, 1);
+    DepthImage right_depth(impl_->right_disparity);
+    DepthImage::apply_matcher_rules(right_depth, config_.min_disparity, 0.0);
+    // The right map's blind columns are at its right border (the mirror of the left's).
+    removed_.left_right = invalidate_left_right_inconsistent(depth, right_depth, config_.lr_max_difference_px,
+                                                             unmatched_columns().left);
+  }
+  if (config_.min_texture > 0) {
+    removed_.weak_texture = invalidate_weak_texture(depth, *l, config_.block_size, config_.min_texture);
+  }
   return depth;
+}
+
+int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth,
+                                       double max_difference_px, int right_blind_columns) {
+  DepthImage::check_raw(left_depth.mat(), "invalidate_left_right_inconsistent: left_depth");
+  DepthImage::check_raw(right_depth.mat(), "invalidate_left_right_inconsistent: right_depth");
+  if (left_depth.size() != right_depth.size()) {
+    detail::fail("invalidate_left_right_inconsistent: the left map is ", left_depth.width(), "x", left_depth.height(),
+                 " but the right map is ", right_depth.width(), "x", right_depth.height());
+  }
+  if (!(max_difference_px >= 0) || !std::isfinite(max_difference_px)) {
+    detail::fail("invalidate_left_right_inconsistent: max_difference_px = ", max_difference_px,
+                 " must be finite and >= 0");
+  }
+  const int w = left_depth.width();
+  const int checkable = w - std::clamp(right_blind_columns, 0, w);
+  const double tolerance = max_difference_px * DepthImage::kSubpixel;
+  int removed = 0;
+  for (int y = 0; y < left_depth.height(); ++y) {
+    std::int16_t* L = left_depth.row(y);
+    const std::int16_t* R = right_depth.row(y);
+    for (int x = 0; x < w; ++x) {
+      const std::int16_t d = L[x];
+      if (d < 0) continue;
+      // x_R = x − δ, rounded to the nearest column.
+      const int xr = x - (d + DepthImage::kSubpixel / 2) / DepthImage::kSubpixel;
+      if (xr >= checkable) continue;  // the right map cannot say
+      if (xr < 0 || R[xr] < 0 || std::abs(static_cast<int>(R[xr]) - d) > tolerance) {
+        L[x] = DepthImage::kInvalid;
+        ++removed;
+      }
+    }
+  }
+  return removed;
 }
 
 int invalidate_weak_texture(DepthImage& depth, const cv::Mat& left, int window, double min_texture) {

@@ -1,7 +1,10 @@
 // StereoMatcher and the image-pair sequence: derived parameters, the d = 0 rule with doffs, and
 // rectification of raw pairs inside a sequence.
 
+#include <cmath>
 #include <cstdio>
+#include <string>
+#include <limits>
 #include <iostream>
 #include <filesystem>
 
@@ -12,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "depthavoid/calibration.hpp"
+#include "depthavoid/depth_image.hpp"
 #include "depthavoid/stereo_matcher.hpp"
 #include "test_support.hpp"
 
@@ -26,6 +30,128 @@ int count_value(const DepthImage& d, std::int16_t v) {
   for (int y = 0; y < d.height(); ++y)
     for (int x = 0; x < d.width(); ++x) n += d.at(x, y) == v;
   return n;
+}
+
+// ---- the left–right check ---------------------------------------------------------------------
+
+// By hand: a left pixel at x with δ keeps its match when the right map at x − δ agrees within the
+// tolerance; disagreeing, unmatched or off-image right pixels invalidate it; right pixels in the
+// right map's blind columns cannot check and leave it. The reference is the rule written out.
+TEST(LeftRightCheck, InvalidatesWhatTheRightImageDisagreesWith) {
+  cv::RNG rng(17);
+  const int w = 64, h = 8, blind = 10;
+  DepthImage left(w, h), right(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      left.at(x, y) = rng.uniform(0, 5) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
+      right.at(x, y) = rng.uniform(0, 6) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
+    }
+  // Make a third of the valid left pixels consistent on purpose.
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; x += 3)
+      if (left.at(x, y) >= 0) {
+        const int xr = x - (left.at(x, y) + 8) / 16;
+        if (xr >= 0) right.at(xr, y) = static_cast<std::int16_t>(left.at(x, y) + rng.uniform(-12, 13));
+      }
+  const double tolerance_px = 1.0;
+  DepthImage expected = left.clone();
+  int expected_removed = 0, kept_checked = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const int d = left.at(x, y);
+      if (d < 0) continue;
+      const int xr = x - static_cast<int>(std::floor(d / 16.0 + 0.5));  // δ to the nearest column, halves up
+      if (xr >= w - blind) continue;
+      if (xr < 0 || right.at(xr, y) < 0 || std::abs(right.at(xr, y) - d) > 16 * tolerance_px) {
+        expected.at(x, y) = DepthImage::kInvalid;
+        ++expected_removed;
+      } else {
+        ++kept_checked;
+      }
+    }
+  DepthImage checked = left.clone();
+  EXPECT_EQ(invalidate_left_right_inconsistent(checked, right, tolerance_px, blind), expected_removed);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) ASSERT_EQ(checked.at(x, y), expected.at(x, y)) << x << ", " << y;
+  EXPECT_GT(expected_removed, 20);
+  EXPECT_GT(kept_checked, 20);
+  expect_error([&] { invalidate_left_right_inconsistent(checked, DepthImage(w - 1, h), 1.0, 0); }, {"right map"});
+  expect_error([&] { invalidate_left_right_inconsistent(checked, right, -1.0, 0); }, {"max_difference_px"});
+  StereoMatcherConfig c;
+  c.lr_max_difference_px = std::nan("");
+  expect_error([&] { c.validate(); }, {"lr_max_difference_px"});
+}
+
+struct BadPixels {
+  long with_truth = 0, valid = 0, bad = 0, good = 0;
+  double bad_share() const { return valid > 0 ? static_cast<double>(bad) / static_cast<double>(valid) : 0.0; }
+};
+
+/// Ground truth of a bundled pair, in px (NaN where unknown).
+cv::Mat truth_of(const std::string& folder) {
+  if (folder == "middlebury2003-cones") {
+    const cv::Mat png = test::read_image(folder + "/gt_disp.png", cv::IMREAD_UNCHANGED);
+    cv::Mat t(png.size(), CV_32FC1);
+    for (int y = 0; y < png.rows; ++y)
+      for (int x = 0; x < png.cols; ++x) {
+        const int v = png.at<std::uint8_t>(y, x);
+        t.at<float>(y, x) = v == 0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(v / 4.0);
+      }
+    return t;
+  }
+  cv::Mat t = read_pfm(test::data_path(folder + "/gt_disp.pfm"));
+  for (float& v : cv::Mat_<float>(t)) if (!std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
+  return t;
+}
+
+/// Pixels with ground truth, right of the blind band: how many the matcher kept (valid), and of
+/// those how many are more than 3 px off (bad) or within (good).
+BadPixels bad_pixels(const DepthImage& d, const cv::Mat& truth, int band) {
+  BadPixels b;
+  for (int y = 0; y < d.height(); ++y)
+    for (int x = band; x < d.width(); ++x) {
+      const float t = truth.at<float>(y, x);
+      if (std::isnan(t)) continue;
+      ++b.with_truth;
+      if (d.at(x, y) < 0) continue;
+      ++b.valid;
+      (std::abs(d.at(x, y) / 16.0 - t) > 3.0 ? b.bad : b.good) += 1;
+    }
+  return b;
+}
+
+// On the bundled Middlebury pairs with their ground truth, the left–right check removes wrong
+// matches: the share of kept pixels more than 3 px off falls on every pair, and most of what it
+// removes was wrong. The texture check beside it, for the figures of docs/performance.md.
+TEST(LeftRightCheck, RemovesWrongMatchesOnTheBundledPairs) {
+  std::printf("[ confidence ] pair: bad share of kept pixels (kept / with truth) plain -> texture 2 -> lr 1 px -> both; good pixels removed by both\n");
+  for (const char* folder : test::kPairs) {
+    const cv::Mat left = test::read_image(std::string(folder) + "/left.png");
+    const cv::Mat right = test::read_image(std::string(folder) + "/right.png");
+    const cv::Mat truth = truth_of(folder);
+    ASSERT_EQ(truth.size(), left.size()) << folder;
+    const StereoGeometry g = StereoGeometry::from_fov(left.cols, left.rows, 1.0, 0.1);
+    StereoMatcherConfig plain;
+    plain.num_disparities = 128;  // the pairs' disparities stay below
+    StereoMatcherConfig texture = plain, lr = plain, both = plain;
+    texture.min_texture = both.min_texture = 2.0;
+    lr.lr_max_difference_px = both.lr_max_difference_px = 1.0;
+    StereoMatcher m_plain(g, plain), m_lr(g, lr), m_texture(g, texture), m_both(g, both);
+    const int band = m_plain.unmatched_columns().left;
+    const BadPixels p = bad_pixels(m_plain.compute(left, right), truth, band);
+    const BadPixels t = bad_pixels(m_texture.compute(left, right), truth, band);
+    const DepthImage lr_depth = m_lr.compute(left, right);
+    const BadPixels l = bad_pixels(lr_depth, truth, band);
+    const BadPixels b = bad_pixels(m_both.compute(left, right), truth, band);
+    EXPECT_GT(m_lr.last_removed().left_right, 0) << folder;
+    EXPECT_EQ(m_plain.last_removed().left_right, 0) << folder;
+    EXPECT_LT(l.bad_share(), p.bad_share()) << folder;
+    EXPECT_LT(l.bad, p.bad) << folder;
+    EXPECT_GT(p.bad - l.bad, p.good - l.good) << folder << ": the check removed more good matches than bad ones";
+    std::printf("[ confidence ] %s: %.1f %% (%ld / %ld) -> %.1f %% (%ld) -> %.1f %% (%ld) -> %.1f %% (%ld); %ld good removed\n",
+                folder, 100 * p.bad_share(), p.valid, p.with_truth, 100 * t.bad_share(), t.valid, 100 * l.bad_share(),
+                l.valid, 100 * b.bad_share(), b.valid, p.good - b.good);
+  }
 }
 
 }  // namespace

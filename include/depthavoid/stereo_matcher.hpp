@@ -44,6 +44,13 @@ struct StereoMatcherConfig {
   /// (invalidate_weak_texture). SGBM otherwise fills textureless regions (a clear sky) with the
   /// disparity of their textured neighbours; invalid, the sky rule can recognise them.
   double min_texture = 0.0;
+  /// px; ≤ 0: off. A real left–right consistency check after matching: the right image's own
+  /// disparity map is computed (the pair matched again, mirrored, with the right image as
+  /// reference) and a left pixel whose match there disagrees by more than this, or has no
+  /// match there, becomes invalid (where the right match falls into the right map's own blind
+  /// columns it cannot be checked and stays). Doubles the matching time. OpenCV's
+  /// disp12_max_diff is an approximation of this inside the matcher.
+  double lr_max_difference_px = 0.0;
 
   void validate() const;
   /// A copy with every derived (zero) field filled in for `geometry`.
@@ -64,6 +71,12 @@ class StereoMatcher {
   /// encoding cannot hold (d = 0 is infinitely far): such pixels become d = 1 (δ = 1/16 px), the
   /// nearest encodable depth beyond it, so they stay obstacles.
   DepthImage compute(const cv::Mat& left, const cv::Mat& right);
+  /// What the last compute() removed after matching (pixels).
+  struct Removed {
+    int weak_texture = 0;  ///< by min_texture
+    int left_right = 0;    ///< by the left–right check
+  };
+  const Removed& last_removed() const { return removed_; }
   const StereoMatcherConfig& config() const { return config_; }
 
   /// Columns at the image borders that this matcher never matches: SGBM leaves the first
@@ -81,7 +94,16 @@ class StereoMatcher {
   StereoGeometry geometry_;
   StereoMatcherConfig config_;
   std::unique_ptr<Impl> impl_;
+  Removed removed_;
 };
+
+/// The left–right check on its own: invalidates the pixels of `left_depth` whose match in
+/// `right_depth` (the disparity map with the right image as reference, same encoding: the right
+/// pixel x_R = x − δ) is invalid or differs by more than `max_difference_px`; right pixels at
+/// x_R ≥ width − `right_blind_columns` cannot check and leave the left pixel as it is. Returns
+/// how many it invalidated. Throws Error for mismatched sizes or types.
+int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth,
+                                       double max_difference_px, int right_blind_columns);
 
 /// Sets invalid every pixel of `depth` whose left-image texture is weaker than `min_texture`
 /// gray levels: the mean over a window × window block of |g(x+1, y) − g(x−1, y)| / 2 (the
