@@ -63,6 +63,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.end();
   v.flag("sky_detection", a.sky_detection, "0/1; paper 3.3.2");
   v.begin("sky");
+  v.sky_rule("rule", a.sky.rule, "paper (eq. 7, texture along rows) or edge_bounded (2-D, top-connected)");
   v.integer("texture_threshold", a.sky.texture_threshold, "gray levels; |g(x,y)-g(x-1,y)| < this");
   v.integer("brightness_threshold", a.sky.brightness_threshold, "gray levels; g(x,y) > this");
   v.flag("require_top_connected", a.sky.require_top_connected, "0/1; keep only regions touching row 0");
@@ -176,6 +177,17 @@ class Reader {
       fail(name, "safe or paper");
     }
   }
+  void sky_rule(const char* name, SkyRule& value, const char*) {
+    if (node(name).empty()) return;
+    const std::string s = word(name);
+    if (s == "paper") {
+      value = SkyRule::kPaper;
+    } else if (s == "edge_bounded") {
+      value = SkyRule::kEdgeBounded;
+    } else {
+      fail(name, "paper or edge_bounded");
+    }
+  }
   void algorithm(const char* name, MatcherAlgorithm& value, const char*) {
     if (node(name).empty()) return;
     const std::string s = word(name);
@@ -245,6 +257,8 @@ class Reader {
     void algorithm(const char* name, T&, const char*) { known.insert(full(name)); }
     template <typename T>
     void model(const char* name, T&, const char*) { known.insert(full(name)); }
+    template <typename T>
+    void sky_rule(const char* name, T&, const char*) { known.insert(full(name)); }
     void matrix(const char* name, double*, int, const char*) { known.insert(full(name)); }
   };
 
@@ -300,6 +314,9 @@ class Writer {
   }
   void model(const char* name, CorridorModel& v, const char* c) {
     line(name, v == CorridorModel::kSafe ? "\"safe\"" : "\"paper\"", c);
+  }
+  void sky_rule(const char* name, SkyRule& v, const char* c) {
+    line(name, std::string("\"") + to_string(v) + "\"", c);
   }
   void matrix(const char* name, double* data, int count, const char* c) {
     const int side = count == 9 ? 3 : 1;

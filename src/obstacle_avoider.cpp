@@ -287,6 +287,10 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                  frame.v_cam.z(), ") must be finite");
   }
   if (frame.pose) frame.pose->validate("ObstacleAvoider::process: frame.pose");
+  if (frame.horizon && !(std::isfinite(frame.horizon->a) && std::isfinite(frame.horizon->b) &&
+                         std::isfinite(frame.horizon->c))) {
+    detail::fail("ObstacleAvoider::process: frame.horizon must be finite");
+  }
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
   }
@@ -300,7 +304,10 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const Clock::time_point t_prepared = Clock::now();
   if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
   const Clock::time_point t1 = Clock::now();
-  if (config_.sky_detection) decision.counts.sky_pixels = detect_sky(filtered_, gray, config_.sky, sky_ws_);
+  if (config_.sky_detection) {
+    decision.counts.sky_pixels =
+        detect_sky(filtered_, gray, config_.sky, sky_ws_, frame.horizon ? &*frame.horizon : nullptr);
+  }
   const Clock::time_point t2 = Clock::now();
   // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
   if (config_.unseen_left_columns > 0 || config_.unseen_right_columns > 0) {

@@ -25,6 +25,7 @@
 #include <opencv2/core.hpp>
 
 #include "depthavoid/error.hpp"
+#include "depthavoid/obstacle_avoider.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/plot.hpp"
 #include "depthavoid/sim/renderer.hpp"
@@ -370,6 +371,58 @@ TEST(Forest, SgbmSeed23PassesWithTheNearFieldMemoryAndCollidesWithout) {
   const FlightResult r = fly(forest, paper_camera(320, 240), without);
   EXPECT_TRUE(r.collided);
   EXPECT_GT(r.hover_time_s, 10.0);  // after hovering
+}
+
+// The simulator's sky through SGBM: the matcher fills the textureless sky with the trunks'
+// disparity (almost all of it valid), so the sky rule, which only looks at invalid pixels, finds
+// little of it. With the texture check after matching the sky is invalid again and both sky
+// rules find most of it; the edge-bounded rule as much as the paper's, and neither turns an
+// object pixel into sky.
+TEST(Renderer, SgbmSkyIsFoundAgainWithTheTextureCheck) {
+  const Scene forest = goal_forest(2, 80.0);
+  const StereoGeometry g = paper_camera(320, 240);
+  Renderer renderer(forest, g);
+  const CameraPose pose = level_camera({10, 0, 5}, 0.0);
+  DepthImage ideal;
+  cv::Mat left;
+  renderer.render_left(pose, ideal, left);
+  const cv::Mat right = renderer.image(pose, true);
+  auto sky_found = [&](double min_texture, SkyRule rule, int& object_as_sky) {
+    StereoMatcherConfig mc;
+    mc.min_texture = min_texture;
+    StereoMatcher matcher(g, mc);
+    AvoiderConfig ac;
+    ac.sky.rule = rule;
+    ac.unseen_left_columns = matcher.unmatched_columns().left;
+    ObstacleAvoider avoider(g, ac);
+    Frame f;
+    f.left = left;
+    f.depth = matcher.compute(left, right);
+    (void)avoider.process(f);
+    long sky = 0, found = 0;
+    object_as_sky = 0;
+    for (int y = 0; y < g.height; ++y)
+      for (int x = ac.unseen_left_columns; x < g.width; ++x) {
+        const bool true_sky = ideal.at(x, y) == 0;
+        const bool made_sky = avoider.filtered_depth().at(x, y) == 0 && f.depth.at(x, y) < 0;
+        sky += true_sky;
+        found += true_sky && avoider.filtered_depth().at(x, y) == 0;
+        object_as_sky += !true_sky && made_sky;
+      }
+    return static_cast<double>(found) / static_cast<double>(sky);
+  };
+  int wrong = 0;
+  const double plain = sky_found(0.0, SkyRule::kPaper, wrong);
+  EXPECT_LT(plain, 0.3);
+  EXPECT_EQ(wrong, 0);
+  const double paper = sky_found(1.0, SkyRule::kPaper, wrong);
+  EXPECT_GT(paper, 0.75);
+  EXPECT_EQ(wrong, 0);
+  const double edge = sky_found(1.0, SkyRule::kEdgeBounded, wrong);
+  EXPECT_GT(edge, 0.75);
+  EXPECT_EQ(wrong, 0);
+  std::printf("[ sky ] found with SGBM: %.1f %%; with min_texture 1: %.1f %% (paper rule), %.1f %% (edge-bounded)\n",
+              100 * plain, 100 * paper, 100 * edge);
 }
 
 TEST(Flight, SameSeedSameFlight) {

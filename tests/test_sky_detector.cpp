@@ -12,9 +12,11 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "depthavoid/camera.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/error.hpp"
 #include "depthavoid/sky_detector.hpp"
@@ -39,8 +41,11 @@ cv::Mat gray_reference(const cv::Mat& left) {
   return gray;
 }
 
-/// Eq. 6-8 per pixel: 1 where d < 0, |g(x,y) - g(x-1,y)| < texture, g(x,y) > brightness, x >= 1.
-cv::Mat rule_mask(const cv::Mat& depth, const cv::Mat& gray, int texture, int brightness) {
+/// Eq. 6-8 per pixel: 1 where d < 0, |g(x,y) - g(x-1,y)| < texture, g(x,y) > brightness, x >= 1;
+/// with `vertical` (the edge-bounded rule) also |g(x,y) - g(x,y-1)| < texture for y >= 1; with
+/// a horizon, 0 wherever a·x + b·y + c > 0.
+cv::Mat rule_mask(const cv::Mat& depth, const cv::Mat& gray, int texture, int brightness, bool vertical = false,
+                  const depthavoid::SkyHorizon* horizon = nullptr) {
   cv::Mat mask(depth.size(), CV_8UC1, cv::Scalar(0));
   for (int y = 0; y < depth.rows; ++y) {
     for (int x = 1; x < depth.cols; ++x) {
@@ -50,7 +55,9 @@ cv::Mat rule_mask(const cv::Mat& depth, const cv::Mat& gray, int texture, int br
       const bool eq6 = d < 0;
       const bool eq7 = std::abs(g - g_left) < texture;
       const bool eq8 = g > brightness;
-      mask.at<std::uint8_t>(y, x) = (eq6 && eq7 && eq8) ? 1 : 0;
+      const bool up = !vertical || y == 0 || std::abs(g - gray.at<std::uint8_t>(y - 1, x)) < texture;
+      const bool above = horizon == nullptr || !(horizon->a * x + horizon->b * y + horizon->c > 0);
+      mask.at<std::uint8_t>(y, x) = (eq6 && eq7 && eq8 && up && above) ? 1 : 0;
     }
   }
   return mask;
@@ -190,7 +197,8 @@ SkyDetectorConfig random_config(Rng& rng) {
   return c;
 }
 
-void run_random(std::uint64_t salt, int cases, bool require_top) {
+void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bounded = false,
+                bool with_horizon = false) {
   Rng rng = depthavoid::test::rng(salt);
   SkyDetectorWorkspace shared;
   long long total_set = 0;
@@ -208,16 +216,28 @@ void run_random(std::uint64_t salt, int cases, bool require_top) {
     }
     SkyDetectorConfig c = random_config(rng);
     c.require_top_connected = require_top;
+    if (edge_bounded) c.rule = depthavoid::SkyRule::kEdgeBounded;
+    // A random line: any slope, through the image or not; rows and gravity alike.
+    depthavoid::SkyHorizon line;
+    if (with_horizon) {
+      if (chance(rng, 0.3)) {
+        line = depthavoid::SkyHorizon::from_row(uniform(rng, -2, size.height + 2));
+      } else {
+        line = {std::uniform_real_distribution<double>(-1, 1)(rng), std::uniform_real_distribution<double>(-1, 1)(rng), 0};
+        line.c = -(line.a * uniform(rng, 0, size.width) + line.b * uniform(rng, 0, size.height));
+      }
+    }
+    const depthavoid::SkyHorizon* horizon = with_horizon ? &line : nullptr;
 
-    cv::Mat mask =
-        rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold);
+    cv::Mat mask = rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold,
+                             edge_bounded, horizon);
     total_rule += cv::countNonZero(mask);
-    if (require_top) mask = top_connected(mask);
+    if (require_top || edge_bounded) mask = top_connected(mask);
     const cv::Mat want = apply_mask(depth0, mask);
 
     DepthImage depth(depth0.clone());
-    const int set = chance(rng, 0.5) ? depthavoid::detect_sky(depth, left, c, shared)
-                                     : depthavoid::detect_sky(depth, left, c);
+    const int set = chance(rng, 0.5) ? depthavoid::detect_sky(depth, left, c, shared, horizon)
+                                     : depthavoid::detect_sky(depth, left, c, horizon);
     std::ostringstream what;
     what << "case " << i << ": " << size << " channels " << channels << " texture "
          << c.texture_threshold << " brightness " << c.brightness_threshold;
@@ -229,7 +249,7 @@ void run_random(std::uint64_t salt, int cases, bool require_top) {
   }
   // The generator must make the rule fire (and, with the option, filter) often enough to matter.
   EXPECT_GT(total_set, 1000);
-  if (require_top) {
+  if (require_top || edge_bounded) {
     EXPECT_LT(total_set, total_rule);
   }
 }
@@ -242,6 +262,97 @@ TEST(SkyDetector, EqualsPixelRuleRandom) {
 
 TEST(SkyDetector, TopConnectedEqualsComponentReferenceRandom) {
   run_random(202, depthavoid::test::case_count(1000), true);
+}
+
+// The edge-bounded rule (texture in both directions, top-connected) and the horizon, each
+// against the rule written per pixel and cv::connectedComponents.
+TEST(SkyDetector, EdgeBoundedEqualsItsReferenceRandom) {
+  run_random(203, depthavoid::test::case_count(1000), false, true);
+}
+
+TEST(SkyDetector, HorizonEqualsItsReferenceRandom) {
+  run_random(204, depthavoid::test::case_count(500), false, false, true);
+  run_random(205, depthavoid::test::case_count(500), true, false, true);
+  run_random(206, depthavoid::test::case_count(500), false, true, true);
+}
+
+// The three surfaces the paper's rule takes for sky, each an image with its depth (textureless,
+// so a matcher leaves it invalid): none becomes sky with the edge-bounded rule.
+TEST(SkyDetector, EdgeBoundedKeepsBrightSurfaces) {
+  using depthavoid::SkyRule;
+  SkyDetectorConfig paper, edge;
+  edge.rule = SkyRule::kEdgeBounded;
+  const int w = 120, h = 90;
+  // (a) A bright wall (200) under a bright sky (225), both flat and invalid.
+  cv::Mat wall_left(h, w, CV_8UC1, cv::Scalar(225));
+  wall_left(cv::Rect(0, 40, w, h - 40)).setTo(200);
+  {
+    DepthImage d(w, h), e(w, h);
+    depthavoid::detect_sky(d, wall_left, paper);
+    SkyDetectorConfig top = paper;
+    top.require_top_connected = true;
+    DepthImage t(w, h);
+    depthavoid::detect_sky(t, wall_left, top);
+    depthavoid::detect_sky(e, wall_left, edge);
+    EXPECT_EQ(d.at(60, 70), 0);  // the paper's rule: the wall is "infinitely far"
+    EXPECT_EQ(t.at(60, 70), 0);  // top-connected too: the flat wall joins the flat sky
+    EXPECT_EQ(e.at(60, 70), DepthImage::kInvalid);  // the edge at row 40 bounds the sky
+    EXPECT_EQ(e.at(60, 20), 0);                      // the sky itself still is
+    for (int x = 1; x < w; ++x) ASSERT_LT(e.at(x, 40), 0) << x;
+  }
+  // (b) A white board (245) indoors: textured surroundings with valid depth, the board invalid.
+  cv::Mat room(h, w, CV_8UC1);
+  cv::RNG rng(3);
+  rng.fill(room, cv::RNG::UNIFORM, 0, 160);
+  room(cv::Rect(40, 30, 40, 30)).setTo(245);
+  {
+    DepthImage d(w, h, 300), e(w, h, 300);
+    for (int y = 30; y < 60; ++y)
+      for (int x = 40; x < 80; ++x) d.at(x, y) = e.at(x, y) = DepthImage::kInvalid;
+    EXPECT_GT(depthavoid::detect_sky(d, room, paper), 0);
+    EXPECT_EQ(d.at(60, 45), 0);
+    EXPECT_EQ(depthavoid::detect_sky(e, room, edge), 0);
+  }
+  // (c) A sunlit road (210) below a textured tree line (valid) under the sky: the road is not
+  // connected to the sky; and with the horizon given, even the paper's rule leaves it.
+  cv::Mat road(h, w, CV_8UC1, cv::Scalar(230));
+  cv::Mat trees = road(cv::Rect(0, 30, w, 20));
+  rng.fill(trees, cv::RNG::UNIFORM, 0, 120);
+  road(cv::Rect(0, 50, w, h - 50)).setTo(210);
+  {
+    DepthImage d(w, h), e(w, h);
+    for (int y = 30; y < 50; ++y)
+      for (int x = 0; x < w; ++x) d.at(x, y) = e.at(x, y) = 200;  // the trees are matched
+    DepthImage p = d.clone();
+    depthavoid::detect_sky(d, road, paper);
+    EXPECT_EQ(d.at(60, 70), 0);  // the paper's rule: the road is sky
+    depthavoid::detect_sky(e, road, edge);
+    EXPECT_EQ(e.at(60, 70), DepthImage::kInvalid);
+    EXPECT_EQ(e.at(60, 10), 0);
+    const depthavoid::SkyHorizon horizon = depthavoid::SkyHorizon::from_row(45);
+    depthavoid::detect_sky(p, road, paper, &horizon);
+    EXPECT_EQ(p.at(60, 70), DepthImage::kInvalid);
+    EXPECT_EQ(p.at(60, 10), 0);
+  }
+}
+
+// The horizon from gravity: a level camera's horizon is the row through cy; pitched down by θ
+// it moves up by f·tan θ; rolled, it is a tilted line.
+TEST(SkyDetector, HorizonFromGravity) {
+  const depthavoid::StereoGeometry g = depthavoid::StereoGeometry::from_fov(160, 120, 1.0, 0.3);
+  const auto level = depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d(0, 1, 0), g);
+  EXPECT_FALSE(level.below(10, g.cy_px - 0.5));
+  EXPECT_TRUE(level.below(10, g.cy_px + 0.5));
+  const double theta = 0.2;  // pitched down: gravity tilts toward +z in the camera frame
+  const auto pitched = depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d(0, std::cos(theta), std::sin(theta)), g);
+  const double row = g.cy_px - g.focal_px * std::tan(theta);
+  EXPECT_FALSE(pitched.below(80, row - 0.5));
+  EXPECT_TRUE(pitched.below(80, row + 0.5));
+  const auto rolled = depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d(std::sin(0.3), std::cos(0.3), 0), g);
+  EXPECT_TRUE(rolled.below(150, g.cy_px));   // the right side dips below
+  EXPECT_FALSE(rolled.below(10, g.cy_px));
+  depthavoid::test::expect_error([&] { (void)depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d::Zero(), g); },
+                                 {"gravity"});
 }
 
 TEST(SkyDetector, HandWrittenRule) {

@@ -117,6 +117,9 @@ struct Frame {
   /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
   /// the safe model remembers near obstacles across frames (AvoiderConfig::near_field).
   std::optional<CameraPose> pose;
+  /// Optional horizon: nothing below it is sky (SkyHorizon::from_row for a fixed camera,
+  /// SkyHorizon::from_gravity with the attitude estimate's gravity direction).
+  std::optional<SkyHorizon> horizon;
 };
 
 enum class DecisionSource { kGoal, kVelocity, kTracked, kRing, kQuadtree, kHover };

@@ -8,25 +8,57 @@
 // Beyond the paper, `require_top_connected` keeps only candidate regions 4-connected to the top
 // image row: a bright, textureless wall is the known way the plain rule turns an obstacle into
 // "infinitely far". Off by default, so the default is the paper's rule.
+//
+// SkyRule::kEdgeBounded (beyond the paper): texture in both directions (|g(x,y) − g(x−1,y)| and
+// |g(x,y) − g(x,y−1)| below the threshold), and only the candidate regions 4-connected to the
+// top row: a step between two candidates is then always below the threshold, so the region
+// cannot cross an edge of that contrast (a bright wall under a bright sky, a white board, a
+// sunlit road stay what they are). A horizon (SkyHorizon: a row, or the gravity direction in the
+// camera frame) excludes everything below it.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "depthavoid/camera.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/error.hpp"
 
 namespace depthavoid {
 
+/// kPaper: eq. 6–8 (texture along the row only), optionally top-connected. kEdgeBounded: texture
+/// in both directions and always top-connected, so that the sky region stops at every edge.
+enum class SkyRule { kPaper, kEdgeBounded };
+const char* to_string(SkyRule rule);
+
+/// The horizon as a line in the image: pixel (x, y) lies below it when a·x + b·y + c > 0; below
+/// it nothing is sky.
+struct SkyHorizon {
+  double a = 0, b = 0, c = -1;  ///< the default excludes nothing
+  /// Rows ≥ `row` are below the horizon.
+  static SkyHorizon from_row(double row) { return {0.0, 1.0, -row + 0.5}; }
+  /// From the direction of gravity (down) in the camera frame: a pixel whose ray points below
+  /// the horizontal plane, ray·g > 0, is below. Throws Error for a non-finite or zero g.
+  static SkyHorizon from_gravity(const Eigen::Vector3d& gravity_cam, const StereoGeometry& g);
+  bool below(double x, double y) const { return a * x + b * y + c > 0; }
+};
+
 struct SkyDetectorConfig {
+  SkyRule rule = SkyRule::kPaper;   ///< see SkyRule
   int texture_threshold = 4;        ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
   int brightness_threshold = 150;   ///< gray levels; eq. 8: g(x,y) > this
-  bool require_top_connected = false;  ///< keep only candidate regions touching row 0
+  bool require_top_connected = false;  ///< kPaper: keep only candidate regions touching row 0
 
   void validate() const {
+    if (rule != SkyRule::kPaper && rule != SkyRule::kEdgeBounded) {
+      detail::fail("SkyDetectorConfig.rule = ", static_cast<int>(rule), " is not a SkyRule");
+    }
     detail::require_in_range("SkyDetectorConfig.texture_threshold", texture_threshold, 0, 256,
                              " gray levels");
     detail::require_in_range("SkyDetectorConfig.brightness_threshold", brightness_threshold, -1,
@@ -75,10 +107,29 @@ inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat
 
 }  // namespace detail
 
+inline const char* to_string(SkyRule rule) {
+  switch (rule) {
+    case SkyRule::kPaper: return "paper";
+    case SkyRule::kEdgeBounded: return "edge_bounded";
+  }
+  return "unknown";
+}
+
+inline SkyHorizon SkyHorizon::from_gravity(const Eigen::Vector3d& gravity_cam, const StereoGeometry& g) {
+  if (!gravity_cam.allFinite() || !(gravity_cam.norm() > 0)) {
+    detail::fail("SkyHorizon::from_gravity: the gravity direction must be finite and non-zero");
+  }
+  g.validate();
+  // ray(x, y) = ((x − cx)/f, (y − cy)/f, 1); ray·g > 0 ⇔ gx·x + gy·y + (f·gz − gx·cx − gy·cy) > 0.
+  const Eigen::Vector3d u = gravity_cam.normalized();
+  return {u.x(), u.y(), g.focal_px * u.z() - u.x() * g.cx_px - u.y() * g.cy_px};
+}
+
 /// Sets sky pixels to 0 (infinitely far) in place; returns how many it set. Throws Error for a
 /// bad config, a depth image that is not CV_16SC1, or a left image of another size or type.
+/// `horizon`, when given, excludes every pixel below it (both rules).
 inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorConfig& config,
-                      SkyDetectorWorkspace& ws) {
+                      SkyDetectorWorkspace& ws, const SkyHorizon* horizon = nullptr) {
   config.validate();
   DepthImage::check_raw(depth.mat(), "detect_sky: depth");
   const cv::Mat& g = detail::gray_of(left, depth.size(), ws.gray, "detect_sky");
@@ -86,14 +137,45 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
   const int h = depth.height();
   const int texture = config.texture_threshold;
   const int bright = config.brightness_threshold;
+  const bool edge_bounded = config.rule == SkyRule::kEdgeBounded;
+  // Per row, the columns [x_begin, x_end) above the horizon (a line: one interval per row).
+  auto above = [&](int y, int& x_begin, int& x_end) {
+    x_begin = 0;
+    x_end = w;
+    if (horizon == nullptr) return;
+    // a·x + b·y + c ≤ 0 on the interval.
+    const double rest = horizon->b * y + horizon->c;
+    if (horizon->a == 0) {
+      if (horizon->below(0, y)) x_end = 0;
+      return;
+    }
+    const double x0 = -rest / horizon->a;  // a·x0 + rest = 0
+    auto is_below = [&](int x) { return horizon->below(x, y); };
+    // The interval from x0, then its ends settled on the predicate itself (x0 is rounded).
+    if (horizon->a > 0) {
+      x_end = static_cast<int>(std::clamp(std::floor(x0) + 1.0, 0.0, static_cast<double>(w)));
+      while (x_end > 0 && is_below(x_end - 1)) --x_end;
+      while (x_end < w && !is_below(x_end)) ++x_end;
+    } else {
+      x_begin = static_cast<int>(std::clamp(std::ceil(x0), 0.0, static_cast<double>(w)));
+      while (x_begin < w && is_below(x_begin)) ++x_begin;
+      while (x_begin > 0 && !is_below(x_begin - 1)) --x_begin;
+    }
+  };
+  auto candidate = [&](const std::uint8_t* gr, const std::uint8_t* up, int x) {
+    if (gr[x] <= bright || std::abs(gr[x] - gr[x - 1]) >= texture) return false;
+    return !edge_bounded || up == nullptr || std::abs(gr[x] - up[x]) < texture;
+  };
 
-  if (!config.require_top_connected) {
+  if (!config.require_top_connected && !edge_bounded) {
     int set = 0;
     for (int y = 0; y < h; ++y) {
       std::int16_t* d = depth.row(y);
       const std::uint8_t* gr = g.ptr<std::uint8_t>(y);
-      for (int x = 1; x < w; ++x) {
-        if (d[x] < 0 && std::abs(gr[x] - gr[x - 1]) < texture && gr[x] > bright) {
+      int x_begin, x_end;
+      above(y, x_begin, x_end);
+      for (int x = std::max(1, x_begin); x < x_end; ++x) {
+        if (d[x] < 0 && candidate(gr, nullptr, x)) {
           d[x] = DepthImage::kInfinity;
           ++set;
         }
@@ -106,11 +188,12 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
   for (int y = 0; y < h; ++y) {
     const std::int16_t* d = depth.row(y);
     const std::uint8_t* gr = g.ptr<std::uint8_t>(y);
+    const std::uint8_t* up = y > 0 ? g.ptr<std::uint8_t>(y - 1) : nullptr;
     std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
-    m[0] = 0;
-    for (int x = 1; x < w; ++x) {
-      m[x] = (d[x] < 0 && std::abs(gr[x] - gr[x - 1]) < texture && gr[x] > bright) ? 1 : 0;
-    }
+    int x_begin, x_end;
+    above(y, x_begin, x_end);
+    std::fill(m, m + w, std::uint8_t{0});
+    for (int x = std::max(1, x_begin); x < x_end; ++x) m[x] = (d[x] < 0 && candidate(gr, up, x)) ? 1 : 0;
   }
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(h);
   if (ws.stack.capacity() < n) ws.stack.reserve(n);
@@ -149,9 +232,10 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
 }
 
 /// Convenience overload with a temporary workspace (allocates; not for a per-frame loop).
-inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorConfig& config = {}) {
+inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorConfig& config = {},
+                      const SkyHorizon* horizon = nullptr) {
   SkyDetectorWorkspace ws;
-  return detect_sky(depth, left, config, ws);
+  return detect_sky(depth, left, config, ws, horizon);
 }
 
 }  // namespace depthavoid
