@@ -96,6 +96,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.matrix("R_vehicle_cam", a.R_vehicle_cam.data(), 9, "row-major 3x3; eq. 18 p_vehicle = R p_cam + t");
   v.matrix("t_vehicle_cam", a.t_vehicle_cam.data(), 3, "m");
   v.flag("test_all_candidates", a.test_all_candidates, "0/1; diagnostics");
+  v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
   StereoMatcherConfig& m = c.matcher;
   v.begin("matcher");
   v.algorithm("algorithm", m.algorithm, "sgbm or bm");

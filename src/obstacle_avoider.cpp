@@ -69,6 +69,7 @@ void AvoiderConfig::validate() const {
   tracker.validate();
   cost.validate();
   near_field.validate();
+  require_finite_positive("max_frame_gap_s", max_frame_gap_s, " s");
   detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
 }
 
@@ -105,6 +106,39 @@ void ObstacleAvoider::reset() {
   held_hint_ = YawHint::kNone;
   memory_.reset();
   memory_active_ = false;
+  last_timestamp_s_.reset();
+}
+
+void ObstacleAvoider::set_config(const AvoiderConfig& config) {
+  config.validate();
+  if (config.unseen_left_columns + config.unseen_right_columns > geometry_.width) {
+    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
+                 config.unseen_left_columns + config.unseen_right_columns, " px exceeds the image width ",
+                 geometry_.width, " px");
+  }
+  const AvoiderConfig old = config_;
+  config_ = config;
+  const bool ring_changed = old.ring.step1_spacing_px != config.ring.step1_spacing_px ||
+                            old.ring.step2_spacing_px != config.ring.step2_spacing_px ||
+                            old.ring.step1_radius_px != config.ring.step1_radius_px ||
+                            old.ring.step2_radius_px != config.ring.step2_radius_px;
+  if (ring_changed) ring_ = RingPattern(config_.ring);
+  if (ring_changed || old.pyramid_top_level != config.pyramid_top_level ||
+      old.quadtree.max_level != config.quadtree.max_level || old.quadtree.min_level != config.quadtree.min_level) {
+    size_buffers();
+  }
+  const TrackerConfig &a = old.tracker, &b = config.tracker;
+  if (a.window_px != b.window_px || a.pyramid_levels != b.pyramid_levels || a.max_iterations != b.max_iterations ||
+      a.epsilon_px != b.epsilon_px || a.max_forward_backward_error_px != b.max_forward_backward_error_px) {
+    tracker_ = TargetTracker(config_.tracker);
+    target_px_.reset();
+  }
+  const NearFieldConfig &m = old.near_field, &n = config.near_field;
+  if (m.range_m != n.range_m || m.max_age_s != n.max_age_s || m.cell_size_m != n.cell_size_m ||
+      m.capacity != n.capacity) {
+    memory_ = NearFieldMemory(config_.near_field);
+    memory_active_ = false;
+  }
 }
 
 std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::Vector3d& dir_cam) const {
@@ -287,6 +321,14 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                  frame.v_cam.z(), ") must be finite");
   }
   if (frame.pose) frame.pose->validate("ObstacleAvoider::process: frame.pose");
+  if (!std::isfinite(frame.timestamp_s)) {
+    detail::fail("ObstacleAvoider::process: frame.timestamp_s = ", frame.timestamp_s, " must be finite");
+  }
+  if (last_timestamp_s_ && frame.timestamp_s < *last_timestamp_s_) {
+    detail::fail("ObstacleAvoider::process: frame.timestamp_s = ", frame.timestamp_s,
+                 " s goes backwards from the previous frame's ", *last_timestamp_s_,
+                 " s (feed the frames in order, or call reset() for a new sequence)");
+  }
   if (frame.horizon && !(std::isfinite(frame.horizon->a) && std::isfinite(frame.horizon->b) &&
                          std::isfinite(frame.horizon->c))) {
     detail::fail("ObstacleAvoider::process: frame.horizon must be finite");
@@ -298,6 +340,16 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const cv::Mat& gray = detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
 
   Decision decision;
+  decision.timestamp_s = frame.timestamp_s;
+  if (last_timestamp_s_ && frame.timestamp_s - *last_timestamp_s_ > config_.max_frame_gap_s) {
+    // Too long since the previous frame: nothing to track from, no hover to continue.
+    decision.frames_gap = true;
+    target_px_.reset();
+    tracker_.reset();
+    hovering_ = false;
+    held_hint_ = YawHint::kNone;
+  }
+  last_timestamp_s_ = frame.timestamp_s;
   tested_.clear();
   quadtree_candidates_.clear();
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation

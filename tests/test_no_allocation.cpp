@@ -416,8 +416,7 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
       depthavoid::CameraPose pose;
       pose.R_world_cam = Eigen::AngleAxisd(0.35 * static_cast<double>(i), Eigen::Vector3d::UnitY()).toRotationMatrix();
       pose.t_world_cam = Eigen::Vector3d(0.2 * static_cast<double>(i), 0, 0.5 * static_cast<double>(i));
-      frames[i].pose = pose;
-      frames[i].timestamp_s = 0.2 * static_cast<double>(i);
+      frames[i].pose = pose;  // timestamps stay 0: the frames are fed twice
     }
   }
   for (int test_all = 0; test_all < 2; ++test_all) {
@@ -502,6 +501,26 @@ TEST(NoAllocation, Process640x480Bgr) {
   expect_no_allocation(640, 480, LeftKind::kBgr, false, safe, depthavoid::CorridorModel::kSafe);
   EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kVelocity)], 0);
   EXPECT_GT(safe.by_source[static_cast<int>(DecisionSource::kHover)], 0);
+}
+
+// set_config that changes only what a flight phase changes (τ, r, the target distance) allocates
+// nothing, and neither does the next frame.
+TEST(NoAllocation, SetConfigOfTauAndRadius) {
+  AvoiderConfig c;
+  c.tracking = false;
+  const std::vector<Frame> frames = scenes(320, 240, LeftKind::kGray, 11);
+  ObstacleAvoider a(rig(320, 240), c);
+  (void)a.process(frames[0]);
+  AvoiderConfig near = c;
+  near.decision_distance_m = 12.0;
+  near.target_distance_m = 10.0;
+  near.corridor_radius_m = 1.0;
+  alloc_count::start();
+  a.set_config(near);
+  const Decision d = a.process(frames[1]);
+  const alloc_count::Counts n = alloc_count::stop();
+  EXPECT_EQ(n.total(), 0) << depthavoid::to_string(d.source);
+  EXPECT_EQ(d.decision_distance_m, 12.0);
 }
 
 TEST(AllocationCounter, SeesTheTrackerAllocateInsideProcess) {

@@ -324,6 +324,70 @@ TEST(AvoiderSteps, BlockedVelocityTrackedTargetFree) {
   EXPECT_STREQ(depthavoid::to_string(d2.source), "tracked");
 }
 
+// Time: the decision carries the frame's timestamp; a gap longer than max_frame_gap_s resets
+// tracking (the previous image is too old: the quadtree searches again) and says so; a timestamp
+// going backwards is an error, until reset().
+TEST(AvoiderTime, GapsResetTrackingAndTimeMustNotGoBackwards) {
+  const StereoGeometry g = rig(kW, kH);
+  AvoiderConfig c = paper_config();
+  c.max_frame_gap_s = 0.5;
+  ObstacleAvoider a(g, c);
+  const cv::Mat left = texture(kW, kH, 6);
+  const DepthImage depth = wall_scene(g, 40);
+  Frame f = make_frame(left, depth, Eigen::Vector3d(0, 0, 5));
+  f.timestamp_s = 10.0;
+  const Decision d1 = a.process(f);
+  EXPECT_EQ(d1.timestamp_s, 10.0);
+  EXPECT_FALSE(d1.frames_gap);
+  ASSERT_EQ(d1.source, DecisionSource::kQuadtree);
+  f.timestamp_s = 10.4;  // within the gap: tracked
+  const Decision d2 = a.process(f);
+  EXPECT_EQ(d2.source, DecisionSource::kTracked);
+  EXPECT_FALSE(d2.frames_gap);
+  f.timestamp_s = 11.0;  // 0.6 s later: nothing to track from
+  const Decision d3 = a.process(f);
+  EXPECT_TRUE(d3.frames_gap);
+  EXPECT_EQ(d3.source, DecisionSource::kQuadtree);
+  f.timestamp_s = 10.9;
+  depthavoid::test::expect_error([&] { (void)a.process(f); }, {"timestamp_s", "backwards", "11"});
+  f.timestamp_s = 11.0;  // equal is allowed
+  EXPECT_EQ(a.process(f).source, DecisionSource::kTracked);
+  a.reset();
+  f.timestamp_s = 0.0;  // a new sequence after reset()
+  EXPECT_EQ(a.process(f).source, DecisionSource::kQuadtree);
+  f.timestamp_s = std::numeric_limits<double>::quiet_NaN();
+  depthavoid::test::expect_error([&] { (void)a.process(f); }, {"timestamp_s", "finite"});
+  c.max_frame_gap_s = 0;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"max_frame_gap_s"});
+}
+
+// set_config between frames: τ follows the flight phase at once; an invalid config is refused
+// and the old one stays.
+TEST(AvoiderTime, SetConfigChangesTauBetweenFrames) {
+  const StereoGeometry g = rig(kW, kH);
+  ObstacleAvoider a(g, paper_config());
+  const cv::Mat left = texture(kW, kH, 6);
+  const DepthImage depth = wall_scene(g, 0, 10.0);  // a wall 10 m ahead everywhere
+  const Frame f = make_frame(left, depth, Eigen::Vector3d(0, 0, 5));
+  EXPECT_TRUE(a.process(f).hover());  // τ = 30 m: the wall blocks
+  AvoiderConfig near = a.config();
+  near.decision_distance_m = 8.0;
+  near.target_distance_m = 8.0;
+  a.set_config(near);
+  EXPECT_EQ(a.config().decision_distance_m, 8.0);
+  const Decision d = a.process(f);
+  EXPECT_FALSE(d.hover());  // τ = 8 m: free up to the wall
+  AvoiderConfig bad = near;
+  bad.corridor_radius_m = -1;
+  depthavoid::test::expect_error([&] { a.set_config(bad); }, {"corridor_radius_m"});
+  EXPECT_EQ(a.config().corridor_radius_m, near.corridor_radius_m);
+  AvoiderConfig ring = near;
+  ring.ring.step1_spacing_px = 3;  // a new ring pattern: rebuilt
+  a.set_config(ring);
+  EXPECT_EQ(a.config().ring.step1_spacing_px, 3);
+  EXPECT_FALSE(a.process(f).hover());
+}
+
 TEST(AvoiderSteps, FreeVelocityStillUpdatesTheTrackedTarget) {
   const StereoGeometry g = rig(kW, kH);
   ObstacleAvoider a(g, paper_config());

@@ -102,6 +102,10 @@ struct AvoiderConfig {
   /// one (same decision, more time; fills tested_corridors() for pictures).
   bool test_all_candidates = false;
 
+  /// s: a gap between two frames' timestamps longer than this resets tracking (the previous
+  /// image is too old to track from) and the held hover hint; Decision::frames_gap says so.
+  double max_frame_gap_s = 1.0;
+
   /// Throws Error naming the first field out of range, its value and the bound.
   void validate() const;
 };
@@ -113,7 +117,9 @@ struct Frame {
   Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();  ///< velocity in the camera frame (m/s)
   /// Optional direction (camera frame, any length) toward the goal of a global planner.
   std::optional<Eigen::Vector3d> goal_direction_cam;
-  double timestamp_s = 0.0;  ///< s
+  /// s, the image's time. Must not go backwards from frame to frame (equal is allowed: a
+  /// caller without time may leave it 0); the near-field memory ages its points by it.
+  double timestamp_s = 0.0;
   /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
   /// the safe model remembers near obstacles across frames (AvoiderConfig::near_field).
   std::optional<CameraPose> pose;
@@ -172,6 +178,10 @@ struct Decision {
   /// Step 0 tested not the goal's own ray but the nearest observable ray toward it (the goal
   /// is out of view, or its corridor would leave the image; safe model).
   bool goal_clamped = false;
+  double timestamp_s = 0.0;  ///< the frame's timestamp
+  /// The gap since the previous frame exceeded AvoiderConfig::max_frame_gap_s: tracking was
+  /// reset before this frame.
+  bool frames_gap = false;
   StageTimings timings;
   DecisionCounts counts;
 
@@ -202,8 +212,14 @@ class ObstacleAvoider {
   /// geometry (size), mismatched left/depth sizes, wrong image types or a non-finite velocity.
   Decision process(const Frame& frame);
 
-  /// Forgets the tracked target and the previous image.
+  /// Forgets the tracked target, the previous image and the near-field memory.
   void reset();
+
+  /// Changes the config between frames (e.g. τ and r with the flight phase). Validated first
+  /// (Error, and the old config stays). Nothing is reallocated unless the pyramid, quadtree,
+  /// ring, tracker or near-field settings change; changing the tracker or the near-field memory
+  /// resets them.
+  void set_config(const AvoiderConfig& config);
 
   const StereoGeometry& geometry() const { return geometry_; }
   const AvoiderConfig& config() const { return config_; }
@@ -255,6 +271,7 @@ class ObstacleAvoider {
   NearFieldMemory memory_;
   bool memory_active_ = false;                       // this frame tests the memory
   bool hovering_ = false;                            // the last frame hovered
+  std::optional<double> last_timestamp_s_;           // of the previous frame
   YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
   std::vector<Candidate> quadtree_candidates_, ring_candidates_;
   struct Scored {
