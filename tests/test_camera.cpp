@@ -14,7 +14,10 @@
 
 #include <Eigen/Core>
 
+#include <Eigen/LU>
+
 #include "depthavoid/camera.hpp"
+#include "depthavoid/obstacle_avoider.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -416,6 +419,34 @@ TEST(MiddleburyCalibration, BadFilesThrowNamingTheProblem) {
   // An empty file: the first field is missing.
   write_text(path, "");
   expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {"cam0"});
+}
+
+// The ready mountings: a point straight ahead of the camera is ahead of the vehicle, the camera's
+// right is FRD's +y and FLU's −y, its down FRD's +z and FLU's −z; pitched up by 10° the optical
+// axis rises by 10°; the result is a rotation, and an avoider configured with it puts the target
+// in the flight stack's frame.
+TEST(CameraMount, FrdAndFluAxes) {
+  using depthavoid::CameraMount;
+  const Eigen::Vector3d ahead(0, 0, 30), right(1, 0, 0), down(0, 1, 0);
+  const CameraMount frd = CameraMount::forward_looking_frd(), flu = CameraMount::forward_looking_flu();
+  EXPECT_LT((frd.R_vehicle_cam * ahead - Eigen::Vector3d(30, 0, 0)).norm(), 1e-12);
+  EXPECT_LT((frd.R_vehicle_cam * right - Eigen::Vector3d(0, 1, 0)).norm(), 1e-12);
+  EXPECT_LT((frd.R_vehicle_cam * down - Eigen::Vector3d(0, 0, 1)).norm(), 1e-12);
+  EXPECT_LT((flu.R_vehicle_cam * ahead - Eigen::Vector3d(30, 0, 0)).norm(), 1e-12);
+  EXPECT_LT((flu.R_vehicle_cam * right - Eigen::Vector3d(0, -1, 0)).norm(), 1e-12);
+  EXPECT_LT((flu.R_vehicle_cam * down - Eigen::Vector3d(0, 0, -1)).norm(), 1e-12);
+  const double c = std::cos(10 * M_PI / 180), s = std::sin(10 * M_PI / 180);
+  const CameraMount frd_up = CameraMount::forward_looking_frd(10.0), flu_up = CameraMount::forward_looking_flu(10.0);
+  EXPECT_LT((frd_up.R_vehicle_cam * Eigen::Vector3d(0, 0, 1) - Eigen::Vector3d(c, 0, -s)).norm(), 1e-12);
+  EXPECT_LT((flu_up.R_vehicle_cam * Eigen::Vector3d(0, 0, 1) - Eigen::Vector3d(c, 0, s)).norm(), 1e-12);
+  for (const CameraMount& m : {frd, flu, frd_up, flu_up}) {
+    EXPECT_LT((m.R_vehicle_cam.transpose() * m.R_vehicle_cam - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    EXPECT_NEAR(m.R_vehicle_cam.determinant(), 1.0, 1e-12);
+  }
+  depthavoid::AvoiderConfig config;
+  config.set_mount(CameraMount::forward_looking_frd(0.0, Eigen::Vector3d(0.2, 0, 0.05)));
+  EXPECT_NO_THROW(config.validate());
+  EXPECT_LT((config.R_vehicle_cam * ahead + config.t_vehicle_cam - Eigen::Vector3d(30.2, 0, 0.05)).norm(), 1e-12);
 }
 
 }  // namespace

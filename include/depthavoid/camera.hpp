@@ -128,6 +128,46 @@ struct CameraPose {
   void validate(const char* what) const;
 };
 
+/// How the camera sits on the vehicle, eq. 18: p_vehicle = R_vehicle_cam · p_cam + t_vehicle_cam
+/// (camera axes x right, y down, z forward). The vehicle frame is the flight stack's: the ready
+/// mountings below give FRD (x forward, y right, z down: PX4, aerospace) and FLU (x forward,
+/// y left, z up: ROS REP 103) for a forward-looking camera pitched up by `pitch_deg` (negative:
+/// down), its centre at `t_vehicle_cam` (m, vehicle frame). Identity R is the paper's case: the
+/// vehicle frame is the camera frame.
+struct CameraMount {
+  Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();  ///< m
+
+  static CameraMount forward_looking_frd(double pitch_deg = 0.0,
+                                         const Eigen::Vector3d& t_vehicle_cam = Eigen::Vector3d::Zero()) {
+    Eigen::Matrix3d axes;  // columns: the camera's x (right), y (down), z (forward) in FRD
+    axes << 0, 0, 1,  //
+        1, 0, 0,      //
+        0, 1, 0;
+    // Pitch up: about FRD's y (right) by +pitch turns forward (1, 0, 0) toward up (−z).
+    return {rotation_about_y(pitch_deg) * axes, t_vehicle_cam};
+  }
+  static CameraMount forward_looking_flu(double pitch_deg = 0.0,
+                                         const Eigen::Vector3d& t_vehicle_cam = Eigen::Vector3d::Zero()) {
+    Eigen::Matrix3d axes;  // columns: the camera's x (right), y (down), z (forward) in FLU
+    axes << 0, 0, 1,  //
+        -1, 0, 0,     //
+        0, -1, 0;
+    // Pitch up: about FLU's y (left) by −pitch turns forward toward up (+z).
+    return {rotation_about_y(-pitch_deg) * axes, t_vehicle_cam};
+  }
+
+ private:
+  static Eigen::Matrix3d rotation_about_y(double deg) {
+    const double a = deg * 3.14159265358979323846 / 180.0, c = std::cos(a), s = std::sin(a);
+    Eigen::Matrix3d r;
+    r << c, 0, s,  //
+        0, 1, 0,   //
+        -s, 0, c;
+    return r;
+  }
+};
+
 namespace detail {
 /// Throws Error naming `what` unless R and t are finite and R is a rotation (|RᵀR − I| ≤ 1e-6,
 /// det R = +1).

@@ -94,9 +94,15 @@ struct AvoiderConfig {
   TrackerConfig tracker;
   CostWeights cost;
 
-  /// Camera-to-vehicle misalignment of eq. 18: p_vehicle = R_vehicle_cam·p_cam + t_vehicle_cam.
+  /// Camera-to-vehicle mounting of eq. 18: p_vehicle = R_vehicle_cam·p_cam + t_vehicle_cam.
+  /// Identity: the vehicle frame is the camera frame (x right, y down, z forward). For a flight
+  /// stack's frame use a CameraMount: set_mount(CameraMount::forward_looking_frd(pitch_deg)).
   Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();  ///< m
+  void set_mount(const CameraMount& mount) {
+    R_vehicle_cam = mount.R_vehicle_cam;
+    t_vehicle_cam = mount.t_vehicle_cam;
+  }
 
   /// Diagnostics: test every candidate of a search instead of stopping at the cheapest free
   /// one (same decision, more time; fills tested_corridors() for pictures).
