@@ -122,7 +122,7 @@ BadPixels bad_pixels(const DepthImage& d, const cv::Mat& truth, int band) {
 
 // On the bundled Middlebury pairs with their ground truth, the left–right check removes wrong
 // matches: the share of kept pixels more than 3 px off falls on every pair, and most of what it
-// removes was wrong. The texture check beside it, for the figures of docs/performance.md.
+// removes was wrong. The texture check beside it, for the figures of docs/tuning.md.
 TEST(LeftRightCheck, RemovesWrongMatchesOnTheBundledPairs) {
   std::printf("[ confidence ] pair: bad share of kept pixels (kept / with truth) plain -> texture 2 -> lr 1 px -> both; good pixels removed by both\n");
   for (const char* folder : test::kPairs) {
