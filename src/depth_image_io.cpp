@@ -155,16 +155,6 @@ struct MetricKernel {
       : k(static_cast<float>(16.0 * g.bf())),
         c(static_cast<float>(16.0 * g.doffs_px)),
         c_abs(static_cast<float>(std::abs(16.0 * g.doffs_px))) {}
-  // d for a finite Z > 0 (clamped to 0..32767); `near` set when clamped at 32767.
-  std::int16_t operator()(float z, bool& near) const {
-    const float v = k / z - c;
-    const float lowered = v - (3e-7f * (std::abs(v) + c_abs) + 1e-6f);
-    near = lowered > 32767.0f;
-    if (near) return 32767;
-    if (!(lowered > 0.0f)) return 0;
-    const int t = static_cast<int>(lowered);  // truncation = floor for positive values
-    return static_cast<std::int16_t>(t + (static_cast<float>(t) < lowered ? 1 : 0));
-  }
 };
 
 void check_metric_input(const cv::Mat& depth, const StereoGeometry& g) {
@@ -247,8 +237,9 @@ MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage
       const float z = in[x];
       const float v = kernel.k / z - kernel.c;
       const float lowered = v - (3e-7f * (std::abs(v) + kernel.c_abs) + 1e-6f);
-      // max(·, 0) first: a NaN (z NaN) becomes 0 there and is sorted out by `valid` below.
-      const float bounded = std::min(std::max(lowered, 0.0f), 32767.0f);
+      // std::max(0, x) is x only when 0 < x: a NaN (z NaN) becomes 0 here, before the conversion
+      // to int (which a NaN would make undefined), and is sorted out by `valid` below.
+      const float bounded = std::min(32767.0f, std::max(0.0f, lowered));
       int t = static_cast<int>(bounded);
       t += static_cast<int>(static_cast<float>(t) < bounded);  // ceil of a value ≥ 0
       // Masks (all ones or zero) instead of branches.

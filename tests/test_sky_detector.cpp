@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <random>
@@ -353,6 +354,11 @@ TEST(SkyDetector, HorizonFromGravity) {
   EXPECT_FALSE(rolled.below(10, g.cy_px));
   depthavoid::test::expect_error([&] { (void)depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d::Zero(), g); },
                                  {"gravity"});
+  const depthavoid::SkyHorizon broken{std::nan(""), 1.0, 0.0};
+  DepthImage d(160, 120);
+  const cv::Mat left(120, 160, CV_8UC1, cv::Scalar(200));
+  depthavoid::test::expect_error([&] { (void)depthavoid::detect_sky(d, left, SkyDetectorConfig{}, &broken); },
+                                 {"horizon", "finite"});
 }
 
 TEST(SkyDetector, HandWrittenRule) {

@@ -138,6 +138,9 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
   const int texture = config.texture_threshold;
   const int bright = config.brightness_threshold;
   const bool edge_bounded = config.rule == SkyRule::kEdgeBounded;
+  if (horizon != nullptr && !(std::isfinite(horizon->a) && std::isfinite(horizon->b) && std::isfinite(horizon->c))) {
+    detail::fail("detect_sky: the horizon (", horizon->a, ", ", horizon->b, ", ", horizon->c, ") must be finite");
+  }
   // Per row, the columns [x_begin, x_end) above the horizon (a line: one interval per row).
   auto above = [&](int y, int& x_begin, int& x_end) {
     x_begin = 0;
