@@ -2,6 +2,7 @@
 
 #include "depthavoid/depth_image.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -157,15 +158,14 @@ struct MetricKernel {
         c_abs(static_cast<float>(std::abs(16.0 * g.doffs_px))) {}
 };
 
-void check_metric_input(const cv::Mat& depth, const StereoGeometry& g) {
-  if (depth.empty()) detail::fail("DepthImage::from_metric_depth: the depth image is empty");
+void check_metric_input(const cv::Mat& depth, const StereoGeometry& g, const char* what) {
+  if (depth.empty()) detail::fail(what, ": the depth image is empty");
   if (depth.cols != g.width || depth.rows != g.height) {
-    detail::fail("DepthImage::from_metric_depth: depth image is ", depth.cols, "x", depth.rows,
-                 " but the geometry is ", g.width, "x", g.height);
+    detail::fail(what, ": depth image is ", depth.cols, "x", depth.rows, " but the geometry is ", g.width, "x",
+                 g.height);
   }
   if (depth.type() != CV_32FC1 && depth.type() != CV_16UC1) {
-    detail::fail("DepthImage::from_metric_depth: expected CV_32FC1 metres or CV_16UC1 "
-                 "millimetres (counts), got ", type_name(depth.type()));
+    detail::fail(what, ": expected CV_32FC1 metres or CV_16UC1 millimetres (counts), got ", type_name(depth.type()));
   }
 }
 
@@ -178,19 +178,11 @@ MetricDepthConverter::MetricDepthConverter(const StereoGeometry& geometry, const
   // The table of every 16-bit count, in double (exact for integer counts).
   const MetricKernel kernel(geometry_);
   table_.resize(65536);
-  near_count_limit_ = 0;
   for (std::uint32_t n = 1; n < 65536; ++n) {
     const double z = n * options_.metres_per_count;
     const double v = 16.0 * (geometry_.bf() / z - geometry_.doffs_px);
     const double lowered = v - (3e-7 * (std::abs(v) + kernel.c_abs) + 1e-6);
-    std::int16_t d;
-    if (lowered > 32767.0) {
-      d = 32767;
-      near_count_limit_ = n + 1;  // counts grow with depth: the clamped ones come first
-    } else {
-      d = lowered > 0 ? static_cast<std::int16_t>(std::ceil(lowered)) : std::int16_t{0};
-    }
-    table_[n] = d;
+    table_[n] = static_cast<std::int16_t>(std::ceil(std::clamp(lowered, 0.0, 32767.0)));
   }
   table_[0] = DepthImage::kInvalid;
   if (!std::isnan(options_.infinity_code) && options_.infinity_code >= 0 && options_.infinity_code <= 65535 &&
@@ -199,29 +191,37 @@ MetricDepthConverter::MetricDepthConverter(const StereoGeometry& geometry, const
   }
 }
 
+namespace {
+
+/// The counts of one written row: invalid (the only negative code), the nearest code 32767,
+/// infinitely far. A vectorisable pass of its own.
+void count_codes(const std::int16_t* o, int w, MetricDepthCounts& counts) {
+  int invalid = 0, near = 0, far = 0;
+  for (int x = 0; x < w; ++x) {
+    invalid += o[x] < 0;
+    near += o[x] == 32767;
+    far += o[x] == 0;
+  }
+  counts.invalid += invalid;
+  counts.clamped_near += near;
+  counts.infinitely_far += far;
+}
+
+}  // namespace
+
 MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage& out) const {
-  check_metric_input(depth, geometry_);
+  check_metric_input(depth, geometry_, "MetricDepthConverter::convert");
   if (out.mat().empty() || out.width() != depth.cols || out.height() != depth.rows) {
     out = DepthImage(depth.cols, depth.rows);
   }
   MetricDepthCounts counts;
   if (depth.type() == CV_16UC1) {
     const std::int16_t* table = table_.data();
-    const std::uint32_t near_limit = near_count_limit_;
     for (int y = 0; y < depth.rows; ++y) {
       const std::uint16_t* in = depth.ptr<std::uint16_t>(y);
       std::int16_t* o = out.row(y);
       for (int x = 0; x < depth.cols; ++x) o[x] = table[in[x]];  // the table holds every rule
-      // The counts in separate, vectorisable passes.
-      int invalid = 0, near = 0, far = 0;
-      for (int x = 0; x < depth.cols; ++x) {
-        invalid += in[x] == 0;
-        near += static_cast<std::uint32_t>(in[x]) - 1u < near_limit - 1u;  // 1 ≤ n < limit
-      }
-      for (int x = 0; x < depth.cols; ++x) far += o[x] == 0;
-      counts.invalid += invalid;
-      counts.clamped_near += near_limit > 1 ? near : 0;
-      counts.infinitely_far += far;
+      count_codes(o, depth.cols, counts);
     }
     return counts;
   }
@@ -247,24 +247,14 @@ MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage
       const int is_far = -static_cast<int>((z == inf) | (z == code));
       o[x] = static_cast<std::int16_t>(((t & valid) | (DepthImage::kInvalid & ~valid)) & ~is_far);
     }
-    // The counts from the written codes, in a vectorisable pass of their own.
-    int invalid = 0, near = 0, far = 0;
-    for (int x = 0; x < depth.cols; ++x) {
-      invalid += o[x] < 0;
-      near += o[x] == 32767;
-      far += o[x] == 0;
-    }
-    counts.invalid += invalid;
-    counts.clamped_near += near;
-    counts.infinitely_far += far;
+    count_codes(o, depth.cols, counts);
   }
   return counts;
 }
 
 DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeometry& geometry,
                                          const MetricDepthOptions& options, MetricDepthCounts* counts) {
-  geometry.validate();
-  check_metric_input(depth, geometry);
+  check_metric_input(depth, geometry, "DepthImage::from_metric_depth");  // before the 16-bit table is built
   const MetricDepthConverter converter(geometry, options);
   DepthImage out;
   const MetricDepthCounts c = converter.convert(depth, out);

@@ -17,6 +17,14 @@ double micros(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
 }
 
+/// The config's checks that need the geometry: the blind columns fit into the image.
+void require_columns_fit(const AvoiderConfig& c, const StereoGeometry& g) {
+  if (c.unseen_left_columns + c.unseen_right_columns > g.width) {
+    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
+                 c.unseen_left_columns + c.unseen_right_columns, " px exceeds the image width ", g.width, " px");
+  }
+}
+
 void require_finite_positive(const char* field, double v, const char* unit) {
   if (!(v > 0) || !std::isfinite(v)) detail::fail("AvoiderConfig.", field, " = ", v, " must be finite and > 0", unit);
 }
@@ -77,11 +85,7 @@ ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderCo
     : geometry_(geometry), config_(config), memory_(config.near_field) {
   geometry_.validate();
   config_.validate();
-  if (config_.unseen_left_columns + config_.unseen_right_columns > geometry_.width) {
-    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
-                 config_.unseen_left_columns + config_.unseen_right_columns, " px exceeds the image width ",
-                 geometry_.width, " px");
-  }
+  require_columns_fit(config_, geometry_);
   ring_ = RingPattern(config_.ring);
   tracker_ = TargetTracker(config_.tracker);
   size_buffers();
@@ -111,11 +115,7 @@ void ObstacleAvoider::reset() {
 
 void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   config.validate();
-  if (config.unseen_left_columns + config.unseen_right_columns > geometry_.width) {
-    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
-                 config.unseen_left_columns + config.unseen_right_columns, " px exceeds the image width ",
-                 geometry_.width, " px");
-  }
+  require_columns_fit(config, geometry_);
   const AvoiderConfig old = config_;
   config_ = config;
   const bool ring_changed = old.ring.step1_spacing_px != config.ring.step1_spacing_px ||
@@ -329,10 +329,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                  " s goes backwards from the previous frame's ", *last_timestamp_s_,
                  " s (feed the frames in order, or call reset() for a new sequence)");
   }
-  if (frame.horizon && !(std::isfinite(frame.horizon->a) && std::isfinite(frame.horizon->b) &&
-                         std::isfinite(frame.horizon->c))) {
-    detail::fail("ObstacleAvoider::process: frame.horizon must be finite");
-  }
+  if (frame.horizon) frame.horizon->validate("ObstacleAvoider::process: frame.horizon");
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
   }

@@ -752,6 +752,8 @@ TEST(DepthImageMetric, FromMetresRoundsTowardTheNearerSide) {
     SCOPED_TRACE(g.doffs_px);
     // Depths from half the nearest encodable one (clamped) to far beyond the farthest finite one.
     const double z_near = g.bf() / (2047.9375 + g.doffs_px);
+    // Written as the nearest code 32767: nearer than the depth of code 32766.
+    const double z_nearest_code = g.bf() / (32766.0 / 16.0 + g.doffs_px);
     std::uniform_real_distribution<double> log_z(std::log(0.5 * z_near), std::log(10000.0));
     cv::Mat z(g.height, g.width, CV_32FC1);
     for (int y = 0; y < g.height; ++y)
@@ -766,7 +768,7 @@ TEST(DepthImageMetric, FromMetresRoundsTowardTheNearerSide) {
         if (y == 1 && x < 6) continue;
         const double zm = static_cast<double>(z.at<float>(y, x));
         expect_metric_rule(zm, d.at(x, y), g, "Z = " + std::to_string(zm));
-        nearer += zm < z_near ? 1 : 0;
+        nearer += zm < z_nearest_code ? 1 : 0;
         far += d.at(x, y) == 0 ? 1 : 0;
       }
     }
@@ -813,7 +815,7 @@ TEST(DepthImageMetric, FromMillimetres) {
     mm.at<std::uint16_t>(0, 1) = 65535;
     depthavoid::MetricDepthCounts counts;
     const DepthImage d = DepthImage::from_metric_depth(mm, g, {}, &counts);
-    const double z_near = g.bf() / (2047.9375 + g.doffs_px);
+    const double z_nearest_code = g.bf() / (32766.0 / 16.0 + g.doffs_px);  // nearer: written as 32767
     long nearer = 0;
     for (int y = 0; y < g.height; ++y) {
       for (int x = 0; x < g.width; ++x) {
@@ -823,7 +825,7 @@ TEST(DepthImageMetric, FromMillimetres) {
           continue;
         }
         expect_metric_rule(v / 1000.0, d.at(x, y), g, std::to_string(v) + " mm");
-        nearer += v / 1000.0 < z_near ? 1 : 0;
+        nearer += v / 1000.0 < z_nearest_code ? 1 : 0;
       }
     }
     EXPECT_EQ(counts.invalid, 1);

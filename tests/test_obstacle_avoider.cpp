@@ -386,6 +386,55 @@ TEST(AvoiderTime, SetConfigChangesTauBetweenFrames) {
   a.set_config(ring);
   EXPECT_EQ(a.config().ring.step1_spacing_px, 3);
   EXPECT_FALSE(a.process(f).hover());
+  // A new tracker forgets the target it was tracking; τ alone does not.
+  ASSERT_TRUE(a.target_pixel().has_value());
+  AvoiderConfig tau = ring;
+  tau.decision_distance_m = 9.0;
+  a.set_config(tau);
+  EXPECT_TRUE(a.target_pixel().has_value());
+  AvoiderConfig tracker = tau;
+  tracker.tracker.window_px += 2;
+  a.set_config(tracker);
+  EXPECT_FALSE(a.target_pixel().has_value());
+}
+
+// The near-field memory is rebuilt (and forgets) when its settings change, and kept otherwise.
+TEST(AvoiderTime, SetConfigKeepsOrRebuildsTheNearFieldMemory) {
+  const StereoGeometry g = rig(kW, kH);
+  AvoiderConfig c;  // the safe model
+  ObstacleAvoider a(g, c);
+  const cv::Mat left = texture(kW, kH, 6);
+  DepthImage depth = wall_scene(g, 40, 4.0);  // a wall 4 m away right of column 40
+  Frame f = make_frame(left, depth, Eigen::Vector3d(0, 0, 0));
+  f.pose = depthavoid::CameraPose{};
+  (void)a.process(f);
+  const size_t remembered = a.near_field().points().size();
+  ASSERT_GT(remembered, 0u);
+  AvoiderConfig tau = c;
+  tau.decision_distance_m = 20.0;
+  tau.target_distance_m = 20.0;
+  a.set_config(tau);
+  EXPECT_EQ(a.near_field().points().size(), remembered);
+  AvoiderConfig range = tau;
+  range.near_field.range_m = 6.0;
+  a.set_config(range);
+  EXPECT_TRUE(a.near_field().points().empty());
+  EXPECT_EQ(a.near_field().config().range_m, 6.0);
+}
+
+// The horizon reaches the sky rule: nothing below it becomes sky; a non-finite one is refused.
+TEST(AvoiderTime, HorizonLimitsTheSky) {
+  const StereoGeometry g = rig(kW, kH);
+  AvoiderConfig c = paper_config();
+  ObstacleAvoider a(g, c);
+  const cv::Mat bright(kH, kW, CV_8UC1, cv::Scalar(220));  // flat and bright: sky to eq. 6-8
+  Frame f = make_frame(bright, DepthImage(kW, kH), Eigen::Vector3d(0, 0, 5));
+  const int everywhere = a.process(f).counts.sky_pixels;
+  EXPECT_EQ(everywhere, kH * (kW - 1));  // column 0 has no left neighbour
+  f.horizon = depthavoid::SkyHorizon::from_row(kH / 2);
+  EXPECT_EQ(a.process(f).counts.sky_pixels, (kH / 2) * (kW - 1));
+  f.horizon = depthavoid::SkyHorizon{std::numeric_limits<double>::infinity(), 0, 0};
+  depthavoid::test::expect_error([&] { (void)a.process(f); }, {"frame.horizon", "finite"});
 }
 
 TEST(AvoiderSteps, FreeVelocityStillUpdatesTheTrackedTarget) {

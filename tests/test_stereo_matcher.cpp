@@ -339,7 +339,13 @@ TEST(StereoMatcher, WeakTextureBecomesInvalid) {
   StereoMatcherConfig on = off;
   on.min_texture = min_texture;
   const DepthImage plain = StereoMatcher(g, off).compute(left, right);
-  const DepthImage checked = StereoMatcher(g, on).compute(left, right);
+  StereoMatcher on_matcher(g, on);
+  const DepthImage checked = on_matcher.compute(left, right);
+  // What compute() reports it removed is what it removed (the texture check only).
+  EXPECT_EQ(on_matcher.last_removed().weak_texture,
+            cv::countNonZero(plain.mat() >= 0) - cv::countNonZero(checked.mat() >= 0));
+  EXPECT_GT(on_matcher.last_removed().weak_texture, 0);
+  EXPECT_EQ(on_matcher.last_removed().left_right, 0);
   int flat_valid_plain = 0, flat_valid_checked = 0;
   for (int y = 0; y < 24; ++y)
     for (int x = 20; x < 76; ++x) {

@@ -138,8 +138,8 @@ struct MetricDepthOptions {
 struct MetricDepthCounts {
   long invalid = 0;         ///< no depth (16-bit 0; float NaN, Z ≤ 0)
   long infinitely_far = 0;  ///< +inf, the infinity code, or a disparity ≤ 0 (with doffs > 0)
-  /// at or nearer than the nearest encodable depth b·f / (2047.9375 + doffs): written as
-  /// d = 32767, the nearest the encoding holds, not refused
+  /// written as d = 32767, the nearest code (b·f / (2047.9375 + doffs)), not refused: nearer
+  /// than the encoding holds, or within one code of it
   long clamped_near = 0;
 };
 
@@ -162,7 +162,6 @@ class MetricDepthConverter {
   StereoGeometry geometry_;
   MetricDepthOptions options_;
   std::vector<std::int16_t> table_;  // CV_16UC1: d per count
-  std::uint32_t near_count_limit_ = 0;  // counts 1 .. limit-1 are clamped near
 };
 
 /// Reads a PFM file (Pf grayscale, either endianness; rows are stored bottom-up and returned

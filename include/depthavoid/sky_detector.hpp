@@ -47,6 +47,12 @@ struct SkyHorizon {
   /// the horizontal plane, ray·g > 0, is below. Throws Error for a non-finite or zero g.
   static SkyHorizon from_gravity(const Eigen::Vector3d& gravity_cam, const StereoGeometry& g);
   bool below(double x, double y) const { return a * x + b * y + c > 0; }
+  /// Throws Error naming `what` unless a, b and c are finite.
+  void validate(const char* what) const {
+    if (!(std::isfinite(a) && std::isfinite(b) && std::isfinite(c))) {
+      detail::fail(what, " (", a, ", ", b, ", ", c, ") must be finite");
+    }
+  }
 };
 
 struct SkyDetectorConfig {
@@ -138,9 +144,7 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
   const int texture = config.texture_threshold;
   const int bright = config.brightness_threshold;
   const bool edge_bounded = config.rule == SkyRule::kEdgeBounded;
-  if (horizon != nullptr && !(std::isfinite(horizon->a) && std::isfinite(horizon->b) && std::isfinite(horizon->c))) {
-    detail::fail("detect_sky: the horizon (", horizon->a, ", ", horizon->b, ", ", horizon->c, ") must be finite");
-  }
+  if (horizon != nullptr) horizon->validate("detect_sky: the horizon");
   // Per row, the columns [x_begin, x_end) above the horizon (a line: one interval per row).
   auto above = [&](int y, int& x_begin, int& x_end) {
     x_begin = 0;
