@@ -95,6 +95,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.end();
   v.matrix("R_vehicle_cam", a.R_vehicle_cam.data(), 9, "row-major 3x3; eq. 18 p_vehicle = R p_cam + t");
   v.matrix("t_vehicle_cam", a.t_vehicle_cam.data(), 3, "m");
+  v.flag("turn_to_goal_behind", a.turn_to_goal_behind, "0/1; hover and yaw toward a near goal abeam or behind");
   v.flag("test_all_candidates", a.test_all_candidates, "0/1; diagnostics");
   v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
   StereoMatcherConfig& m = c.matcher;

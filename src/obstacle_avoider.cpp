@@ -269,13 +269,20 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
   return best;
 }
 
-void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m) {
+void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m,
+                             double max_range_m) {
   decision.source = source;
   decision.pixel = {x_px, y_px};
   decision.free_distance_m = free_m;
   // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor.
   const double cap = config_.corridor_model == CorridorModel::kSafe ? free_m - config_.corridor_radius_m : free_m;
-  const double z = std::min(config_.target_distance_m, cap);
+  double z = std::min(config_.target_distance_m, cap);
+  // A range along the ray (the goal's distance) as a depth: range / |(x − cx, y − cy, f)| · f.
+  const double range_cap = std::min(max_range_m, goal_distance_m_);
+  if (range_cap < std::numeric_limits<double>::infinity()) {
+    const double dx = x_px - geometry_.cx_px, dy = y_px - geometry_.cy_px, f = geometry_.focal_px;
+    z = std::min(z, range_cap * f / std::sqrt(f * f + dx * dx + dy * dy));
+  }
   decision.target_cam = geometry_.point_from_pixel(x_px, y_px, z);
   decision.target_vehicle = config_.R_vehicle_cam * decision.target_cam + config_.t_vehicle_cam;  // eq. 18
 }
@@ -332,6 +339,15 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   if (frame.horizon) frame.horizon->validate("ObstacleAvoider::process: frame.horizon");
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
+  }
+  if (frame.goal_distance_m) {
+    if (!frame.goal_direction_cam) {
+      detail::fail("ObstacleAvoider::process: frame.goal_distance_m is given without frame.goal_direction_cam");
+    }
+    if (!(std::isfinite(*frame.goal_distance_m) && *frame.goal_distance_m > 0)) {
+      detail::fail("ObstacleAvoider::process: frame.goal_distance_m = ", *frame.goal_distance_m,
+                   " m must be finite and > 0");
+    }
   }
   // Validates the left image's type and size against the depth image (throws Error).
   const cv::Mat& gray = detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
@@ -391,25 +407,59 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   v_cam_ = frame.v_cam;
   tau_ = config_.decision_distance_m;
   if (config_.corridor_model == CorridorModel::kSafe) {
-    tau_ = std::max(tau_, stopping_distance_m(config_.vehicle, frame.v_cam.norm(), config_.corridor_radius_m));
+    const double stopping = stopping_distance_m(config_.vehicle, frame.v_cam.norm(), config_.corridor_radius_m);
+    tau_ = std::max(tau_, stopping);
+    // A goal nearer than τ: no target lies beyond it (finish), so a corridor must be free up to
+    // the goal plus r, or the stopping distance when that is longer — not to τ past the goal.
+    if (frame.goal_distance_m) tau_ = std::min(tau_, std::max(stopping, *frame.goal_distance_m + config_.corridor_radius_m));
   }
   decision.decision_distance_m = tau_;
 
+  // No target beyond the goal, when its distance is known.
+  goal_distance_m_ = frame.goal_distance_m && config_.corridor_model == CorridorModel::kSafe
+                        ? *frame.goal_distance_m
+                        : std::numeric_limits<double>::infinity();
+
   bool decided = false;
-  // Step 0 (extension): back to the route of the global planner.
-  if (frame.goal_direction_cam) {
+  bool turn_to_goal = false;
+  // Step 0 (extension): back to the route of the global planner. A goal abeam or behind (safe
+  // model, its distance known and nearer than τ) is turned to in place: the nearest observable
+  // ray toward it lies at the edge of the view, so flying it would circle the goal.
+  if (frame.goal_direction_cam && frame.goal_distance_m && config_.turn_to_goal_behind &&
+      config_.corridor_model == CorridorModel::kSafe && *frame.goal_distance_m < config_.decision_distance_m &&
+      v_dir.dot(*frame.goal_direction_cam) <= 0) {
+    turn_to_goal = true;
+  }
+  if (frame.goal_direction_cam && !turn_to_goal) {
     if (const auto g_px = goal_pixel(*frame.goal_direction_cam, decision.goal_clamped)) {
       ++decision.counts.candidates;
       const CorridorResult r = test(g_px->x(), g_px->y(), DecisionSource::kGoal, decision);
       if (r.free) {
-        finish(decision, DecisionSource::kGoal, g_px->x(), g_px->y(), r.obstacle_distance_m);
+        // A goal out of view, at distance D and angle β from the heading (the velocity, or the
+        // optical axis at rest), is flown toward on a ray at angle α < β. The arc from the
+        // vehicle onto a target at range L on that ray has radius L / (2 sin α), the arc through
+        // the goal D / (2 sin β) (D / 2 once the goal is abeam or behind): L ≤ D sin α / sin β
+        // keeps the first no wider than the second, so the vehicle closes on the goal instead
+        // of circling it. At least r, so that a ray near the heading still moves the vehicle.
+        double max_range = std::numeric_limits<double>::infinity();
+        if (decision.goal_clamped && frame.goal_distance_m) {
+          const Eigen::Vector3d heading = v_dir.normalized();
+          const Eigen::Vector3d ray = geometry_.point_from_pixel(g_px->x(), g_px->y(), 1.0).normalized();
+          const Eigen::Vector3d goal = frame.goal_direction_cam->normalized();
+          const double sin_a = heading.cross(ray).norm();
+          const double sin_b = heading.dot(goal) <= 0 ? 1.0 : heading.cross(goal).norm();
+          if (sin_a < sin_b) {
+            max_range = std::max(config_.corridor_radius_m, *frame.goal_distance_m * sin_a / sin_b);
+          }
+        }
+        finish(decision, DecisionSource::kGoal, g_px->x(), g_px->y(), r.obstacle_distance_m, max_range);
         target_px_ = *g_px;
         decided = true;
       }
     }
   }
   // Step 1: keep the direction of flight.
-  if (!decided && v_px) {
+  if (!decided && !turn_to_goal && v_px) {
     ++decision.counts.candidates;
     const CorridorResult r = test(v_px->x(), v_px->y(), DecisionSource::kVelocity, decision);
     if (r.free) {
@@ -419,7 +469,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   // Step 2: the tracked previous target.
-  if (!decided && tracked) {
+  if (!decided && !turn_to_goal && tracked) {
     ++decision.counts.candidates;
     const CorridorResult r = test(tracked->x(), tracked->y(), DecisionSource::kTracked, decision);
     if (r.free) {
@@ -429,7 +479,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   // Step 3: the ring search around the previous target (where the flow put it, if it could).
-  if (!decided && target_px_) {
+  if (!decided && !turn_to_goal && target_px_) {
     const Eigen::Vector2d centre = tracked ? *tracked : *target_px_;
     const Eigen::Vector3d reference = geometry_.point_from_pixel(centre.x(), centre.y(), 1.0);
     for (int step = 1; step <= 2 && !decided; ++step) {
@@ -443,7 +493,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   // Step 4: the quadtree search of the whole image.
-  if (!decided) {
+  if (!decided && !turn_to_goal) {
     quadtree_candidates(pyramid_, geometry_, tau_, config_.quadtree, quadtree_candidates_);
     decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
     const Choice c = best_of(quadtree_candidates_, v_dir, DecisionSource::kQuadtree, decision);
@@ -460,8 +510,17 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
     decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
     decision.free_distance_m = 0.0;
-    // Hysteresis: the hint of the first hover frame holds while the hover lasts.
-    decision.yaw_hint = hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : yaw_hint();
+    if (turn_to_goal) {
+      // Toward the goal's side; straight behind, the side it is already turning to.
+      decision.goal_behind = true;
+      const double x = frame.goal_direction_cam->x();
+      const YawHint goal_side = x < 0 ? YawHint::kLeft : YawHint::kRight;
+      const bool straight_behind = std::abs(x) <= 1e-3 * frame.goal_direction_cam->norm();
+      decision.yaw_hint = straight_behind && hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : goal_side;
+    } else {
+      // Hysteresis: the hint of the first hover frame holds while the hover lasts.
+      decision.yaw_hint = hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : yaw_hint();
+    }
     held_hint_ = decision.yaw_hint;
     target_px_.reset();
   }

@@ -108,6 +108,12 @@ struct AvoiderConfig {
   /// one (same decision, more time; fills tested_corridors() for pictures).
   bool test_all_candidates = false;
 
+  /// Safe model, frames with Frame::goal_distance_m: a goal abeam or behind the heading (the
+  /// velocity, or the optical axis at rest) and nearer than τ is turned to in place (hover with
+  /// the yaw hint toward its side, Decision::goal_behind) rather than flown toward on the
+  /// nearest observable ray, whose arc would circle it. Off: that ray is flown.
+  bool turn_to_goal_behind = true;
+
   /// s: a gap between two frames' timestamps longer than this resets tracking (the previous
   /// image is too old to track from) and the held hover hint; Decision::frames_gap says so.
   double max_frame_gap_s = 1.0;
@@ -123,6 +129,12 @@ struct Frame {
   Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();  ///< velocity in the camera frame (m/s)
   /// Optional direction (camera frame, any length) toward the goal of a global planner.
   std::optional<Eigen::Vector3d> goal_direction_cam;
+  /// Optional (m, > 0; needs goal_direction_cam): how far the goal is from the camera. With it,
+  /// no target is placed beyond the goal, and a target on the nearest observable ray toward a
+  /// goal out of view (Decision::goal_clamped) comes near enough that the arc onto it is no
+  /// wider than the arc through the goal: a vehicle flying to it slows down and turns onto the
+  /// goal instead of circling it (docs/algorithm.md, step 0).
+  std::optional<double> goal_distance_m;
   /// s, the image's time. Must not go backwards from frame to frame (equal is allowed: a
   /// caller without time may leave it 0); the near-field memory ages its points by it.
   double timestamp_s = 0.0;
@@ -184,6 +196,9 @@ struct Decision {
   /// Step 0 tested not the goal's own ray but the nearest observable ray toward it (the goal
   /// is out of view, or its corridor would leave the image; safe model).
   bool goal_clamped = false;
+  /// The goal is abeam or behind and nearer than τ: this hover turns toward it
+  /// (AvoiderConfig::turn_to_goal_behind); yaw_hint is its side.
+  bool goal_behind = false;
   double timestamp_s = 0.0;  ///< the frame's timestamp
   /// The gap since the previous frame exceeded AvoiderConfig::max_frame_gap_s: tracking was
   /// reset before this frame.
@@ -258,7 +273,8 @@ class ObstacleAvoider {
   std::optional<Eigen::Vector2d> goal_pixel(const Eigen::Vector3d& dir_cam, bool& clamped) const;
   Choice best_of(const std::vector<Candidate>& candidates, const Eigen::Vector3d& reference_cam,
                  DecisionSource step, Decision& decision);
-  void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m);
+  void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m,
+              double max_range_m = std::numeric_limits<double>::infinity());
   YawHint yaw_hint() const;
   void size_buffers();
 
@@ -274,6 +290,7 @@ class ObstacleAvoider {
   std::optional<Eigen::Vector2d> target_px_;
   Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
   double tau_ = 0;                                   // this frame's decision distance
+  double goal_distance_m_ = std::numeric_limits<double>::infinity();  // this frame's, or +inf
   NearFieldMemory memory_;
   bool memory_active_ = false;                       // this frame tests the memory
   bool hovering_ = false;                            // the last frame hovered

@@ -7,9 +7,9 @@
 //
 // Beyond the paper, `require_top_connected` keeps only candidate regions 4-connected to the top
 // image row: a bright, textureless wall is the known way the plain rule turns an obstacle into
-// "infinitely far". Off by default, so the default is the paper's rule.
+// "infinitely far". (SkyRule::kPaper only; off by default, so that rule is the paper's.)
 //
-// SkyRule::kEdgeBounded (beyond the paper): texture in both directions (|g(x,y) − g(x−1,y)| and
+// SkyRule::kEdgeBounded (beyond the paper, the default): texture in both directions (|g(x,y) − g(x−1,y)| and
 // |g(x,y) − g(x,y−1)| below the threshold), and only the candidate regions 4-connected to the
 // top row: a step between two candidates is then always below the threshold, so the region
 // cannot cross an edge of that contrast (a bright wall under a bright sky, a white board, a
@@ -56,7 +56,7 @@ struct SkyHorizon {
 };
 
 struct SkyDetectorConfig {
-  SkyRule rule = SkyRule::kPaper;   ///< see SkyRule
+  SkyRule rule = SkyRule::kEdgeBounded;  ///< see SkyRule; kPaper reproduces the paper
   int texture_threshold = 4;        ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
   int brightness_threshold = 150;   ///< gray levels; eq. 8: g(x,y) > this
   bool require_top_connected = false;  ///< kPaper: keep only candidate regions touching row 0

@@ -39,11 +39,12 @@ struct StereoMatcherConfig {
   int speckle_range = 2;
   bool sgbm_full_dp = false;  ///< SGBM MODE_HH (full two-pass); more memory
   int bm_texture_threshold = 10;  ///< BM only
-  /// Gray levels; 0: off. After matching, a pixel whose left-image texture is weaker than this
-  /// becomes invalid: the mean of |g(x+1, y) − g(x−1, y)| / 2 over the block around it
-  /// (invalidate_weak_texture). SGBM otherwise fills textureless regions (a clear sky) with the
-  /// disparity of their textured neighbours; invalid, the sky rule can recognise them.
-  double min_texture = 0.0;
+  /// Gray levels; 0: off (the matcher's output as it is). After matching, a pixel whose
+  /// left-image texture is weaker than this becomes invalid: the mean of |g(x+1, y) − g(x−1, y)| / 2
+  /// over the block around it (invalidate_weak_texture). SGBM otherwise fills textureless
+  /// regions (a clear sky) with the disparity of their textured neighbours; invalid, the sky rule
+  /// can recognise them. Default 1: a block flatter than one gray level on average.
+  double min_texture = 1.0;
   /// px; ≤ 0: off. A real left–right consistency check after matching: the right image's own
   /// disparity map is computed (the pair matched again, mirrored, with the right image as
   /// reference) and a left pixel whose match there disagrees by more than this, or has no

@@ -46,6 +46,7 @@ json decision_json(const Decision& d, double matching_us) {
   j["yaw_hint"] = to_string(d.yaw_hint);
   j["decision_distance_m"] = d.decision_distance_m;
   j["goal_clamped"] = d.goal_clamped;
+  j["goal_behind"] = d.goal_behind;
   j["timings_us"] = {{"matching", matching_us},       {"prepare", d.timings.prepare_us},
                      {"speck", d.timings.speck_us},     {"sky", d.timings.sky_us},
                      {"pyramid", d.timings.pyramid_us}, {"tracking", d.timings.tracking_us},
@@ -82,6 +83,7 @@ constexpr const char* kSingleOut = "directory for decision.json, depth_raw.pfm, 
 struct Common {
   std::string calib, config, out, velocity, goal;
   std::string calib_unit = "m";
+  double goal_distance = 0;  // m; 0: not given
   LengthUnit unit() const { return length_unit_from_string(calib_unit, "--calib-unit"); }
 };
 
@@ -93,6 +95,8 @@ void add_common(CLI::App* app, Common& c, const char* out_help) {
   app->add_option("--out", c.out, out_help);
   app->add_option("--velocity", c.velocity, "velocity in the camera frame, m/s: X,Y,Z (default: optical axis)");
   app->add_option("--goal", c.goal, "goal direction in the camera frame: X,Y,Z (optional)");
+  app->add_option("--goal-distance", c.goal_distance, "m from the camera to the goal (optional, needs --goal)")
+      ->check(CLI::PositiveNumber);
 }
 
 FileConfig load_config(const Common& c) {
@@ -108,6 +112,10 @@ Frame make_frame(const cv::Mat& left, const DepthImage& depth, const Common& c, 
   f.timestamp_s = t;
   if (!c.velocity.empty()) f.v_cam = parse_vector(c.velocity, "--velocity");
   if (!c.goal.empty()) f.goal_direction_cam = parse_vector(c.goal, "--goal");
+  if (c.goal_distance > 0) {
+    if (!f.goal_direction_cam) throw Error("--goal-distance needs --goal (the goal's direction)");
+    f.goal_distance_m = c.goal_distance;
+  }
   return f;
 }
 

@@ -155,7 +155,12 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
         renderer->render_left(pose, frame.depth, frame.left);
       }
       frame.v_cam = R_cam_world * state.velocity;
-      if (config.use_goal_direction) frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
+      if (config.use_goal_direction) {
+        frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
+        // The planner knows how far its goal is (0 only once it is reached).
+        const double goal_m = (config.goal - pose.t_world_cam).norm();
+        if (goal_m > 0) frame.goal_distance_m = goal_m;
+      }
       frame.timestamp_s = t;
       frame.pose = pose;  // the odometry a flight stack has (exact here)
       const Decision d = avoider->process(frame);
