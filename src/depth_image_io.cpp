@@ -193,9 +193,22 @@ MetricDepthConverter::MetricDepthConverter(const StereoGeometry& geometry, const
 
 namespace {
 
-/// The counts of one written row: invalid (the only negative code), the nearest code 32767,
-/// infinitely far. A vectorisable pass of its own.
-void count_codes(const std::int16_t* o, int w, MetricDepthCounts& counts) {
+// The row kernels are compiled twice on x86-64 with GCC or Clang, for AVX2 and for the baseline,
+// and the loader picks the one the CPU runs (ifunc): the same arithmetic, 8 instead of 4 floats
+// at a time. Not under AddressSanitizer, whose runtime is not ready when ifunc resolvers run.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(__SANITIZE_ADDRESS__) && \
+    defined(__has_attribute)
+#if __has_attribute(target_clones)
+#define DEPTHAVOID_ROW_CLONES __attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+#ifndef DEPTHAVOID_ROW_CLONES
+#define DEPTHAVOID_ROW_CLONES
+#endif
+
+/// Adds the counts of one written row: invalid (the only negative code), the nearest code 32767,
+/// infinitely far.
+inline void count_codes(const std::int16_t* o, int w, MetricDepthCounts& counts) {
   int invalid = 0, near = 0, far = 0;
   for (int x = 0; x < w; ++x) {
     invalid += o[x] < 0;
@@ -207,6 +220,35 @@ void count_codes(const std::int16_t* o, int w, MetricDepthCounts& counts) {
   counts.infinitely_far += far;
 }
 
+DEPTHAVOID_ROW_CLONES
+void convert_u16_row(const std::uint16_t* in, std::int16_t* o, int w, const std::int16_t* table,
+                     MetricDepthCounts& counts) {
+  for (int x = 0; x < w; ++x) o[x] = table[in[x]];  // the table holds every rule
+  count_codes(o, w, counts);
+}
+
+DEPTHAVOID_ROW_CLONES
+void convert_float_row(const float* in, std::int16_t* o, int w, float k, float c, float c_abs, float code,
+                       MetricDepthCounts& counts) {
+  const float inf = std::numeric_limits<float>::infinity();
+  // Branch-free per pixel so that the compiler vectorises the row.
+  for (int x = 0; x < w; ++x) {
+    const float z = in[x];
+    const float v = k / z - c;
+    const float lowered = v - (3e-7f * (std::abs(v) + c_abs) + 1e-6f);
+    // std::max(0, x) is x only when 0 < x: a NaN (z NaN) becomes 0 here, before the conversion
+    // to int (which a NaN would make undefined), and is sorted out by `valid` below.
+    const float bounded = std::min(32767.0f, std::max(0.0f, lowered));
+    int t = static_cast<int>(bounded);
+    t += static_cast<int>(static_cast<float>(t) < bounded);  // ceil of a value ≥ 0
+    // Masks (all ones or zero) instead of branches.
+    const int valid = -static_cast<int>(z > 0.0f);
+    const int is_far = -static_cast<int>((z == inf) | (z == code));
+    o[x] = static_cast<std::int16_t>(((t & valid) | (DepthImage::kInvalid & ~valid)) & ~is_far);
+  }
+  count_codes(o, w, counts);
+}
+
 }  // namespace
 
 MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage& out) const {
@@ -216,38 +258,16 @@ MetricDepthCounts MetricDepthConverter::convert(const cv::Mat& depth, DepthImage
   }
   MetricDepthCounts counts;
   if (depth.type() == CV_16UC1) {
-    const std::int16_t* table = table_.data();
     for (int y = 0; y < depth.rows; ++y) {
-      const std::uint16_t* in = depth.ptr<std::uint16_t>(y);
-      std::int16_t* o = out.row(y);
-      for (int x = 0; x < depth.cols; ++x) o[x] = table[in[x]];  // the table holds every rule
-      count_codes(o, depth.cols, counts);
+      convert_u16_row(depth.ptr<std::uint16_t>(y), out.row(y), depth.cols, table_.data(), counts);
     }
     return counts;
   }
-  // Float: branch-free per pixel so that the compiler can vectorise the row.
   const MetricKernel kernel(geometry_);
   const bool has_code = !std::isnan(options_.infinity_code);
   const float code = has_code ? static_cast<float>(options_.infinity_code) : std::numeric_limits<float>::infinity();
-  const float inf = std::numeric_limits<float>::infinity();
   for (int y = 0; y < depth.rows; ++y) {
-    const float* in = depth.ptr<float>(y);
-    std::int16_t* o = out.row(y);
-    for (int x = 0; x < depth.cols; ++x) {
-      const float z = in[x];
-      const float v = kernel.k / z - kernel.c;
-      const float lowered = v - (3e-7f * (std::abs(v) + kernel.c_abs) + 1e-6f);
-      // std::max(0, x) is x only when 0 < x: a NaN (z NaN) becomes 0 here, before the conversion
-      // to int (which a NaN would make undefined), and is sorted out by `valid` below.
-      const float bounded = std::min(32767.0f, std::max(0.0f, lowered));
-      int t = static_cast<int>(bounded);
-      t += static_cast<int>(static_cast<float>(t) < bounded);  // ceil of a value ≥ 0
-      // Masks (all ones or zero) instead of branches.
-      const int valid = -static_cast<int>(z > 0.0f);
-      const int is_far = -static_cast<int>((z == inf) | (z == code));
-      o[x] = static_cast<std::int16_t>(((t & valid) | (DepthImage::kInvalid & ~valid)) & ~is_far);
-    }
-    count_codes(o, depth.cols, counts);
+    convert_float_row(depth.ptr<float>(y), out.row(y), depth.cols, kernel.k, kernel.c, kernel.c_abs, code, counts);
   }
   return counts;
 }

@@ -373,6 +373,49 @@ TEST(Forest, SgbmSeed23PassesWithTheNearFieldMemoryAndCollidesWithout) {
   EXPECT_GT(r.hover_time_s, 10.0);  // after hovering
 }
 
+// The goal's distance stops the circling: forest seed 16 at 320×240 with SGBM passed the goal
+// 9 m to its side, and the nearest observable ray toward it lay 9° off the heading (SGBM's blind
+// band on the left), so flying a target 30 m out on it drew an arc of about 100 m radius round
+// the goal (the flight timed out 390 m later). With the distance the vehicle turns to the near
+// goal in place and reaches it.
+TEST(Forest, SgbmSeed16ReachesTheGoalItCircledWithoutItsDistance) {
+  FlightConfig fc;
+  fc.goal = Eigen::Vector3d(80, 0, 5);
+  fc.camera_rate_hz = 5.0;
+  fc.depth_source = DepthSource::kStereoSGBM;
+  const Scene forest = goal_forest(16, fc.goal.x());
+  const FlightResult with = fly(forest, paper_camera(320, 240), fc);
+  EXPECT_FALSE(with.collided);
+  EXPECT_TRUE(with.reached_goal) << "ended " << with.final_goal_distance_m << " m from the goal";
+  EXPECT_LT(with.path_length_m, 1.6 * with.straight_line_m);
+  FlightConfig without = fc;
+  without.use_goal_distance = false;
+  without.max_time_s = 60.0;
+  const FlightResult r = fly(forest, paper_camera(320, 240), without);
+  EXPECT_FALSE(r.collided);
+  EXPECT_FALSE(r.reached_goal);
+  EXPECT_GT(r.path_length_m, 3.0 * r.straight_line_m);  // circling
+}
+
+// A goal 15 m behind the start: turned to in place, then flown to in a straight line; without
+// the turn the vehicle flies the edge of its view round a wide arc.
+TEST(Flight, GoalBehindIsTurnedToThenFlownStraight) {
+  FlightConfig fc;
+  fc.start = Eigen::Vector3d(0, 0, 5);
+  fc.goal = Eigen::Vector3d(-15, 0, 5);
+  fc.max_time_s = 40.0;
+  const Scene open;  // ground and sky only
+  const FlightResult turned = fly(open, paper_camera(160, 120), fc);
+  EXPECT_TRUE(turned.reached_goal);
+  EXPECT_GT(turned.hover_time_s, 0.5);  // the turn
+  EXPECT_LT(turned.path_length_m, 15.0);  // 12 m (15 m less the 3 m goal radius), nearly straight
+  FlightConfig arc = fc;
+  arc.avoider.turn_to_goal_behind = false;
+  const FlightResult flown = fly(open, paper_camera(160, 120), arc);
+  EXPECT_EQ(flown.hover_time_s, 0.0);
+  EXPECT_GT(flown.path_length_m, 1.5 * turned.path_length_m);
+}
+
 // The simulator's sky through SGBM: the matcher fills the textureless sky with the trunks'
 // disparity (almost all of it valid), so the sky rule, which only looks at invalid pixels, finds
 // little of it. With the texture check after matching the sky is invalid again and both sky

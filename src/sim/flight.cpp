@@ -159,7 +159,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
         frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
         // The planner knows how far its goal is (0 only once it is reached).
         const double goal_m = (config.goal - pose.t_world_cam).norm();
-        if (goal_m > 0) frame.goal_distance_m = goal_m;
+        if (config.use_goal_distance && goal_m > 0) frame.goal_distance_m = goal_m;
       }
       frame.timestamp_s = t;
       frame.pose = pose;  // the odometry a flight stack has (exact here)

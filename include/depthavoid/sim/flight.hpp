@@ -79,6 +79,8 @@ struct FlightConfig {
   double goal_radius_m = 3.0;        ///< the flight ends when this close to the goal
   /// Give the avoider the direction to the goal (a global planner's), in view or not.
   bool use_goal_direction = true;
+  /// With it, the goal's distance (Frame::goal_distance_m), as a planner knows it.
+  bool use_goal_distance = true;
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
   YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
   DepthSource depth_source = DepthSource::kIdeal;
