@@ -352,14 +352,19 @@ TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
 }
 
 // The near-field memory on the flight that collided without it: forest seed 23 at 320×240 with
-// SGBM. Without the memory the vehicle, hovering beside a trunk, yaws it out of the image (or
-// into SGBM's blind band) and then flies into it at walking speed (63 s into the flight); with
-// the camera pose in each frame the avoider remembers the trunk and the flight reaches the goal.
+// SGBM, flown as in Monte-Carlo round 2 (no goal distance, the paper's sky rule, no texture
+// check: with today's defaults this flight no longer hovers beside a trunk). Without the memory
+// the vehicle, hovering beside a trunk, yaws it out of the image (or into SGBM's blind band) and
+// then flies into it at walking speed (63 s into the flight); with the camera pose in each frame
+// the avoider remembers the trunk and the flight reaches the goal.
 TEST(Forest, SgbmSeed23PassesWithTheNearFieldMemoryAndCollidesWithout) {
   FlightConfig fc;
   fc.goal = Eigen::Vector3d(80, 0, 5);
   fc.camera_rate_hz = 5.0;
   fc.depth_source = DepthSource::kStereoSGBM;
+  fc.use_goal_distance = false;
+  fc.avoider.sky.rule = SkyRule::kPaper;
+  fc.matcher.min_texture = 0.0;
   const Scene forest = goal_forest(23, fc.goal.x());
   const FlightResult with = fly(forest, paper_camera(320, 240), fc);
   EXPECT_FALSE(with.collided) << "collision at t = " << with.collision_time_s << " s";

@@ -16,6 +16,8 @@
 
 #include "depthavoid/calibration.hpp"
 #include "depthavoid/depth_image.hpp"
+#include "depthavoid/sky_detector.hpp"
+#include "depthavoid/speck_filter.hpp"
 #include "depthavoid/stereo_matcher.hpp"
 #include "test_support.hpp"
 
@@ -120,11 +122,30 @@ BadPixels bad_pixels(const DepthImage& d, const cv::Mat& truth, int band) {
   return b;
 }
 
-// On the bundled Middlebury pairs with their ground truth, the left–right check removes wrong
-// matches: the share of kept pixels more than 3 px off falls on every pair, and most of what it
-// removes was wrong. The texture check beside it, for the figures of docs/tuning.md.
-TEST(LeftRightCheck, RemovesWrongMatchesOnTheBundledPairs) {
-  std::printf("[ confidence ] pair: bad share of kept pixels (kept / with truth) plain -> texture 2 -> lr 1 px -> both; good pixels removed by both\n");
+/// Sky pixels (d = 0) where the ground truth has a surface, right of the blind band.
+long sky_on_surfaces(const DepthImage& d, const cv::Mat& truth, int band) {
+  long n = 0;
+  for (int y = 0; y < d.height(); ++y)
+    for (int x = band; x < d.width(); ++x) n += d.at(x, y) == 0 && !std::isnan(truth.at<float>(y, x));
+  return n;
+}
+
+/// The avoider's cleaning (speck removal, sky detection) of a copy of a matcher's output.
+DepthImage cleaned(const DepthImage& raw, const cv::Mat& left, const SkyDetectorConfig& sky) {
+  DepthImage d = raw.clone();
+  remove_specks(d);
+  detect_sky(d, left, sky);
+  return d;
+}
+
+// On the bundled Middlebury pairs with their ground truth: the left–right check removes wrong
+// matches (the share of kept pixels more than 3 px off falls on every pair, and most of what it
+// removes was wrong); the texture check (the outdoor start, min_texture 1) removes true pixels on
+// smooth surfaces; and the cleaned depth of the defaults (edge-bounded sky rule) turns less true
+// surface into sky than the paper's settings (the paper's rule). Prints the figures of
+// docs/performance.md.
+TEST(ConfidenceChecks, OnTheBundledPairsAgainstTheGroundTruth) {
+  std::printf("[ confidence ] pair: wrong share of kept (kept / with truth), matcher output | cleaned (sky on true surfaces)\n");
   for (const char* folder : test::kPairs) {
     const cv::Mat left = test::read_image(std::string(folder) + "/left.png");
     const cv::Mat right = test::read_image(std::string(folder) + "/right.png");
@@ -133,24 +154,52 @@ TEST(LeftRightCheck, RemovesWrongMatchesOnTheBundledPairs) {
     const StereoGeometry g = StereoGeometry::from_fov(left.cols, left.rows, 1.0, 0.1);
     StereoMatcherConfig plain;
     plain.num_disparities = 128;  // the pairs' disparities stay below
+    plain.min_texture = 0.0;      // the matcher's output as it is (the paper)
     StereoMatcherConfig texture = plain, lr = plain, both = plain;
-    texture.min_texture = both.min_texture = 2.0;
+    texture.min_texture = both.min_texture = StereoMatcherConfig::outdoor_sky().min_texture;  // 1
     lr.lr_max_difference_px = both.lr_max_difference_px = 1.0;
     StereoMatcher m_plain(g, plain), m_lr(g, lr), m_texture(g, texture), m_both(g, both);
     const int band = m_plain.unmatched_columns().left;
-    const BadPixels p = bad_pixels(m_plain.compute(left, right), truth, band);
-    const BadPixels t = bad_pixels(m_texture.compute(left, right), truth, band);
-    const DepthImage lr_depth = m_lr.compute(left, right);
-    const BadPixels l = bad_pixels(lr_depth, truth, band);
-    const BadPixels b = bad_pixels(m_both.compute(left, right), truth, band);
+    const DepthImage d_plain = m_plain.compute(left, right), d_texture = m_texture.compute(left, right);
+    const DepthImage d_lr = m_lr.compute(left, right), d_both = m_both.compute(left, right);
+    const BadPixels p = bad_pixels(d_plain, truth, band), t = bad_pixels(d_texture, truth, band);
+    const BadPixels l = bad_pixels(d_lr, truth, band), b = bad_pixels(d_both, truth, band);
     EXPECT_GT(m_lr.last_removed().left_right, 0) << folder;
     EXPECT_EQ(m_plain.last_removed().left_right, 0) << folder;
+    EXPECT_EQ(m_plain.last_removed().weak_texture, 0) << folder;
+    EXPECT_GT(m_texture.last_removed().weak_texture, 0) << folder;
     EXPECT_LT(l.bad_share(), p.bad_share()) << folder;
     EXPECT_LT(l.bad, p.bad) << folder;
     EXPECT_GT(p.bad - l.bad, p.good - l.good) << folder << ": the check removed more good matches than bad ones";
-    std::printf("[ confidence ] %s: %.1f %% (%ld / %ld) -> %.1f %% (%ld) -> %.1f %% (%ld) -> %.1f %% (%ld); %ld good removed\n",
+    EXPECT_LE(t.valid, p.valid) << folder;
+
+    std::printf("[ confidence ] %s: matcher %.2f %% (%ld / %ld) -> texture %.2f %% (%ld) | lr %.2f %% (%ld) | both %.2f %% (%ld); "
+                "good removed: texture %ld, lr %ld, both %ld\n",
                 folder, 100 * p.bad_share(), p.valid, p.with_truth, 100 * t.bad_share(), t.valid, 100 * l.bad_share(),
-                l.valid, 100 * b.bad_share(), b.valid, p.good - b.good);
+                l.valid, 100 * b.bad_share(), b.valid, p.good - t.good, p.good - l.good, p.good - b.good);
+
+    // Cleaned: the paper's settings (no check, the paper's sky rule), the defaults (no check,
+    // the edge-bounded rule), the defaults with the LR check, and the outdoor start (texture
+    // check, edge-bounded rule).
+    SkyDetectorConfig paper_sky;
+    paper_sky.rule = SkyRule::kPaper;
+    const DepthImage c_paper = cleaned(d_plain, left, paper_sky);
+    const DepthImage c_default = cleaned(d_plain, left, SkyDetectorConfig{});
+    const DepthImage c_lr = cleaned(d_lr, left, SkyDetectorConfig{});
+    const DepthImage c_outdoor = cleaned(d_texture, left, SkyDetectorConfig{});
+    const BadPixels cp = bad_pixels(c_paper, truth, band), cd = bad_pixels(c_default, truth, band);
+    const BadPixels cl = bad_pixels(c_lr, truth, band), co = bad_pixels(c_outdoor, truth, band);
+    const long sky_paper = sky_on_surfaces(c_paper, truth, band), sky_default = sky_on_surfaces(c_default, truth, band);
+    const long sky_lr = sky_on_surfaces(c_lr, truth, band), sky_outdoor = sky_on_surfaces(c_outdoor, truth, band);
+    // The edge-bounded rule turns less true surface into sky than the paper's, and the wrong
+    // share of the cleaned depth is no larger for it; the LR check lowers it further.
+    EXPECT_LT(sky_default, sky_paper) << folder;
+    EXPECT_LE(cd.bad_share(), cp.bad_share()) << folder;
+    EXPECT_LT(cl.bad_share(), cd.bad_share()) << folder;
+    std::printf("[ confidence ] %s: cleaned (kept; sky on true surfaces): paper settings %.2f %% (%ld; %ld) -> defaults %.2f %% "
+                "(%ld; %ld) -> defaults + lr %.2f %% (%ld; %ld); outdoor start (texture 1) %.2f %% (%ld; %ld)\n",
+                folder, 100 * cp.bad_share(), cp.valid, sky_paper, 100 * cd.bad_share(), cd.valid, sky_default,
+                100 * cl.bad_share(), cl.valid, sky_lr, 100 * co.bad_share(), co.valid, sky_outdoor);
   }
 }
 

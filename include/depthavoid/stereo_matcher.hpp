@@ -39,12 +39,14 @@ struct StereoMatcherConfig {
   int speckle_range = 2;
   bool sgbm_full_dp = false;  ///< SGBM MODE_HH (full two-pass); more memory
   int bm_texture_threshold = 10;  ///< BM only
-  /// Gray levels; 0: off (the matcher's output as it is). After matching, a pixel whose
-  /// left-image texture is weaker than this becomes invalid: the mean of |g(x+1, y) − g(x−1, y)| / 2
-  /// over the block around it (invalidate_weak_texture). SGBM otherwise fills textureless
-  /// regions (a clear sky) with the disparity of their textured neighbours; invalid, the sky rule
-  /// can recognise them. Default 1: a block flatter than one gray level on average.
-  double min_texture = 1.0;
+  /// Gray levels; 0: off (the default: the matcher's output as it is). After matching, a pixel
+  /// whose left-image texture is weaker than this becomes invalid: the mean of
+  /// |g(x+1, y) − g(x−1, y)| / 2 over the block around it (invalidate_weak_texture). SGBM
+  /// otherwise fills textureless regions (a clear sky) with the disparity of their textured
+  /// neighbours; invalid, the sky rule can recognise them. Outdoors under a clear sky start from
+  /// 1 (outdoor_sky()); indoors leave it off: a smooth bright surface it invalidates (a white
+  /// board touching the top of the image) can then be taken for sky (docs/tuning.md).
+  double min_texture = 0.0;
   /// px; ≤ 0: off. A real left–right consistency check after matching: the right image's own
   /// disparity map is computed (the pair matched again, mirrored, with the right image as
   /// reference) and a left pixel whose match there disagrees by more than this, or has no
@@ -54,6 +56,12 @@ struct StereoMatcherConfig {
   double lr_max_difference_px = 0.0;
 
   void validate() const;
+  /// The start for a textureless outdoor scene (a clear sky): the defaults with min_texture 1.
+  static StereoMatcherConfig outdoor_sky() {
+    StereoMatcherConfig c;
+    c.min_texture = 1.0;
+    return c;
+  }
   /// A copy with every derived (zero) field filled in for `geometry`.
   StereoMatcherConfig resolved(const StereoGeometry& geometry) const;
 };

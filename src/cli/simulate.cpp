@@ -644,6 +644,7 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
 
 int run(const SimulateOptions& o) {
   FileConfig file;
+  file.matcher = sim::FlightConfig{}.matcher;  // the simulator's outdoor start; the file overrides it
   if (!o.config.empty()) read_config(o.config, file);
   return o.batch > 0 ? run_batch(o, file) : run_single(o, file);
 }

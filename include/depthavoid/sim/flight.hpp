@@ -84,7 +84,8 @@ struct FlightConfig {
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
   YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
   DepthSource depth_source = DepthSource::kIdeal;
-  StereoMatcherConfig matcher;
+  /// The simulated scenes are outdoors under a flat, textureless sky: the outdoor start.
+  StereoMatcherConfig matcher = StereoMatcherConfig::outdoor_sky();
   RenderConfig render;
   VehicleConfig vehicle;
   /// R_vehicle_cam, t_vehicle_cam and the vehicle limits' speed and acceleration are taken from
