@@ -275,3 +275,25 @@ TEST(GoalDistance, ConfigKeyTurnsTheTurnOff) {
 }
 
 }  // namespace
+
+namespace {
+
+// examples/config/paper.yaml is the paper's behaviour: the paper's corridor model and sky rule,
+// the matcher's output as it is; everything else at the defaults.
+TEST(PaperMode, ExampleConfigSetsThePapersRules) {
+  depthavoid::FileConfig config;
+  config.matcher.min_texture = 1.0;  // as the simulator starts: the file must turn it off
+  depthavoid::read_config(std::string(DEPTHAVOID_SOURCE_DIR) + "/examples/config/paper.yaml", config);
+  EXPECT_EQ(config.avoider.corridor_model, CorridorModel::kPaper);
+  EXPECT_EQ(config.avoider.sky.rule, depthavoid::SkyRule::kPaper);
+  EXPECT_EQ(config.matcher.min_texture, 0.0);
+  AvoiderConfig expected;
+  expected.corridor_model = CorridorModel::kPaper;
+  expected.sky.rule = depthavoid::SkyRule::kPaper;
+  EXPECT_EQ(depthavoid::config_to_yaml({config.avoider, {}}), depthavoid::config_to_yaml({expected, {}}));
+  // The defaults are not the paper's.
+  EXPECT_EQ(AvoiderConfig{}.corridor_model, CorridorModel::kSafe);
+  EXPECT_EQ(AvoiderConfig{}.sky.rule, depthavoid::SkyRule::kEdgeBounded);
+}
+
+}  // namespace
