@@ -189,6 +189,7 @@ cv::Mat random_left(Rng& rng, cv::Size size, int channels) {
 
 SkyDetectorConfig random_config(Rng& rng) {
   SkyDetectorConfig c;
+  c.rule = depthavoid::SkyRule::kPaper;  // the edge-bounded rule where a test asks for it
   c.texture_threshold = chance(rng, 0.1)
                             ? std::vector<int>{0, 1, 256}[static_cast<size_t>(uniform(rng, 0, 2))]
                             : uniform(rng, 0, 40);
@@ -282,6 +283,7 @@ TEST(SkyDetector, HorizonEqualsItsReferenceRandom) {
 TEST(SkyDetector, EdgeBoundedKeepsBrightSurfaces) {
   using depthavoid::SkyRule;
   SkyDetectorConfig paper, edge;
+  paper.rule = SkyRule::kPaper;
   edge.rule = SkyRule::kEdgeBounded;
   const int w = 120, h = 90;
   // (a) A bright wall (200) under a bright sky (225), both flat and invalid.
@@ -369,6 +371,7 @@ TEST(SkyDetector, HandWrittenRule) {
   cv::Mat d = (cv::Mat_<std::int16_t>(1, 6) << -16, -1, -16, -16, -32768, 7);
   DepthImage depth(d.clone());
   SkyDetectorConfig c;
+  c.rule = depthavoid::SkyRule::kPaper;
   c.texture_threshold = 4;       // |200-200| = 0, |203-200| = 3 pass; |210-203| = 7 fails
   c.brightness_threshold = 150;  // 100 fails
   EXPECT_EQ(depthavoid::detect_sky(depth, g, c), 2);
@@ -438,6 +441,7 @@ TEST(SkyDetector, TopConnectedKeepsOnlyRegionsTouchingRowZero) {
     d(r).setTo(-16);
   }
   SkyDetectorConfig c;
+  c.rule = depthavoid::SkyRule::kPaper;  // the paper's rule with the top-connected option
   c.texture_threshold = 4;
   c.brightness_threshold = 150;
   // Each block: columns r.x+1 .. r.x+11 pass eq. 7 (its left column borders the dark image).
@@ -494,6 +498,7 @@ TEST(SkyDetector, TopConnectedIgnoresColumnZero) {
   for (int y = 0; y < 5; ++y) d.at<std::int16_t>(y, 0) = -16;  // invalid column 0, bright and flat
   d.at<std::int16_t>(4, 1) = -16;                              // a candidate touching column 0 only
   SkyDetectorConfig c;
+  c.rule = depthavoid::SkyRule::kPaper;
   c.require_top_connected = true;
   DepthImage depth(d.clone());
   EXPECT_EQ(depthavoid::detect_sky(depth, left, c), 0);
