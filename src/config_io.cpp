@@ -98,6 +98,7 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.flag("turn_to_goal_behind", a.turn_to_goal_behind, "0/1; hover and yaw toward a near goal abeam or behind");
   v.flag("test_all_candidates", a.test_all_candidates, "0/1; diagnostics");
   v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
+  v.number("max_frame_age_s", a.max_frame_age_s, "s; an older frame (Frame::now_s - timestamp_s) is stale: hover");
   StereoMatcherConfig& m = c.matcher;
   v.begin("matcher");
   v.algorithm("algorithm", m.algorithm, "sgbm or bm");

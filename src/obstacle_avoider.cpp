@@ -78,6 +78,7 @@ void AvoiderConfig::validate() const {
   cost.validate();
   near_field.validate();
   require_finite_positive("max_frame_gap_s", max_frame_gap_s, " s");
+  require_finite_positive("max_frame_age_s", max_frame_age_s, " s");
   detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
 }
 
@@ -236,7 +237,7 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
                                                  DecisionSource step, Decision& decision) {
   decision.counts.candidates += static_cast<int>(candidates.size());
   const CostWeights& w = config_.cost;
-  const DirectionAngles reference = direction_angles(reference_cam);
+  const DirectionAngles reference = direction_angles(R_level_cam_ * reference_cam);
   // A free corridor has Z > τ, so c_z·min(Z, cap) is bounded below: testing in the order of
   // this lower bound and stopping once it reaches the best cost found gives the argmin of
   // eq. 12 over all free candidates with far fewer corridor tests.
@@ -246,7 +247,7 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
   order_.clear();
   for (size_t i = 0; i < candidates.size(); ++i) {
     const Candidate& c = candidates[i];
-    const DirectionAngles a = direction_angles(geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+    const DirectionAngles a = direction_angles(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
     order_.push_back({direction_cost(w, a, reference) + distance_floor, static_cast<std::int32_t>(i)});
   }
   std::sort(order_.begin(), order_.end(), [](const Scored& a, const Scored& b) {
@@ -337,6 +338,40 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                  " s (feed the frames in order, or call reset() for a new sequence)");
   }
   if (frame.horizon) frame.horizon->validate("ObstacleAvoider::process: frame.horizon");
+  if (frame.v_vehicle) {
+    if (!frame.v_vehicle->allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle must be finite");
+    if (frame.v_cam != Eigen::Vector3d::Zero()) {
+      detail::fail("ObstacleAvoider::process: frame.v_cam and frame.v_vehicle are both given (give one)");
+    }
+  }
+  if (frame.gravity_vehicle && !(frame.gravity_vehicle->allFinite() && frame.gravity_vehicle->norm() > 0)) {
+    detail::fail("ObstacleAvoider::process: frame.gravity_vehicle must be finite and non-zero");
+  }
+  if (frame.now_s && !(std::isfinite(*frame.now_s) && *frame.now_s >= frame.timestamp_s)) {
+    detail::fail("ObstacleAvoider::process: frame.now_s = ", *frame.now_s,
+                 " s must be finite and not before frame.timestamp_s = ", frame.timestamp_s, " s (one clock)");
+  }
+  // The velocity in the camera frame, given or from the vehicle frame's.
+  const Eigen::Vector3d v_cam = frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle)
+                                                : frame.v_cam;
+  // The cost's frame: rows right, down, forward of a level camera (down = gravity, forward = the
+  // optical axis made horizontal); the camera's own axes without gravity or looking straight
+  // down or up.
+  R_level_cam_.setIdentity();
+  std::optional<Eigen::Vector3d> gravity_cam;
+  if (frame.gravity_vehicle) {
+    const Eigen::Vector3d down = (config_.R_vehicle_cam.transpose() * *frame.gravity_vehicle).normalized();
+    gravity_cam = down;
+    const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d forward = axis - axis.dot(down) * down;
+    if (forward.norm() > 1e-6) {
+      R_level_cam_.row(2) = forward.normalized().transpose();
+      R_level_cam_.row(1) = down.transpose();
+      R_level_cam_.row(0) = down.cross(forward.normalized()).transpose();
+    }
+  }
+  std::optional<SkyHorizon> horizon = frame.horizon;
+  if (!horizon && gravity_cam) horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
   }
@@ -365,13 +400,29 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   last_timestamp_s_ = frame.timestamp_s;
   tested_.clear();
   quadtree_candidates_.clear();
+  if (frame.now_s) {
+    decision.frame_age_s = *frame.now_s - frame.timestamp_s;
+    if (decision.frame_age_s > config_.max_frame_age_s) {
+      // Too old to fly on: hover, and track nothing from it.
+      decision.stale_frame = true;
+      target_px_.reset();
+      tracker_.reset();
+      hovering_ = true;
+      decision.source = DecisionSource::kHover;
+      decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
+      decision.target_vehicle = Eigen::Vector3d::Zero();
+      decision.timings.total_us = micros(t0, Clock::now());
+      decision.timings.prepare_us = decision.timings.total_us;
+      return decision;
+    }
+  }
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
   const Clock::time_point t_prepared = Clock::now();
   if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
   const Clock::time_point t1 = Clock::now();
   if (config_.sky_detection) {
     decision.counts.sky_pixels =
-        detect_sky(filtered_, gray, config_.sky, sky_ws_, frame.horizon ? &*frame.horizon : nullptr);
+        detect_sky(filtered_, gray, config_.sky, sky_ws_, horizon ? &*horizon : nullptr);
   }
   const Clock::time_point t2 = Clock::now();
   // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
@@ -401,13 +452,13 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const Clock::time_point t_tracked = Clock::now();
 
   // A zero or backward velocity uses the optical axis.
-  Eigen::Vector3d v_dir = frame.v_cam;
+  Eigen::Vector3d v_dir = v_cam;
   if (!(v_dir.norm() > 1e-9) || !(v_dir.z() > 0)) v_dir = Eigen::Vector3d::UnitZ();
   const std::optional<Eigen::Vector2d> v_px = pixel_of_direction(v_dir);
-  v_cam_ = frame.v_cam;
+  v_cam_ = v_cam;
   tau_ = config_.decision_distance_m;
   if (config_.corridor_model == CorridorModel::kSafe) {
-    const double stopping = stopping_distance_m(config_.vehicle, frame.v_cam.norm(), config_.corridor_radius_m);
+    const double stopping = stopping_distance_m(config_.vehicle, v_cam.norm(), config_.corridor_radius_m);
     tau_ = std::max(tau_, stopping);
     // A goal nearer than τ: no target lies beyond it (finish), so a corridor must be free up to
     // the goal plus r, or the stopping distance when that is longer — not to τ past the goal.

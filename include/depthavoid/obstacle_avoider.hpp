@@ -117,6 +117,8 @@ struct AvoiderConfig {
   /// s: a gap between two frames' timestamps longer than this resets tracking (the previous
   /// image is too old to track from) and the held hover hint; Decision::frames_gap says so.
   double max_frame_gap_s = 1.0;
+  /// s: a frame whose age (Frame::now_s − Frame::timestamp_s) exceeds this is stale (hover).
+  double max_frame_age_s = 0.5;
 
   /// Throws Error naming the first field out of range, its value and the bound.
   void validate() const;
@@ -127,6 +129,21 @@ struct Frame {
   cv::Mat left;       ///< rectified left image g(x, y): 8-bit gray, BGR or BGRA
   DepthImage depth;   ///< raw depth image d(x, y) of the left image (not modified)
   Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();  ///< velocity in the camera frame (m/s)
+  /// Optional velocity in the vehicle frame (m/s), as a flight stack's estimate gives it: the
+  /// avoider turns it into the camera frame with the mounting (v_cam = R_vehicle_camᵀ·v). Leave
+  /// v_cam zero then (both set is an Error).
+  std::optional<Eigen::Vector3d> v_vehicle;
+  /// Optional direction of gravity (down, any length) in the vehicle frame at the image time,
+  /// from the attitude estimate. With it the cost's heading and altitude changes (eq. 12–14) are
+  /// measured about the gravity axis instead of the camera's axes, so that a pitched or rolled
+  /// camera chooses as a level one would, and, unless `horizon` is given, the sky rule's horizon
+  /// is SkyHorizon::from_gravity.
+  std::optional<Eigen::Vector3d> gravity_vehicle;
+  /// Optional: the caller's clock (same clock as timestamp_s) when it calls process(). With it a
+  /// frame older than AvoiderConfig::max_frame_age_s is stale: the decision is a hover
+  /// (Decision::stale_frame) and tracking is reset, since what it shows is no longer where the
+  /// vehicle is.
+  std::optional<double> now_s;
   /// Optional direction (camera frame, any length) toward the goal of a global planner.
   std::optional<Eigen::Vector3d> goal_direction_cam;
   /// Optional (m, > 0; needs goal_direction_cam): how far the goal is from the camera. With it,
@@ -203,6 +220,10 @@ struct Decision {
   /// The gap since the previous frame exceeded AvoiderConfig::max_frame_gap_s: tracking was
   /// reset before this frame.
   bool frames_gap = false;
+  /// The frame was older than AvoiderConfig::max_frame_age_s (Frame::now_s given): a hover, no
+  /// corridor tested, tracking reset.
+  bool stale_frame = false;
+  double frame_age_s = 0.0;  ///< Frame::now_s − timestamp_s, 0 without now_s
   StageTimings timings;
   DecisionCounts counts;
 
@@ -291,6 +312,7 @@ class ObstacleAvoider {
   Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
   double tau_ = 0;                                   // this frame's decision distance
   double goal_distance_m_ = std::numeric_limits<double>::infinity();  // this frame's, or +inf
+  Eigen::Matrix3d R_level_cam_ = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)
   NearFieldMemory memory_;
   bool memory_active_ = false;                       // this frame tests the memory
   bool hovering_ = false;                            // the last frame hovered
