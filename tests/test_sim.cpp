@@ -421,6 +421,35 @@ TEST(Flight, GoalBehindIsTurnedToThenFlownStraight) {
   EXPECT_GT(flown.path_length_m, 1.5 * turned.path_length_m);
 }
 
+// The tilted body: its up axis (−y of the vehicle frame) along the thrust a − g, the heading
+// kept; 2 m/s² forward pitches the nose down by atan(2 / 9.81) = 11.5°.
+TEST(Vehicle, BodyTiltsWithTheAcceleration) {
+  const double yaw = 0.7;
+  EXPECT_LT((R_world_vehicle(yaw, Eigen::Vector3d::Zero()) - R_world_vehicle(yaw)).norm(), 1e-12);
+  const Eigen::Vector3d forward_world = R_world_vehicle(yaw) * Eigen::Vector3d::UnitZ();
+  const Eigen::Matrix3d R = R_world_vehicle(yaw, 2.0 * forward_world);
+  const Eigen::Vector3d up = R * Eigen::Vector3d(0, -1, 0);
+  const Eigen::Vector3d thrust = (2.0 * forward_world + Eigen::Vector3d(0, 0, 9.81)).normalized();
+  EXPECT_LT((up - thrust).norm(), 1e-12);
+  const Eigen::Vector3d nose = R * Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(std::asin(-nose.z()), std::atan(2.0 / 9.81), 1e-12);  // nose down by the tilt
+  EXPECT_NEAR(std::atan2(nose.y(), nose.x()), std::atan2(forward_world.y(), forward_world.x()), 1e-12);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+}
+
+// The paper's tree with the body tilting as it accelerates (the camera with it) and the attitude
+// given to the avoider: passed without collision, the goal reached.
+TEST(PaperTree, PassedWithTheBodyTiltingAndTheAttitudeGiven) {
+  FlightConfig fc;
+  fc.vehicle.tilt_with_acceleration = true;
+  fc.use_attitude = true;
+  const FlightResult r = fly(paper_tree_scene(), paper_camera(320, 240), fc);
+  EXPECT_FALSE(r.collided) << "collision at t = " << r.collision_time_s << " s";
+  EXPECT_TRUE(r.reached_goal);
+  EXPECT_GT(r.min_clearance_m, fc.vehicle.radius_m);
+  EXPECT_GT(r.max_acceleration_mps2, 1.0);  // it did accelerate, so it did tilt
+}
+
 // The simulator's sky through SGBM: the matcher fills the textureless sky with the trunks'
 // disparity (almost all of it valid), so the sky rule, which only looks at invalid pixels, finds
 // little of it. With the texture check after matching the sky is invalid again and both sky

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -50,6 +51,8 @@ struct SimulateOptions {
   double max_time_s = 80.0;
   double goal_distance_m = 0.0;  // 0: the scenario's own (120 m)
   std::string yaw = "velocity";  // velocity | target
+  bool attitude = false;          // the body tilts with its acceleration; the avoider gets gravity
+  double camera_pitch_deg = 0.0;  // the camera mounted pitched up (negative: down) on the body
 };
 
 // ---- parsing -----------------------------------------------------------------------------------
@@ -305,6 +308,13 @@ sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o,
     detail::fail("--yaw '", o.yaw, "' is not one of velocity, target");
   }
   fc.depth_source = source;
+  fc.vehicle.tilt_with_acceleration = o.attitude;
+  fc.use_attitude = o.attitude;
+  if (o.camera_pitch_deg != 0.0) {
+    // About the vehicle frame's x (right): pitch up turns the optical axis (z) toward up (−y).
+    const double a = o.camera_pitch_deg * 3.14159265358979323846 / 180.0;
+    fc.vehicle.R_vehicle_cam = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  }
   fc.avoider = file.avoider;
   fc.matcher = file.matcher;
   fc.validate();
@@ -507,6 +517,7 @@ json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res,
       {"median_hover_s", number_or_null(t.median_hover_s)},
       {"mean_hover_s", number_or_null(t.mean_hover_s)},
       {"yaw_policy", sim::to_string(fc.yaw_policy)},
+      {"attitude", fc.vehicle.tilt_with_acceleration},
       {"corridor_model", to_string(fc.avoider.corridor_model)},
       {"median_path_overhead", number_or_null(t.median_overhead)},
       {"min_clearance_m", number_or_null(t.min_clearance)},
@@ -672,6 +683,10 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sim->add_option("--yaw", o->yaw, "yaw policy while flying: velocity (follow the flight direction) | target "
                   "(toward the target at the yaw-rate limit)");
+  sim->add_flag("--attitude", o->attitude,
+                "the body tilts with its acceleration (camera with it) and the avoider gets the gravity direction");
+  sim->add_option("--camera-pitch", o->camera_pitch_deg, "deg: the camera mounted pitched up (negative: down)")
+      ->check(CLI::Range(-60.0, 60.0));
   sim->add_option("--rate", o->rate_hz, "camera rate (frames/s)")
       ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();

@@ -72,6 +72,14 @@ void FlightConfig::validate() const {
 
 Eigen::Matrix3d R_world_vehicle(double yaw_rad) { return level_camera(Eigen::Vector3d::Zero(), yaw_rad).R_world_cam; }
 
+Eigen::Matrix3d R_world_vehicle(double yaw_rad, const Eigen::Vector3d& acceleration_world) {
+  const Eigen::Vector3d thrust = acceleration_world + Eigen::Vector3d(0, 0, 9.81);
+  // The smallest rotation taking the world's up onto the thrust direction, applied to the level
+  // body of this yaw.
+  const Eigen::Quaterniond tilt = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), thrust.normalized());
+  return tilt.toRotationMatrix() * R_world_vehicle(yaw_rad);
+}
+
 void step_vehicle(VehicleState& s, const Eigen::Vector3d& commanded_velocity, double desired_yaw_rad,
                   const VehicleConfig& c, double dt) {
   Eigen::Vector3d cmd = commanded_velocity;
@@ -131,6 +139,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
   result.straight_line_m = (config.goal - config.start).norm();
   result.path.push_back(state.position);
   Eigen::Vector3d last_velocity = state.velocity;
+  Eigen::Vector3d acceleration = Eigen::Vector3d::Zero();  // of the last physics step
 
   const int steps = static_cast<int>(std::ceil(config.max_time_s / config.physics_dt_s));
   int step = 0;
@@ -138,7 +147,8 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
     const double t = step * config.physics_dt_s;
     if (avoider && t + 1e-9 >= next_frame) {
       next_frame += frame_period;
-      const Eigen::Matrix3d R_wv = R_world_vehicle(state.yaw_rad);
+      const Eigen::Matrix3d R_wv = vc.tilt_with_acceleration ? R_world_vehicle(state.yaw_rad, acceleration)
+                                                             : R_world_vehicle(state.yaw_rad);
       CameraPose pose;
       pose.R_world_cam = R_wv * vc.R_vehicle_cam;
       pose.t_world_cam = state.position + R_wv * vc.t_vehicle_cam;
@@ -154,7 +164,12 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       } else {
         renderer->render_left(pose, frame.depth, frame.left);
       }
-      frame.v_cam = R_cam_world * state.velocity;
+      if (config.use_attitude) {
+        frame.v_vehicle = R_wv.transpose() * state.velocity;
+        frame.gravity_vehicle = R_wv.transpose() * Eigen::Vector3d(0, 0, -1);
+      } else {
+        frame.v_cam = R_cam_world * state.velocity;
+      }
       if (config.use_goal_direction) {
         frame.goal_direction_cam = R_cam_world * (config.goal - pose.t_world_cam);
         // The planner knows how far its goal is (0 only once it is reached).
@@ -215,8 +230,8 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
     step_vehicle(state, command, desired_yaw, vc, config.physics_dt_s);
 
     result.max_speed_mps = std::max(result.max_speed_mps, state.velocity.norm());
-    result.max_acceleration_mps2 =
-        std::max(result.max_acceleration_mps2, (state.velocity - last_velocity).norm() / config.physics_dt_s);
+    acceleration = (state.velocity - last_velocity) / config.physics_dt_s;
+    result.max_acceleration_mps2 = std::max(result.max_acceleration_mps2, acceleration.norm());
     last_velocity = state.velocity;
     result.path_length_m += (state.position - result.path.back()).norm();
     result.path.push_back(state.position);

@@ -35,6 +35,10 @@ struct VehicleConfig {
   /// vehicle axes x right, y down, z forward (the camera's when aligned).
   Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();
+  /// The body tilts with its acceleration, as a multirotor's or a helicopter's does: its up axis
+  /// along the thrust, a − g (11.5° at 2 m/s²), the yaw kept. The camera, fixed to the body, tilts
+  /// with it. Off: the body stays level (the paper's simulation).
+  bool tilt_with_acceleration = false;
 
   void validate() const;
 };
@@ -49,6 +53,9 @@ struct VehicleState {
 /// Rotation from the vehicle frame (x right, y down, z forward) to the world (x east, y north,
 /// z up) for a level vehicle at heading yaw.
 Eigen::Matrix3d R_world_vehicle(double yaw_rad);
+/// The body tilted so that its up axis (−y of the vehicle frame) lies along the thrust direction
+/// a − g (world z up, g = 9.81 m/s² down), the yaw kept; level for a = 0.
+Eigen::Matrix3d R_world_vehicle(double yaw_rad, const Eigen::Vector3d& acceleration_world);
 
 /// One physics step toward a commanded velocity: acceleration limited to max_acceleration,
 /// speed to max_speed, yaw turned toward `desired_yaw_rad` at most max_yaw_rate.
@@ -81,6 +88,10 @@ struct FlightConfig {
   bool use_goal_direction = true;
   /// With it, the goal's distance (Frame::goal_distance_m), as a planner knows it.
   bool use_goal_distance = true;
+  /// Give the avoider the attitude estimate's gravity direction (Frame::gravity_vehicle) and the
+  /// velocity in the vehicle frame (Frame::v_vehicle), exact here. Off: the velocity in the
+  /// camera frame only (the flights of Monte-Carlo rounds 1–4).
+  bool use_attitude = false;
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
   YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
   DepthSource depth_source = DepthSource::kIdeal;
