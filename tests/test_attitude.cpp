@@ -38,16 +38,8 @@ using depthavoid::StereoGeometry;
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::int16_t d_of(const StereoGeometry& g, double z) {
-  return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z));
-}
-
-cv::Mat texture(int w, int h) {
-  cv::Mat m(h, w, CV_8UC1);
-  cv::RNG r(5);
-  r.fill(m, cv::RNG::UNIFORM, 0, 256);
-  return m;
-}
+std::int16_t d_of(const StereoGeometry& g, double z) { return depthavoid::test::code_of_depth(g, z); }
+cv::Mat texture(int w, int h) { return depthavoid::test::noise_image(w, h, 5); }
 
 // ---- 1. velocity in the vehicle frame ----------------------------------------------------------
 

@@ -41,16 +41,8 @@ double deg(double a) { return a * kPi / 180.0; }
 
 StereoGeometry camera() { return StereoGeometry::from_fov(320, 240, deg(64.0), 0.30); }
 
-std::int16_t d_of(const StereoGeometry& g, double z) {
-  return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z));
-}
-
-cv::Mat texture(int w, int h) {
-  cv::Mat m(h, w, CV_8UC1);
-  cv::RNG r(11);
-  r.fill(m, cv::RNG::UNIFORM, 0, 256);
-  return m;
-}
+std::int16_t d_of(const StereoGeometry& g, double z) { return depthavoid::test::code_of_depth(g, z); }
+cv::Mat texture(int w, int h) { return depthavoid::test::noise_image(w, h, 11); }
 
 Frame frame_of(const DepthImage& depth, const Eigen::Vector3d& v, const Eigen::Vector3d& goal,
                std::optional<double> goal_distance) {

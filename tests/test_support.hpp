@@ -20,6 +20,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "depthavoid/camera.hpp"
 #include "depthavoid/depth_image.hpp"
 #include "depthavoid/error.hpp"
 
@@ -125,6 +126,19 @@ inline DepthImage sgbm_of_pair(const std::string& folder, cv::Size size = {}, in
   cv::Mat disparity;
   sgbm->compute(left, right, disparity);
   return DepthImage::from_matcher(disparity);
+}
+
+/// The depth code d = round(16·b·f / z) of depth `z` (m) for a camera with doffs = 0.
+inline std::int16_t code_of_depth(const StereoGeometry& g, double z) {
+  return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z));
+}
+
+/// Uniform 8-bit noise: a left image that is textured everywhere (the sky rule never fires).
+inline cv::Mat noise_image(int width, int height, std::uint64_t seed) {
+  cv::Mat m(height, width, CV_8UC1);
+  cv::RNG r(seed);
+  r.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
 }
 
 }  // namespace depthavoid::test
