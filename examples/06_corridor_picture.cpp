@@ -12,7 +12,9 @@
 //                          blocked ray, coloured by CellOutcome, with the cell counts against the
 //                          brute force's pixel count;
 //   ring_pattern.png       the ring search pattern of Fig. 11 (RingPattern, d1 = 2, d2 = 4,
-//                          r1 = 5, r2 = 19), enlarged on a pixel grid.
+//                          r1 = 5, r2 = 19), enlarged on a pixel grid;
+//   frames.png             the camera frame and the FRD / FLU body frames of CameraMount
+//                          (docs/usage.md).
 // and prints what each corridor test found. Every corridor drawn in corridor_cells.png is also run
 // through the brute force (test_corridor_brute_force); the program fails if the two disagree.
 
@@ -544,6 +546,58 @@ cv::Mat draw_ring(const depthavoid::RingPattern& ring) {
   return out;
 }
 
+// The frames of usage.md: the camera frame (x right, y down, z forward, the depth image's and
+// eq. 9's) and the two body frames of CameraMount, FRD (PX4) and FLU (ROS REP 103), drawn from
+// behind and above a vehicle flying into the picture, in an oblique projection of a world with
+// X forward, Y left, Z up.
+cv::Mat draw_frames() {
+  const int w = 1260, h = 600, panel = w / 3;
+  cv::Mat m(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  const auto project = [](const Eigen::Vector3d& p, const cv::Point2d& origin) {
+    // forward goes up-right into the picture, left goes left, up goes up
+    return cv::Point2d(origin.x + 95 * p.x() * 0.55 - 95 * p.y(), origin.y - 95 * p.z() - 95 * p.x() * 0.45);
+  };
+  struct Axis {
+    Eigen::Vector3d direction;  // in the world (X forward, Y left, Z up)
+    std::string label;
+    cv::Scalar colour;
+  };
+  const cv::Scalar red(40, 40, 220), green(40, 160, 40), blue(200, 90, 30), grey(150, 150, 150);
+  const std::vector<std::pair<std::string, std::vector<Axis>>> frames{
+      {"camera: x right, y down, z forward",
+       {{{0, -1, 0}, "x", red}, {{0, 0, -1}, "y", green}, {{1, 0, 0}, "z (optical axis)", blue}}},
+      {"FRD body (PX4): forward_looking_frd",
+       {{{1, 0, 0}, "x forward", red}, {{0, -1, 0}, "y right", green}, {{0, 0, -1}, "z down", blue}}},
+      {"FLU body (ROS): forward_looking_flu",
+       {{{1, 0, 0}, "x forward", red}, {{0, 1, 0}, "y left", green}, {{0, 0, 1}, "z up", blue}}},
+  };
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const cv::Point2d origin(panel * static_cast<double>(k) + panel * 0.5, h * 0.42);
+    // A ground grid for depth perception, and the flight direction.
+    for (int i = -2; i <= 2; ++i) {
+      cv::line(m, project({-0.6, i * 0.5, -1.9}, origin), project({1.6, i * 0.5, -1.9}, origin), cv::Scalar(225, 225, 225), 1,
+               cv::LINE_AA);
+    }
+    for (const Axis& a : frames[k].second) {
+      const cv::Point2d tip = project(a.direction * 1.15, origin);
+      cv::arrowedLine(m, origin, tip, a.colour, 3, cv::LINE_AA, 0, 0.12);
+      const int width = cv::getTextSize(a.label, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, nullptr).width;
+      const int x = tip.x < origin.x - 1 ? static_cast<int>(tip.x) - width - 10 : static_cast<int>(tip.x) + 8;
+      const int y = tip.y > origin.y + 1 ? static_cast<int>(tip.y) + 22 : static_cast<int>(tip.y) - 6;
+      text(m, a.label, cv::Point(x, y), 0.6, a.colour, false);
+    }
+    cv::circle(m, origin, 5, cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
+    text(m, frames[k].first, cv::Point(static_cast<int>(panel * k) + 12, 36), 0.55, cv::Scalar(0, 0, 0), false);
+    cv::arrowedLine(m, project({-0.6, 0, -1.9}, origin), project({1.6, 0, -1.9}, origin), grey, 2, cv::LINE_AA, 0, 0.06);
+    text(m, "flight", project({1.65, -0.1, -1.9}, origin), 0.5, grey, false);
+  }
+  text(m, "target_vehicle is in the body frame the mount names: 30 m ahead of a level camera is (0, 0, 30) in camera",
+       cv::Point(20, h - 50), 0.55, cv::Scalar(0, 0, 0), false);
+  text(m, "axes (no mount), (30, 0, 0) in FRD and in FLU. Gravity is +z in FRD, -z in FLU, +y in the level camera.",
+       cv::Point(20, h - 25), 0.55, cv::Scalar(0, 0, 0), false);
+  return m;
+}
+
 void write_image(const fs::path& path, const cv::Mat& image) {
   if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write '" + path.string() + "'");
   std::printf("  wrote %s (%dx%d)\n", path.c_str(), image.cols, image.rows);
@@ -570,6 +624,7 @@ int main(int argc, char** argv) try {
   write_image(out_dir / "corridor_ellipses.png", draw_ellipses(depth, g, scale, pyramid, rays));
   write_image(out_dir / "corridor_cells.png", draw_cells(depth, g, scale, pyramid, rays[0], rays[2]));
   write_image(out_dir / "ring_pattern.png", draw_ring(depthavoid::RingPattern(depthavoid::RingConfig{})));
+  write_image(out_dir / "frames.png", draw_frames());
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "error: %s\n", e.what());
