@@ -12,10 +12,14 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <limits>
+#include <random>
+#include <utility>
 #include <string>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
 #include "depthavoid/camera.hpp"
@@ -35,6 +39,7 @@ using depthavoid::DepthImage;
 using depthavoid::Frame;
 using depthavoid::ObstacleAvoider;
 using depthavoid::StereoGeometry;
+using Rng = std::mt19937_64;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -153,6 +158,71 @@ TEST(Attitude, CostIsAboutGravityWhenTheCameraIsRolled) {
   Frame bad = level;
   bad.gravity_vehicle = Eigen::Vector3d::Zero();
   depthavoid::test::expect_error([&] { a.process(bad); }, {"gravity_vehicle"});
+}
+
+// Pitched and rolled at random: the quadtree's choice is the argmin of eq. 12–14 with the
+// angles measured in a level frame built here from the camera's own rotation (any yaw: the
+// differences of azimuth do not depend on it), over the candidates the avoider found free.
+TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
+  Rng rng = depthavoid::test::rng(0xA771);
+  const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
+  AvoiderConfig c;
+  c.tracking = false;
+  c.sky_detection = false;
+  c.corridor_radius_m = 0.5;
+  c.test_all_candidates = true;  // every quadtree candidate is tested and listed
+  int decided = 0, differs_from_camera_axes = 0;
+  const int cases = depthavoid::test::case_count(60);
+  for (int i = 0; i < cases; ++i) {
+    c.cost.azimuth_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
+    c.cost.elevation_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
+    // A wall at 8 m with a few windows onto far ground.
+    DepthImage depth(160, 120, d_of(g, 8.0));
+    for (int k = 0; k < 4; ++k) {
+      const int x0 = std::uniform_int_distribution<int>(0, 130)(rng), y0 = std::uniform_int_distribution<int>(0, 95)(rng);
+      for (int y = y0; y < y0 + 25; ++y)
+        for (int x = x0; x < x0 + 30; ++x) depth.at(x, y) = d_of(g, 120.0);
+    }
+    const double pitch = std::uniform_real_distribution<double>(-0.4, 0.4)(rng);
+    const double roll = std::uniform_real_distribution<double>(-0.8, 0.8)(rng);
+    // The level frame (x right, y down, z forward) to the camera: pitch about x, then roll about z.
+    const Eigen::Matrix3d R_cam_level = (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) *
+                                         Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()))
+                                            .toRotationMatrix();
+    Frame f;
+    f.left = texture(160, 120);
+    f.depth = depth;
+    f.gravity_vehicle = R_cam_level * Eigen::Vector3d(0, 1, 0);
+    ObstacleAvoider a(g, c);
+    const Decision d = a.process(f);
+    if (d.source != DecisionSource::kQuadtree) continue;
+    ++decided;
+    auto angles = [&](double x, double y) {
+      const Eigen::Vector3d level = R_cam_level.transpose() * g.point_from_pixel(x, y, 1.0);
+      return std::pair<double, double>(std::atan2(level.x(), level.z()), std::atan2(level.y(), std::hypot(level.x(), level.z())));
+    };
+    const auto ref = angles(g.cx_px, g.cy_px);  // at rest: the optical axis
+    auto cost_of = [&](double x, double y) {
+      const auto p = angles(x, y);
+      return c.cost.azimuth_per_rad * std::abs(p.first - ref.first) + c.cost.elevation_per_rad * std::abs(p.second - ref.second);
+    };
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& t : a.tested_corridors()) {
+      if (t.step == DecisionSource::kQuadtree && t.free) best = std::min(best, cost_of(t.x_px, t.y_px));
+    }
+    EXPECT_NEAR(cost_of(d.pixel.x(), d.pixel.y()), best, 1e-9) << "case " << i;
+    // The same frame judged on the camera's axes (no gravity) often chooses otherwise.
+    Frame axes = f;
+    axes.gravity_vehicle.reset();
+    axes.horizon = depthavoid::SkyHorizon{};  // the same (empty) horizon: only the cost differs
+    ObstacleAvoider b(g, c);
+    const Decision e = b.process(axes);
+    differs_from_camera_axes += e.source != DecisionSource::kQuadtree || e.pixel != d.pixel;
+  }
+  EXPECT_GT(decided, cases / 3);
+  EXPECT_GT(differs_from_camera_axes, 0);
+  std::printf("  %d of %d frames decided by the quadtree, %d chose otherwise on the camera's axes\n", decided, cases,
+              differs_from_camera_axes);
 }
 
 // ---- 3. the horizon from gravity ---------------------------------------------------------------
