@@ -351,27 +351,6 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     detail::fail("ObstacleAvoider::process: frame.now_s = ", *frame.now_s,
                  " s must be finite and not before frame.timestamp_s = ", frame.timestamp_s, " s (one clock)");
   }
-  // The velocity in the camera frame, given or from the vehicle frame's.
-  const Eigen::Vector3d v_cam = frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle)
-                                                : frame.v_cam;
-  // The cost's frame: rows right, down, forward of a level camera (down = gravity, forward = the
-  // optical axis made horizontal); the camera's own axes without gravity or looking straight
-  // down or up.
-  R_level_cam_.setIdentity();
-  std::optional<Eigen::Vector3d> gravity_cam;
-  if (frame.gravity_vehicle) {
-    const Eigen::Vector3d down = (config_.R_vehicle_cam.transpose() * *frame.gravity_vehicle).normalized();
-    gravity_cam = down;
-    const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
-    const Eigen::Vector3d forward = axis - axis.dot(down) * down;
-    if (forward.norm() > 1e-6) {
-      R_level_cam_.row(2) = forward.normalized().transpose();
-      R_level_cam_.row(1) = down.transpose();
-      R_level_cam_.row(0) = down.cross(forward.normalized()).transpose();
-    }
-  }
-  std::optional<SkyHorizon> horizon = frame.horizon;
-  if (!horizon && gravity_cam) horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
   if (frame.goal_direction_cam && !frame.goal_direction_cam->allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.goal_direction_cam must be finite");
   }
@@ -384,6 +363,28 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                    " m must be finite and > 0");
     }
   }
+  // The velocity in the camera frame, given or from the vehicle frame's.
+  const Eigen::Vector3d v_cam = frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle)
+                                                : frame.v_cam;
+  if (!v_cam.allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
+  // The cost's frame: rows right, down, forward of a level camera (down = gravity, forward = the
+  // optical axis made horizontal); the camera's own axes without gravity or looking straight
+  // down or up.
+  R_level_cam_.setIdentity();
+  std::optional<Eigen::Vector3d> gravity_cam;
+  if (frame.gravity_vehicle) {
+    const Eigen::Vector3d down = (config_.R_vehicle_cam.transpose() * *frame.gravity_vehicle).stableNormalized();
+    gravity_cam = down;
+    const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d forward = axis - axis.dot(down) * down;
+    if (forward.norm() > 1e-6) {
+      R_level_cam_.row(2) = forward.normalized().transpose();
+      R_level_cam_.row(1) = down.transpose();
+      R_level_cam_.row(0) = down.cross(forward.normalized()).transpose();
+    }
+  }
+  std::optional<SkyHorizon> horizon = frame.horizon;
+  if (!horizon && gravity_cam) horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
   // Validates the left image's type and size against the depth image (throws Error).
   const cv::Mat& gray = detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
 
