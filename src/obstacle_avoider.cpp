@@ -288,6 +288,14 @@ void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x
   decision.target_vehicle = config_.R_vehicle_cam * decision.target_cam + config_.t_vehicle_cam;  // eq. 18
 }
 
+void ObstacleAvoider::set_hover_target(Decision& decision) const {
+  decision.source = DecisionSource::kHover;
+  decision.target_vehicle = Eigen::Vector3d::Zero();
+  // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
+  decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
+  decision.free_distance_m = 0.0;
+}
+
 YawHint ObstacleAvoider::yaw_hint() const {
   // Far area per image half on a coarse level: cells whose nearest point is beyond τ count
   // fully; as a tie-break, the side whose obstacles are farther (sum of capped depths).
@@ -409,9 +417,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
       target_px_.reset();
       tracker_.reset();
       hovering_ = true;
-      decision.source = DecisionSource::kHover;
-      decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
-      decision.target_vehicle = Eigen::Vector3d::Zero();
+      set_hover_target(decision);
       decision.timings.total_us = micros(t0, Clock::now());
       decision.timings.prepare_us = decision.timings.total_us;
       return decision;
@@ -457,28 +463,26 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   if (!(v_dir.norm() > 1e-9) || !(v_dir.z() > 0)) v_dir = Eigen::Vector3d::UnitZ();
   const std::optional<Eigen::Vector2d> v_px = pixel_of_direction(v_dir);
   v_cam_ = v_cam;
+  // The goal's distance (safe model; +inf when unknown): no target is placed beyond it (finish).
+  goal_distance_m_ = frame.goal_distance_m && config_.corridor_model == CorridorModel::kSafe
+                        ? *frame.goal_distance_m
+                        : std::numeric_limits<double>::infinity();
   tau_ = config_.decision_distance_m;
   if (config_.corridor_model == CorridorModel::kSafe) {
     const double stopping = stopping_distance_m(config_.vehicle, v_cam.norm(), config_.corridor_radius_m);
     tau_ = std::max(tau_, stopping);
-    // A goal nearer than τ: no target lies beyond it (finish), so a corridor must be free up to
-    // the goal plus r, or the stopping distance when that is longer — not to τ past the goal.
-    if (frame.goal_distance_m) tau_ = std::min(tau_, std::max(stopping, *frame.goal_distance_m + config_.corridor_radius_m));
+    // A goal nearer than τ: no target lies beyond it, so a corridor must be free up to the goal
+    // plus r, or the stopping distance when that is longer — not to τ past the goal.
+    tau_ = std::min(tau_, std::max(stopping, goal_distance_m_ + config_.corridor_radius_m));
   }
   decision.decision_distance_m = tau_;
-
-  // No target beyond the goal, when its distance is known.
-  goal_distance_m_ = frame.goal_distance_m && config_.corridor_model == CorridorModel::kSafe
-                        ? *frame.goal_distance_m
-                        : std::numeric_limits<double>::infinity();
 
   bool decided = false;
   bool turn_to_goal = false;
   // Step 0 (extension): back to the route of the global planner. A goal abeam or behind (safe
   // model, its distance known and nearer than τ) is turned to in place: the nearest observable
   // ray toward it lies at the edge of the view, so flying it would circle the goal.
-  if (frame.goal_direction_cam && frame.goal_distance_m && config_.turn_to_goal_behind &&
-      config_.corridor_model == CorridorModel::kSafe && *frame.goal_distance_m < config_.decision_distance_m &&
+  if (config_.turn_to_goal_behind && goal_distance_m_ < config_.decision_distance_m &&
       v_dir.dot(*frame.goal_direction_cam) <= 0) {
     turn_to_goal = true;
   }
@@ -494,14 +498,14 @@ Decision ObstacleAvoider::process(const Frame& frame) {
         // keeps the first no wider than the second, so the vehicle closes on the goal instead
         // of circling it. At least r, so that a ray near the heading still moves the vehicle.
         double max_range = std::numeric_limits<double>::infinity();
-        if (decision.goal_clamped && frame.goal_distance_m) {
+        if (decision.goal_clamped && goal_distance_m_ < std::numeric_limits<double>::infinity()) {
           const Eigen::Vector3d heading = v_dir.normalized();
-          const Eigen::Vector3d ray = geometry_.point_from_pixel(g_px->x(), g_px->y(), 1.0).normalized();
+          const Eigen::Vector3d ray = geometry_.ray_direction(g_px->x(), g_px->y());
           const Eigen::Vector3d goal = frame.goal_direction_cam->normalized();
           const double sin_a = heading.cross(ray).norm();
           const double sin_b = heading.dot(goal) <= 0 ? 1.0 : heading.cross(goal).norm();
           if (sin_a < sin_b) {
-            max_range = std::max(config_.corridor_radius_m, *frame.goal_distance_m * sin_a / sin_b);
+            max_range = std::max(config_.corridor_radius_m, goal_distance_m_ * sin_a / sin_b);
           }
         }
         finish(decision, DecisionSource::kGoal, g_px->x(), g_px->y(), r.obstacle_distance_m, max_range);
@@ -557,11 +561,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   }
   // Step 5: nothing is free — stop and turn toward the more open side.
   if (!decided) {
-    decision.source = DecisionSource::kHover;
-    decision.target_vehicle = Eigen::Vector3d::Zero();
-    // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
-    decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
-    decision.free_distance_m = 0.0;
+    set_hover_target(decision);
     if (turn_to_goal) {
       // Toward the goal's side; straight behind, the side it is already turning to.
       decision.goal_behind = true;

@@ -268,6 +268,27 @@ TEST(CliPair, BundledPairsGiveValidDecisions) {
   check_decision(j, depthavoid::load_calibration(kMotorcycleCalib).geometry, 30.0);
 }
 
+// --goal-distance reaches the avoider: with the goal 1.5 m straight ahead the corridor is checked
+// only to the goal plus r (the motorcycle, 2–3 m away, no longer blocks it) and the target is the
+// goal; without --goal it is refused.
+TEST(CliPair, GoalDistanceStopsTheTargetAtTheGoal) {
+  const CliRun r = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
+                            kMotorcycleConfig, "--goal", "0,0,1", "--goal-distance", "1.5"});
+  const json j = single_json(r);
+  ASSERT_EQ(j["source"].get<std::string>(), "goal") << describe(r);
+  const std::vector<double> t = j["target_camera"].get<std::vector<double>>();
+  EXPECT_NEAR(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), 1.5, 1e-9);
+  const double r_m = motorcycle_config().avoider.corridor_radius_m;
+  EXPECT_NEAR(j["decision_distance_m"].get<double>(), 1.5 + r_m, 1e-9);
+  const CliRun without = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
+                                  kMotorcycleConfig, "--goal", "0,0,1"});
+  EXPECT_NE(single_json(without)["source"].get<std::string>(), "goal");
+  const CliRun bad = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib,
+                              "--goal-distance", "1.5"});
+  EXPECT_EQ(bad.code, 2) << describe(bad);
+  EXPECT_NE(bad.err.find("--goal-distance needs --goal"), std::string::npos) << describe(bad);
+}
+
 TEST(CliPair, OutFilesEqualTheLibrary) {
   TempDir dir;
   const fs::path out = dir.path() / "new" / "out";  // created by the command

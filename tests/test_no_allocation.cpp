@@ -417,7 +417,20 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
       pose.R_world_cam = Eigen::AngleAxisd(0.35 * static_cast<double>(i), Eigen::Vector3d::UnitY()).toRotationMatrix();
       pose.t_world_cam = Eigen::Vector3d(0.2 * static_cast<double>(i), 0, 0.5 * static_cast<double>(i));
       frames[i].pose = pose;  // timestamps stay 0: the frames are fed twice
+      // The flight stack's inputs: the velocity in the vehicle frame (identity mount), gravity of
+      // a slightly rolled camera, and the goal's distance.
+      frames[i].v_vehicle = frames[i].v_cam;
+      frames[i].v_cam = Eigen::Vector3d::Zero();
+      frames[i].gravity_vehicle = Eigen::Vector3d(std::sin(0.05 * static_cast<double>(i)), 1.0, 0.1);
+      if (frames[i].goal_direction_cam) frames[i].goal_distance_m = 20.0;
     }
+    Frame behind = frames[1];  // a near goal behind: turned to in place
+    behind.goal_direction_cam = Eigen::Vector3d(-1, 0, -1);
+    behind.goal_distance_m = 10.0;
+    frames.push_back(behind);
+    Frame stale = frames[1];  // too old: a hover without a test
+    stale.now_s = 1.0;
+    frames.push_back(stale);
   }
   for (int test_all = 0; test_all < 2; ++test_all) {
     c.test_all_candidates = test_all == 1;
@@ -443,6 +456,8 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
       int remembered = 0;
       for (const Decision& d : decisions) remembered = std::max(remembered, d.counts.remembered_points);
       EXPECT_GT(remembered, 0);  // the memory did work in the measured frames
+      EXPECT_TRUE(decisions[decisions.size() - 2].goal_behind);
+      EXPECT_TRUE(decisions.back().stale_frame);
     }
     EXPECT_GT(decisions[1].counts.sky_pixels, 0);  // sky detection did run on the band
     EXPECT_GT(decisions[1].counts.specks_removed, 0);

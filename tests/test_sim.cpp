@@ -686,6 +686,20 @@ TEST(SimulateCommand, WritesTheTopViewAndTheSummary) {
   EXPECT_TRUE(fs::exists(dir / "batch" / "batch.md"));
   EXPECT_NE(slurp(dir / "log2.txt").find("flight 2/2"), std::string::npos);
 
+  // The body tilting with the attitude given, a pitched camera, the goal's direction only.
+  ASSERT_EQ(run("simulate --scenario tree --resolution 160x120 --attitude --camera-pitch 5 --no-goal-distance "
+                "--batch 1 --out '" +
+                    (dir / "attitude").string() + "'",
+                dir / "log6.txt"),
+            0)
+      << slurp(dir / "log6.txt");
+  const std::string tilted = slurp(dir / "attitude" / "batch_summary.json");
+  EXPECT_NE(tilted.find("\"attitude\": true"), std::string::npos) << tilted;
+  EXPECT_NE(slurp(dir / "batch" / "batch_summary.json").find("\"attitude\": false"), std::string::npos);
+  // A pitch outside ±60° is a command-line error (CLI11's code for an invalid value, docs/usage.md).
+  EXPECT_EQ(run("simulate --camera-pitch 90", dir / "log7.txt"), 105);
+  EXPECT_NE(slurp(dir / "log7.txt").find("--camera-pitch"), std::string::npos) << slurp(dir / "log7.txt");
+
   // Bad input: one line on stderr, exit 2.
   EXPECT_EQ(run("simulate --resolution 320by240", dir / "log3.txt"), 2);
   EXPECT_EQ(slurp(dir / "log3.txt").rfind("depthavoid: error: --resolution", 0), 0u)

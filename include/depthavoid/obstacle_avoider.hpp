@@ -296,6 +296,8 @@ class ObstacleAvoider {
                  DecisionSource step, Decision& decision);
   void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m,
               double max_range_m = std::numeric_limits<double>::infinity());
+  /// A hover decision: source, the vehicle origin as the target, no free distance.
+  void set_hover_target(Decision& decision) const;
   YawHint yaw_hint() const;
   void size_buffers();
 
