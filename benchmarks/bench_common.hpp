@@ -1,5 +1,5 @@
 #pragma once
-// Shared setup of the benchmarks (DESIGN §5): the bundled Middlebury motorcycle pair and its
+// Shared setup of the benchmarks (docs/performance.md): the bundled Middlebury motorcycle pair and its
 // cv::StereoSGBM output at 640×480, 320×240 and 160×120, and synthetic scenes on the paper's rig
 // (§2: 64° horizontal field of view, b = 0.30 m) at the same sizes.
 //

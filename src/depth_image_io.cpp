@@ -1,4 +1,4 @@
-// DepthImage conversions and file formats (DESIGN §3, depth_image.hpp).
+// DepthImage conversions and file formats (docs/formats.md, depth_image.hpp).
 
 #include "depthavoid/depth_image.hpp"
 

@@ -83,7 +83,7 @@ void AvoiderConfig::validate() const {
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
-    : geometry_(geometry), config_(config), memory_(config.near_field) {
+    : geometry_(geometry), config_(config), limits_(config.vehicle), memory_(config.near_field) {
   geometry_.validate();
   config_.validate();
   require_columns_fit(config_, geometry_);
@@ -119,6 +119,7 @@ void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   require_columns_fit(config, geometry_);
   const AvoiderConfig old = config_;
   config_ = config;
+  limits_ = config_.vehicle;
   const bool ring_changed = old.ring.step1_spacing_px != config.ring.step1_spacing_px ||
                             old.ring.step2_spacing_px != config.ring.step2_spacing_px ||
                             old.ring.step1_radius_px != config.ring.step1_radius_px ||
@@ -152,7 +153,7 @@ std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::
 double ObstacleAvoider::corridor_radius(double x_px, double y_px) const {
   if (config_.corridor_model == CorridorModel::kPaper) return config_.corridor_radius_m;
   return config_.corridor_radius_m +
-         path_offset_m(config_.vehicle, v_cam_, geometry_.point_from_pixel(x_px, y_px, 1.0));
+         path_offset_m(limits_, v_cam_, geometry_.point_from_pixel(x_px, y_px, 1.0));
 }
 
 CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
@@ -423,6 +424,9 @@ Decision ObstacleAvoider::process(const Frame& frame) {
       return decision;
     }
   }
+  // The reaction starts the latency after now, the frame's age after the image.
+  limits_ = config_.vehicle;
+  limits_.latency_s += decision.frame_age_s;
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
   const Clock::time_point t_prepared = Clock::now();
   if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
@@ -469,7 +473,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                         : std::numeric_limits<double>::infinity();
   tau_ = config_.decision_distance_m;
   if (config_.corridor_model == CorridorModel::kSafe) {
-    const double stopping = stopping_distance_m(config_.vehicle, v_cam.norm(), config_.corridor_radius_m);
+    const double stopping = stopping_distance_m(limits_, v_cam.norm(), config_.corridor_radius_m);
     tau_ = std::max(tau_, stopping);
     // A goal nearer than τ: no target lies beyond it, so a corridor must be free up to the goal
     // plus r, or the stopping distance when that is longer — not to τ past the goal.

@@ -18,6 +18,7 @@
 #include <random>
 #include <utility>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -302,6 +303,54 @@ TEST(Attitude, StaleFrameIsAHoverAndResetsTracking) {
   AvoiderConfig bad = c;
   bad.max_frame_age_s = 0;
   depthavoid::test::expect_error([&] { ObstacleAvoider x(g, bad); }, {"max_frame_age_s"});
+}
+
+// The vehicle flew on while the frame waited: the frame's age adds to the reaction latency in
+// the stopping distance (τ = v²/(2a) + v·(latency + age) + r when that exceeds the configured τ)
+// and in the widening of a corridor off the heading by the path onto it.
+TEST(Attitude, FrameAgeAddsToTheLatency) {
+  const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
+  AvoiderConfig c;
+  c.tracking = false;
+  c.decision_distance_m = 5.0;  // the stopping distance decides τ
+  c.target_distance_m = 5.0;
+  c.test_all_candidates = true;
+  DepthImage depth(160, 120, d_of(g, 100.0));
+  for (int y = 0; y < 120; ++y)
+    for (int x = 60; x < 100; ++x) depth.at(x, y) = d_of(g, 12.0);  // a wall ahead: off-axis candidates
+  Frame f;
+  f.left = texture(160, 120);
+  f.depth = depth;
+  const double v = 8.0;
+  f.v_cam = Eigen::Vector3d(0, 0, v);
+  f.timestamp_s = 3.0;
+  auto expected_tau = [&](double age) {
+    return v * v / (2 * c.vehicle.max_acceleration_mps2) + v * (c.vehicle.latency_s + age) + c.corridor_radius_m;
+  };
+  ObstacleAvoider a(g, c);
+  const Decision now = a.process(f);  // no clock: age 0
+  EXPECT_NEAR(now.decision_distance_m, expected_tau(0.0), 1e-9);
+  const std::vector<depthavoid::TestedCorridor> fresh = a.tested_corridors();
+  f.timestamp_s = 3.2;
+  f.now_s = 3.5;  // 0.3 s old
+  const Decision late = a.process(f);
+  EXPECT_NEAR(late.decision_distance_m, expected_tau(0.3), 1e-9);
+  // Every corridor off the heading is wider for the older frame, the one along it is not.
+  const std::vector<depthavoid::TestedCorridor> old = a.tested_corridors();
+  ASSERT_EQ(old.size(), fresh.size());
+  int wider = 0;
+  for (size_t i = 0; i < old.size(); ++i) {
+    ASSERT_EQ(old[i].x_px, fresh[i].x_px);
+    EXPECT_GE(old[i].radius_m, fresh[i].radius_m - 1e-12);
+    wider += old[i].radius_m > fresh[i].radius_m + 1e-6;
+  }
+  EXPECT_GT(wider, 0);
+  // set_config() keeps the configured latency: the next fresh frame is as the first.
+  c.decision_distance_m = c.target_distance_m = 6.0;
+  a.set_config(c);
+  f.timestamp_s = 3.6;
+  f.now_s = 3.6;
+  EXPECT_NEAR(a.process(f).decision_distance_m, expected_tau(0.0), 1e-9);
 }
 
 TEST(Attitude, ConfigFileReadsTheFrameAge) {

@@ -1,4 +1,4 @@
-// End-to-end tests of the `depthavoid` command (DESIGN §4): it runs on the bundled pairs, on depth
+// End-to-end tests of the `depthavoid` command (docs/usage.md): it runs on the bundled pairs, on depth
 // files and on small sequences built here; its JSON is checked field by field and against the
 // library run in the test; its --out files are read back; every bad input must end with a
 // non-zero exit, one "depthavoid: error:" line that names the problem, and no output files.
@@ -127,7 +127,7 @@ bool is_number_array(const json& j, size_t n) {
   return true;
 }
 
-// Every field of DESIGN §4, and what the decision promises: a target ray inside the image whose
+// Every field of the decision JSON (docs/formats.md), and what the decision promises: a target ray inside the image whose
 // corridor is free to at least τ, or hover.
 void check_decision(const json& j, const StereoGeometry& g, double tau_m) {
   ASSERT_TRUE(j.is_object()) << j;

@@ -1,7 +1,7 @@
 // Tests of cost.hpp: the spherical angles of eq. 14, the angle difference of eq. 13 and the cost
 // K of eq. 12 (paper §4.3.1), with hand-computed values, and CostWeights::validate().
 //
-// Camera frame (DESIGN §2): x right, y down, z forward. Azimuth α_x = atan2(X, Z) is positive to
+// Camera frame (docs/usage.md): x right, y down, z forward. Azimuth α_x = atan2(X, Z) is positive to
 // the right, elevation α_y = atan2(Y, √(X² + Z²)) is positive downwards.
 
 #include "depthavoid/cost.hpp"  // first: the header must compile on its own

@@ -1,4 +1,4 @@
-// ObstacleAvoider::process() allocates nothing once sized for a resolution (DESIGN §2), on the
+// ObstacleAvoider::process() allocates nothing once sized for a resolution (docs/performance.md), on the
 // path without tracking (OpenCV's optical flow keeps its own scratch).
 //
 // This binary replaces the global operator new/new[] and delete/delete[] (plain, nothrow, sized

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -130,6 +131,39 @@ TEST(Renderer, GroundPlaneDepthIsAnalytic) {
       ASSERT_EQ(d.row(y)[x], expected) << x << "," << y;
     }
   }
+}
+
+// A camera pitched so that the horizon falls on a pixel row: the ground on that row lies beyond
+// any range, yet its code rounds to 0, and it is infinitely far (d = 0) as a matcher sees it, not
+// a row of holes; a nearer range still makes what it cuts off invalid.
+TEST(Renderer, HorizonOnAPixelRowIsInfinitelyFarNotInvalid) {
+  const Scene empty;
+  const StereoGeometry g = paper_camera(320, 240);
+  Renderer r(empty, g);
+  CameraPose pose = level_camera({0, 0, 5}, 0.0);
+  // Pitch up by the angle of 22.5 rows: the horizon lies on row cy + 22.5 = 142.
+  const double pitch = std::atan(22.5 / g.focal_px);
+  pose.R_world_cam = pose.R_world_cam * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const cv::Mat z = r.metric_depth(pose);
+  ASSERT_GT(z.at<double>(142, 160), 1e6);  // on the horizon: far beyond the default range
+  ASSERT_TRUE(std::isfinite(z.at<double>(142, 160)));
+  const DepthImage d = r.depth(pose);
+  for (int x = 0; x < g.width; ++x) ASSERT_EQ(d.row(142)[x], DepthImage::kInfinity) << x;
+  // A range of 100 m: the ground beyond it, whose code is above 0, is invalid.
+  RenderConfig near;
+  near.max_range_m = 100.0;
+  Renderer rn(empty, g, near);
+  const DepthImage dn = rn.depth(pose);
+  int invalid = 0;
+  for (int y = 0; y < g.height; ++y) {
+    for (int x = 0; x < g.width; ++x) {
+      const double zz = z.at<double>(y, x);
+      const bool cut = std::isfinite(zz) && zz > 100.0 && std::lround(16.0 * g.disparity_from_depth(zz)) > 0;
+      ASSERT_EQ(dn.row(y)[x] == DepthImage::kInvalid, cut) << x << "," << y;
+      invalid += cut;
+    }
+  }
+  EXPECT_GT(invalid, 0);
 }
 
 TEST(Renderer, CylinderDepthIsAnalytic) {
@@ -448,6 +482,117 @@ TEST(PaperTree, PassedWithTheBodyTiltingAndTheAttitudeGiven) {
   EXPECT_TRUE(r.reached_goal);
   EXPECT_GT(r.min_clearance_m, fc.vehicle.radius_m);
   EXPECT_GT(r.max_acceleration_mps2, 1.0);  // it did accelerate, so it did tilt
+}
+
+// The same scene seen from the same point by a level, a pitched, a rolled and a pitched-and-rolled
+// body (the attitude given: velocity in the vehicle frame, gravity), rendered at each pose: the
+// decision, turned into the world frame, is the same world direction. Where the goal's ray decides,
+// its pixel is placed by the attitude alone: the same within a pixel's angle. Where the tree blocks
+// it and the quadtree decides, the candidates are the image grid's cells, which do not turn with
+// the body: the same way round the tree within two of its 16 px cells' angle, about gravity.
+// (Pitch up to 5°: beyond, a level ray's cross-section at z_near leaves the 4:3 image's ±25°,
+// see the next test.)
+TEST(Attitude, PitchedAndRolledBodyMakesTheSameWorldDecision) {
+  const StereoGeometry g = paper_camera(320, 240);
+  const Eigen::Vector3d v_world(4, 0, 0);  // east, level, 4 m/s
+  struct Tilt {
+    const char* name;
+    Eigen::Vector3d a;  // acceleration (m/s², world) the body tilts with
+  };
+  const Tilt tilts[] = {{"level", {0, 0, 0}},
+                        {"pitched down 5 deg", {0.86, 0, 0}},
+                        {"pitched up 5 deg", {-0.86, 0, 0}},
+                        {"rolled 17 deg", {0, 3, 0}},
+                        {"pitched and rolled", {-0.7, -3, 0}}};
+  struct Case {
+    const char* name;
+    Scene scene;
+    Eigen::Vector3d position, goal;
+    double tolerance_rad;
+    DecisionSource source;
+  };
+  Scene open;  // one tree well off the goal's ray
+  open.cylinders.push_back({Eigen::Vector2d(30, -14), 1.0, 20.0, 3});
+  Scene blocked = paper_tree_scene();  // the tree, 10 m across, a little south of the goal's ray:
+  blocked.cylinders[0].centre_xy.y() = -1.5;  // the way round it north is the cheaper one
+  const double pixel = 1.0 / g.focal_px;
+  const Case cases[] = {
+      {"goal's ray free", open, {0, 0, 5}, {100, 15, 8}, pixel, DecisionSource::kGoal},
+      // Its face 27 m ahead: nearer than τ.
+      {"goal's ray blocked", blocked, {28, 0, 5}, {100, 0, 5}, 2 * 16 * pixel, DecisionSource::kQuadtree}};
+  for (const Case& c : cases) {
+    Renderer renderer(c.scene, g);
+    AvoiderConfig ac;
+    ac.tracking = false;
+    std::optional<Eigen::Vector3d> level_dir;
+    for (const Tilt& t : tilts) {
+      SCOPED_TRACE(std::string(c.name) + ", " + t.name);
+      const Eigen::Matrix3d R_wv = R_world_vehicle(0.0, t.a);  // the sim's vehicle frame: camera axes
+      CameraPose pose;
+      pose.R_world_cam = R_wv;
+      pose.t_world_cam = c.position;
+      Frame f;
+      renderer.render_left(pose, f.depth, f.left);
+      f.v_vehicle = R_wv.transpose() * v_world;
+      f.gravity_vehicle = R_wv.transpose() * Eigen::Vector3d(0, 0, -1);
+      f.goal_direction_cam = R_wv.transpose() * (c.goal - c.position);
+      ObstacleAvoider a(g, ac);
+      const Decision d = a.process(f);
+      ASSERT_EQ(d.source, c.source) << to_string(d.source);
+      EXPECT_FALSE(d.goal_clamped);
+      const Eigen::Vector3d dir = (R_wv * d.target_vehicle).normalized();
+      if (!level_dir) {
+        level_dir = dir;
+        if (c.source == DecisionSource::kGoal) {
+          EXPECT_LT(std::acos(std::min(1.0, dir.dot((c.goal - c.position).normalized()))), pixel);
+        } else {
+          EXPECT_GT(dir.y(), 0.1);  // north of the tree
+        }
+        continue;
+      }
+      const double angle = std::acos(std::min(1.0, dir.dot(*level_dir)));
+      EXPECT_LT(angle, c.tolerance_rad) << "level " << level_dir->transpose() << ", tilted " << dir.transpose();
+      std::printf("  %s, %s: %.2f px from the level decision\n", c.name, t.name, angle / pixel);
+      // The pixel did move with the attitude: read as if the body were level, the goal's
+      // decision would be off by many pixels.
+      if (c.source == DecisionSource::kGoal) {
+        const Eigen::Vector3d as_if_level = (R_world_vehicle(0.0) * d.target_vehicle).normalized();
+        EXPECT_GT(std::acos(std::min(1.0, as_if_level.dot(*level_dir))), 5 * pixel);
+      }
+    }
+  }
+}
+
+// Why a tilting body reaches its goal less often (docs/simulation.md, round 4 with attitude):
+// accelerating at 2 m/s² pitches the nose down by 11.5°, and the level ray to the goal then
+// needs the cross-section of its corridor at z_near (r / z_near = 1.5 / 5: ±16.7°) up to
+// 28° above the optical axis, beyond the 4:3 image's ±25°. Unseen is not free: the goal's ray is
+// clamped to the nearest observable one, below it, and flown until the body levels again.
+TEST(Attitude, PitchedDownBodyCannotSeeTheLevelCorridor) {
+  const StereoGeometry g = paper_camera(320, 240);
+  Scene open;
+  Renderer renderer(open, g);
+  const Eigen::Vector3d p(0, 0, 5), goal(100, 0, 5);
+  const Eigen::Matrix3d R_wv = R_world_vehicle(0.0, Eigen::Vector3d(2, 0, 0));
+  CameraPose pose;
+  pose.R_world_cam = R_wv;
+  pose.t_world_cam = p;
+  Frame f;
+  renderer.render_left(pose, f.depth, f.left);
+  f.v_vehicle = R_wv.transpose() * Eigen::Vector3d(4, 0, 0);
+  f.gravity_vehicle = R_wv.transpose() * Eigen::Vector3d(0, 0, -1);
+  f.goal_direction_cam = R_wv.transpose() * (goal - p);
+  AvoiderConfig ac;
+  ac.tracking = false;
+  ObstacleAvoider a(g, ac);
+  const Decision d = a.process(f);
+  ASSERT_EQ(d.source, DecisionSource::kGoal);
+  EXPECT_TRUE(d.goal_clamped);
+  const Eigen::Vector3d dir = (R_wv * d.target_vehicle).normalized();
+  EXPECT_LT(dir.z(), -0.02);  // below the level ray to the goal
+  // The cross-section's top edge at z_near is inside the image.
+  const double top = d.pixel.y() - g.focal_px * ac.corridor_radius_m / ac.near_distance_m;
+  EXPECT_GE(top, -1.0);
 }
 
 // The simulator's sky through SGBM: the matcher fills the textureless sky with the trunks'

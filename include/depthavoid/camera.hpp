@@ -1,7 +1,8 @@
 #pragma once
 // StereoGeometry — the rectified stereo camera (paper §3.1, eq. 1–3 and 9).
 //
-// Frames: camera frame x right, y down, z forward, origin at the left camera centre (DESIGN §2).
+// Frames: camera frame x right, y down, z forward, origin at the left camera centre
+// (docs/usage.md, "Frames, attitude and time").
 // Pixel (x, y) is the centre of column x, row y.
 
 #include <cmath>

@@ -1,7 +1,7 @@
 #pragma once
 // DepthImage — the depth image d(x, y) of paper §3.2, eq. 4, and its conversions.
 //
-// Encoding (DESIGN §2): int16 d = 16·δ (OpenCV StereoBM/SGBM fixed point).
+// Encoding (docs/formats.md): int16 d = 16·δ (OpenCV StereoBM/SGBM fixed point).
 //   d < 0   invalid, no information (the library writes kInvalid = −16);
 //   d == 0  infinitely far (what sky detection writes);
 //   d > 0   disparity δ = d / 16 px, depth Z = b·f / (δ + doffs).

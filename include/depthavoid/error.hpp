@@ -1,5 +1,5 @@
 #pragma once
-// depthavoid::Error — the one exception type of the library (DESIGN §2).
+// depthavoid::Error — the one exception type of the library (docs/usage.md, "Exit codes and errors").
 //
 // Misuse (a wrong cv::Mat type, empty or mismatched images, a config value out of range, an
 // unreadable file) throws Error. Expected outcomes (no free corridor, a lost track) are values.

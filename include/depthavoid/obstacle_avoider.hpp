@@ -1,5 +1,5 @@
 #pragma once
-// ObstacleAvoider — the facade that joins the chain (paper §4.3.4, eq. 18; DESIGN §3).
+// ObstacleAvoider — the facade that joins the chain (paper §4.3.4, eq. 18; docs/usage.md).
 //
 // Per frame: speck removal (§3.3.1) → sky detection (§3.3.2) → disparity pyramid (§4.2) → the
 // decision steps, first free corridor wins:
@@ -71,7 +71,8 @@ struct AvoiderConfig {
   bool allow_outside_image = false;
   /// Safe model: the vehicle the decisions are flown by (speed, acceleration, reaction latency):
   /// widens each corridor by the offset of the path onto it and raises τ to the stopping
-  /// distance v²/(2a) + v·latency + r when that is larger.
+  /// distance v²/(2a) + v·latency + r when that is larger. With Frame::now_s the frame's age
+  /// is added to the latency (the vehicle flew on while the image waited).
   VehicleLimits vehicle;
   /// px: columns at the left / right border that the stereo matcher never matches
   /// (StereoMatcher::unmatched_columns()); they are set invalid after sky detection, so that
@@ -312,6 +313,7 @@ class ObstacleAvoider {
   cv::Mat gray_;
   std::optional<Eigen::Vector2d> target_px_;
   Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
+  VehicleLimits limits_;                             // this frame's: latency + the frame's age
   double tau_ = 0;                                   // this frame's decision distance
   double goal_distance_m_ = std::numeric_limits<double>::infinity();  // this frame's, or +inf
   Eigen::Matrix3d R_level_cam_ = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)

@@ -1,5 +1,5 @@
 #pragma once
-// StereoCamera — the adapter interface between a stereo source and the avoider (DESIGN §3).
+// StereoCamera — the adapter interface between a stereo source and the avoider (docs/usage.md).
 //
 // An adapter yields frames (rectified left image, depth image, timestamp) and its geometry.
 // Implementations: ReplayCamera (in-memory frames, below); stereo matching of image pairs, files

@@ -1,7 +1,7 @@
 #pragma once
 // Stereo matching of rectified image pairs with OpenCV (StereoSGBM by default, StereoBM for
 // speed), the adapters that read pairs and depth files from disk, and the check that a pair is
-// rectified. The matcher's CV_16S output is the depth image as it is (d = 16·δ, DESIGN §2).
+// rectified. The matcher's CV_16S output is the depth image as it is (d = 16·δ, docs/formats.md).
 
 #include <memory>
 #include <optional>

@@ -7,7 +7,7 @@ class App;
 
 namespace depthavoid {
 
-/// Registers `depthavoid simulate` (closed-loop flights in the simulator, DESIGN §4) with a
+/// Registers `depthavoid simulate` (closed-loop flights in the simulator, docs/simulation.md) with a
 /// callback that runs the flight(s) and ends the program: exit 0, or 2 with a one-line
 /// "depthavoid: error: ..." on stderr for bad input.
 void add_simulate_command(CLI::App& app);

@@ -1,4 +1,4 @@
-// The `depthavoid` command (DESIGN §4): one decision from a stereo pair or a depth file, a
+// The `depthavoid` command (docs/usage.md): one decision from a stereo pair or a depth file, a
 // sequence with tracking, the default config, and (when built) the closed-loop simulator.
 // JSON on stdout, progress and errors on stderr. Built on the library's public API only.
 

@@ -1,4 +1,4 @@
-// `depthavoid simulate` (DESIGN §4): closed-loop flights in the simulator (paper §5). One flight
+// `depthavoid simulate` (docs/simulation.md): closed-loop flights in the simulator (paper §5). One flight
 // (or one per resolution × depth source) with the straight reference, a top view like Fig. 13 and
 // a JSON summary; or a batch over N seeds with a progress line and a table.
 

@@ -225,11 +225,12 @@ void Renderer::render(const CameraPose& pose, cv::Mat* metric, DepthImage* depth
           std::int16_t& o = depth->row(y)[x];
           if (std::isinf(z)) {
             o = DepthImage::kInfinity;
-          } else if (z > config_.max_range_m) {
-            o = DepthImage::kInvalid;
           } else {
             const double d = std::round(16.0 * std::max(0.0, geometry_.disparity_from_depth(z)));
-            o = static_cast<std::int16_t>(std::min(d, 32767.0));
+            // Beyond the range: invalid, unless the encoding cannot tell it from infinitely far
+            // (d rounds to 0), as a matcher sees it — the ground on the horizon's row of a
+            // tilted camera lies beyond any range and must not become a band of holes.
+            o = z > config_.max_range_m && d > 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(std::min(d, 32767.0));
           }
         }
         if (image != nullptr) {

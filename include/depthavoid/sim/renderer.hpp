@@ -21,9 +21,10 @@ using depthavoid::CameraPose;
 CameraPose level_camera(const Eigen::Vector3d& position, double yaw_rad);
 
 struct RenderConfig {
-  /// m; farther surfaces are invalid in the ideal depth image. The default is effectively
-  /// unlimited: the ground near the horizon is then "infinitely far" (d rounds to 0), as a real
-  /// matcher sees it, rather than a band of invalid pixels on the horizon.
+  /// m; farther surfaces are invalid in the ideal depth image, except those whose disparity
+  /// code rounds to 0 (the encoding cannot tell them from infinitely far): the ground near the
+  /// horizon is "infinitely far", as a real matcher sees it, rather than a band of invalid
+  /// pixels on the horizon's row (which a tilted camera can put on a pixel row).
   double max_range_m = 10000.0;
   int supersampling = 1;       ///< samples per pixel side for the textured images (2: less aliasing)
 };
@@ -34,7 +35,8 @@ class Renderer {
   Renderer(const Scene& scene, const StereoGeometry& geometry, const RenderConfig& config = {});
 
   /// Ideal depth image: d = round(16·(b·f/Z − doffs)), Z the exact depth along the optical axis;
-  /// sky 0 (infinitely far); beyond max_range −16.
+  /// sky 0 (infinitely far); beyond max_range −16 unless
+  /// the code rounds to 0.
   DepthImage depth(const CameraPose& pose);
   /// Exact metric depth Z (m) per pixel (CV_64FC1; +inf for sky), for tests.
   cv::Mat metric_depth(const CameraPose& pose);
