@@ -12,7 +12,8 @@ endif()
 option(DEPTHAVOID_BUILD_TESTS "Build the GoogleTest suite" ${DEPTHAVOID_TOP_LEVEL})
 option(DEPTHAVOID_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${DEPTHAVOID_TOP_LEVEL})
 option(DEPTHAVOID_BUILD_EXAMPLES "Build the example programs" ${DEPTHAVOID_TOP_LEVEL})
-option(DEPTHAVOID_BUILD_CLI "Build the depthavoid command (needs CLI11 and nlohmann-json)" ON)
+option(DEPTHAVOID_BUILD_CLI "Build the depthavoid command (needs CLI11 and nlohmann-json)" ${DEPTHAVOID_TOP_LEVEL})
+option(DEPTHAVOID_BUILD_PYTHON "Build the Python module (needs pybind11 and NumPy)" OFF)
 option(DEPTHAVOID_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 set(DEPTHAVOID_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
@@ -24,38 +25,56 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc video calib3d imgcodecs)
 
-add_library(depthavoid
-  src/calibration.cpp
-  src/config_io.cpp
-  src/depth_image_io.cpp
-  src/obstacle_avoider.cpp
-  src/sim/flight.cpp
-  src/sim/plot.cpp
-  src/sim/renderer.cpp
-  src/sim/scene.cpp
-  src/stereo_matcher.cpp
-  src/tracker.cpp
-  src/visualize.cpp
-)
-add_library(depthavoid::depthavoid ALIAS depthavoid)
+# ---- the library: five parts, dependencies pointing down ---------------------------------------
+#   core    the chain (depth image, cleaning, pyramid, corridor, selectors, cost, ObstacleAvoider,
+#           StereoCamera); Eigen + OpenCV core/imgproc/video
+#   stereo  matcher adapters and rectification               core + OpenCV calib3d
+#   io      file formats, calibration readers, config YAML    stereo + OpenCV imgcodecs
+#   viz     pictures of the chain                             core
+#   sim     the closed-loop simulator                         stereo
+# depthavoid::depthavoid is all of them (docs/usage.md, "Using it from CMake").
+set(DEPTHAVOID_COMPONENTS core stereo io viz sim)
+set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.cpp src/core/tracker.cpp)
+set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc opencv_video)
+set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
+set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d)
+set(DEPTHAVOID_io_SOURCES src/io/calibration.cpp src/io/config_io.cpp src/io/depth_io.cpp src/io/sequences.cpp)
+set(DEPTHAVOID_io_LINK depthavoid_stereo opencv_imgcodecs)
+set(DEPTHAVOID_viz_SOURCES src/viz/visualize.cpp)
+set(DEPTHAVOID_viz_LINK depthavoid_core)
+set(DEPTHAVOID_sim_SOURCES src/sim/flight.cpp src/sim/plot.cpp src/sim/renderer.cpp src/sim/scene.cpp)
+set(DEPTHAVOID_sim_LINK depthavoid_stereo)
+
+foreach(component ${DEPTHAVOID_COMPONENTS})
+  set(target depthavoid_${component})
+  add_library(${target} ${DEPTHAVOID_${component}_SOURCES})
+  add_library(depthavoid::${component} ALIAS ${target})
+  target_compile_features(${target} PUBLIC cxx_std_17)
+  set_target_properties(${target} PROPERTIES
+    EXPORT_NAME ${component}
+    CXX_EXTENSIONS OFF
+    POSITION_INDEPENDENT_CODE ON
+    VERSION ${PROJECT_VERSION}
+    SOVERSION ${PROJECT_VERSION_MAJOR})
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(${target} PUBLIC ${DEPTHAVOID_${component}_LINK})
+endforeach()
 # The metric depth conversion's row loop is branch-free; without FP traps (which the library
 # never enables) GCC and Clang vectorise its float comparisons.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/depth_image_io.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+  set_source_files_properties(src/core/depth_image.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 endif()
-target_compile_features(depthavoid PUBLIC cxx_std_17)
-set_target_properties(depthavoid PROPERTIES
-  CXX_EXTENSIONS OFF
-  POSITION_INDEPENDENT_CODE ON
-  VERSION ${PROJECT_VERSION}
-  SOVERSION ${PROJECT_VERSION_MAJOR})
-target_include_directories(depthavoid PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(depthavoid PUBLIC Eigen3::Eigen ${OpenCV_LIBS})
-target_include_directories(depthavoid SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+add_library(depthavoid INTERFACE)
+add_library(depthavoid::depthavoid ALIAS depthavoid)
+set_target_properties(depthavoid PROPERTIES EXPORT_NAME depthavoid)
+foreach(component ${DEPTHAVOID_COMPONENTS})
+  target_link_libraries(depthavoid INTERFACE depthavoid_${component})
+endforeach()
 
 # Warnings and sanitizers for everything built here (not exported to consumers).
 add_library(depthavoid_build_flags INTERFACE)
@@ -67,7 +86,9 @@ if(DEPTHAVOID_SANITIZE)
     -fsanitize=${DEPTHAVOID_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(depthavoid_build_flags INTERFACE -fsanitize=${DEPTHAVOID_SANITIZE})
 endif()
-target_link_libraries(depthavoid PRIVATE $<BUILD_INTERFACE:depthavoid_build_flags>)
+foreach(component ${DEPTHAVOID_COMPONENTS})
+  target_link_libraries(depthavoid_${component} PRIVATE $<BUILD_INTERFACE:depthavoid_build_flags>)
+endforeach()
 
 set(DEPTHAVOID_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/examples/data")
 
@@ -91,10 +112,14 @@ endif()
 if(DEPTHAVOID_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
+if(DEPTHAVOID_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # ---- install and package --------------------------------------------------------------------
 set(DEPTHAVOID_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/depthavoid)
-install(TARGETS depthavoid EXPORT depthavoidTargets
+install(TARGETS depthavoid depthavoid_core depthavoid_stereo depthavoid_io depthavoid_viz depthavoid_sim
+  EXPORT depthavoidTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -61,11 +61,11 @@
 #include <opencv2/core.hpp>
 
 #include "bench_common.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
-#include "depthavoid/stereo_matcher.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
 
 namespace {
 

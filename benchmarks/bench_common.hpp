@@ -24,12 +24,14 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/corridor.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/sky_detector.hpp"
-#include "depthavoid/speck_filter.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/sky_detector.hpp"
+#include "depthavoid/core/speck_filter.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/depth_io.hpp"
 
 namespace depthavoid::bench {
 

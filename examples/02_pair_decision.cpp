@@ -18,11 +18,11 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include <depthavoid/calibration.hpp>
-#include <depthavoid/config_io.hpp>
+#include <depthavoid/io/calibration.hpp>
+#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/depthavoid.hpp>
-#include <depthavoid/stereo_matcher.hpp>
-#include <depthavoid/visualize.hpp>
+#include <depthavoid/stereo/stereo_matcher.hpp>
+#include <depthavoid/viz/visualize.hpp>
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;

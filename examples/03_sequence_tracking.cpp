@@ -18,9 +18,9 @@
 #include <stdexcept>
 #include <string>
 
-#include <depthavoid/config_io.hpp>
+#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/depthavoid.hpp>
-#include <depthavoid/stereo_matcher.hpp>
+#include <depthavoid/stereo/stereo_matcher.hpp>
 
 int main(int argc, char** argv) try {
   const int frames = argc > 1 ? std::atoi(argv[1]) : 12;

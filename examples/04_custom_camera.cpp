@@ -81,10 +81,7 @@ int main(int argc, char** argv) try {
   depthavoid::StereoFrame frame;
   std::printf("  t (s)  source    pixel (px)      sky px  azimuth (deg)  corridors\n");
   while (camera.next(frame)) {
-    depthavoid::Frame in;
-    in.left = frame.left;
-    in.depth = frame.depth;
-    in.timestamp_s = frame.timestamp_s;
+    depthavoid::Frame in(frame);  // the camera's part: images and time
     in.v_cam = {0.0, 0.0, 5.0};  // m/s: 5 m/s straight on, as in the paper's §5 flights
     const depthavoid::Decision d = avoider.process(in);
     std::printf("  %5.1f  %-8s", frame.timestamp_s, depthavoid::to_string(d.source));

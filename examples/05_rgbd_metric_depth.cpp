@@ -28,9 +28,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include <depthavoid/config_io.hpp>
+#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/depthavoid.hpp>
-#include <depthavoid/stereo_matcher.hpp>
+#include <depthavoid/stereo/stereo_matcher.hpp>
 
 namespace fs = std::filesystem;
 

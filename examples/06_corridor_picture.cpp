@@ -34,7 +34,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <depthavoid/depthavoid.hpp>
-#include <depthavoid/visualize.hpp>
+#include <depthavoid/viz/visualize.hpp>
 
 namespace fs = std::filesystem;
 using depthavoid::CellOutcome;

@@ -31,7 +31,7 @@
 #include <depthavoid/sim/flight.hpp>
 #include <depthavoid/sim/renderer.hpp>
 #include <depthavoid/sim/scene.hpp>
-#include <depthavoid/stereo_matcher.hpp>
+#include <depthavoid/stereo/stereo_matcher.hpp>
 
 namespace {
 

@@ -26,14 +26,17 @@ foreach(source ${DEPTHAVOID_TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
-# The package as a consumer sees it: install into a temporary prefix, then configure and build a
-# small project with find_package(depthavoid CONFIG REQUIRED).
-add_test(NAME consumer_find_package
-  COMMAND ${CMAKE_COMMAND}
-    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-    -DBUILD_DIR=${PROJECT_BINARY_DIR}
-    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
-    -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
-    -DSANITIZE=${DEPTHAVOID_SANITIZE}
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
-set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 600)
+# The package as consumers see it (tests/consumer/run_consumer_test.cmake): installed, moved and
+# found (all of it, and core alone), and as a subdirectory without the test tools.
+foreach(mode package subdirectory)
+  add_test(NAME consumer_${mode}
+    COMMAND ${CMAKE_COMMAND}
+      -DMODE=${mode}
+      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DBUILD_DIR=${PROJECT_BINARY_DIR}
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_${mode}
+      -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+      -DSANITIZE=${DEPTHAVOID_SANITIZE}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+  set_tests_properties(consumer_${mode} PROPERTIES TIMEOUT 900)
+endforeach()

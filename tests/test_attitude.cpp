@@ -23,11 +23,11 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
-#include "depthavoid/sky_detector.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/sky_detector.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -19,9 +19,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/calibration.hpp"
-#include "depthavoid/camera.hpp"
-#include "depthavoid/error.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/error.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -16,8 +16,9 @@
 
 #include <Eigen/LU>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/calibration.hpp"
 #include "test_support.hpp"
 
 namespace {

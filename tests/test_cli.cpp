@@ -22,12 +22,14 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/calibration.hpp"
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
-#include "depthavoid/stereo_matcher.hpp"
-#include "depthavoid/visualize.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/io/depth_io.hpp"
+#include "depthavoid/io/sequences.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
+#include "depthavoid/viz/visualize.hpp"
 #include "test_support.hpp"
 
 #ifndef DEPTHAVOID_CLI_PATH
@@ -39,6 +41,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using depthavoid::DepthImage;
+using depthavoid::load_depth_image;
+using depthavoid::save_depth_image;
 using depthavoid::StereoGeometry;
 
 // ---- helpers -----------------------------------------------------------------------------------
@@ -303,9 +307,9 @@ TEST(CliPair, OutFilesEqualTheLibrary) {
   EXPECT_EQ(files_in(out), (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
   EXPECT_EQ(json::parse(read_text(out / "decision.json")), j) << "decision.json differs from stdout";
 
-  const DepthImage raw = DepthImage::load((out / "depth_raw.pfm").string());
+  const DepthImage raw = load_depth_image((out / "depth_raw.pfm").string());
   EXPECT_TRUE(same_depth(raw, lib.raw)) << "depth_raw.pfm is not the StereoSGBM output";
-  const DepthImage filtered = DepthImage::load((out / "depth_filtered.pfm").string());
+  const DepthImage filtered = load_depth_image((out / "depth_filtered.pfm").string());
   EXPECT_TRUE(same_depth(filtered, lib.avoider.filtered_depth())) << "depth_filtered.pfm is not filtered_depth()";
   EXPECT_FALSE(same_depth(raw, filtered)) << "speck removal changed nothing?";
 
@@ -393,7 +397,7 @@ TEST(CliPair, OpenCvCalibrationRectifiesTheRawPair) {
   const depthavoid::Calibration opencv = depthavoid::load_calibration(calib);
   check_decision(single_json(r), opencv.geometry, 3.0);
   // Rectified, the pair matches about as well as the original one.
-  const DepthImage raw = DepthImage::load((out / "depth_raw.pfm").string());
+  const DepthImage raw = load_depth_image((out / "depth_raw.pfm").string());
   const double valid = cv::countNonZero(raw.mat() >= 0) / static_cast<double>(raw.mat().total());
   EXPECT_GT(valid, 0.5) << "the rectified pair hardly matches";
 
@@ -431,8 +435,8 @@ TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
   TempDir dir;
   const LibraryRun lib(motorcycle_config());
   const std::string pfm = dir.file("depth.pfm"), dimg = dir.file("depth.dimg");
-  lib.raw.save(pfm);
-  lib.raw.save(dimg);
+  save_depth_image(pfm, lib.raw);
+  save_depth_image(dimg, lib.raw);
   const fs::path out = dir.path() / "out";
   const json from_pfm = single_json(run_cli({"depth", pfm, "--left", kMotorcycleLeft, "--calib", kMotorcycleCalib,
                                              "--config", kMotorcycleConfig, "--out", out.string()}));
@@ -441,8 +445,8 @@ TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
   EXPECT_EQ(from_pfm["timings_us"]["matching"].get<double>(), 0.0);
   EXPECT_EQ(files_in(out), (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
   EXPECT_EQ(json::parse(read_text(out / "decision.json")), from_pfm);
-  EXPECT_TRUE(same_depth(DepthImage::load((out / "depth_raw.pfm").string()), lib.raw));
-  EXPECT_TRUE(same_depth(DepthImage::load((out / "depth_filtered.pfm").string()), lib.avoider.filtered_depth()));
+  EXPECT_TRUE(same_depth(load_depth_image((out / "depth_raw.pfm").string()), lib.raw));
+  EXPECT_TRUE(same_depth(load_depth_image((out / "depth_filtered.pfm").string()), lib.avoider.filtered_depth()));
 
   const json from_dimg = single_json(
       run_cli({"depth", dimg, "--left", kMotorcycleLeft, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
@@ -508,7 +512,7 @@ struct Sequence {
     fs::create_directories(root / "depth");
     if (with_left) fs::create_directories(root / "left");
     for (int k = 0; k < kFrames; ++k) {
-      depth[static_cast<size_t>(k)].save((root / "depth" / name(k, k % 2 == 0 ? "dimg" : "pfm")).string());
+      save_depth_image((root / "depth" / name(k, k % 2 == 0 ? "dimg" : "pfm")).string(), depth[static_cast<size_t>(k)]);
       if (with_left) write_image(root / "left" / name(k, "png"), left[static_cast<size_t>(k)]);
     }
   }
@@ -727,7 +731,7 @@ TEST(CliBadInput, Depth) {
   const StereoGeometry g = depthavoid::load_calibration(kMotorcycleCalib).geometry;
   const DepthImage flat(g.width, g.height, 16 * 20);
   const std::string good = dir.file("depth.dimg");
-  flat.save(good);
+  save_depth_image(good, flat);
   const std::string truncated = dir.file("truncated.pfm");
   write_text(truncated, "Pf\n741 497\n-1.0\n\x01\x02\x03");
   const std::string unknown_ext = dir.file("depth.xyz");

@@ -24,12 +24,14 @@
 #include <thread>
 #include <vector>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/corridor.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/error.hpp"
-#include "depthavoid/speck_filter.hpp"
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/speck_filter.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/depth_io.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -37,6 +39,7 @@ namespace {
 using depthavoid::CorridorQuery;
 using depthavoid::CorridorResult;
 using depthavoid::DepthImage;
+using depthavoid::write_dimg;
 using depthavoid::DisparityPyramid;
 using depthavoid::StereoGeometry;
 
@@ -748,7 +751,7 @@ void check_equivalence(const DepthImage& img, const StereoGeometry& g,
   if (stats.failures <= 10) {
     std::string dump =
         testing::TempDir() + "corridor_mismatch_" + std::to_string(stats.failures) + ".dimg";
-    img.write_dimg(dump);
+    write_dimg(dump, img);
     ADD_FAILURE() << err << "\n  " << context << "\n  geometry " << describe(g) << "\n  query "
                   << describe(q) << "\n  pyramid (top " << pyramid.top_level() << ") "
                   << describe(pyr) << "\n  brute   " << describe(brute) << "\n  image written to "

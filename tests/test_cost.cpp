@@ -4,7 +4,7 @@
 // Camera frame (docs/usage.md): x right, y down, z forward. Azimuth α_x = atan2(X, Z) is positive to
 // the right, elevation α_y = atan2(Y, √(X² + Z²)) is positive downwards.
 
-#include "depthavoid/cost.hpp"  // first: the header must compile on its own
+#include "depthavoid/core/cost.hpp"  // first: the header must compile on its own
 
 #include <gtest/gtest.h>
 
@@ -19,7 +19,7 @@
 
 #include <Eigen/Core>
 
-#include "depthavoid/camera.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -24,13 +24,19 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/depth_io.hpp"
 #include "test_support.hpp"
 
 namespace {
 
 using depthavoid::DepthImage;
+using depthavoid::load_depth_image;
+using depthavoid::save_depth_image;
+using depthavoid::read_dimg;
+using depthavoid::write_dimg;
 using depthavoid::Error;
 using depthavoid::StereoGeometry;
 namespace fs = std::filesystem;
@@ -450,7 +456,7 @@ TEST(DepthImagePfm, SaveLoadRoundTrip) {
     const cv::Size size = random_size(gen);
     const DepthImage original = random_depth(gen, size.width, size.height);
     const std::string path = dir.file("d" + std::to_string(i) + (i % 2 ? ".pfm" : ".PFM"));
-    original.save(path);
+    save_depth_image(path, original);
     // The file, parsed independently: invalid is +inf, 0 is 0, d > 0 is exactly d / 16.
     const std::vector<unsigned char> bytes = read_bytes(path);
     const std::string expected_header = "Pf\n" + std::to_string(size.width) + " " +
@@ -471,7 +477,7 @@ TEST(DepthImagePfm, SaveLoadRoundTrip) {
       }
     }
     // Loading gives back every valid d; every negative d becomes the library's −16.
-    const DepthImage loaded = DepthImage::load(path);
+    const DepthImage loaded = load_depth_image(path);
     cv::Mat expected = original.mat().clone();
     expected.setTo(DepthImage::kInvalid, original.mat() < 0);
     EXPECT_EQ(count_differences(loaded.mat(), expected), 0);
@@ -520,7 +526,7 @@ TEST(DepthImagePfm, ReadsBothEndiannessesAndBottomUpRows) {
       EXPECT_EQ(std::memcmp(back.data, image.data, image.total() * 4), 0);
       EXPECT_EQ(back.at<float>(0, 0), 0.5f);   // top-left (last row in the file)
       EXPECT_EQ(back.at<float>(2, 3), 23.5f);  // bottom-right (first row in the file)
-      const DepthImage d = DepthImage::load(path);
+      const DepthImage d = load_depth_image(path);
       EXPECT_EQ(d.at(0, 0), 8);
       EXPECT_EQ(d.at(3, 2), 23 * 16 + 8);
       EXPECT_EQ(d.at(2, 1), DepthImage::kInvalid);
@@ -549,7 +555,7 @@ TEST(DepthImagePfm, MiddleburyMotorcycleGroundTruthOrientation) {
   EXPECT_LT(gt.at<float>(0, 0), 20.0f);
   EXPECT_GT(gt.at<float>(496, 5), 50.0f);
 
-  const DepthImage d = DepthImage::load(path);
+  const DepthImage d = load_depth_image(path);
   ASSERT_EQ(d.size(), gt.size());
   int invalid = 0;
   for (int y = 0; y < gt.rows; ++y) {
@@ -613,7 +619,7 @@ TEST(DepthImageKitti, PngRoundTrip) {
     const cv::Size size = random_size(gen);
     const DepthImage original = random_depth(gen, size.width, size.height, 4095);
     const std::string path = dir.file("k" + std::to_string(i) + ".png");
-    original.save(path);
+    save_depth_image(path, original);
     const cv::Mat png = cv::imread(path, cv::IMREAD_UNCHANGED);
     ASSERT_EQ(png.type(), CV_16UC1);
     ASSERT_EQ(png.size(), size);
@@ -632,7 +638,7 @@ TEST(DepthImageKitti, PngRoundTrip) {
     }
     cv::Mat expected = original.mat().clone();
     expected.setTo(DepthImage::kInvalid, original.mat() < 0);
-    EXPECT_EQ(count_differences(DepthImage::load(path).mat(), expected), 0);
+    EXPECT_EQ(count_differences(load_depth_image(path).mat(), expected), 0);
     EXPECT_EQ(count_differences(DepthImage::from_kitti(original.to_kitti()).mat(), expected), 0);
   }
 }
@@ -665,7 +671,7 @@ TEST(DepthImageKitti, TooLargeDisparityThrows) {
     d.at(3, 2) = static_cast<std::int16_t>(too_large);
     expect_error([&] { (void)d.to_kitti(); }, {"to_kitti", std::to_string(too_large), "(3, 2)"});
     const std::string path = dir.file("big.png");
-    expect_error([&] { d.save(path); }, {std::to_string(too_large)});
+    expect_error([&] { save_depth_image(path, d); }, {std::to_string(too_large)});
     EXPECT_FALSE(fs::exists(path));
   }
 }
@@ -906,10 +912,10 @@ TEST(DepthImageDimg, EveryInt16ValueSurvives) {
   DepthImage all(256, 256);
   for (int i = 0; i < 65536; ++i) all.at(i % 256, i / 256) = static_cast<std::int16_t>(values[static_cast<std::size_t>(i)]);
   const std::string path = dir.file("all.dimg");
-  all.save(path);
-  const DepthImage back = DepthImage::load(path);
+  save_depth_image(path, all);
+  const DepthImage back = load_depth_image(path);
   EXPECT_EQ(count_differences(back.mat(), all.mat()), 0);
-  EXPECT_EQ(DepthImage::read_dimg(path).mat().type(), CV_16SC1);
+  EXPECT_EQ(read_dimg(path).mat().type(), CV_16SC1);
 
   // The file, parsed independently: header line, then little-endian int16, row-major.
   const std::vector<unsigned char> bytes = read_bytes(path);
@@ -936,8 +942,8 @@ TEST(DepthImageDimg, RandomImagesKeepInvalidOtherNegativesAndZeroApart) {
     d.at(size.width - 1, 0) = 0;
     d.at(0, size.height - 1) = -1;
     const std::string path = dir.file("r" + std::to_string(i) + ".dimg");
-    d.write_dimg(path);
-    const DepthImage back = DepthImage::read_dimg(path);
+    write_dimg(path, d);
+    const DepthImage back = read_dimg(path);
     ASSERT_EQ(back.size(), d.size());
     EXPECT_EQ(count_differences(back.mat(), d.mat()), 0);
     EXPECT_EQ(back.at(0, 0), -16);
@@ -950,8 +956,8 @@ TEST(DepthImageDimg, RandomImagesKeepInvalidOtherNegativesAndZeroApart) {
   big.at(2, 3) = 0;
   const DepthImage roi(big.mat()(cv::Rect(2, 3, 4, 5)));
   const std::string path = dir.file("roi.dimg");
-  roi.save(path);
-  EXPECT_EQ(count_differences(DepthImage::load(path).mat(), roi.mat()), 0);
+  save_depth_image(path, roi);
+  EXPECT_EQ(count_differences(load_depth_image(path).mat(), roi.mat()), 0);
 }
 
 // ---- bad input ---------------------------------------------------------------------------------
@@ -1000,7 +1006,7 @@ TEST(DepthImageErrors, WrongTypesAndChannels) {
   expect_error([&] { (void)spoiled.to_disparity(); }, {"CV_16SC1", "CV_8UC1"});
   expect_error([&] { (void)spoiled.to_kitti(); }, {"CV_16SC1", "CV_8UC1"});
   expect_error([&] { (void)spoiled.to_metric_depth(g); }, {"CV_16SC1", "CV_8UC1"});
-  expect_error([&] { spoiled.save("unused.dimg"); }, {"CV_16SC1", "CV_8UC1"});
+  expect_error([&] { save_depth_image("unused.dimg", spoiled); }, {"CV_16SC1", "CV_8UC1"});
 }
 
 TEST(DepthImageErrors, EmptyImages) {
@@ -1017,8 +1023,8 @@ TEST(DepthImageErrors, EmptyImages) {
   expect_error([&] { (void)none.to_disparity(); }, {"to_disparity", "empty"});
   expect_error([&] { (void)none.to_kitti(); }, {"to_kitti", "empty"});
   expect_error([&] { (void)none.to_metric_depth(g); }, {"to_metric_depth", "empty"});
-  expect_error([&] { none.save("unused.pfm"); }, {"save", "empty"});
-  expect_error([&] { none.write_dimg("unused.dimg"); }, {"write_dimg", "empty"});
+  expect_error([&] { save_depth_image("unused.pfm", none); }, {"save", "empty"});
+  expect_error([&] { write_dimg("unused.dimg", none); }, {"write_dimg", "empty"});
   expect_error([] { DepthImage(0, 5); }, {"width"});
   expect_error([] { DepthImage(5, -1); }, {"height"});
 }
@@ -1026,7 +1032,7 @@ TEST(DepthImageErrors, EmptyImages) {
 TEST(DepthImageErrors, BadPfmFiles) {
   TempDir dir;
   const std::string good = dir.file("good.pfm");
-  DepthImage(9, 7, 40).save(good);
+  save_depth_image(good, DepthImage(9, 7, 40));
   const std::vector<unsigned char> bytes = read_bytes(good);
 
   // Truncated data: cut the file at several places inside the pixels.
@@ -1036,7 +1042,7 @@ TEST(DepthImageErrors, BadPfmFiles) {
     const std::string path = dir.file("cut.pfm");
     write_bytes(path, std::vector<unsigned char>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(keep)));
     expect_error([&] { depthavoid::read_pfm(path); }, {path, "truncated"});
-    expect_error([&] { DepthImage::load(path); }, {path, "truncated"});
+    expect_error([&] { load_depth_image(path); }, {path, "truncated"});
   }
   // Truncated inside the header.
   for (const std::string& text : {std::string("Pf\n9"), std::string("Pf\n9 7"), std::string("Pf"),
@@ -1062,20 +1068,20 @@ TEST(DepthImageErrors, BadPfmFiles) {
   {
     const std::string path = dir.file("p5.pfm");
     write_text(path, "P5\n9 7\n255\n");
-    expect_error([&] { DepthImage::load(path); }, {path, "not a PFM"});
+    expect_error([&] { load_depth_image(path); }, {path, "not a PFM"});
     const std::string colour = dir.file("colour.pfm");
     std::vector<unsigned char> b = bytes;
     b[1] = 'F';  // "PF": three channels
     write_bytes(colour, b);
     expect_error([&] { depthavoid::read_pfm(colour); }, {colour, "colour", "PF"});
-    expect_error([&] { DepthImage::load(colour); }, {colour, "colour"});
+    expect_error([&] { load_depth_image(colour); }, {colour, "colour"});
   }
 }
 
 TEST(DepthImageErrors, BadDimgFiles) {
   TempDir dir;
   const std::string good = dir.file("good.dimg");
-  DepthImage(9, 7, 40).save(good);
+  save_depth_image(good, DepthImage(9, 7, 40));
   const std::vector<unsigned char> bytes = read_bytes(good);
   const std::size_t header_size = std::string("DEPTHAVOID-DIMG 1 9 7\n").size();
   ASSERT_EQ(bytes.size(), header_size + 9u * 7u * 2u);
@@ -1083,8 +1089,8 @@ TEST(DepthImageErrors, BadDimgFiles) {
     SCOPED_TRACE(keep);
     const std::string path = dir.file("cut.dimg");
     write_bytes(path, std::vector<unsigned char>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(keep)));
-    expect_error([&] { DepthImage::read_dimg(path); }, {path, "truncated"});
-    expect_error([&] { DepthImage::load(path); }, {path, "truncated"});
+    expect_error([&] { read_dimg(path); }, {path, "truncated"});
+    expect_error([&] { load_depth_image(path); }, {path, "truncated"});
   }
   struct Case {
     std::string header;
@@ -1108,7 +1114,7 @@ TEST(DepthImageErrors, BadDimgFiles) {
     std::vector<unsigned char> b(c.header.begin(), c.header.end());
     if (!b.empty()) b.resize(b.size() + 9 * 7 * 2, 0);
     write_bytes(path, b);
-    expect_error([&] { DepthImage::read_dimg(path); }, {path, c.fragment});
+    expect_error([&] { read_dimg(path); }, {path, c.fragment});
   }
 }
 
@@ -1116,14 +1122,14 @@ TEST(DepthImageErrors, BadPngFiles) {
   TempDir dir;
   auto gen = depthavoid::test::rng(213);
   const std::string good = dir.file("good.png");
-  random_depth(gen, 64, 48, 4095).save(good);
+  save_depth_image(good, random_depth(gen, 64, 48, 4095));
   const std::vector<unsigned char> bytes = read_bytes(good);
   ASSERT_GT(bytes.size(), 100u);
   for (const std::size_t keep : {bytes.size() / 2, std::size_t{40}, std::size_t{8}, std::size_t{0}}) {
     SCOPED_TRACE(keep);
     const std::string path = dir.file("cut.png");
     write_bytes(path, std::vector<unsigned char>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(keep)));
-    expect_error([&] { DepthImage::load(path); }, {path, "PNG"});
+    expect_error([&] { load_depth_image(path); }, {path, "PNG"});
   }
   {
     const std::string path = dir.file("garbage.png");
@@ -1131,10 +1137,10 @@ TEST(DepthImageErrors, BadPngFiles) {
     std::uniform_int_distribution<int> byte(0, 255);
     for (auto& b : garbage) b = static_cast<unsigned char>(byte(gen));
     write_bytes(path, garbage);
-    expect_error([&] { DepthImage::load(path); }, {path, "PNG"});
+    expect_error([&] { load_depth_image(path); }, {path, "PNG"});
   }
   // A readable PNG that is not KITTI 16-bit: the 8-bit Middlebury 2003 ground truth.
-  expect_error([] { DepthImage::load(depthavoid::test::data_path("middlebury2003-cones/gt_disp.png")); },
+  expect_error([] { load_depth_image(depthavoid::test::data_path("middlebury2003-cones/gt_disp.png")); },
                {"from_kitti", "CV_16UC1", "CV_8UC1"});
 }
 
@@ -1144,29 +1150,29 @@ TEST(DepthImageErrors, UnknownExtensionsAndMissingFiles) {
   for (const std::string name : {"depth.txt", "depth.jpg", "depth", "dir.pfm/depth", "depth.pfm.bak"}) {
     SCOPED_TRACE(name);
     const std::string path = dir.file(name);
-    expect_error([&] { DepthImage::load(path); }, {"load", path, "extension"});
-    expect_error([&] { d.save(path); }, {"save", path, "extension"});
+    expect_error([&] { load_depth_image(path); }, {"load", path, "extension"});
+    expect_error([&] { save_depth_image(path, d); }, {"save", path, "extension"});
   }
   EXPECT_FALSE(fs::exists(dir.file("depth.txt")));
   for (const std::string name : {"missing.pfm", "missing.png", "missing.dimg", "missing.PNG"}) {
     SCOPED_TRACE(name);
     const std::string path = dir.file(name);
-    expect_error([&] { DepthImage::load(path); }, {path, "cannot open"});
+    expect_error([&] { load_depth_image(path); }, {path, "cannot open"});
   }
   const std::string missing = dir.file("missing.pfm");
   expect_error([&] { depthavoid::read_pfm(missing); }, {missing});
-  expect_error([&] { DepthImage::read_dimg(dir.file("missing.dimg")); }, {dir.file("missing.dimg")});
+  expect_error([&] { read_dimg(dir.file("missing.dimg")); }, {dir.file("missing.dimg")});
   // Writing into a directory that does not exist.
   for (const std::string name : {"no/such/dir/d.pfm", "no/such/dir/d.dimg", "no/such/dir/d.png"}) {
     SCOPED_TRACE(name);
     const std::string path = dir.file(name);
-    expect_error([&] { d.save(path); }, {path});
+    expect_error([&] { save_depth_image(path, d); }, {path});
   }
   // Upper-case extensions are recognised.
-  d.save(dir.file("upper.DIMG"));
-  EXPECT_EQ(count_differences(DepthImage::load(dir.file("upper.DIMG")).mat(), d.mat()), 0);
-  d.save(dir.file("upper.PNG"));
-  EXPECT_EQ(count_differences(DepthImage::load(dir.file("upper.PNG")).mat(), d.mat()), 0);
+  save_depth_image(dir.file("upper.DIMG"), d);
+  EXPECT_EQ(count_differences(load_depth_image(dir.file("upper.DIMG")).mat(), d.mat()), 0);
+  save_depth_image(dir.file("upper.PNG"), d);
+  EXPECT_EQ(count_differences(load_depth_image(dir.file("upper.PNG")).mat(), d.mat()), 0);
 }
 
 }  // namespace

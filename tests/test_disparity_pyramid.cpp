@@ -12,9 +12,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/error.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/error.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -25,13 +25,13 @@
 #include <string>
 #include <vector>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/corridor.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/flight_path.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/flight_path.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
 #include "test_support.hpp"

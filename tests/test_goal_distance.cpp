@@ -18,10 +18,10 @@
 #include <optional>
 #include <string>
 
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/flight_path.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/flight_path.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "test_support.hpp"
 
 namespace {

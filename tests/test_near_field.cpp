@@ -18,13 +18,13 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/error.hpp"
-#include "depthavoid/near_field.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/near_field.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -32,9 +32,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "test_support.hpp"
 
 #if defined(__SANITIZE_ADDRESS__)

@@ -21,16 +21,16 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/corridor.hpp"
-#include "depthavoid/cost.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
-#include "depthavoid/error.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
-#include "depthavoid/selectors/quadtree.hpp"
-#include "depthavoid/selectors/ring.hpp"
-#include "depthavoid/stereo_camera.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/cost.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/selectors/quadtree.hpp"
+#include "depthavoid/core/selectors/ring.hpp"
+#include "depthavoid/core/stereo_camera.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -1333,6 +1333,29 @@ TEST(ReplayCamera, YieldsFramesInOrderThenFalse) {
   // No frames at all is a valid, empty stream.
   depthavoid::ReplayCamera empty(g, {});
   EXPECT_FALSE(empty.next(f));
+}
+
+// A Frame starts from the camera's StereoFrame: the images shared (no copy), the time kept, the
+// vehicle's part unset; the decision equals the one from a Frame filled by hand.
+TEST(ReplayCamera, FrameFromTheCamerasFrame) {
+  const StereoGeometry g = rig(64, 48);
+  depthavoid::StereoFrame camera_frame{texture(64, 48, 41), DepthImage(64, 48, DepthImage::kInfinity), 2.5};
+  const depthavoid::Frame f(camera_frame);
+  EXPECT_EQ(f.left.data, camera_frame.left.data);
+  EXPECT_EQ(f.depth.mat().data, camera_frame.depth.mat().data);
+  EXPECT_EQ(f.timestamp_s, 2.5);
+  EXPECT_FALSE(f.v_vehicle || f.gravity_vehicle || f.now_s || f.goal_direction_cam || f.pose || f.horizon);
+  EXPECT_EQ(f.v_cam, Eigen::Vector3d::Zero());
+  depthavoid::Frame by_hand;
+  by_hand.left = camera_frame.left;
+  by_hand.depth = camera_frame.depth;
+  by_hand.timestamp_s = 2.5;
+  ObstacleAvoider a(g), b(g);
+  const depthavoid::Decision da = a.process(f), db = b.process(by_hand);
+  ASSERT_FALSE(da.hover());  // open: the optical axis is free
+  EXPECT_EQ(da.source, db.source);
+  EXPECT_EQ(da.pixel, db.pixel);
+  EXPECT_EQ(da.timestamp_s, 2.5);
 }
 
 TEST(ReplayCamera, RejectsFramesOfTheWrongSize) {

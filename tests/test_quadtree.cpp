@@ -13,7 +13,7 @@
 // a superset — but it is the rule the search states, so the reference states it too.)
 // The candidate is the centre of the square, i·2^L + (2^L − 1)/2, clamped to w − 1 (y: h − 1).
 
-#include "depthavoid/selectors/quadtree.hpp"  // first: the header must compile on its own
+#include "depthavoid/core/selectors/quadtree.hpp"  // first: the header must compile on its own
 
 #include <gtest/gtest.h>
 
@@ -29,9 +29,9 @@
 #include <tuple>
 #include <vector>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/disparity_pyramid.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -7,7 +7,7 @@
 // Candidates off the image (pixel centres 0..w−1 with half a pixel of border, x in [−0.5, w−0.5))
 // are dropped.
 
-#include "depthavoid/selectors/ring.hpp"  // first: the header must compile on its own
+#include "depthavoid/core/selectors/ring.hpp"  // first: the header must compile on its own
 
 #include <gtest/gtest.h>
 

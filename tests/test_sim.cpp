@@ -25,13 +25,13 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/error.hpp"
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/plot.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
-#include "depthavoid/stereo_matcher.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
 #include "test_support.hpp"
 
 namespace {

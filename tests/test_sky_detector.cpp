@@ -17,10 +17,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/error.hpp"
-#include "depthavoid/sky_detector.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/sky_detector.hpp"
 #include "test_support.hpp"
 
 namespace {

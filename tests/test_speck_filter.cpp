@@ -14,9 +14,9 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/error.hpp"
-#include "depthavoid/speck_filter.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/error.hpp"
+#include "depthavoid/core/speck_filter.hpp"
 #include "test_support.hpp"
 
 namespace {

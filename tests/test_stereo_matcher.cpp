@@ -14,11 +14,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/calibration.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/sky_detector.hpp"
-#include "depthavoid/speck_filter.hpp"
-#include "depthavoid/stereo_matcher.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/sky_detector.hpp"
+#include "depthavoid/core/speck_filter.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/depth_io.hpp"
+#include "depthavoid/io/sequences.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;

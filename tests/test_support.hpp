@@ -20,9 +20,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
-#include "depthavoid/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/error.hpp"
 
 namespace depthavoid::test {
 

@@ -3,7 +3,7 @@
 // view, no previous frame, textureless images, the real RubberWhale pair forward and back, and
 // input errors.
 
-#include "depthavoid/selectors/tracker.hpp"  // first: the header must compile on its own
+#include "depthavoid/core/selectors/tracker.hpp"  // first: the header must compile on its own
 
 #include <gtest/gtest.h>
 

@@ -1,27 +1,3 @@
 #pragma once
-// Reading and writing AvoiderConfig (and the matcher's parameters) as YAML, through OpenCV's
-// FileStorage. Every field has the name of the struct member; nested structs are maps. Unknown
-// keys are an error (a typo must not silently fall back to a default).
-
-#include <string>
-
-#include "depthavoid/obstacle_avoider.hpp"
-#include "depthavoid/stereo_matcher.hpp"
-
-namespace depthavoid {
-
-/// Everything a config file can set.
-struct FileConfig {
-  AvoiderConfig avoider;
-  StereoMatcherConfig matcher;
-};
-
-/// Reads `path` over the defaults in `config` (fields absent from the file keep their value),
-/// then validates. Throws Error for a missing/malformed file, an unknown key, a value of the
-/// wrong kind, or a value out of range (naming the field).
-void read_config(const std::string& path, FileConfig& config);
-
-/// The config as YAML text, every field with its unit in a comment.
-std::string config_to_yaml(const FileConfig& config);
-
-}  // namespace depthavoid
+// Compatibility header (depthavoid 0.1 path): the header is now depthavoid/io/config_io.hpp.
+#include "depthavoid/io/config_io.hpp"

@@ -17,11 +17,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/calibration.hpp"
-#include "depthavoid/config_io.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/depthavoid.hpp"
-#include "depthavoid/stereo_matcher.hpp"
-#include "depthavoid/visualize.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
+#include "depthavoid/viz/visualize.hpp"
 
 #include "commands.hpp"
 
@@ -220,7 +220,7 @@ int run_pair(const std::string& left_path, const std::string& right_path, const 
 
 int run_depth(const std::string& depth_path, const std::string& left_path, const Common& c) {
   const FileConfig config = load_config(c);
-  const DepthImage depth = DepthImage::load(depth_path);
+  const DepthImage depth = load_depth_image(depth_path);
   const Calibration calib = load_calibration(c.calib, depth.size(), c.unit());
   cv::Mat left = left_path.empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64))
                                    : read_image(left_path);
@@ -254,7 +254,7 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
       if (e.is_regular_file() && (first.empty() || e.path() < first)) first = e.path();
     }
     if (first.empty()) throw Error("'" + dir + "' holds no frames");
-    size = pairs ? read_image(first.string()).size() : DepthImage::load(first.string()).size();
+    size = pairs ? read_image(first.string()).size() : load_depth_image(first.string()).size();
   }
   const Calibration calib = load_calibration(c.calib, size, c.unit());
   if (pairs) {

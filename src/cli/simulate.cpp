@@ -25,8 +25,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "depthavoid/config_io.hpp"
-#include "depthavoid/error.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/core/error.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/plot.hpp"
 #include "depthavoid/sim/scene.hpp"

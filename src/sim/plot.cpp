@@ -9,7 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/error.hpp"
+#include "depthavoid/core/error.hpp"
 
 namespace depthavoid::sim {
 

@@ -11,7 +11,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "depthavoid/error.hpp"
+#include "depthavoid/core/error.hpp"
 
 namespace depthavoid::sim {
 

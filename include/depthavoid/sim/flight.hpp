@@ -11,10 +11,10 @@
 
 #include <Eigen/Core>
 
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
-#include "depthavoid/stereo_matcher.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
 
 namespace depthavoid::sim {
 

@@ -8,8 +8,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/camera.hpp"
-#include "depthavoid/depth_image.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/sim/scene.hpp"
 
 namespace depthavoid::sim {

@@ -1,6 +1,6 @@
 // ObstacleAvoider (obstacle_avoider.hpp): the decision steps of paper §4.3.4.
 
-#include "depthavoid/obstacle_avoider.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-// Calibration readers (camera.hpp).
+// Calibration readers (calibration.hpp).
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 #include <map>
 #include <sstream>
 
-#include "depthavoid/calibration.hpp"
-#include "depthavoid/camera.hpp"
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 namespace {
@@ -107,11 +107,6 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
 
 // ---- OpenCV stereo calibration and the project's own YAML --------------------------------------
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgproc.hpp>
-
-#include "depthavoid/calibration.hpp"
-
 namespace depthavoid {
 namespace {
 
@@ -196,11 +191,6 @@ LengthUnit length_unit_from_string(const std::string& text, const char* what) {
   detail::fail(what, " = '", text, "' is not a length unit (m or mm)");
 }
 
-void StereoRectifier::rectify(const cv::Mat& left_raw, const cv::Mat& right_raw, cv::Mat& left, cv::Mat& right) const {
-  cv::remap(left_raw, left, left_map_x, left_map_y, cv::INTER_LINEAR);
-  cv::remap(right_raw, right, right_map_x, right_map_y, cv::INTER_LINEAR);
-}
-
 Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha,
                                            LengthUnit translation_unit) {
   if (translation_unit != LengthUnit::kMetre && translation_unit != LengthUnit::kMillimetre) {
@@ -230,22 +220,11 @@ Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size ima
   if (size.area() <= 0) {
     detail::fail("calibration '", path, "' gives no image size (image_width/image_height) and none was passed");
   }
-  cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(M1, D1, M2, D2, size, R, T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, alpha, size);
-  if (std::abs(P2.at<double>(1, 3)) > 1e-9 * std::abs(P2.at<double>(0, 3))) {
-    detail::fail("calibration '", path, "' describes a vertical rig; only horizontal stereo is supported");
-  }
+  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
+  RectifiedRig rig = rectify_rig(M1, D1, M2, D2, R, T, size, alpha, t_to_m, "calibration '" + path + "'");
   Calibration c;
   c.format = "opencv-stereo";
-  c.geometry.focal_px = P1.at<double>(0, 0);
-  c.geometry.cx_px = P1.at<double>(0, 2);
-  c.geometry.cy_px = P1.at<double>(1, 2);
-  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
-  c.geometry.baseline_m = t_to_m * std::abs(P2.at<double>(0, 3)) / P2.at<double>(0, 0);
-  c.geometry.doffs_px = P2.at<double>(0, 2) - P1.at<double>(0, 2);
-  c.geometry.width = size.width;
-  c.geometry.height = size.height;
-  c.geometry.validate();
+  c.geometry = rig.geometry;
   require_plausible(c.geometry, path,
                     translation_unit == LengthUnit::kMillimetre
                         ? "T is probably in metres, not millimetres (read it with unit m)"
@@ -254,10 +233,7 @@ Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size ima
                         ? "T is probably in micrometres; check the calibration"
                         : "T is probably in millimetres (read it with unit mm: --calib-unit mm, "
                           "LengthUnit::kMillimetre)");
-  StereoRectifier rect;
-  cv::initUndistortRectifyMap(M1, D1, R1, P1, size, CV_32FC1, rect.left_map_x, rect.left_map_y);
-  cv::initUndistortRectifyMap(M2, D2, R2, P2, size, CV_32FC1, rect.right_map_x, rect.right_map_y);
-  c.rectifier = std::move(rect);
+  c.rectifier = std::move(rig.rectifier);
   return c;
 }
 

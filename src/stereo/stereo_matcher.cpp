@@ -1,18 +1,15 @@
-// StereoMatcher, the disk adapters and the rectification check (stereo_matcher.hpp).
+// StereoMatcher, the consistency checks and the rectification check (stereo_matcher.hpp).
 
-#include "depthavoid/stereo_matcher.hpp"
+#include "depthavoid/stereo/stereo_matcher.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 namespace depthavoid {
-namespace fs = std::filesystem;
 
 namespace {
 
@@ -23,19 +20,6 @@ cv::Mat to_gray(const cv::Mat& image) {
   cv::Mat gray;
   cv::cvtColor(image, gray, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
   return gray;
-}
-
-std::vector<std::string> sorted_files(const fs::path& dir) {
-  std::vector<std::string> out;
-  for (const auto& entry : fs::directory_iterator(dir)) {
-    if (entry.is_regular_file()) out.push_back(entry.path().string());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
-void require_dir(const fs::path& dir) {
-  if (!fs::is_directory(dir)) detail::fail("'", dir.string(), "' is not a directory");
 }
 
 }  // namespace
@@ -280,83 +264,6 @@ void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_
     detail::fail("stereo pair is not rectified: features are ", dy, " px apart vertically (at most ",
                  max_vertical_px, " px expected); rectify it with a stereo calibration first");
   }
-}
-
-cv::Mat read_image(const std::string& path) {
-  if (!fs::is_regular_file(path)) detail::fail("cannot read image '", path, "': no such file");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (m.empty()) detail::fail("cannot read image '", path, "': not a readable image");
-  if (m.depth() != CV_8U) {
-    detail::fail("image '", path, "' is not 8-bit (depth ", m.depth(), "); expected an 8-bit camera image");
-  }
-  return m;
-}
-
-ImagePairSequence::ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
-                                     const StereoMatcherConfig& matcher, double fps,
-                                     std::optional<StereoRectifier> rectifier)
-    : geometry_(geometry), matcher_(geometry, matcher), fps_(fps), rectifier_(std::move(rectifier)) {
-  if (!(fps > 0) || !std::isfinite(fps)) detail::fail("ImagePairSequence: fps = ", fps, " must be > 0");
-  const fs::path root(dir);
-  require_dir(root / "left");
-  require_dir(root / "right");
-  left_ = sorted_files(root / "left");
-  for (const std::string& l : left_) {
-    const fs::path r = root / "right" / fs::path(l).filename();
-    if (!fs::is_regular_file(r)) detail::fail("ImagePairSequence: '", l, "' has no right image '", r.string(), "'");
-    right_.push_back(r.string());
-  }
-  if (left_.empty()) detail::fail("ImagePairSequence: '", (root / "left").string(), "' holds no images");
-}
-
-bool ImagePairSequence::next(StereoFrame& frame) {
-  if (index_ >= left_.size()) return false;
-  cv::Mat left = read_image(left_[index_]);
-  cv::Mat right = read_image(right_[index_]);
-  if (rectifier_) {
-    cv::Mat l, r;
-    rectifier_->rectify(left, right, l, r);
-    left = l;
-    right = r;
-  }
-  frame.depth = matcher_.compute(left, right);
-  frame.left = left;
-  frame.timestamp_s = static_cast<double>(index_) / fps_;
-  ++index_;
-  return true;
-}
-
-DepthFileSequence::DepthFileSequence(const std::string& dir, const StereoGeometry& geometry, double fps)
-    : geometry_(geometry), fps_(fps) {
-  geometry_.validate();
-  if (!(fps > 0) || !std::isfinite(fps)) detail::fail("DepthFileSequence: fps = ", fps, " must be > 0");
-  const fs::path root(dir);
-  require_dir(root / "depth");
-  depth_ = sorted_files(root / "depth");
-  if (depth_.empty()) detail::fail("DepthFileSequence: '", (root / "depth").string(), "' holds no files");
-  for (const std::string& d : depth_) {
-    const fs::path l = root / "left" / fs::path(d).filename().replace_extension(".png");
-    left_.push_back(fs::is_regular_file(l) ? l.string() : std::string());
-  }
-}
-
-bool DepthFileSequence::next(StereoFrame& frame) {
-  if (index_ >= depth_.size()) return false;
-  DepthImage depth = DepthImage::load(depth_[index_]);
-  if (depth.width() != geometry_.width || depth.height() != geometry_.height) {
-    detail::fail("depth file '", depth_[index_], "' is ", depth.width(), "x", depth.height(),
-                 " but the calibration is for ", geometry_.width, "x", geometry_.height);
-  }
-  frame.left = left_[index_].empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64))
-                                     : read_image(left_[index_]);
-  if (frame.left.size() != depth.size()) {
-    detail::fail("left image '", left_[index_], "' is ", frame.left.cols, "x", frame.left.rows,
-                 " but its depth file is ", depth.width(), "x", depth.height());
-  }
-  frame.depth = depth;
-  frame.timestamp_s = static_cast<double>(index_) / fps_;
-  ++index_;
-  return true;
 }
 
 }  // namespace depthavoid

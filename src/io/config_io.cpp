@@ -1,6 +1,6 @@
 // YAML config files (config_io.hpp).
 
-#include "depthavoid/config_io.hpp"
+#include "depthavoid/io/config_io.hpp"
 
 #include <fstream>
 #include <iomanip>

@@ -1,6 +1,6 @@
 // Pictures (visualize.hpp).
 
-#include "depthavoid/visualize.hpp"
+#include "depthavoid/viz/visualize.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,8 +10,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/corridor.hpp"
-#include "depthavoid/selectors/quadtree.hpp"
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/selectors/quadtree.hpp"
 
 namespace depthavoid {
 namespace {

@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.16)
 project(depthavoid_consumer LANGUAGES CXX)
 find_package(depthavoid CONFIG REQUIRED)
-add_executable(consumer_app main.cpp)
-target_link_libraries(consumer_app PRIVATE depthavoid::depthavoid)
+add_executable(consumer_full main.cpp)
+target_link_libraries(consumer_full PRIVATE depthavoid::depthavoid)

@@ -1,6 +1,6 @@
 // TargetTracker (selectors/tracker.hpp): pyramidal Lucas–Kanade on the left images.
 
-#include "depthavoid/selectors/tracker.hpp"
+#include "depthavoid/core/selectors/tracker.hpp"
 
 #include <opencv2/video/tracking.hpp>
 
