@@ -15,7 +15,8 @@ build_dir() {
 
 # configure_and_build CONFIG [TARGET...]: configures and builds one of the two
 # configurations .ci/run checks; with targets, builds only those.
-#   release   Release, warnings as errors, everything (tests, benchmarks, examples)
+#   release   Release, warnings as errors, everything (tests, benchmarks, examples, the Python
+#             module and its pytest suite)
 #   sanitize  -fsanitize=address,undefined,float-cast-overflow (GCC's undefined leaves the
 #             float-to-int overflow check out), warnings as errors, no benchmarks; a Debug build
 #             (assertions on) at -O1 -g1: twice as fast to compile as -O2 -g, still fast to run,
@@ -27,7 +28,7 @@ configure_and_build() {
   dir="$(build_dir "$config")"
   local options=(-DDEPTHAVOID_WARNINGS_AS_ERRORS=ON)
   case "$config" in
-    release) options+=(-DCMAKE_BUILD_TYPE=Release) ;;
+    release) options+=(-DCMAKE_BUILD_TYPE=Release -DDEPTHAVOID_BUILD_PYTHON=ON) ;;
     sanitize)
       options+=(-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g1"
                 "-DDEPTHAVOID_SANITIZE=address,undefined,float-cast-overflow" -DDEPTHAVOID_BUILD_BENCHMARKS=OFF) ;;

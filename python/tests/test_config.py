@@ -1,0 +1,180 @@
+"""(4) The YAML config: every key the library writes is a field reachable from Python with the same
+value, and write_config / read_config round-trip every field."""
+
+import copy
+
+import numpy as np
+import yaml
+
+import depthavoid as da
+from support import CONFIG_DIR
+
+
+def parse(text):
+    """The library's YAML (OpenCV's '%YAML:1.0' first line dropped) as a dict."""
+    lines = text.splitlines()
+    assert lines[0] == "%YAML:1.0"
+    return yaml.safe_load("\n".join(lines[1:]))
+
+
+def leaves(tree, prefix=()):
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            yield from leaves(value, prefix + (key,))
+        else:
+            yield prefix + (key,), value
+
+
+def field(config, path):
+    """FileConfig field of a YAML key path: top-level keys are the avoider's, matcher.* the matcher's."""
+    node = config.matcher if path[0] == "matcher" else config.avoider
+    for name in path[1:] if path[0] == "matcher" else path:
+        node = getattr(node, name)
+    return node
+
+
+def as_yaml_value(value):
+    """A field's value as the YAML writes it (enums by name, flags 0/1, matrices row-major)."""
+    if isinstance(value, da.Connectivity):
+        return int(value)
+    if isinstance(value, (da.CorridorModel, da.SkyRule, da.MatcherAlgorithm)):
+        return value.name
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return [float(x) for x in value.reshape(-1)]  # row-major, as the YAML
+    return value
+
+
+def assert_fields_match_yaml(config):
+    tree = parse(da.config_to_yaml(config))
+    paths = list(leaves(tree))
+    assert len(paths) > 60  # every field of AvoiderConfig and StereoMatcherConfig
+    for path, value in paths:
+        mine = as_yaml_value(field(config, path))
+        if isinstance(value, float) or isinstance(mine, float):
+            assert float(mine) == float(value), path
+        else:
+            assert mine == value, (path, mine, value)
+    return paths
+
+
+def python_fields(obj, prefix=()):
+    """Every read-write property of a bound config struct, recursively (leaf paths)."""
+    out = []
+    for name, attr in vars(type(obj)).items():
+        if isinstance(attr, property) and attr.fset is not None:
+            value = getattr(obj, name)
+            if type(value).__module__ == "depthavoid" and not hasattr(type(value), "__members__"):
+                out += python_fields(value, prefix + (name,))
+            else:
+                out.append(prefix + (name,))
+    return out
+
+
+def test_every_yaml_key_is_a_field_with_its_value():
+    assert_fields_match_yaml(da.FileConfig())
+    assert_fields_match_yaml(da.read_config(str(CONFIG_DIR / "motorcycle.yaml")))
+    assert_fields_match_yaml(da.read_config(str(CONFIG_DIR / "paper.yaml")))
+
+
+def test_every_python_field_is_a_yaml_key():
+    tree = parse(da.config_to_yaml(da.FileConfig()))
+    keys = {path for path, _ in leaves(tree)}
+    config = da.FileConfig()
+    fields = {p for p in python_fields(config.avoider)} | {("matcher",) + p for p in python_fields(config.matcher)}
+    assert fields == keys, (sorted(fields - keys), sorted(keys - fields))
+
+
+def test_the_files_keys_are_read_into_the_fields():
+    for name in ["motorcycle.yaml", "paper.yaml"]:
+        text = (CONFIG_DIR / name).read_text()
+        written = parse(text) if text.startswith("%YAML") else yaml.safe_load(text)
+        config = da.read_config(str(CONFIG_DIR / name))
+        for path, value in leaves(written):
+            assert as_yaml_value(field(config, path)) == value, (name, path)
+
+
+# A valid non-default value for every field (the test data of the round trip).
+CHANGES = {
+    "decision_distance_m": 12.5, "corridor_radius_m": 0.75, "target_distance_m": 9.25, "corridor_model": "paper",
+    "near_distance_m": 4.5, "max_unseen_fraction": 0.125, "allow_outside_image": True,
+    "vehicle.max_speed_mps": 3.5, "vehicle.max_acceleration_mps2": 1.25, "vehicle.latency_s": 0.3,
+    "unseen_left_columns": 7, "unseen_right_columns": 3,
+    "near_field.enabled": False, "near_field.range_m": 8.5, "near_field.max_age_s": 11.0,
+    "near_field.cell_size_m": 0.35, "near_field.capacity": 1000,
+    "speck_removal": False, "speck.max_difference": 20, "speck.min_segment_size": 77, "speck.connectivity": "four",
+    "sky_detection": False, "sky.rule": "paper", "sky.texture_threshold": 6, "sky.brightness_threshold": 170,
+    "sky.require_top_connected": True, "pyramid_top_level": 6, "quadtree.max_level": 4, "quadtree.min_level": 1,
+    "ring.step1_spacing_px": 3, "ring.step2_spacing_px": 5, "ring.step1_radius_px": 6.5,
+    "ring.step2_radius_px": 21.5, "tracking": False, "tracker.window_px": 15, "tracker.pyramid_levels": 2,
+    "tracker.max_iterations": 20, "tracker.epsilon_px": 0.02, "tracker.max_forward_backward_error_px": 2.5,
+    "cost.distance_per_m": -0.01, "cost.azimuth_per_rad": 2.0, "cost.elevation_per_rad": 0.5,
+    "cost.distance_cap_m": 50.0, "test_all_candidates": True, "turn_to_goal_behind": False,
+    "max_frame_gap_s": 2.0, "max_frame_age_s": 0.25,
+    "matcher.algorithm": "bm", "matcher.nearest_distance_m": 1.5, "matcher.num_disparities": 64,
+    "matcher.min_disparity": 2, "matcher.block_size": 9, "matcher.p1": 100, "matcher.p2": 400,
+    "matcher.disp12_max_diff": 2, "matcher.pre_filter_cap": 40, "matcher.uniqueness_ratio": 12,
+    "matcher.speckle_window_size": 50, "matcher.speckle_range": 3, "matcher.sgbm_full_dp": True,
+    "matcher.bm_texture_threshold": 12, "matcher.min_texture": 1.5, "matcher.lr_max_difference_px": 1.0,
+}
+ENUMS = {"corridor_model": da.CorridorModel, "sky.rule": da.SkyRule, "speck.connectivity": da.Connectivity,
+         "matcher.algorithm": da.MatcherAlgorithm}
+
+
+def changed_config():
+    config = da.FileConfig()
+    for key, value in CHANGES.items():
+        path = key.split(".")
+        owner = config.matcher if path[0] == "matcher" else config.avoider
+        names = path[1:] if path[0] == "matcher" else path
+        for name in names[:-1]:
+            owner = getattr(owner, name)  # nested structs are changed in place
+        setattr(owner, names[-1], ENUMS[key].__members__[value] if key in ENUMS else value)
+    # The mounting: a pitched FRD camera, 10 cm ahead.
+    config.avoider.set_mount(da.CameraMount.forward_looking_frd(-12.0, np.array([0.1, 0.0, -0.05])))
+    return config
+
+
+def test_round_trip_of_every_field(tmp_path):
+    config = changed_config()
+    config.avoider.validate()
+    config.matcher.validate()
+    default = da.FileConfig()
+    for key in CHANGES:  # each change took: the field differs from its default
+        path = tuple(key.split("."))
+        assert as_yaml_value(field(config, path)) != as_yaml_value(field(default, path)), key
+    assert not np.array_equal(config.avoider.R_vehicle_cam, default.avoider.R_vehicle_cam)
+    assert config != default
+    path = tmp_path / "all.yaml"
+    da.write_config(str(path), config)
+    back = da.read_config(str(path))
+    assert back == config
+    assert da.config_to_yaml(back) == da.config_to_yaml(config)
+    np.testing.assert_array_equal(back.avoider.R_vehicle_cam, config.avoider.R_vehicle_cam)
+    np.testing.assert_array_equal(back.avoider.t_vehicle_cam, config.avoider.t_vehicle_cam)
+    # Every key the test changed plus the two matrices: nothing left out of CHANGES.
+    keys = {".".join(p) for p, _ in leaves(parse(path.read_text()))}
+    assert keys == set(CHANGES) | {"R_vehicle_cam", "t_vehicle_cam"}
+    assert_fields_match_yaml(back)
+
+
+def test_read_over_a_base_config(tmp_path):
+    base = da.FileConfig()
+    base.avoider.corridor_radius_m = 0.42
+    small = tmp_path / "small.yaml"
+    small.write_text("decision_distance_m: 7.0\ntarget_distance_m: 7.0\n")
+    config = da.read_config(str(small), base)
+    assert config.avoider.decision_distance_m == 7.0
+    assert config.avoider.corridor_radius_m == 0.42  # absent keys keep the base's value
+    assert base.avoider.decision_distance_m == 30.0  # the base is not changed
+
+
+def test_copies_are_independent():
+    config = da.AvoiderConfig()
+    other = copy.deepcopy(config)
+    other.speck.min_segment_size = 5
+    other.t_vehicle_cam = [1.0, 2.0, 3.0]
+    assert config.speck.min_segment_size == 100
+    assert config != other and config == da.AvoiderConfig()
+    np.testing.assert_array_equal(other.t_vehicle_cam, [1.0, 2.0, 3.0])
