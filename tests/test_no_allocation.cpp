@@ -1,5 +1,5 @@
-// ObstacleAvoider::process() allocates nothing once sized for a resolution (docs/performance.md), on the
-// path without tracking (OpenCV's optical flow keeps its own scratch).
+// ObstacleAvoider::process() allocates nothing once sized for a resolution (docs/performance.md),
+// with tracking off and on.
 //
 // This binary replaces the global operator new/new[] and delete/delete[] (plain, nothrow, sized
 // and aligned) with versions that count allocations while a measured region is open. Without
@@ -538,24 +538,25 @@ TEST(NoAllocation, SetConfigOfTauAndRadius) {
   EXPECT_EQ(d.decision_distance_m, 12.0);
 }
 
-TEST(AllocationCounter, SeesTheTrackerAllocateInsideProcess) {
-  // The control at the level of process(): with tracking on, the optical flow allocates (its
-  // point vectors and OpenCV's scratch), and the counter must see it.
+// With tracking on too: the tracker's pyramids are the project's own buffers, sized on the first
+// frame, and the tracked step (forward and backward flow of the target) allocates nothing. Two
+// frames size everything (the second is the first with a previous pyramid).
+TEST(NoAllocation, ProcessWithTrackingOn) {
   AvoiderConfig c;
   c.corridor_model = depthavoid::CorridorModel::kPaper;  // the scenes' quadtree step
   c.tracking = true;
-  const std::vector<Frame> frames = scenes(320, 240, LeftKind::kGray, 5);
-  ObstacleAvoider a(rig(320, 240), c);
-  (void)a.process(frames[0]);  // quadtree: a target to track
-  alloc_count::start(0);
-  const Decision d = a.process(frames[0]);
-  const alloc_count::Counts n = alloc_count::stop();
-  EXPECT_EQ(d.source, DecisionSource::kTracked);
-  EXPECT_GT(n.new_calls, 0);
-  std::printf(
-      "  tracking on: %ld operator new, %ld C allocator calls in one process(); OpenCV threads: "
-      "%d\n",
-      n.new_calls, n.malloc_calls, cv::getNumThreads());
+  for (const int w : {320, 640}) {
+    const int h = w * 3 / 4;
+    const std::vector<Frame> frames = scenes(w, h, LeftKind::kGray, 5);
+    ObstacleAvoider a(rig(w, h), c);
+    (void)a.process(frames[0]);  // quadtree: a target to track
+    (void)a.process(frames[0]);
+    alloc_count::start(0);
+    const Decision d = a.process(frames[0]);
+    const alloc_count::Counts n = alloc_count::stop();
+    EXPECT_EQ(d.source, DecisionSource::kTracked) << w;
+    EXPECT_EQ(n.total(), 0) << w << ": " << n.new_calls << " operator new, " << n.malloc_calls << " C allocator calls";
+  }
 }
 
 TEST(NoAllocation, ColourAndGrayGiveTheSameDecision) {

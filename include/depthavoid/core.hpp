@@ -1,7 +1,7 @@
 #pragma once
 // depthavoid::core: the depth image type, the cleaning, the pyramid, the corridor test, the
 // selectors, the cost and the ObstacleAvoider facade with the StereoCamera interface. Eigen and
-// OpenCV core, imgproc and video only.
+// OpenCV core and imgproc only.
 
 #include "depthavoid/core/corridor.hpp"
 #include "depthavoid/core/cost.hpp"

@@ -3,7 +3,8 @@
 #                 targets hold no absolute path, moves the prefix elsewhere, then builds and runs
 #                 two consumers against the moved prefix: tests/consumer/full (find_package,
 #                 depthavoid::depthavoid) and tests/consumer/core (COMPONENTS core,
-#                 depthavoid::core), whose link line must not name imgcodecs or calib3d.
+#                 depthavoid::core), whose link line must not name OpenCV's imgcodecs, calib3d,
+#                 video or dnn, nor the other parts.
 #   subdirectory  builds tests/consumer/subdirectory, which add_subdirectory()s the source tree,
 #                 with GTest, Google Benchmark, CLI11 and nlohmann-json unfindable.
 file(REMOVE_RECURSE ${WORK_DIR})
@@ -62,7 +63,7 @@ if(MODE STREQUAL "package")
   file(READ ${link_files} link_line)
   string(STRIP "${link_line}" link_line)
   message(STATUS "consumer_core link line: ${link_line}")
-  foreach(module imgcodecs calib3d)
+  foreach(module imgcodecs calib3d video dnn)
     string(FIND "${link_line}" "${module}" at)
     if(NOT at EQUAL -1)
       message(FATAL_ERROR "the core-only consumer links OpenCV ${module}: ${link_line}")

@@ -254,8 +254,7 @@ struct TestedCorridor {
 
 /// The obstacle avoider of one camera. It keeps state between frames (the tracked target and
 /// the previous image pyramid), so use one avoider per camera and feed it the frames in order.
-/// Not thread-safe; process() allocates nothing once sized for a resolution (with tracking on,
-/// OpenCV's optical flow allocates its own scratch).
+/// Not thread-safe; process() allocates nothing once sized for a resolution, tracking included.
 class ObstacleAvoider {
  public:
   /// Throws Error when the config or the geometry is invalid.

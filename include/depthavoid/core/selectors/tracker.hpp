@@ -2,11 +2,17 @@
 // Target tracking by optical flow (paper §4.3.2, eq. 15).
 //
 // The previous target (x_{t−1}, y_{t−1}) moves to (x_t, y_t) = (x_{t−1} + v_x, y_{t−1} + v_y),
-// with the flow (v_x, v_y) from pyramidal Lucas–Kanade (cv::calcOpticalFlowPyrLK) between the
-// previous and the current left image — the camera images, not the depth images, which have too
-// little texture to track. The image pyramid of each frame is built once and reused as the
-// "previous" pyramid of the next frame.
+// with the flow (v_x, v_y) from pyramidal Lucas–Kanade (J.-Y. Bouguet, "Pyramidal Implementation
+// of the Lucas Kanade Feature Tracker", Intel, 2000) between the previous and the current left
+// image — the camera images, not the depth images, which have too little texture to track. The
+// image pyramid of each frame is built once and reused as the "previous" pyramid of the next
+// frame. The tracker is the project's own (src/core/tracker.cpp), in plain C++ on 8-bit
+// buffers: core needs no OpenCV module beyond core and imgproc for it. On the same settings its
+// tracks lie within a few thousandths of a pixel of cv::calcOpticalFlowPyrLK's, and it loses
+// the same points (tests/test_tracker.cpp compares them).
 
+#include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -18,10 +24,10 @@
 namespace depthavoid {
 
 struct TrackerConfig {
-  int window_px = 21;          ///< px; side of the Lucas–Kanade window
-  int pyramid_levels = 3;      ///< levels of the image pyramid above the full image
-  int max_iterations = 30;     ///< per level
-  double epsilon_px = 0.01;    ///< px; iteration stops when the update is smaller
+  int window_px = 21;        ///< px; side of the Lucas–Kanade window
+  int pyramid_levels = 3;    ///< levels of the image pyramid above the full image
+  int max_iterations = 30;   ///< per level
+  double epsilon_px = 0.01;  ///< px; iteration stops when the update is smaller
   /// px; track back from the new point and call the track lost when it does not return within
   /// this distance (≤ 0 switches the check off).
   double max_forward_backward_error_px = 1.0;
@@ -39,30 +45,68 @@ struct TrackerConfig {
 };
 
 /// Keeps the image pyramids of the previous and the current frame and tracks points between
-/// them. One tracker per camera; not shareable between threads.
+/// them. One tracker per camera; not shareable between threads (track() uses scratch buffers
+/// of the tracker). Copies are independent: the pyramids are held by value.
 class TargetTracker {
  public:
-  explicit TargetTracker(const TrackerConfig& config = {}) : config_(config) { config_.validate(); }
+  explicit TargetTracker(const TrackerConfig& config = {});
 
   /// Makes `gray` (8-bit, one channel) the current frame; the former current frame becomes
-  /// the previous one. Throws Error for another type or a size change without reset().
+  /// the previous one. Level 0 of the pyramid is a copy of `gray` (the caller may reuse its
+  /// buffer); each further level is the one below smoothed by the 5-tap binomial filter and
+  /// halved, built while both its sides exceed the window. Once sized for a resolution the
+  /// buffers are reused and nothing is allocated. Throws Error for another type or a size
+  /// change without reset().
   void push_frame(const cv::Mat& gray);
 
   /// Eq. 15: where the point at `previous_px` of the previous frame is in the current frame;
-  /// std::nullopt when there is no previous frame, the flow fails, the forward–backward check
-  /// fails, or the point leaves the image.
+  /// std::nullopt when there is no previous frame, the flow fails (the window's 2×2 gradient
+  /// matrix is near-singular: too little texture), the forward–backward check fails, or the
+  /// point leaves the image. Allocates nothing.
   std::optional<Eigen::Vector2d> track(const Eigen::Vector2d& previous_px) const;
 
   bool has_previous() const { return has_previous_; }
-  /// Forgets both frames (e.g. after a jump in the image stream).
+  /// Forgets both frames (e.g. after a jump in the image stream). The buffers are kept.
   void reset() {
     has_previous_ = false;
     has_current_ = false;
   }
 
  private:
+  /// One pyramid level: 8-bit pixels, rows contiguous (stride = width).
+  struct Level {
+    int width = 0;
+    int height = 0;
+    std::vector<std::uint8_t> pixels;
+    const std::uint8_t* row(int y) const {
+      return pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+    }
+    std::uint8_t* row(int y) {
+      return pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+    }
+  };
+  using Pyramid = std::vector<Level>;
+
+  /// track()'s working memory, sized once for the window: n = window_px, its rows padded to
+  /// m = n rounded up to a multiple of 8.
+  struct Scratch {
+    std::vector<float> block;                    ///< (n+3)(m+8) pixels, the border reflected
+    std::vector<int> columns;                    ///< m+8 reflected column indices
+    std::vector<float> grid_x, grid_y;           ///< (n+1)(m+1) derivatives on the pixel grid
+    std::vector<float> patch, patch_x, patch_y;  ///< n·m window of the first image, its gradient
+    std::vector<float> sums;                     ///< 3m per-column partial sums of G and b
+  };
+
+  /// Gives `pyramid` `levels` levels of width × height halved (rounded up) per level.
+  static void shape(Pyramid& pyramid, int width, int height, int levels);
+  /// Pyramidal LK from `from` to `to` of the point `p` (level-0 pixels); nullopt when lost.
+  std::optional<Eigen::Vector2d> flow(const Pyramid& from, const Pyramid& to,
+                                      const Eigen::Vector2d& p) const;
+
   TrackerConfig config_;
-  std::vector<cv::Mat> previous_, current_;
+  Pyramid previous_, current_;
+  std::vector<std::uint16_t> row_sums_;  ///< push_frame's vertical filter sums of one row
+  mutable Scratch scratch_;
   bool has_previous_ = false;
   bool has_current_ = false;
 };
