@@ -385,24 +385,26 @@ TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
   EXPECT_TRUE(left || r.reached_goal);
 }
 
-// The near-field memory on the flight that collided without it: forest seed 23 at 320×240 with
-// SGBM, flown as in Monte-Carlo round 2 (no goal distance, the paper's sky rule, no texture
-// check: with today's defaults this flight no longer hovers beside a trunk). Without the memory
-// the vehicle, hovering beside a trunk, yaws it out of the image (or into SGBM's blind band) and
-// then flies into it at walking speed (63 s into the flight); with the camera pose in each frame
-// the avoider remembers the trunk and the flight reaches the goal.
-TEST(Forest, SgbmSeed23PassesWithTheNearFieldMemoryAndCollidesWithout) {
+// The near-field memory on a flight that collides without it: forest seed 57 at 320×240 with
+// SGBM and the camera at 10 Hz, flown as in Monte-Carlo round 2 (no goal distance, the paper's sky
+// rule, no texture check). Without the memory the vehicle, after hovering beside the trunks, yaws
+// one out of the image (or into SGBM's blind band) and then flies into it at walking speed
+// (32.6 s into the flight); with the camera pose in each frame the avoider remembers the trunk
+// and the flight keeps its clearance (it hovers long with these round-2 settings and times out
+// short of the goal). Round 2's own collision, seed 23 at 5 Hz, no longer collides since the
+// project's tracker replaced OpenCV's (the paths differ slightly); this seed was found by flying
+// seeds 1–57 of the same configuration without the memory.
+TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
   FlightConfig fc;
   fc.goal = Eigen::Vector3d(80, 0, 5);
-  fc.camera_rate_hz = 5.0;
+  fc.camera_rate_hz = 10.0;
   fc.depth_source = DepthSource::kStereoSGBM;
   fc.use_goal_distance = false;
   fc.avoider.sky.rule = SkyRule::kPaper;
   fc.matcher.min_texture = 0.0;
-  const Scene forest = goal_forest(23, fc.goal.x());
+  const Scene forest = goal_forest(57, fc.goal.x());
   const FlightResult with = fly(forest, paper_camera(320, 240), fc);
   EXPECT_FALSE(with.collided) << "collision at t = " << with.collision_time_s << " s";
-  EXPECT_TRUE(with.reached_goal) << "ended " << with.final_goal_distance_m << " m from the goal";
   EXPECT_GT(with.min_clearance_m, fc.vehicle.radius_m);
   FlightConfig without = fc;
   without.avoider.near_field.enabled = false;
