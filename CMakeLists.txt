@@ -26,18 +26,19 @@ include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc video calib3d imgcodecs)
+find_package(Threads REQUIRED)
 
 # ---- the library: five parts, dependencies pointing down ---------------------------------------
 #   core    the chain (depth image, cleaning, pyramid, corridor, selectors, cost, ObstacleAvoider,
-#           StereoCamera); Eigen + OpenCV core/imgproc
+#           StereoCamera, the pipelined runner); Eigen + OpenCV core/imgproc + threads
 #   stereo  matcher adapters and rectification               core + OpenCV calib3d/video
 #   io      file formats, calibration readers, config YAML    stereo + OpenCV imgcodecs
 #   viz     pictures of the chain                             core
 #   sim     the closed-loop simulator                         stereo
 # depthavoid::depthavoid is all of them (docs/usage.md, "Using it from CMake").
 set(DEPTHAVOID_COMPONENTS core stereo io viz sim)
-set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.cpp src/core/tracker.cpp)
-set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc)
+set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.cpp src/core/pipeline.cpp src/core/tracker.cpp)
+set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc Threads::Threads)
 set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
 set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d opencv_video)
 set(DEPTHAVOID_io_SOURCES src/io/calibration.cpp src/io/config_io.cpp src/io/depth_io.cpp src/io/sequences.cpp)
