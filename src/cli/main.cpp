@@ -139,8 +139,13 @@ class OutputFiles {
   }
   template <typename WriteFn>
   void add(const fs::path& path, WriteFn&& write) {
+    write(add(path).string());
+  }
+  // Registers `path` and returns the temporary it is to be written to (by the caller, e.g. a
+  // stream written frame by frame).
+  fs::path add(const fs::path& path) {
     pending_.emplace_back(path, path.string() + ".partial" + path.extension().string());
-    write(pending_.back().second.string());
+    return pending_.back().second;
   }
   void commit() {
     for (size_t i = 0; i < pending_.size(); ++i) {
@@ -269,24 +274,23 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
                                                                          StereoMatcher(calib.geometry, config.matcher))
                                                 : config.avoider);
   prepare_out_dir(c.out);
+  // --out gets decisions.jsonl and the pictures under temporary names, put in place together at
+  // the end: a failure (or a kill) leaves no decisions.jsonl or chain_NNNN.png of a partial run.
+  OutputFiles files;
   std::ofstream lines;
   size_t n = 0;
-  // When a frame fails: ends the progress line (the error gets a line of its own) and removes
-  // what this run wrote to --out, so that no partial output stays behind.
-  struct Cleanup {
+  // When a frame fails: ends the progress line (the error gets a line of its own).
+  struct ProgressLine {
     const size_t& frames;
-    std::vector<fs::path> written;
     bool done = false;
-    ~Cleanup() {
-      if (done) return;
-      if (frames > 0) std::fprintf(stderr, "\n");
-      std::error_code ec;
-      for (const fs::path& p : written) fs::remove(p, ec);
+    ~ProgressLine() {
+      if (!done && frames > 0) std::fprintf(stderr, "\n");
     }
-  } cleanup{n, {}};
+  } progress{n};
+  fs::path lines_path;
   if (!c.out.empty()) {
-    cleanup.written.push_back(fs::path(c.out) / "decisions.jsonl");
-    lines.open((fs::path(c.out) / "decisions.jsonl").string());
+    lines_path = files.add(fs::path(c.out) / "decisions.jsonl");
+    lines.open(lines_path.string());
     if (!lines) throw Error("cannot write '" + (fs::path(c.out) / "decisions.jsonl").string() + "'");
   }
   StereoFrame sf;
@@ -305,16 +309,21 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
       char name[32];
       std::snprintf(name, sizeof name, "chain_%04zu.png", n);
       const cv::Mat chain = render_chain(sf.left, sf.depth, avoider, d);
-      cleanup.written.push_back(fs::path(c.out) / name);
-      if (!cv::imwrite((fs::path(c.out) / name).string(), chain)) throw Error(std::string("writing ") + name + " failed");
+      files.add(fs::path(c.out) / name, [&](const std::string& p) {
+        if (!cv::imwrite(p, chain)) throw Error(std::string("writing ") + name + " failed");
+      });
     }
     ++n;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     std::fprintf(stderr, "\rframe %zu/%zu, %.1f frames/s", n, total, seconds > 0 ? static_cast<double>(n) / seconds : 0.0);
     std::fflush(stderr);
   }
-  if (lines.is_open() && !lines.flush()) throw Error("writing '" + cleanup.written.front().string() + "' failed");
-  cleanup.done = true;
+  if (lines.is_open()) {
+    lines.close();
+    if (!lines) throw Error("writing '" + (fs::path(c.out) / "decisions.jsonl").string() + "' failed");
+  }
+  files.commit();
+  progress.done = true;
   std::fprintf(stderr, "\n");
   return 0;
 }
@@ -362,7 +371,13 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::string message = e.what();
     if (message.rfind("depthavoid: ", 0) == 0) message = message.substr(12);
+    for (char& ch : message) {
+      if (ch == '\n' || ch == '\r') ch = ' ';  // one line on stderr, whatever the exception
+    }
     std::fprintf(stderr, "depthavoid: error: %s\n", message.c_str());
+    return 2;
+  } catch (...) {
+    std::fprintf(stderr, "depthavoid: error: an unknown exception\n");
     return 2;
   }
   return 1;

@@ -29,6 +29,13 @@ void require_finite_positive(const char* field, double v, const char* unit) {
   if (!(v > 0) || !std::isfinite(v)) detail::fail("AvoiderConfig.", field, " = ", v, " must be finite and > 0", unit);
 }
 
+/// The plausible upper end of a field (docs/formats.md, the config table): beyond it the value
+/// is a unit mistake or nonsense (a radius of 1e300 m), and the arithmetic would leave the range
+/// the tests cover.
+void require_at_most(const char* field, double v, double max, const char* unit) {
+  if (!(v <= max)) detail::fail("AvoiderConfig.", field, " = ", v, unit, " is above ", max, unit, ", the most it may be");
+}
+
 }  // namespace
 
 const char* to_string(DecisionSource source) {
@@ -54,7 +61,9 @@ const char* to_string(YawHint hint) {
 
 void AvoiderConfig::validate() const {
   require_finite_positive("decision_distance_m", decision_distance_m, " m");
+  require_at_most("decision_distance_m", decision_distance_m, 1000.0, " m");
   require_finite_positive("corridor_radius_m", corridor_radius_m, " m");
+  require_at_most("corridor_radius_m", corridor_radius_m, 100.0, " m");
   require_finite_positive("target_distance_m", target_distance_m, " m");
   if (target_distance_m > decision_distance_m) {
     detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m, " m must be <= decision_distance_m = ",
@@ -80,6 +89,22 @@ void AvoiderConfig::validate() const {
   require_finite_positive("max_frame_gap_s", max_frame_gap_s, " s");
   require_finite_positive("max_frame_age_s", max_frame_age_s, " s");
   detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
+  // Plausible ranges (docs/formats.md): every distance, speed and time a vehicle can have.
+  require_at_most("near_distance_m", near_distance_m, 1000.0, " m");
+  require_at_most("vehicle.max_speed_mps", vehicle.max_speed_mps, 100.0, " m/s");
+  require_at_most("vehicle.max_acceleration_mps2", vehicle.max_acceleration_mps2, 100.0, " m/s^2");
+  require_at_most("near_field.range_m", near_field.range_m, 1000.0, " m");
+  require_at_most("near_field.max_age_s", near_field.max_age_s, 3600.0, " s");
+  require_at_most("near_field.cell_size_m", near_field.cell_size_m, 100.0, " m");
+  // The near field's memory is 148 bytes a point: at most 2^20 points (148 MiB) in the avoider.
+  require_at_most("near_field.capacity", near_field.capacity, 1 << 20, "");
+  require_at_most("max_frame_gap_s", max_frame_gap_s, 3600.0, " s");
+  require_at_most("max_frame_age_s", max_frame_age_s, 3600.0, " s");
+  require_at_most("cost.distance_cap_m", cost.distance_cap_m, 1e6, " m");
+  require_at_most("cost.azimuth_per_rad", cost.azimuth_per_rad, 1e6, " /rad");
+  require_at_most("cost.elevation_per_rad", cost.elevation_per_rad, 1e6, " /rad");
+  require_at_most("cost.distance_per_m", std::abs(cost.distance_per_m), 1e6, " /m (in magnitude)");
+  require_at_most("t_vehicle_cam", t_vehicle_cam.cwiseAbs().maxCoeff(), 1000.0, " m (per coordinate)");
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)

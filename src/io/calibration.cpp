@@ -1,22 +1,31 @@
-// Calibration readers (calibration.hpp).
+// Calibration readers (calibration.hpp). Every reader reads at most kMaxTextFileBytes, parses the
+// YAML with the io part's own reader (yaml.hpp; OpenCV's FileStorage only for XML), checks every
+// matrix against what its data holds before anything is allocated for it, and lets only Error
+// escape (docs/formats.md, "Limits and what the readers reject").
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <iterator>
+#include <cstdint>
+#include <cstdio>
+#include <limits>
 #include <map>
+#include <new>
 #include <sstream>
+#include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/yaml.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 namespace {
 
-/// The plausibility check of every reader: `baseline_hint` says what a baseline out of range
-/// probably means in this format (too small, too large).
-void require_plausible(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
-                       const char* too_large_hint) {
+/// The plausibility check of every reader: `too_small_hint` and `too_large_hint` say what a
+/// baseline out of range probably means in this format.
+void require_plausible_baseline(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
+                                const char* too_large_hint) {
   if (g.baseline_m < kMinBaselineM) {
     detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is below ", kMinBaselineM * 1e3,
                  " mm: ", too_small_hint);
@@ -25,6 +34,11 @@ void require_plausible(const StereoGeometry& g, const std::string& path, const c
     detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is above ", kMaxBaselineM, " m: ",
                  too_large_hint);
   }
+}
+
+void require_plausible(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
+                       const char* too_large_hint) {
+  require_plausible_baseline(g, path, too_small_hint, too_large_hint);
   const double side = std::max(g.width, g.height);
   const double hfov_deg = 2.0 * std::atan(0.5 * g.width / g.focal_px) * 180.0 / 3.14159265358979323846;
   if (g.focal_px < side / kFocalFactor) {
@@ -37,45 +51,81 @@ void require_plausible(const StereoGeometry& g, const std::string& path, const c
                  g.width, "x", g.height, " image (a ", hfov_deg,
                  " deg field of view): is it the calibration of a larger image?");
   }
+  if (std::abs(g.doffs_px) > kDoffsFactor * g.width) {
+    detail::fail("calibration '", path, "': doffs ", g.doffs_px, " px is outside [-", kDoffsFactor * g.width, ", ",
+                 kDoffsFactor * g.width, "] px (", kDoffsFactor,
+                 " x the image width): the two principal points cannot lie that far apart");
+  }
 }
 
-}  // namespace
+/// g.validate(), its Error naming the file; a finite baseline out of the plausible range is
+/// named as the unit mistake it probably is first.
+void validate_in(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
+                 const char* too_large_hint) {
+  if (std::isfinite(g.baseline_m) && g.baseline_m > 0) require_plausible_baseline(g, path, too_small_hint, too_large_hint);
+  try {
+    g.validate();
+  } catch (const Error& e) {
+    detail::fail("calibration '", path, "': ", std::string(e.what()).substr(12));  // drop the prefix
+  }
+}
 
-StereoGeometry read_middlebury_calibration(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
-  std::map<std::string, std::string> fields;
+/// A whole number of pixels in [1, kMaxImageSide] for an image side.
+int image_side(double v, const std::string& path, const char* field) {
+  if (!(v >= 1 && v <= kMaxImageSide && v == std::floor(v))) {
+    detail::fail("calibration '", path, "': '", field, "' = ", v, " must be a whole number of px in [1, ",
+                 kMaxImageSide, "]");
+  }
+  return static_cast<int>(v);
+}
+
+StereoGeometry read_middlebury_calibration_text(const std::string& path, const std::string& text) {
+  std::map<std::string, std::pair<std::string, int>> fields;  // key -> (value, line)
+  std::istringstream in(text);
   std::string line;
+  int number = 0;
   while (std::getline(in, line)) {
+    ++number;
     const auto eq = line.find('=');
     if (eq == std::string::npos) continue;
-    fields[line.substr(0, eq)] = line.substr(eq + 1);
+    const std::string key = line.substr(0, eq);
+    const auto [it, fresh] = fields.emplace(key, std::make_pair(line.substr(eq + 1), number));
+    if (!fresh) {
+      detail::fail("calibration '", path, "': field '", key, "' is given twice (lines ", it->second.second, " and ",
+                   number, ")");
+    }
   }
   auto field = [&](const char* name) -> const std::string& {
     const auto it = fields.find(name);
     if (it == fields.end()) detail::fail("calibration '", path, "' has no field '", name, "'");
-    return it->second;
+    return it->second.first;
   };
-  auto number = [&](const char* name) {
-    const std::string& text = field(name);
+  auto shown = [](std::string t) {
+    for (char& c : t) {
+      if (static_cast<unsigned char>(c) < 0x20) c = ' ';
+    }
+    return t.size() > 40 ? t.substr(0, 40) + "..." : t;
+  };
+  auto number_of = [&](const char* name) {
+    const std::string& text_value = field(name);
     size_t used = 0;
     double v = 0;
     try {
-      v = std::stod(text, &used);
+      v = std::stod(text_value, &used);
     } catch (const std::logic_error&) {
       used = 0;
     }
     // Only trailing white space (e.g. the '\r' of a CRLF file) may follow the number.
-    if (used == 0 || text.find_first_not_of(" \t\r", used) != std::string::npos) {
-      detail::fail("calibration '", path, "': field '", name, "' = '", text, "' is not a number");
+    if (used == 0 || text_value.find_first_not_of(" \t\r", used) != std::string::npos) {
+      detail::fail("calibration '", path, "': field '", name, "' = '", shown(text_value), "' is not a number");
     }
     return v;
   };
   auto size = [&](const char* name) {
-    const double v = number(name);
-    if (!(v >= 1 && v <= (1 << 15) && v == std::floor(v))) {
-      detail::fail("calibration '", path, "': field '", name, "' = ", v,
-                   " must be a whole number of px in [1, 32768]");
+    const double v = number_of(name);
+    if (!(v >= 1 && v <= kMaxImageSide && v == std::floor(v))) {
+      detail::fail("calibration '", path, "': field '", name, "' = ", v, " must be a whole number of px in [1, ",
+                   kMaxImageSide, "]");
     }
     return static_cast<int>(v);
   };
@@ -87,20 +137,29 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
   std::istringstream k(cam0);
   double m[9];
   for (double& v : m) {
-    if (!(k >> v)) detail::fail("calibration '", path, "': cam0 is not a 3x3 matrix");
+    if (!(k >> v)) detail::fail("calibration '", path, "': cam0 = '", shown(field("cam0")), "' is not a 3x3 matrix");
   }
+  std::string rest;
+  if (k >> rest) detail::fail("calibration '", path, "': cam0 = '", shown(field("cam0")), "' is not a 3x3 matrix");
   StereoGeometry g;
   g.focal_px = m[0];
   g.cx_px = m[2];
   g.cy_px = m[5];
-  g.baseline_m = number("baseline") * 1e-3;  // Middlebury gives mm
-  g.doffs_px = number("doffs");
+  g.baseline_m = number_of("baseline") * 1e-3;  // Middlebury gives mm
+  g.doffs_px = number_of("doffs");
   g.width = size("width");
   g.height = size("height");
-  g.validate();
-  require_plausible(g, path, "Middlebury's baseline is in millimetres; is the value in metres?",
-                    "Middlebury's baseline is in millimetres; is the value in micrometres?");
+  const char* small = "Middlebury's baseline is in millimetres; is the value in metres?";
+  const char* large = "Middlebury's baseline is in millimetres; is the value in micrometres?";
+  validate_in(g, path, small, large);
+  require_plausible(g, path, small, large);
   return g;
+}
+
+}  // namespace
+
+StereoGeometry read_middlebury_calibration(const std::string& path) {
+  return read_middlebury_calibration_text(path, read_text_file(path, "calibration"));
 }
 
 }  // namespace depthavoid
@@ -111,68 +170,269 @@ namespace depthavoid {
 namespace {
 
 // cv::Exception::what() spans lines and names OpenCV's own sources; this keeps the message. Its
-// parsers give "(line): message" or "file(line): message" as func (and their own name as err);
-// `added_lines` lines put in front of the file are counted back out of the line number.
-std::string opencv_message(const cv::Exception& e, int added_lines) {
+// parsers give "(line): message" or "file(line): message" as func (and their own name as err).
+std::string opencv_message(const cv::Exception& e) {
   std::string m = e.code == cv::Error::StsParseError && !e.func.empty() ? e.func : e.err;
   const size_t open = m.find('('), close = m.find("): ");
   if (open != std::string::npos && close != std::string::npos && open < close) {
     const std::string digits = m.substr(open + 1, close - open - 1);
-    if (!digits.empty() && digits.find_first_not_of("0123456789") == std::string::npos) {
-      m = "line " + std::to_string(std::stoi(digits) - added_lines) + ": " + m.substr(close + 3);
+    if (!digits.empty() && digits.size() < 9 && digits.find_first_not_of("0123456789") == std::string::npos) {
+      m = "line " + digits + ": " + m.substr(close + 3);
     }
+  }
+  for (char& c : m) {
+    if (c == '\n' || c == '\r') c = ' ';
   }
   return m;
 }
 
-cv::FileStorage open_storage(const std::string& path) {
-  std::ifstream probe(path, std::ios::binary);
-  if (!probe) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
-  const std::string text((std::istreambuf_iterator<char>(probe)), std::istreambuf_iterator<char>());
-  // OpenCV reads only YAML that starts with a "%YAML" directive (as it writes it); a plain YAML
-  // file, as written by hand, gets one in front. XML, JSON and gzip files open as they are.
+// An OpenCV FileNode (of an XML file) as a yaml::Node, so that one reader checks both.
+yaml::Node from_file_node(const cv::FileNode& n, int depth) {
+  if (depth > kMaxYamlDepth) detail::fail("nested deeper than ", kMaxYamlDepth, " levels");
+  yaml::Node out;
+  if (n.isMap()) {
+    out.kind = yaml::Node::Kind::kMap;
+    for (const std::string& key : n.keys()) {
+      if (out.find(key) == nullptr) out.entries.emplace_back(key, from_file_node(n[key], depth + 1));
+    }
+  } else if (n.isSeq()) {
+    out.kind = yaml::Node::Kind::kSequence;
+    const size_t count = n.size();
+    for (size_t i = 0; i < count; ++i) out.items.push_back(from_file_node(n[static_cast<int>(i)], depth + 1));
+  } else if (n.isInt()) {
+    out.kind = yaml::Node::Kind::kScalar;
+    out.text = std::to_string(static_cast<int>(n));
+  } else if (n.isReal()) {
+    out.kind = yaml::Node::Kind::kScalar;
+    const double v = static_cast<double>(n);
+    if (std::isnan(v)) {
+      out.text = ".nan";
+    } else if (std::isinf(v)) {
+      out.text = v > 0 ? ".inf" : "-.inf";
+    } else {
+      char buffer[40];
+      std::snprintf(buffer, sizeof buffer, "%.17g", v);
+      out.text = buffer;
+    }
+  } else if (n.isString()) {
+    out.kind = yaml::Node::Kind::kScalar;
+    out.quoted = true;
+    out.text = static_cast<std::string>(n);
+  }
+  return out;
+}
+
+// The file as a tree: YAML and JSON through the io part's reader, XML through cv::FileStorage
+// (from the bounded text, every exception turned into an Error). gzip is refused: its content
+// would be unbounded and go through OpenCV's YAML parser.
+yaml::Node calibration_tree(const std::string& path, const std::string& text) {
+  if (text.compare(0, 2, "\x1F\x8B") == 0) {
+    detail::fail("calibration '", path, "' is gzip-compressed: decompress it first (gunzip)");
+  }
   const size_t bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
   const size_t first = text.find_first_not_of(" \t\r\n", bom);
-  const bool plain_yaml = first != std::string::npos && text.compare(first, 5, "%YAML") != 0 &&
-                          text.compare(first, 1, "<") != 0 && text.compare(first, 1, "{") != 0 &&
-                          text.compare(0, 2, "\x1F\x8B") != 0;
-  try {
-    cv::FileStorage fs;
-    if (plain_yaml) {
-      fs.open("%YAML:1.0\n" + text.substr(bom), cv::FileStorage::READ | cv::FileStorage::MEMORY |
-                                                    cv::FileStorage::FORMAT_YAML);
-    } else {
-      fs.open(path, cv::FileStorage::READ);
+  yaml::Node root;
+  if (first != std::string::npos && text[first] == '<') {
+    try {
+      cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_XML);
+      if (!fs.isOpened()) detail::fail("calibration '", path, "' is not an XML file OpenCV can read");
+      root = from_file_node(fs.root(), 0);
+    } catch (const Error& e) {
+      detail::fail("calibration '", path, "' is malformed: ", std::string(e.what()).substr(12));
+    } catch (const cv::Exception& e) {
+      detail::fail("calibration '", path, "' is malformed: ", opencv_message(e));
+    } catch (const std::exception& e) {
+      detail::fail("calibration '", path, "' is malformed: ", e.what());
     }
-    if (!fs.isOpened()) detail::fail("calibration '", path, "' is not a YAML/XML file OpenCV can read");
-    return fs;
-  } catch (const cv::Exception& e) {
-    detail::fail("calibration '", path, "' is malformed: ", opencv_message(e, plain_yaml ? 1 : 0));
+  } else {
+    try {
+      root = yaml::parse(text);
+    } catch (const Error& e) {
+      detail::fail("calibration '", path, "' is malformed: ", std::string(e.what()).substr(12));
+    }
   }
+  if (!root.is_map()) {
+    detail::fail("calibration '", path, "' is not a map of key: value pairs (line ", root.line, ": ",
+                 root.describe(), ")");
+  }
+  return root;
 }
 
-cv::Mat matrix_field(const cv::FileStorage& fs, const char* name, int rows, int cols, const std::string& path,
-                     bool allow_other_count = false) {
-  cv::Mat m;
-  fs[name] >> m;
-  if (m.empty()) detail::fail("calibration '", path, "' has no matrix '", name, "'");
-  m.convertTo(m, CV_64F);
-  if (!allow_other_count && (m.rows != rows || m.cols != cols)) {
-    if (static_cast<int>(m.total()) == rows * cols) {
-      m = m.reshape(1, rows);
-    } else {
-      detail::fail("calibration '", path, "': '", name, "' is ", m.rows, "x", m.cols, "; expected ", rows, "x", cols);
+// A number field; absent, empty or not a number is an Error naming it.
+double number_field(const yaml::Node& root, const char* name, const std::string& path) {
+  const yaml::Node* n = root.find(name);
+  double v = 0;
+  if (n == nullptr || n->is_null()) detail::fail("calibration '", path, "' has no number '", name, "'");
+  if (!n->to_double(v)) {
+    detail::fail("calibration '", path, "': line ", n->line, ": '", name, "' = ", n->describe(),
+                 " is not a number (or out of the range of a double)");
+  }
+  return v;
+}
+
+// An OpenCV matrix (!!opencv-matrix: rows, cols, dt, data) with `count` elements (or, for a
+// distortion vector, one of `counts`), as a rows x cols CV_64F matrix. The header is checked
+// against the data before anything is allocated: rows x cols x channels must be the number of
+// values the file holds.
+cv::Mat matrix_field(const yaml::Node& root, const char* name, int rows, int cols, const std::string& path,
+                     const std::vector<int>& counts = {}) {
+  const yaml::Node* n = root.find(name);
+  if (n == nullptr || n->is_null()) detail::fail("calibration '", path, "' has no matrix '", name, "'");
+  const std::string where = "calibration '" + path + "': line " + std::to_string(n->line) + ": '" + name + "'";
+  if (!n->is_map()) {
+    detail::fail(where, " = ", n->describe(), " is not a matrix (a map of rows, cols, dt and data, !!opencv-matrix)");
+  }
+  auto dimension = [&](const char* key) {
+    const yaml::Node* d = n->find(key);
+    if (d == nullptr || d->is_null()) detail::fail(where, " has no '", key, "'");
+    std::int64_t v = 0;
+    if (!d->to_int64(v) || v < 1 || v > (1 << 20)) {
+      detail::fail(where, ": ", key, " = ", d->describe(), " must be a whole number in [1, ", 1 << 20, "]");
     }
+    return v;
+  };
+  const std::int64_t file_rows = dimension("rows"), file_cols = dimension("cols");
+  const yaml::Node* dt = n->find("dt");
+  if (dt == nullptr || dt->is_null()) detail::fail(where, " has no 'dt' (element type)");
+  std::int64_t channels = 1;
+  {
+    const std::string& t = dt->is_scalar() ? dt->text : std::string();
+    size_t i = 0;
+    while (i < t.size() && t[i] >= '0' && t[i] <= '9') ++i;
+    if (i > 0) channels = i > 1 ? 0 : t[0] - '0';
+    if (!dt->is_scalar() || i + 1 != t.size() || std::string("ucwsifd").find(t[i]) == std::string::npos ||
+        channels < 1 || channels > 4) {
+      detail::fail(where, ": dt = ", dt->describe(),
+                   " is not an OpenCV element type (u, c, w, s, i, f or d, optionally after a channel count 1-4)");
+    }
+  }
+  const yaml::Node* data = n->find("data");
+  if (data == nullptr || data->is_null()) detail::fail(where, " has no 'data'");
+  if (!data->is_sequence()) detail::fail(where, ": data = ", data->describe(), " is not a list of numbers");
+  const std::int64_t declared = file_rows * file_cols * channels;  // <= 2^42: no overflow
+  if (declared != static_cast<std::int64_t>(data->items.size())) {
+    detail::fail(where, " is declared ", file_rows, "x", file_cols, (channels > 1 ? "x" + std::to_string(channels) : ""),
+                 " (", declared, " values) but its data holds ", data->items.size());
+  }
+  const std::int64_t total = declared;
+  const bool count_ok = counts.empty() ? total == static_cast<std::int64_t>(rows) * cols
+                                       : std::find(counts.begin(), counts.end(), total) != counts.end();
+  if (!count_ok) {
+    if (counts.empty()) {
+      detail::fail(where, " is ", file_rows, "x", file_cols, " (", total, " values); expected ", rows, "x", cols);
+    }
+    std::string list;
+    for (size_t i = 0; i < counts.size(); ++i) {
+      list += (i == 0 ? "" : i + 1 == counts.size() ? " or " : ", ") + std::to_string(counts[i]);
+    }
+    detail::fail(where, " has ", total, " coefficients; expected ", list, " (what cv::stereoRectify takes)");
+  }
+  const int out_rows = counts.empty() ? rows : 1;
+  const int out_cols = counts.empty() ? cols : static_cast<int>(total);
+  cv::Mat m(out_rows, out_cols, CV_64F);
+  double* values = m.ptr<double>();  // continuous: rows x cols in row-major order
+  for (std::int64_t i = 0; i < total; ++i) {
+    const yaml::Node& e = data->items[static_cast<size_t>(i)];
+    double v = 0;
+    if (!e.to_double(v)) detail::fail(where, ": data[", i, "] = ", e.describe(), " is not a number");
+    if (!std::isfinite(v)) detail::fail(where, ": data[", i, "] = ", v, " must be finite");
+    values[i] = v;
   }
   return m;
 }
 
-double number_field(const cv::FileStorage& fs, const char* name, const std::string& path) {
-  const cv::FileNode n = fs[name];
-  if (n.empty() || (!n.isReal() && !n.isInt())) {
-    detail::fail("calibration '", path, "' has no number '", name, "'");
+Calibration read_opencv_text(const std::string& path, const std::string& text, cv::Size image_size, double alpha,
+                             LengthUnit translation_unit) {
+  if (translation_unit != LengthUnit::kMetre && translation_unit != LengthUnit::kMillimetre) {
+    detail::fail("read_opencv_stereo_calibration: translation_unit = ", static_cast<int>(translation_unit),
+                 " is not a LengthUnit");
   }
-  return static_cast<double>(n);
+  if (!(alpha >= -1.0 && alpha <= 1.0)) {  // -1: OpenCV's default scaling; 0..1 otherwise
+    detail::fail("read_opencv_stereo_calibration: alpha = ", alpha, " must be in [-1, 1]");
+  }
+  const yaml::Node root = calibration_tree(path, text);
+  const std::vector<int> distortion = {4, 5, 8, 12, 14};
+  const cv::Mat M1 = matrix_field(root, "M1", 3, 3, path), M2 = matrix_field(root, "M2", 3, 3, path);
+  const cv::Mat D1 = matrix_field(root, "D1", 1, 5, path, distortion),
+                D2 = matrix_field(root, "D2", 1, 5, path, distortion);
+  const cv::Mat R = matrix_field(root, "R", 3, 3, path), T = matrix_field(root, "T", 3, 1, path);
+  cv::Size file_size;
+  auto present = [&](const char* key) {
+    const yaml::Node* n = root.find(key);
+    return n != nullptr && !n->is_null();
+  };
+  if (present("image_width")) {
+    file_size = {image_side(number_field(root, "image_width", path), path, "image_width"),
+                 image_side(number_field(root, "image_height", path), path, "image_height")};
+  } else if (present("width")) {
+    file_size = {image_side(number_field(root, "width", path), path, "width"),
+                 image_side(number_field(root, "height", path), path, "height")};
+  } else if (present("imageSize")) {
+    const yaml::Node& s = *root.find("imageSize");
+    double w = 0, h = 0;
+    if (!s.is_sequence() || s.items.size() != 2 || !s.items[0].to_double(w) || !s.items[1].to_double(h)) {
+      detail::fail("calibration '", path, "': line ", s.line, ": 'imageSize' = ", s.describe(),
+                   " must be a list of two numbers [width, height]");
+    }
+    file_size = {image_side(w, path, "imageSize[0]"), image_side(h, path, "imageSize[1]")};
+  }
+  if (file_size.area() > 0 && image_size.area() > 0 && file_size != image_size) {
+    detail::fail("calibration '", path, "' is for ", file_size.width, "x", file_size.height,
+                 " images but the images are ", image_size.width, "x", image_size.height);
+  }
+  const cv::Size size = file_size.area() > 0 ? file_size : image_size;
+  if (size.width <= 0 || size.height <= 0) {
+    detail::fail("calibration '", path, "' gives no image size (image_width/image_height) and none was passed");
+  }
+  if (size.width > kMaxImageSide || size.height > kMaxImageSide) {
+    detail::fail("calibration '", path, "': the image size ", size.width, "x", size.height, " exceeds ", kMaxImageSide,
+                 "x", kMaxImageSide, " px");
+  }
+  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
+  const std::string what = "calibration '" + path + "'";
+  RectifiedRig rig;
+  try {
+    rig = rectify_rig(M1, D1, M2, D2, R, T, size, alpha, t_to_m, what);
+  } catch (const Error& e) {
+    const std::string m = std::string(e.what()).substr(12);
+    if (m.rfind(what, 0) == 0) throw;
+    detail::fail(what, ": ", m);
+  } catch (const cv::Exception& e) {
+    detail::fail(what, ": OpenCV cannot rectify this rig: ", opencv_message(e));
+  } catch (const std::bad_alloc&) {
+    detail::fail(what, ": out of memory for the rectification maps of ", size.width, "x", size.height, " images");
+  }
+  Calibration c;
+  c.format = "opencv-stereo";
+  c.geometry = rig.geometry;
+  require_plausible(c.geometry, path,
+                    translation_unit == LengthUnit::kMillimetre
+                        ? "T is probably in metres, not millimetres (read it with unit m)"
+                        : "T is probably in metres of a tiny rig or in kilometres; check the calibration",
+                    translation_unit == LengthUnit::kMillimetre
+                        ? "T is probably in micrometres; check the calibration"
+                        : "T is probably in millimetres (read it with unit mm: --calib-unit mm, "
+                          "LengthUnit::kMillimetre)");
+  c.rectifier = std::move(rig.rectifier);
+  return c;
+}
+
+StereoGeometry read_geometry_text(const std::string& path, const std::string& text) {
+  const yaml::Node root = calibration_tree(path, text);
+  StereoGeometry g;
+  g.focal_px = number_field(root, "focal_px", path);
+  g.cx_px = number_field(root, "cx_px", path);
+  g.cy_px = number_field(root, "cy_px", path);
+  g.baseline_m = number_field(root, "baseline_m", path);
+  const yaml::Node* doffs = root.find("doffs_px");
+  g.doffs_px = doffs == nullptr || doffs->is_null() ? 0.0 : number_field(root, "doffs_px", path);
+  g.width = image_side(number_field(root, "width", path), path, "width");
+  g.height = image_side(number_field(root, "height", path), path, "height");
+  const char* small = "baseline_m is in metres; is the value in kilometres?";
+  const char* large = "baseline_m is in metres; is the value in millimetres?";
+  validate_in(g, path, small, large);
+  require_plausible(g, path, small, large);
+  return g;
 }
 
 }  // namespace
@@ -193,86 +453,35 @@ LengthUnit length_unit_from_string(const std::string& text, const char* what) {
 
 Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha,
                                            LengthUnit translation_unit) {
-  if (translation_unit != LengthUnit::kMetre && translation_unit != LengthUnit::kMillimetre) {
-    detail::fail("read_opencv_stereo_calibration: translation_unit = ", static_cast<int>(translation_unit),
-                 " is not a LengthUnit");
-  }
-  cv::FileStorage fs = open_storage(path);
-  const cv::Mat M1 = matrix_field(fs, "M1", 3, 3, path), M2 = matrix_field(fs, "M2", 3, 3, path);
-  const cv::Mat D1 = matrix_field(fs, "D1", 1, 5, path, true), D2 = matrix_field(fs, "D2", 1, 5, path, true);
-  const cv::Mat R = matrix_field(fs, "R", 3, 3, path), T = matrix_field(fs, "T", 3, 1, path);
-  cv::Size file_size;
-  if (!fs["image_width"].empty()) {
-    file_size = {static_cast<int>(number_field(fs, "image_width", path)),
-                 static_cast<int>(number_field(fs, "image_height", path))};
-  } else if (!fs["width"].empty()) {
-    file_size = {static_cast<int>(number_field(fs, "width", path)), static_cast<int>(number_field(fs, "height", path))};
-  } else if (!fs["imageSize"].empty()) {
-    std::vector<int> s;
-    fs["imageSize"] >> s;
-    if (s.size() == 2) file_size = {s[0], s[1]};
-  }
-  if (file_size.area() > 0 && image_size.area() > 0 && file_size != image_size) {
-    detail::fail("calibration '", path, "' is for ", file_size.width, "x", file_size.height,
-                 " images but the images are ", image_size.width, "x", image_size.height);
-  }
-  const cv::Size size = file_size.area() > 0 ? file_size : image_size;
-  if (size.area() <= 0) {
-    detail::fail("calibration '", path, "' gives no image size (image_width/image_height) and none was passed");
-  }
-  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
-  RectifiedRig rig = rectify_rig(M1, D1, M2, D2, R, T, size, alpha, t_to_m, "calibration '" + path + "'");
-  Calibration c;
-  c.format = "opencv-stereo";
-  c.geometry = rig.geometry;
-  require_plausible(c.geometry, path,
-                    translation_unit == LengthUnit::kMillimetre
-                        ? "T is probably in metres, not millimetres (read it with unit m)"
-                        : "T is probably in metres of a tiny rig or in kilometres; check the calibration",
-                    translation_unit == LengthUnit::kMillimetre
-                        ? "T is probably in micrometres; check the calibration"
-                        : "T is probably in millimetres (read it with unit mm: --calib-unit mm, "
-                          "LengthUnit::kMillimetre)");
-  c.rectifier = std::move(rig.rectifier);
-  return c;
+  return read_opencv_text(path, read_text_file(path, "calibration"), image_size, alpha, translation_unit);
 }
 
 StereoGeometry read_geometry_yaml(const std::string& path) {
-  cv::FileStorage fs = open_storage(path);
-  StereoGeometry g;
-  g.focal_px = number_field(fs, "focal_px", path);
-  g.cx_px = number_field(fs, "cx_px", path);
-  g.cy_px = number_field(fs, "cy_px", path);
-  g.baseline_m = number_field(fs, "baseline_m", path);
-  g.doffs_px = fs["doffs_px"].empty() ? 0.0 : number_field(fs, "doffs_px", path);
-  g.width = static_cast<int>(number_field(fs, "width", path));
-  g.height = static_cast<int>(number_field(fs, "height", path));
-  g.validate();
-  require_plausible(g, path, "baseline_m is in metres; is the value in kilometres?",
-                    "baseline_m is in metres; is the value in millimetres?");
-  return g;
+  return read_geometry_text(path, read_text_file(path, "calibration"));
 }
 
 void write_geometry_yaml(const std::string& path, const StereoGeometry& g) {
   g.validate();
-  cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-  if (!fs.isOpened()) detail::fail("cannot open '", path, "' for writing");
-  fs << "focal_px" << g.focal_px << "cx_px" << g.cx_px << "cy_px" << g.cy_px << "baseline_m" << g.baseline_m
-     << "doffs_px" << g.doffs_px << "width" << g.width << "height" << g.height;
+  try {
+    cv::FileStorage fs(path, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) detail::fail("cannot open '", path, "' for writing");
+    fs << "focal_px" << g.focal_px << "cx_px" << g.cx_px << "cy_px" << g.cy_px << "baseline_m" << g.baseline_m
+       << "doffs_px" << g.doffs_px << "width" << g.width << "height" << g.height;
+  } catch (const cv::Exception& e) {
+    detail::fail("writing '", path, "' failed: ", opencv_message(e));
+  }
 }
 
 Calibration load_calibration(const std::string& path, cv::Size image_size, LengthUnit translation_unit) {
-  std::ifstream in(path);
-  if (!in) detail::fail("cannot open calibration '", path, "' (missing or unreadable)");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = read_text_file(path, "calibration");
   Calibration c;
   if (text.find("cam0=") != std::string::npos) {
-    c.geometry = read_middlebury_calibration(path);
+    c.geometry = read_middlebury_calibration_text(path, text);
     c.format = "middlebury";
   } else if (text.find("M1") != std::string::npos) {
-    return read_opencv_stereo_calibration(path, image_size, 0.0, translation_unit);
+    return read_opencv_text(path, text, image_size, 0.0, translation_unit);
   } else if (text.find("focal_px") != std::string::npos) {
-    c.geometry = read_geometry_yaml(path);
+    c.geometry = read_geometry_text(path, text);
     c.format = "depthavoid";
   } else {
     detail::fail("calibration '", path, "' is in no known format (Middlebury calib.txt, OpenCV stereo "

@@ -3,9 +3,16 @@
 #include "depthavoid/io/depth_io.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
+#include <new>
+#include <system_error>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -61,11 +68,65 @@ bool host_is_little_endian() {
   return first == 1;
 }
 
-// Reads one whitespace-delimited token of a PNM-style header.
+// Bytes left in `in` after its position; -1 when the stream cannot tell (not seekable).
+std::int64_t bytes_left(std::istream& in) {
+  const std::streampos here = in.tellg();
+  if (here == std::streampos(-1)) return -1;
+  in.seekg(0, std::ios::end);
+  const std::streampos end = in.tellg();
+  in.seekg(here);
+  if (end == std::streampos(-1) || !in) {
+    in.clear();
+    in.seekg(here);
+    return -1;
+  }
+  return static_cast<std::int64_t>(end - here);
+}
+
+// Reads exactly `n` bytes into `out` (resized as the data arrives, so that a short file never
+// makes it allocate more than it holds); false when the file ends first.
+bool read_bounded(std::istream& in, std::int64_t n, std::vector<char>& out) {
+  out.clear();
+  const std::int64_t left = bytes_left(in);
+  if (left >= 0 && left < n) return false;
+  if (left >= 0) {
+    out.resize(static_cast<size_t>(n));
+    return static_cast<bool>(in.read(out.data(), static_cast<std::streamsize>(n)));
+  }
+  constexpr std::int64_t kChunk = 1 << 20;
+  while (static_cast<std::int64_t>(out.size()) < n) {
+    const std::int64_t take = std::min(kChunk, n - static_cast<std::int64_t>(out.size()));
+    const size_t at = out.size();
+    out.resize(at + static_cast<size_t>(take));
+    if (!in.read(out.data() + at, static_cast<std::streamsize>(take))) return false;
+  }
+  return true;
+}
+
+// One whitespace-delimited token of a PNM-style header, at most 32 characters.
 std::string header_token(std::istream& in, const std::string& path) {
   std::string token;
-  if (!(in >> token)) detail::fail("'", path, "' is truncated: its header ends early");
+  int c = in.get();
+  while (c != EOF && std::isspace(c)) c = in.get();
+  while (c != EOF && !std::isspace(c)) {
+    if (token.size() >= 32) detail::fail("'", path, "' has a malformed PFM header (a token longer than 32 characters)");
+    token += static_cast<char>(c);
+    c = in.get();
+  }
+  if (token.empty()) detail::fail("'", path, "' is truncated: its header ends early");
+  if (c != EOF) in.unget();
   return token;
+}
+
+// A header size field: a decimal whole number in [1, kMaxImageSide].
+bool parse_side(const std::string& text, int& out) {
+  std::int64_t v = 0;
+  const char* b = text.data();
+  const char* e = b + text.size();
+  const auto r = std::from_chars(b, e, v);
+  if (r.ec != std::errc() || r.ptr != e || v < 1 || v > kMaxImageSide) return false;
+  out = static_cast<int>(v);
+  return true;
 }
 
 }  // namespace
@@ -77,35 +138,54 @@ cv::Mat read_pfm(const std::string& path) {
   const std::string magic = header_token(in, path);
   if (magic == "PF") detail::fail("'", path, "' is a colour PFM (PF); expected grayscale (Pf)");
   if (magic != "Pf") detail::fail("'", path, "' is not a PFM file (magic '", magic, "')");
+  const std::string width_text = header_token(in, path), height_text = header_token(in, path),
+                    scale_text = header_token(in, path);
   int width = 0, height = 0;
+  if (!parse_side(width_text, width)) {
+    detail::fail("'", path, "' has a malformed PFM header: width '", width_text, "' is not a whole number in [1, ",
+                 kMaxImageSide, "]");
+  }
+  if (!parse_side(height_text, height)) {
+    detail::fail("'", path, "' has a malformed PFM header: height '", height_text, "' is not a whole number in [1, ",
+                 kMaxImageSide, "]");
+  }
   double scale = 0;
-  try {
-    width = std::stoi(header_token(in, path));
-    height = std::stoi(header_token(in, path));
-    scale = std::stod(header_token(in, path));
-  } catch (const std::logic_error&) {
-    detail::fail("'", path, "' has a malformed PFM header");
-  }
-  if (width <= 0 || height <= 0 || width > (1 << 15) || height > (1 << 15) || scale == 0) {
-    detail::fail("'", path, "' has a malformed PFM header (", width, "x", height, ", scale ",
-                 scale, ")");
-  }
-  in.get();  // the single whitespace character after the scale
-  const bool file_little = scale < 0;
-  cv::Mat out(height, width, CV_32FC1);
-  std::vector<char> buffer(static_cast<size_t>(width) * 4);
-  for (int r = 0; r < height; ++r) {
-    if (!in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()))) {
-      detail::fail("'", path, "' is truncated: ", r, " of ", height, " rows present");
+  {
+    const char* b = scale_text.data() + (scale_text[0] == '+' ? 1 : 0);
+    const char* e = scale_text.data() + scale_text.size();
+    const auto r = std::from_chars(b, e, scale);
+    if (r.ec != std::errc() || r.ptr != e || scale == 0 || !std::isfinite(scale)) {
+      detail::fail("'", path, "' has a malformed PFM header: scale '", scale_text,
+                   "' is not a finite non-zero number (its sign is the byte order)");
     }
+  }
+  if (!std::isspace(in.get())) {  // the single whitespace character after the scale
+    detail::fail("'", path, "' is truncated: its header ends without the white space before the pixels");
+  }
+  const bool file_little = scale < 0;
+  const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 4;
+  const std::int64_t needed = row_bytes * height;
+  const std::int64_t left = bytes_left(in);
+  if (left >= 0 && left < needed) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " floats (", needed,
+                 " bytes) but ", left, " bytes follow it (", left / row_bytes, " of ", height, " rows present)");
+  }
+  std::vector<char> data;
+  if (!read_bounded(in, needed, data)) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " floats (", needed,
+                 " bytes) but fewer follow it");
+  }
+  cv::Mat out(height, width, CV_32FC1);
+  for (int r = 0; r < height; ++r) {
+    char* row = data.data() + static_cast<size_t>(r) * static_cast<size_t>(row_bytes);
     if (file_little != host_is_little_endian()) {
-      for (size_t i = 0; i < buffer.size(); i += 4) {
-        std::swap(buffer[i], buffer[i + 3]);
-        std::swap(buffer[i + 1], buffer[i + 2]);
+      for (std::int64_t i = 0; i < row_bytes; i += 4) {
+        std::swap(row[i], row[i + 3]);
+        std::swap(row[i + 1], row[i + 2]);
       }
     }
     // PFM stores the bottom row first.
-    std::memcpy(out.ptr<float>(height - 1 - r), buffer.data(), buffer.size());
+    std::memcpy(out.ptr<float>(height - 1 - r), row, static_cast<size_t>(row_bytes));
   }
   return out;
 }
@@ -127,26 +207,53 @@ void write_pfm(const std::string& path, const cv::Mat& image) {
 
 DepthImage read_dimg(const std::string& path) {
   std::ifstream in = open_for_reading(path);
+  // The header line, at most 64 characters ("DEPTHAVOID-DIMG 1 16384 16384" is 29).
   std::string line;
-  if (!std::getline(in, line)) detail::fail("'", path, "' is empty");
+  bool ended = false;
+  for (int c = in.get(); c != EOF; c = in.get()) {
+    if (c == '\n') {
+      ended = true;
+      break;
+    }
+    if (line.size() >= 64) break;
+    line += static_cast<char>(c);
+  }
+  if (line.empty() && !ended) detail::fail("'", path, "' is empty");
   std::istringstream header(line);
   std::string magic;
-  int version = 0, width = 0, height = 0;
-  header >> magic >> version >> width >> height;
+  int version = 0;
+  header >> magic;
   if (magic != "DEPTHAVOID-DIMG") detail::fail("'", path, "' is not a .dimg file");
+  if (!ended && line.size() >= 64) {
+    detail::fail("'", path, "' has a malformed .dimg header: no line end within 64 characters");
+  }
+  header >> version;
   if (version != 1) detail::fail("'", path, "' has .dimg version ", version, "; expected 1");
-  if (!header || width <= 0 || height <= 0 || width > (1 << 15) || height > (1 << 15)) {
-    detail::fail("'", path, "' has a malformed .dimg header '", line, "'");
+  std::string width_text, height_text, rest;
+  header >> width_text >> height_text;
+  int width = 0, height = 0;
+  if (!parse_side(width_text, width) || !parse_side(height_text, height) || (header >> rest)) {
+    detail::fail("'", path, "' has a malformed .dimg header '", line, "': width and height must be whole numbers in [1, ",
+                 kMaxImageSide, "]");
+  }
+  const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 2;
+  const std::int64_t needed = row_bytes * height;
+  const std::int64_t left = bytes_left(in);
+  if (left >= 0 && left < needed) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " values (", needed,
+                 " bytes) but ", left, " bytes follow it (", left / row_bytes, " of ", height, " rows present)");
+  }
+  std::vector<char> data;
+  if (!read_bounded(in, needed, data)) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " values (", needed,
+                 " bytes) but fewer follow it");
   }
   DepthImage out(width, height);
-  std::vector<unsigned char> buffer(static_cast<size_t>(width) * 2);
   for (int y = 0; y < height; ++y) {
-    if (!in.read(reinterpret_cast<char*>(buffer.data()), static_cast<std::streamsize>(buffer.size()))) {
-      detail::fail("'", path, "' is truncated: ", y, " of ", height, " rows present");
-    }
+    const auto* b = reinterpret_cast<const unsigned char*>(data.data()) + static_cast<size_t>(y) * static_cast<size_t>(row_bytes);
     std::int16_t* o = out.row(y);
     for (int x = 0; x < width; ++x) {
-      const auto u = static_cast<std::uint16_t>(buffer[2 * x] | (buffer[2 * x + 1] << 8));
+      const auto u = static_cast<std::uint16_t>(b[2 * x] | (b[2 * x + 1] << 8));
       std::int16_t v;
       std::memcpy(&v, &u, 2);
       o[x] = v;
@@ -173,15 +280,104 @@ void write_dimg(const std::string& path, const DepthImage& depth) {
   if (!out) detail::fail("write_dimg: writing '", path, "' failed");
 }
 
+namespace {
+
+std::uint32_t big_endian_u32(const unsigned char* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
+}
+
+// A KITTI PNG: the header (IHDR) checked and the decoded size bounded by the maximum image size
+// and by what the compressed data can expand to (deflate: at most 1032 bytes per byte) before
+// OpenCV decodes it; values that save_depth_image could not write back are refused.
+cv::Mat read_kitti_png(const std::string& path) {
+  std::ifstream in = open_for_reading(path);
+  const std::int64_t size = bytes_left(in);
+  // 2 GiB: more than a KITTI PNG of kMaxImageSide² px (512 MiB of pixel rows) stored uncompressed.
+  const std::int64_t max_size = std::numeric_limits<int>::max();
+  if (size < 0) detail::fail("'", path, "' is not a readable PNG (its size cannot be determined)");
+  if (size > max_size) detail::fail("'", path, "' is larger than 2 GiB, more than any PNG the reader takes");
+  std::vector<char> bytes;
+  if (!read_bounded(in, size, bytes)) detail::fail("'", path, "' is not a readable PNG (read error)");
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  const size_t n = bytes.size();
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (n < 8 || std::memcmp(b, kSignature, 8) != 0) detail::fail("'", path, "' is not a readable PNG (no PNG signature)");
+  if (n < 33 || big_endian_u32(b + 8) != 13 || std::memcmp(b + 12, "IHDR", 4) != 0) {
+    detail::fail("'", path, "' is not a readable PNG (truncated or malformed: no IHDR header)");
+  }
+  const std::uint32_t width = big_endian_u32(b + 16), height = big_endian_u32(b + 20);
+  const int bit_depth = b[24], colour_type = b[25], interlace = b[28];
+  if (width < 1 || width > static_cast<std::uint32_t>(kMaxImageSide)) {
+    detail::fail("'", path, "': PNG IHDR width ", width, " is outside [1, ", kMaxImageSide, "] px");
+  }
+  if (height < 1 || height > static_cast<std::uint32_t>(kMaxImageSide)) {
+    detail::fail("'", path, "': PNG IHDR height ", height, " is outside [1, ", kMaxImageSide, "] px");
+  }
+  const int channels = colour_type == 0 ? 1 : colour_type == 2 ? 3 : colour_type == 3 ? 1 : colour_type == 4 ? 2
+                                           : colour_type == 6 ? 4 : 0;
+  if (channels == 0 || !(bit_depth == 1 || bit_depth == 2 || bit_depth == 4 || bit_depth == 8 || bit_depth == 16)) {
+    detail::fail("'", path, "' is not a readable PNG (malformed IHDR: colour type ", colour_type, ", bit depth ",
+                 bit_depth, ")");
+  }
+  // The compressed image data: the IDAT chunks (every step moves on by at least 12 bytes).
+  std::int64_t compressed = 0;
+  for (size_t at = 8; at + 12 <= n;) {
+    const std::uint32_t length = big_endian_u32(b + at);
+    if (std::memcmp(b + at + 4, "IDAT", 4) == 0) compressed += std::min<std::int64_t>(length, static_cast<std::int64_t>(n - (at + 8)));
+    if (length > n) break;
+    at += 12 + static_cast<size_t>(length);
+  }
+  const std::int64_t row_bytes = 1 + (static_cast<std::int64_t>(width) * channels * bit_depth + 7) / 8;
+  const std::int64_t raw = row_bytes * height;
+  // Adam7 adds at most a filter byte per row of each of its 7 passes.
+  const std::int64_t raw_bound = raw + (interlace != 0 ? 7 * static_cast<std::int64_t>(height) : 0);
+  if (raw_bound > 1032 * compressed + 1024) {
+    detail::fail("'", path, "' is a truncated PNG: its IHDR declares ", width, "x", height, " px (", raw,
+                 " bytes of pixel rows) but it holds ", compressed, " bytes of compressed data, which can expand to at most ",
+                 1032 * compressed);
+  }
+  cv::Mat png;
+  try {
+    png = cv::imdecode(cv::Mat(1, static_cast<int>(n), CV_8UC1, bytes.data()), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    png.release();
+  }
+  bytes.clear();
+  bytes.shrink_to_fit();
+  if (png.empty()) detail::fail("'", path, "' is not a readable PNG (truncated or malformed)");
+  if (png.type() == CV_16UC1) {
+    // d = (v + 8) / 16 > 4095 for v >= 65528: a disparity of 256 px that to_kitti() (and so
+    // save_depth_image) cannot write back; KITTI's own maps stay far below.
+    for (int y = 0; y < png.rows; ++y) {
+      const std::uint16_t* r = png.ptr<std::uint16_t>(y);
+      for (int x = 0; x < png.cols; ++x) {
+        if (r[x] > 65527) {
+          detail::fail("'", path, "': pixel (", x, ", ", y, ") = ", r[x], " is a disparity of ", r[x] / 256.0,
+                       " px, which rounds to d = 4096 (256 px): more than KITTI's 16 bits can be written back "
+                       "with (v <= 65527, d <= 4095)");
+        }
+      }
+    }
+  }
+  return png;
+}
+
+}  // namespace
+
 DepthImage load_depth_image(const std::string& path) {
   const std::string ext = extension_of(path);
-  if (ext == ".pfm") return DepthImage::from_disparity(read_pfm(path));
-  if (ext == ".dimg") return read_dimg(path);
-  if (ext == ".png") {
-    { open_for_reading(path); }  // a clear message for a missing file
-    cv::Mat png = cv::imread(path, cv::IMREAD_UNCHANGED);
-    if (png.empty()) detail::fail("'", path, "' is not a readable PNG (truncated or malformed)");
-    return DepthImage::from_kitti(png);
+  try {
+    if (ext == ".pfm") return DepthImage::from_disparity(read_pfm(path));
+    if (ext == ".dimg") return read_dimg(path);
+    if (ext == ".png") return DepthImage::from_kitti(read_kitti_png(path));
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    if (message.find(path) != std::string::npos) throw;
+    detail::fail("'", path, "': ", message.substr(12));  // drop the prefix
+  } catch (const cv::Exception& e) {
+    detail::fail("'", path, "' could not be read: ", e.err);
+  } catch (const std::bad_alloc&) {
+    detail::fail("'", path, "' could not be read: out of memory");
   }
   detail::fail("load_depth_image: '", path, "' has extension '", ext,
                "'; expected .pfm, .png (KITTI 16-bit) or .dimg");

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <new>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -32,8 +33,18 @@ void require_dir(const fs::path& dir) {
 
 cv::Mat read_image(const std::string& path) {
   if (!fs::is_regular_file(path)) detail::fail("cannot read image '", path, "': no such file");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  try {
+    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    detail::fail("cannot read image '", path, "': ", e.err);
+  } catch (const std::bad_alloc&) {
+    detail::fail("cannot read image '", path, "': out of memory");
+  }
   if (m.empty()) detail::fail("cannot read image '", path, "': not a readable image");
+  if (m.cols > kMaxImageSide || m.rows > kMaxImageSide) {
+    detail::fail("image '", path, "' is ", m.cols, "x", m.rows, " px, larger than ", kMaxImageSide, "x", kMaxImageSide);
+  }
   if (m.depth() != CV_8U) {
     detail::fail("image '", path, "' is not 8-bit (depth ", m.depth(), "); expected an 8-bit camera image");
   }

@@ -13,7 +13,13 @@ namespace depthavoid {
 
 namespace {
 
-int round_up_16(double v) { return std::max(16, static_cast<int>(std::ceil(v / 16.0)) * 16); }
+// v rounded up to a multiple of 16, at least 16; a v beyond 2^20 (or NaN) gives 2^20 + 16, more than
+// any matcher takes, without converting an out-of-range double to int.
+int round_up_16(double v) {
+  if (!(v <= 1048576.0)) return 1048576 + 16;
+  if (v < 16.0) return 16;
+  return static_cast<int>(std::ceil(v / 16.0)) * 16;
+}
 
 cv::Mat to_gray(const cv::Mat& image) {
   if (image.channels() == 1) return image;
@@ -28,6 +34,7 @@ void StereoMatcherConfig::validate() const {
   if (!(nearest_distance_m >= 0) || !std::isfinite(nearest_distance_m)) {
     detail::fail("StereoMatcherConfig.nearest_distance_m = ", nearest_distance_m, " must be finite and >= 0 m");
   }
+  detail::require_in_range("StereoMatcherConfig.nearest_distance_m", nearest_distance_m, 0.0, 1000.0, " m");
   detail::require_in_range("StereoMatcherConfig.num_disparities", num_disparities, 0, 1024, " px");
   if (num_disparities % 16 != 0) {
     detail::fail("StereoMatcherConfig.num_disparities = ", num_disparities, " must be a multiple of 16");
@@ -52,6 +59,10 @@ void StereoMatcherConfig::validate() const {
   detail::require_in_range("StereoMatcherConfig.min_texture", min_texture, 0.0, 255.0, " gray levels");
   if (!std::isfinite(lr_max_difference_px)) {
     detail::fail("StereoMatcherConfig.lr_max_difference_px = ", lr_max_difference_px, " must be finite (<= 0: off)");
+  }
+  if (lr_max_difference_px > 2048.0) {
+    detail::fail("StereoMatcherConfig.lr_max_difference_px = ", lr_max_difference_px,
+                 " px is above 2048 px, more than any disparity (<= 0: off)");
   }
 }
 

@@ -46,8 +46,28 @@ std::string fmt(const char* f, double a) {
   return buffer;
 }
 
-// A vertical colour bar labelled in metres.
-cv::Mat color_bar(const DepthColorScale& s, const StereoGeometry& g, int height) {
+// A scale every drawing can use: near finite and > 0, far finite and > near (the defaults of
+// DepthColorScale otherwise), so that no loop or conversion below meets inf or NaN.
+DepthColorScale sane(DepthColorScale s) {
+  constexpr double kLargest = 1e9;  // m
+  if (!(s.near_m > 0 && s.near_m <= kLargest)) s = DepthColorScale{};
+  if (!(s.far_m > s.near_m && s.far_m <= 2 * kLargest)) s.far_m = 2 * s.near_m;
+  return s;
+}
+
+// t in [0, 1] of disparity d between far (0) and near (1); NaN is 0.
+double scale_position(double d, double d_near, double d_far) {
+  const double t = (d - d_far) / std::max(1e-9, d_near - d_far);
+  return t >= 0 ? std::min(t, 1.0) : 0.0;
+}
+
+// The smallest colour bar: shorter pictures (images of few rows) are padded to it.
+constexpr int kMinBarHeight = 120;
+
+// A vertical colour bar labelled in metres, `height` >= kMinBarHeight rows.
+cv::Mat color_bar(const DepthColorScale& scale, const StereoGeometry& g, int height) {
+  const DepthColorScale s = sane(scale);
+  height = std::max(height, kMinBarHeight);
   const int width = 150, bar_w = 30, margin = 20;
   cv::Mat bar(height, width, CV_8UC3, kWhite);
   const double d_near = g.disparity_from_depth(s.near_m), d_far = g.disparity_from_depth(s.far_m);
@@ -57,20 +77,28 @@ cv::Mat color_bar(const DepthColorScale& s, const StereoGeometry& g, int height)
   cv::applyColorMap(ramp, coloured, cv::COLORMAP_TURBO);
   cv::resize(coloured, coloured, {bar_w, ramp.rows}, 0, 0, cv::INTER_NEAREST);
   coloured.copyTo(bar(cv::Rect(10, margin, bar_w, ramp.rows)));
-  // Ticks at round depths between near and far.
+  // Ticks at round depths between near and far: at most 8 steps of 0.1 m ... 500 m, or of a
+  // power of ten for a larger range; at most 16 ticks whatever the values.
+  const double range = s.far_m - s.near_m;
   const double steps[] = {0.1, 0.2, 0.25, 0.5, 1, 2, 5, 10, 20, 25, 50, 100, 200, 500};
-  double step = steps[0];
+  double step = 0;
   for (double st : steps) {
-    step = st;
-    if ((s.far_m - s.near_m) / st <= 8) break;
+    if (range / st <= 8) {
+      step = st;
+      break;
+    }
   }
-  for (double z = std::ceil(s.near_m / step) * step; z <= s.far_m + 1e-9; z += step) {
+  if (step == 0) step = std::pow(10.0, std::ceil(std::log10(range / 8)));
+  const double z0 = std::ceil(s.near_m / step) * step;
+  for (int k = 0; k < 16; ++k) {
+    const double z = z0 + k * step;
+    if (!(z <= s.far_m + 1e-9)) break;
     const double d = g.disparity_from_depth(z);
-    const double t = (d - d_far) / std::max(1e-9, d_near - d_far);  // 1 near (top), 0 far
+    const double t = scale_position(d, d_near, d_far);  // 1 near (top), 0 far
     const int y = margin + static_cast<int>(std::lround((1.0 - t) * (ramp.rows - 1)));
     cv::line(bar, {10 + bar_w, y}, {16 + bar_w, y}, kBlack, 1);
-    cv::putText(bar, fmt(step < 1 ? "%.2f m" : "%.0f m", z), {20 + bar_w, y + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                kBlack, 1, cv::LINE_AA);
+    cv::putText(bar, fmt(step < 1 ? "%.2f m" : z < 1e5 ? "%.0f m" : "%.3g m", z), {20 + bar_w, y + 5},
+                cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
   }
   cv::putText(bar, "depth", {6, margin - 6}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
   cv::putText(bar, "white: invalid", {4, height - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38, kBlack, 1, cv::LINE_AA);
@@ -78,9 +106,15 @@ cv::Mat color_bar(const DepthColorScale& s, const StereoGeometry& g, int height)
   return bar;
 }
 
+// The corridor's cross-section at depth z; not drawn when its axes are not finite or reach far
+// beyond the picture (cv::ellipse takes fixed-point int coordinates).
 void draw_corridor(cv::Mat& panel, const StereoGeometry& g, double x, double y, double r, double z,
                    const cv::Scalar& colour, int thick) {
   const Eigen::Vector2d axes = corridor_ellipse_px(g, x, y, r, z);
+  // cv::ellipse draws in 16.16 fixed point: coordinates stay well below 2^15.
+  const double limit = std::min(16000.0, 64.0 * std::max(panel.cols, panel.rows));
+  if (!(axes.x() >= 0 && axes.x() <= limit && axes.y() >= 0 && axes.y() <= limit)) return;
+  if (!(std::abs(x) <= limit && std::abs(y) <= limit)) return;
   cv::ellipse(panel, cv::Point2d(x, y), cv::Size2d(axes.x(), axes.y()), 0, 0, 360, colour, thick, cv::LINE_AA);
 }
 
@@ -101,19 +135,22 @@ DepthColorScale color_scale_for(const DepthImage& depth, const StereoGeometry& g
   const auto at = [&](double q) { return values[static_cast<size_t>(q * static_cast<double>(values.size() - 1))]; };
   s.near_m = g.depth_from_disparity(DepthImage::disparity_px(at(0.98)));
   s.far_m = g.depth_from_disparity(DepthImage::disparity_px(at(0.02)));
+  // Every disparity beyond infinity (δ + doffs <= 0 with a negative doffs): the default scale.
+  if (!std::isfinite(s.near_m) || !(s.near_m > 0)) return DepthColorScale{};
   if (!std::isfinite(s.far_m) || s.far_m <= s.near_m * 1.05) s.far_m = s.near_m * 2;
-  return s;
+  return sane(s);
 }
 
-cv::Mat colorize_depth(const DepthImage& depth, const StereoGeometry& g, const DepthColorScale& s) {
+cv::Mat colorize_depth(const DepthImage& depth, const StereoGeometry& g, const DepthColorScale& scale) {
+  const DepthColorScale s = sane(scale);
   const double d_near = g.disparity_from_depth(s.near_m), d_far = g.disparity_from_depth(s.far_m);
   cv::Mat index(depth.height(), depth.width(), CV_8UC1);
   for (int y = 0; y < depth.height(); ++y) {
     const std::int16_t* r = depth.row(y);
     std::uint8_t* o = index.ptr<std::uint8_t>(y);
     for (int x = 0; x < depth.width(); ++x) {
-      const double t = (DepthImage::disparity_px(r[x]) - d_far) / std::max(1e-9, d_near - d_far);
-      o[x] = static_cast<std::uint8_t>(std::lround(255.0 * std::clamp(t, 0.0, 1.0)));
+      const double t = scale_position(DepthImage::disparity_px(r[x]), d_near, d_far);
+      o[x] = static_cast<std::uint8_t>(std::lround(255.0 * t));
     }
   }
   cv::Mat out;
@@ -219,6 +256,9 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   cv::hconcat(std::vector<cv::Mat>{d, e, f}, bottom);
   cv::vconcat(top, bottom, grid);
   cv::Mat bar = color_bar(scale, g, grid.rows);
+  if (bar.rows > grid.rows) {  // an image of few rows: the panels padded to the bar's height
+    cv::copyMakeBorder(grid, grid, 0, bar.rows - grid.rows, 0, 0, cv::BORDER_CONSTANT, kWhite);
+  }
   cv::Mat picture;
   cv::hconcat(grid, bar, picture);
 

@@ -16,9 +16,25 @@
 
 namespace depthavoid {
 
+/// The largest image side (px) a geometry, and every reader of the io part, takes: a 16384 x
+/// 16384 image has 2^28 pixels (512 MiB as a depth image).
+constexpr int kMaxImageSide = 1 << 14;
+/// validate()'s ranges, wide enough for any real camera, narrow enough that every derived
+/// quantity stays finite (docs/formats.md, "Limits"): the focal length within 1/kGeometryFocalFactor
+/// to kGeometryFocalFactor x the larger image side (a field of view between about 0.014 deg and
+/// 179.97 deg), the principal point no farther than kGeometryPrincipalPointSides image sides
+/// outside the image, a baseline in [kGeometryMinBaselineM, kGeometryMaxBaselineM], |doffs| at
+/// most kGeometryMaxDoffsPx. The calibration readers check tighter, plausible ranges on top.
+constexpr double kGeometryFocalFactor = 4096.0;
+constexpr double kGeometryPrincipalPointSides = 4.0;
+constexpr double kGeometryMinBaselineM = 1e-6;   ///< 1 um
+constexpr double kGeometryMaxBaselineM = 1000.0;  ///< 1 km
+constexpr double kGeometryMaxDoffsPx = 32768.0;  ///< 16 x the largest disparity d/16 can hold
+
 /// Intrinsics of the rectified left camera plus the stereo baseline.
 ///
-/// Invariant after validate(): focal_px > 0, baseline_m > 0, width, height > 0, all finite.
+/// Invariant after validate(): all finite, width and height in 1..kMaxImageSide, focal_px,
+/// cx_px, cy_px, baseline_m and doffs_px within the ranges above.
 /// A plain value type; safe to share between threads.
 struct StereoGeometry {
   double focal_px = 0.0;    ///< focal length f (px), equal in x and y after rectification
@@ -59,8 +75,26 @@ struct StereoGeometry {
     finite("doffs_px", doffs_px);
     if (!(focal_px > 0)) detail::fail("StereoGeometry.focal_px = ", focal_px, " must be > 0");
     if (!(baseline_m > 0)) detail::fail("StereoGeometry.baseline_m = ", baseline_m, " must be > 0");
-    detail::require_in_range("StereoGeometry.width", width, 1, 1 << 15, " px");
-    detail::require_in_range("StereoGeometry.height", height, 1, 1 << 15, " px");
+    detail::require_in_range("StereoGeometry.width", width, 1, kMaxImageSide, " px");
+    detail::require_in_range("StereoGeometry.height", height, 1, kMaxImageSide, " px");
+    const double side = width > height ? width : height;
+    if (!(focal_px >= side / kGeometryFocalFactor && focal_px <= side * kGeometryFocalFactor)) {
+      detail::fail("StereoGeometry.focal_px = ", focal_px, " px is outside [", side / kGeometryFocalFactor, ", ",
+                   side * kGeometryFocalFactor, "] px (1/", kGeometryFocalFactor, " to ", kGeometryFocalFactor,
+                   " x the larger image side, ", side, " px)");
+    }
+    const double reach = kGeometryPrincipalPointSides * side;
+    if (!(cx_px >= -reach && cx_px <= width + reach)) {
+      detail::fail("StereoGeometry.cx_px = ", cx_px, " px is outside [", -reach, ", ", width + reach, "] px (",
+                   kGeometryPrincipalPointSides, " image sides beyond the ", width, " px wide image)");
+    }
+    if (!(cy_px >= -reach && cy_px <= height + reach)) {
+      detail::fail("StereoGeometry.cy_px = ", cy_px, " px is outside [", -reach, ", ", height + reach, "] px (",
+                   kGeometryPrincipalPointSides, " image sides beyond the ", height, " px high image)");
+    }
+    detail::require_in_range("StereoGeometry.baseline_m", baseline_m, kGeometryMinBaselineM, kGeometryMaxBaselineM,
+                             " m");
+    detail::require_in_range("StereoGeometry.doffs_px", doffs_px, -kGeometryMaxDoffsPx, kGeometryMaxDoffsPx, " px");
   }
 
   /// b·f (m·px): depth Z = b·f / (δ + doffs), eq. 3.

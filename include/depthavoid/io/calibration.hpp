@@ -35,9 +35,15 @@ LengthUnit length_unit_from_string(const std::string& text, const char* what);
 constexpr double kMinBaselineM = 0.001;  ///< 1 mm
 constexpr double kMaxBaselineM = 5.0;    ///< 5 m
 constexpr double kFocalFactor = 10.0;
+/// ... and |doffs| at most kDoffsFactor x the image width (the right principal point lies
+/// within one image width of the left's).
+constexpr double kDoffsFactor = 1.0;
 
 /// OpenCV FileStorage (YAML/XML) with M1 D1 M2 D2 R T, and the image size as image_width /
 /// image_height, width / height or imageSize — or, when the file has none, `image_size`.
+/// YAML and JSON are read by the io part's own parser (yaml.hpp), XML by cv::FileStorage; every
+/// matrix header is checked against the values its data holds before it is read, D1 and D2
+/// must have 4, 5, 8, 12 or 14 coefficients, every value must be finite. gzip is refused.
 /// `alpha` is cv::stereoRectify's free scaling (0: only valid pixels; 1: all pixels);
 /// `translation_unit` the unit of T (metres unless the file's tool used millimetres).
 Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size = {}, double alpha = 0.0,
@@ -51,8 +57,8 @@ StereoGeometry read_middlebury_calibration(const std::string& path);
 StereoGeometry read_geometry_yaml(const std::string& path);
 void write_geometry_yaml(const std::string& path, const StereoGeometry& geometry);
 
-/// Any of the three, by content. Throws Error for a missing or unrecognised file, or an
-/// implausible geometry. `translation_unit` applies to OpenCV stereo files (Middlebury's
+/// Any of the three, by content. Throws Error (only Error) for a missing, unrecognised, malformed
+/// or too large (> kMaxTextFileBytes) file, a duplicated key, or an implausible geometry. `translation_unit` applies to OpenCV stereo files (Middlebury's
 /// baseline is millimetres and the project's `baseline_m` metres by definition).
 Calibration load_calibration(const std::string& path, cv::Size image_size = {},
                              LengthUnit translation_unit = LengthUnit::kMetre);

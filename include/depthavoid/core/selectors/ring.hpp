@@ -19,11 +19,29 @@ struct RingConfig {
   double step1_radius_px = 5.0;   ///< r1 (px)
   double step2_radius_px = 19.0;  ///< r2 (px)
 
+  /// A step reaches at most this many spacings from the centre (⌊r/d⌋ ≤ 64): it looks at no
+  /// more than (2·64 + 1)² = 16 641 grid points and keeps fewer (those within the circle), so a
+  /// config cannot make the pattern, or the corridor tests of a frame, large. Fig. 11 reaches 2
+  /// and 4.
+  static constexpr int kMaxReach = 64;
+
   void validate() const {
     detail::require_in_range("RingConfig.step1_spacing_px", step1_spacing_px, 1, 1024, " px");
     detail::require_in_range("RingConfig.step2_spacing_px", step2_spacing_px, 1, 1024, " px");
     detail::require_in_range("RingConfig.step1_radius_px", step1_radius_px, 0.0, 4096.0, " px");
     detail::require_in_range("RingConfig.step2_radius_px", step2_radius_px, step1_radius_px, 4096.0, " px");
+    require_reach("step1", step1_radius_px, step1_spacing_px);
+    require_reach("step2", step2_radius_px, step2_spacing_px);
+  }
+
+ private:
+  static void require_reach(const char* step, double radius_px, int spacing_px) {
+    const int reach = static_cast<int>(radius_px) / spacing_px;  // radius in [0, 4096]: no overflow
+    if (reach > kMaxReach) {
+      detail::fail("RingConfig.", step, "_radius_px / ", step, "_spacing_px = ", radius_px, " / ", spacing_px,
+                   " px reaches ", reach, " spacings from the centre; at most ", kMaxReach,
+                   " (a larger spacing or a smaller radius)");
+    }
   }
 };
 
