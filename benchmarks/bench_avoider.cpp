@@ -310,6 +310,125 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
   state.counters["free_m"] = std::isfinite(last.free_distance_m) ? last.free_distance_m : -1.0;
 }
 
+// ---- the first frame ----------------------------------------------------------------------------------
+//
+// first_frame/<scene>/<size>/<paper|safe>: the first process() of a new avoider (constructed, outside
+// the timed region, before every iteration: its buffers are fresh memory each time), tracking on,
+// the v_free velocity; beside it process_model/… (paper, 640×480) and process/… time the same
+// frame warm. Nothing is tracked on a first frame, so the tracker only copies the image.
+
+void bench_first_frame(benchmark::State& state, std::string scene_name, int w, int h, CorridorModel model) {
+  const AvoiderScene& s = scene_of(scene_name, w, h);
+  AvoiderConfig config = s.config;
+  config.tracking = true;
+  config.corridor_model = model;
+  if (model == CorridorModel::kSafe && scene_name == "middlebury") config.near_distance_m = 1.5;  // motorcycle.yaml
+  Frame frame;
+  frame.left = s.left;
+  frame.depth = s.depth;
+  frame.v_cam = s.v_free_cam;
+  std::optional<ObstacleAvoider> avoider;
+  Decision last;
+  StageTimings sum;
+  for (auto _ : state) {
+    state.PauseTiming();
+    avoider.reset();
+    avoider.emplace(s.geometry, config);
+    state.ResumeTiming();
+    last = avoider->process(frame);
+    sum.prepare_us += last.timings.prepare_us;
+    sum.speck_us += last.timings.speck_us;
+    sum.sky_us += last.timings.sky_us;
+    sum.pyramid_us += last.timings.pyramid_us;
+    sum.tracking_us += last.timings.tracking_us;
+    sum.select_us += last.timings.select_us;
+    sum.total_us += last.timings.total_us;
+    benchmark::DoNotOptimize(last.pixel.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetLabel(to_string(last.source));
+  using benchmark::Counter;
+  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
+  state.counters["prepare_us"] = mean(sum.prepare_us);
+  state.counters["speck_us"] = mean(sum.speck_us);
+  state.counters["sky_us"] = mean(sum.sky_us);
+  state.counters["pyramid_us"] = mean(sum.pyramid_us);
+  state.counters["tracking_us"] = mean(sum.tracking_us);
+  state.counters["select_us"] = mean(sum.select_us);
+  state.counters["total_us"] = mean(sum.total_us);
+}
+
+// ---- the worst case and the budget --------------------------------------------------------------------
+//
+// worst/<size>/<lines|points>/<budget|no_budget>: every candidate blocked and as many dark cells as
+// the quadtree gives, on the paper's rig with the default (safe) config, reset() before every
+// frame (no previous target: the quadtree search of the whole image, every frame).
+//   lines    a far background (80 m) behind 1 px wide vertical lines at 10 m every 8 columns: each
+//            8×8 cell has two dark 4×4 cells, (w/8)·(h/8)·2 candidates (9 600 at 640×480), and
+//            every corridor meets a line. The lines survive speck removal (default chain).
+//   points   isolated near pixels every 8 px in x and y with speck removal off (it would remove
+//            them): three dark cells of four, (w/8)·(h/8)·3 candidates (14 400 at 640×480).
+// `budget` is the default AvoiderConfig::max_corridor_tests, `no_budget` sets it to 0.
+
+DepthImage worst_depth(const StereoGeometry& g, bool points) {
+  const auto code = [&](double z) { return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z)); };
+  DepthImage depth(g.width, g.height, code(80.0));
+  for (int y = 0; y < g.height; ++y) {
+    if (points && y % 8 != 0) continue;
+    std::int16_t* row = depth.row(y);
+    for (int x = 0; x < g.width; x += 8) row[x] = code(10.0);
+  }
+  return depth;
+}
+
+void bench_worst(benchmark::State& state, int w, int h, bool points, bool budget) {
+  const StereoGeometry g = sim::paper_camera(w, h);
+  AvoiderConfig config;
+  config.speck_removal = !points;
+  if (!budget) config.max_corridor_tests = 0;
+  ObstacleAvoider avoider(g, config);
+  cv::Mat left(h, w, CV_8UC1);
+  cv::RNG rng(17);
+  rng.fill(left, cv::RNG::UNIFORM, 0, 256);
+  Frame frame;
+  frame.left = left;
+  frame.depth = worst_depth(g, points);
+  frame.v_cam = Eigen::Vector3d(0, 0, kSpeedMps);
+  Decision last = avoider.process(frame);
+  const int expected_cells = (w / 8) * (h / 8) * (points ? 3 : 2);
+  if (!last.hover() || last.counts.dark_cells != expected_cells) {
+    setup_failure("worst case " + size_name(w, h) + ": " + to_string(last.source) + " with " +
+                  std::to_string(last.counts.dark_cells) + " dark cells, expected hover with " +
+                  std::to_string(expected_cells));
+  }
+  StageTimings sum;
+  for (auto _ : state) {
+    avoider.reset();
+    last = avoider.process(frame);
+    sum.speck_us += last.timings.speck_us;
+    sum.sky_us += last.timings.sky_us;
+    sum.pyramid_us += last.timings.pyramid_us;
+    sum.tracking_us += last.timings.tracking_us;
+    sum.select_us += last.timings.select_us;
+    sum.total_us += last.timings.total_us;
+    benchmark::DoNotOptimize(last.pixel.data());
+    benchmark::ClobberMemory();
+  }
+  if (!last.hover()) state.SkipWithError("the worst case did not hover");
+  state.SetLabel(last.budget_exhausted ? "hover, budget spent" : "hover");
+  using benchmark::Counter;
+  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
+  state.counters["speck_us"] = mean(sum.speck_us);
+  state.counters["sky_us"] = mean(sum.sky_us);
+  state.counters["pyramid_us"] = mean(sum.pyramid_us);
+  state.counters["tracking_us"] = mean(sum.tracking_us);
+  state.counters["select_us"] = mean(sum.select_us);
+  state.counters["total_us"] = mean(sum.total_us);
+  state.counters["dark_cells"] = last.counts.dark_cells;
+  state.counters["corridors"] = last.counts.corridors_tested;
+  state.counters["budget_spent"] = last.budget_exhausted ? 1 : 0;
+}
+
 // ---- the near-field memory ---------------------------------------------------------------------------
 
 struct TrunkFrames {
@@ -450,6 +569,19 @@ void register_all() {
                           bench_process, std::string(sc.scene), w, h, c, true, model);
           }
         }
+      }
+    }
+    for (const char* scene : {"middlebury", "forest", "forest_sgbm"}) {
+      for (const CorridorModel model : {CorridorModel::kPaper, CorridorModel::kSafe}) {
+        add_benchmark(std::string("first_frame/") + scene + "/" + sz + "/" + to_string(model), bench_first_frame,
+                      std::string(scene), w, h, model);
+      }
+    }
+    for (const bool points : {false, true}) {
+      for (const bool budget : {true, false}) {
+        add_benchmark(std::string("worst/") + sz + (points ? "/points" : "/lines") +
+                          (budget ? "/budget" : "/no_budget"),
+                      bench_worst, w, h, points, budget);
       }
     }
     if (w == 640) {

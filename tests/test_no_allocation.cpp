@@ -586,3 +586,27 @@ TEST(NoAllocation, ColourAndGrayGiveTheSameDecision) {
 }
 
 }  // namespace
+
+// The first frame of a new avoider allocates nothing either: the constructor sizes every buffer
+// (the tracker's pyramids, the sky detector's mask and stack, a colour image's gray), so that a
+// cold first frame costs what a warm one does (docs/performance.md, "The first frame").
+TEST(NoAllocation, FirstFrameOfANewAvoider) {
+  for (const LeftKind kind : {LeftKind::kGray, LeftKind::kBgr}) {
+    for (const depthavoid::CorridorModel model : {depthavoid::CorridorModel::kPaper, depthavoid::CorridorModel::kSafe}) {
+      AvoiderConfig c;
+      c.corridor_model = model;
+      c.tracking = true;
+      const std::vector<Frame> frames = scenes(640, 480, kind, 23);
+      for (size_t i = 0; i < frames.size(); ++i) {
+        ObstacleAvoider a(rig(640, 480), c);
+        alloc_count::start();
+        const Decision first = a.process(frames[i]);
+        const Decision second = a.process(frames[i]);  // the first with a previous image
+        const alloc_count::Counts n = alloc_count::stop();
+        EXPECT_EQ(n.total(), 0) << "frame " << i << " (" << depthavoid::to_string(first.source) << ", then "
+                                << depthavoid::to_string(second.source) << "): " << n.new_calls << " operator new, "
+                                << n.malloc_calls << " C allocator calls";
+      }
+    }
+  }
+}

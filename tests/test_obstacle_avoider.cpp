@@ -866,6 +866,9 @@ RandomScene random_scene(Rng& rng, const StereoGeometry& g, double tau) {
 AvoiderConfig random_config(Rng& rng) {
   AvoiderConfig c;
   c.corridor_model = depthavoid::CorridorModel::kPaper;
+  // The unbounded search: this test checks that a hover means no candidate is free, which a spent
+  // per-frame budget does not promise (tests/test_budget.cpp checks what it promises instead).
+  c.max_corridor_tests = 0;
   c.decision_distance_m = uniform_real(rng, 5.0, 60.0);
   c.corridor_radius_m = uniform_real(rng, 0.2, 3.0);
   c.target_distance_m = uniform_real(rng, 1.0, c.decision_distance_m);

@@ -528,6 +528,275 @@ TEST(SpeckFilter, WorksOnRoiViews) {
   }
 }
 
+// ---- run-based labelling: cases aimed at the runs and their joins ------------------------------
+
+/// Runs remove_specks on a copy of `input` and checks it against the flood fill; returns the
+/// number of pixels it removed (-1 after a failure).
+int expect_equals_reference(const cv::Mat& input, const SpeckFilterConfig& c,
+                            const std::string& what, SpeckFilterWorkspace* ws = nullptr) {
+  const cv::Mat want = reference_remove_specks(input, c.max_difference, c.min_segment_size,
+                                               c.connectivity == Connectivity::kEight);
+  DepthImage depth(input.clone());
+  const int removed = ws != nullptr ? depthavoid::remove_specks(depth, c, *ws)
+                                    : depthavoid::remove_specks(depth, c);
+  EXPECT_TRUE(mats_equal(depth.mat(), want))
+      << what << " (" << describe(input, c, 0) << "): " << first_difference(depth.mat(), want);
+  EXPECT_EQ(removed, count_changed(input, want)) << what;
+  return ::testing::Test::HasFailure() ? -1 : removed;
+}
+
+SpeckFilterConfig make_config(int max_difference, int min_segment_size, Connectivity connectivity) {
+  SpeckFilterConfig c;
+  c.max_difference = max_difference;
+  c.min_segment_size = min_segment_size;
+  c.connectivity = connectivity;
+  return c;
+}
+
+TEST(SpeckFilterRuns, RunsTouchingOnlyDiagonally) {
+  // Two runs of length n, one above the other, shifted so that only one corner pair is adjacent.
+  for (int n : {1, 2, 3, 8, 9, 40}) {
+    for (bool up_left : {false, true}) {
+      cv::Mat m(2, 2 * n, CV_16SC1, cv::Scalar(-16));
+      for (int x = 0; x < n; ++x) {
+        m.at<std::int16_t>(up_left ? 0 : 1, x) = 7;
+        m.at<std::int16_t>(up_left ? 1 : 0, n + x) = 8;
+      }
+      const std::string what = "n=" + std::to_string(n) + (up_left ? " up-left" : " up-right");
+      // 8-connected: one segment of 2n; 4-connected: two of n.
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, 2 * n, Connectivity::kEight), what), 0);
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, 2 * n + 1, Connectivity::kEight), what),
+                2 * n);
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, n + 1, Connectivity::kFour), what),
+                2 * n);
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, n, Connectivity::kFour), what), 0);
+      // Adjacent but not similar: |7 - 8| = 1 is not < 1.
+      EXPECT_EQ(expect_equals_reference(m, make_config(1, n + 1, Connectivity::kEight), what),
+                2 * n);
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, LongOverlapWithASingleSimilarPair) {
+  // Two rows, each one run; of all their vertical and diagonal pixel pairs only those at the
+  // bottom pixel j are similar (max_difference 10): for kinds 1 and 2 exactly one diagonal pair.
+  // Without that join the rows are two segments, so the result shows whether it was found.
+  //   kind 0, vertical:  top 100 ... 100;          bottom 111 ... 111 105 111 ... 111 (105 at j)
+  //   kind 1, up-left:   top 100 ... 100 -16 ...;  bottom 111 ... 105 (at j) -16 ..., top ends at j-1
+  //   kind 2, up-right:  top 100 ... 105 (at j+1) -16 ...; bottom 111 ... 111 (ends at j) -16 ...
+  for (int w : {2, 3, 7, 8, 9, 16, 17, 64, 65, 200}) {
+    for (int kind = 0; kind < 3; ++kind) {
+      for (int j = kind == 1 ? 1 : 0; j < (kind == 2 ? w - 1 : w); ++j) {
+        cv::Mat m(2, w, CV_16SC1, cv::Scalar(-16));
+        int top = 0, bottom = 0;  // pixels of each row
+        if (kind == 0) {
+          for (int x = 0; x < w; ++x) {
+            m.at<std::int16_t>(0, x) = 100;
+            m.at<std::int16_t>(1, x) = x == j ? 105 : 111;
+          }
+          top = bottom = w;
+        } else if (kind == 1) {
+          for (int x = 0; x < j; ++x) m.at<std::int16_t>(0, x) = 100;
+          for (int x = 0; x <= j; ++x) m.at<std::int16_t>(1, x) = x == j ? 105 : 111;
+          top = j;
+          bottom = j + 1;
+        } else {
+          for (int x = 0; x <= j + 1; ++x) m.at<std::int16_t>(0, x) = x == j + 1 ? 105 : 100;
+          for (int x = 0; x <= j; ++x) m.at<std::int16_t>(1, x) = 111;
+          top = j + 2;
+          bottom = j + 1;
+        }
+        const std::string what =
+            "w=" + std::to_string(w) + " kind=" + std::to_string(kind) + " j=" + std::to_string(j);
+        const int both = top + bottom;
+        ASSERT_EQ(expect_equals_reference(m, make_config(10, both, Connectivity::kEight), what), 0);
+        ASSERT_EQ(
+            expect_equals_reference(m, make_config(10, both + 1, Connectivity::kEight), what),
+            both);
+        // With 4-connectivity only the vertical kind joins (a 105 in the middle of the bottom row
+        // also joins its neighbours at |105 - 111| < 10).
+        const int four = expect_equals_reference(
+            m, make_config(10, std::max(top, bottom) + 1, Connectivity::kFour), what);
+        ASSERT_EQ(four, kind == 0 ? 0 : both) << what;
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, ManyRunsAboveOneRunBelow) {
+  // The bottom run spans runs above that are separated by invalid pixels or by steps >= k, each
+  // joined through a different column; with and without the joins all being similar.
+  for (int w : {5, 16, 33, 100}) {
+    for (int step : {1, 2, 3, 5}) {
+      cv::Mat m(3, w, CV_16SC1, cv::Scalar(50));
+      for (int x = 0; x < w; ++x) {
+        if (x % step == step - 1) m.at<std::int16_t>(0, x) = -16;
+        if (x % (step + 1) == 0) m.at<std::int16_t>(0, x) = 500;  // dissimilar pixels
+        if (x % 7 == 3) m.at<std::int16_t>(1, x) = 300;            // breaks in the middle row
+      }
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (int s : {0, 2, w, 2 * w, 3 * w}) {
+          const std::string what = "w=" + std::to_string(w) + " step=" + std::to_string(step);
+          ASSERT_GE(expect_equals_reference(m, make_config(10, s, connectivity), what), 0);
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, SegmentThatIsOneLongRow) {
+  // A single row of w pixels whose values drift (each step 3 < 4): one segment although its ends
+  // differ by far more than max_difference; as row 0, as a middle row and as the last row.
+  for (int w : {1, 2, 7, 8, 9, 63, 64, 65, 640}) {
+    for (int row : {0, 1, 2}) {
+      cv::Mat m(3, w, CV_16SC1, cv::Scalar(-16));
+      for (int x = 0; x < w; ++x) m.at<std::int16_t>(row, x) = static_cast<std::int16_t>(3 * x);
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        const std::string what = "w=" + std::to_string(w) + " row=" + std::to_string(row);
+        EXPECT_EQ(expect_equals_reference(m, make_config(4, w, connectivity), what), 0);
+        EXPECT_EQ(expect_equals_reference(m, make_config(4, w + 1, connectivity), what), w);
+        // Steps equal to max_difference separate every pixel.
+        EXPECT_EQ(expect_equals_reference(m, make_config(3, 2, connectivity), what), w);
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, ExtremeValuesAndDifferences) {
+  // 0 next to 32767: |Δd| = 32767 is similar only for max_difference 32768; next to invalid
+  // values (-32768, -1) nothing joins, whatever max_difference is.
+  cv::Mat m = (cv::Mat_<std::int16_t>(3, 6) << 0, 32767, -32768, 32767, -1, 0,  //
+               32767, 0, 32767, -32768, 0, 32767,                                //
+               -1, 32767, 0, 0, -32768, 32767);
+  for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+    for (int k : {0, 1, 32766, 32767, 32768}) {
+      for (int s : {0, 1, 2, 3, 6, 13, 14}) {
+        ASSERT_GE(expect_equals_reference(m, make_config(k, s, connectivity),
+                                          "k=" + std::to_string(k) + " s=" + std::to_string(s)),
+                  0);
+      }
+    }
+  }
+  // All 13 valid pixels form one segment with max_difference 32768 (8-connected), and the
+  // pixels 0 and 32767 are never similar below it.
+  EXPECT_EQ(expect_equals_reference(m, make_config(32768, 13, Connectivity::kEight), "one"), 0);
+  EXPECT_EQ(expect_equals_reference(m, make_config(32768, 14, Connectivity::kEight), "one"), 13);
+  EXPECT_EQ(expect_equals_reference(m, make_config(32767, 3, Connectivity::kEight), "k-1"), 2);
+}
+
+TEST(SpeckFilterRuns, ThinImages) {
+  // 1 px wide or high, against the flood fill, for many widths and parameters.
+  Rng rng = depthavoid::test::rng(107);
+  SpeckFilterWorkspace ws;
+  for (int len : {1, 2, 3, 7, 8, 9, 15, 16, 17, 31, 32, 33, 100, 641}) {
+    for (bool tall : {false, true}) {
+      for (int trial = 0; trial < 4; ++trial) {
+        const cv::Mat input = random_depth(rng, tall ? cv::Size(1, len) : cv::Size(len, 1), false);
+        for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+          for (int k : {0, 1, 20, 32768}) {
+            for (int s : {0, 1, 2, 5, len, len + 1}) {
+              ASSERT_GE(expect_equals_reference(input, make_config(k, s, connectivity),
+                                                "len=" + std::to_string(len), &ws),
+                        0);
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, ExhaustiveTinyImages) {
+  // Every 2x4 and 4x2 image over {-16, 0, 1, 2} with max_difference 2 (0 ~ 1 ~ 2 but 0 !~ 2),
+  // and every 3x3 image over {-16, 0, 2} with max_difference 1 (only equal values similar) and
+  // 3 (all similar), each with several min_segment_size: every local arrangement of runs, joins
+  // and gaps.
+  SpeckFilterWorkspace ws;
+  struct Shape {
+    int rows, cols;
+    std::vector<std::int16_t> values;
+    std::vector<int> max_differences;
+  };
+  const Shape shapes[] = {{2, 4, {-16, 0, 1, 2}, {2}},
+                          {4, 2, {-16, 0, 1, 2}, {2}},
+                          {3, 3, {-16, 0, 2}, {1, 3}}};
+  for (const Shape& shape : shapes) {
+    const int cells = shape.rows * shape.cols;
+    const int base = static_cast<int>(shape.values.size());
+    long long images = 1;
+    for (int i = 0; i < cells; ++i) images *= base;
+    for (long long code = 0; code < images; ++code) {
+      cv::Mat m(shape.rows, shape.cols, CV_16SC1);
+      long long c = code;
+      for (int i = 0; i < cells; ++i, c /= base) {
+        m.at<std::int16_t>(i / shape.cols, i % shape.cols) =
+            shape.values[static_cast<size_t>(c % base)];
+      }
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (int k : shape.max_differences) {
+          for (int s : {2, 3, 5}) {
+            ASSERT_GE(expect_equals_reference(m, make_config(k, s, connectivity),
+                                              "code " + std::to_string(code), &ws),
+                      0);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, RandomImagesAllParameterCombinations) {
+  // Several sizes (widths around the 8-byte steps of the run scan), each image with
+  // max_difference from 0 to more than any |Δd| and min_segment_size from 0 to more than the
+  // image, both connectivities, one workspace for all.
+  Rng rng = depthavoid::test::rng(108);
+  SpeckFilterWorkspace ws;
+  const cv::Size sizes[] = {{1, 1},  {2, 2},  {7, 5},   {8, 8},   {9, 3},    {15, 17},
+                            {16, 1}, {1, 16}, {17, 40}, {64, 48}, {65, 33},  {100, 75},
+                            {3, 90}, {160, 120}};
+  const int images_per_size = std::max(1, depthavoid::test::case_count(3));
+  for (const cv::Size& size : sizes) {
+    for (int i = 0; i < images_per_size; ++i) {
+      const cv::Mat input = random_depth(rng, size, false);
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (int k : {0, 1, 2, 5, 17, 32, 100, 1000, 32767, 32768}) {
+          for (int s : {0, 1, 2, 3, 10, 100, size.area(), size.area() + 1, 1 << 28}) {
+            std::ostringstream what;
+            what << size << " image " << i;
+            ASSERT_GE(expect_equals_reference(input, make_config(k, s, connectivity), what.str(),
+                                              &ws),
+                      0);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterRuns, StripesAndCheckerboards) {
+  // Patterns that make every run length 1 (noise-like worst case) or join only through
+  // diagonals: checkerboards of similar/dissimilar values, vertical stripes, staircases.
+  for (const cv::Size& size : {cv::Size(1, 1), cv::Size(8, 8), cv::Size(17, 9), cv::Size(64, 3)}) {
+    cv::Mat checker(size, CV_16SC1), stripes(size, CV_16SC1), stairs(size, CV_16SC1);
+    for (int y = 0; y < size.height; ++y) {
+      for (int x = 0; x < size.width; ++x) {
+        checker.at<std::int16_t>(y, x) = (x + y) % 2 == 0 ? 10 : -16;
+        stripes.at<std::int16_t>(y, x) = x % 2 == 0 ? 10 : 100;
+        stairs.at<std::int16_t>(y, x) = static_cast<std::int16_t>(((x + 2 * y) % 5) * 10);
+      }
+    }
+    for (const cv::Mat* m : {&checker, &stripes, &stairs}) {
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (int k : {0, 5, 11, 21, 41, 91, 32768}) {
+          for (int s : {0, 2, 3, size.height, size.area() / 2 + 1, size.area() + 1}) {
+            ASSERT_GE(expect_equals_reference(*m, make_config(k, s, connectivity), "pattern"), 0);
+          }
+        }
+      }
+    }
+  }
+}
+
 // ---- errors
 // --------------------------------------------------------------------------------------
 

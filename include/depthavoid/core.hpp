@@ -11,6 +11,7 @@
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/near_field.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/pipeline.hpp"
 #include "depthavoid/core/selectors/candidate.hpp"
 #include "depthavoid/core/selectors/quadtree.hpp"
 #include "depthavoid/core/selectors/ring.hpp"

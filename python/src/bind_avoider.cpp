@@ -56,6 +56,7 @@ py::dict decision_dict(const Decision& d, double matching_us) {
   j["decision_distance_m"] = number(d.decision_distance_m);
   j["goal_clamped"] = d.goal_clamped;
   j["goal_behind"] = d.goal_behind;
+  j["budget_exhausted"] = d.budget_exhausted;
   py::dict t;
   t["matching"] = number(matching_us);
   t["prepare"] = number(d.timings.prepare_us);
@@ -131,6 +132,8 @@ void bind_avoider(py::module_& m) {
       .def_readwrite("R_vehicle_cam", &AvoiderConfig::R_vehicle_cam, "3x3 rotation of eq. 18")
       .def_readwrite("t_vehicle_cam", &AvoiderConfig::t_vehicle_cam, "m, eq. 18")
       .def_readwrite("test_all_candidates", &AvoiderConfig::test_all_candidates)
+      .def_readwrite("max_corridor_tests", &AvoiderConfig::max_corridor_tests, "per frame; 0: no limit")
+      .def_readwrite("max_selection_us", &AvoiderConfig::max_selection_us, "us; 0: no limit")
       .def_readwrite("turn_to_goal_behind", &AvoiderConfig::turn_to_goal_behind)
       .def_readwrite("max_frame_gap_s", &AvoiderConfig::max_frame_gap_s, "s")
       .def_readwrite("max_frame_age_s", &AvoiderConfig::max_frame_age_s, "s")
@@ -234,6 +237,7 @@ void bind_avoider(py::module_& m) {
       .def_readwrite("frames_gap", &Decision::frames_gap)
       .def_readwrite("stale_frame", &Decision::stale_frame)
       .def_readwrite("frame_age_s", &Decision::frame_age_s)
+      .def_readwrite("budget_exhausted", &Decision::budget_exhausted)
       .def_readwrite("timings", &Decision::timings)
       .def_readwrite("counts", &Decision::counts)
       .def_property_readonly("hover", &Decision::hover, "True when the decision is to hover")

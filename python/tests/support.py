@@ -112,6 +112,7 @@ def assert_decision_matches(j, d):
     assert close(field("decision_distance_m"), d.decision_distance_m)
     assert field("goal_clamped") == d.goal_clamped
     assert field("goal_behind") == d.goal_behind
+    assert field("budget_exhausted") == d.budget_exhausted
     counts = field("counts")
     assert set(counts) == set(COUNT_FIELDS), sorted(counts)
     for name in COUNT_FIELDS:

@@ -111,6 +111,7 @@ CHANGES = {
     "tracker.max_iterations": 20, "tracker.epsilon_px": 0.02, "tracker.max_forward_backward_error_px": 2.5,
     "cost.distance_per_m": -0.01, "cost.azimuth_per_rad": 2.0, "cost.elevation_per_rad": 0.5,
     "cost.distance_cap_m": 50.0, "test_all_candidates": True, "turn_to_goal_behind": False,
+    "max_corridor_tests": 123, "max_selection_us": 750.0,
     "max_frame_gap_s": 2.0, "max_frame_age_s": 0.25,
     "matcher.algorithm": "bm", "matcher.nearest_distance_m": 1.5, "matcher.num_disparities": 64,
     "matcher.min_disparity": 2, "matcher.block_size": 9, "matcher.p1": 100, "matcher.p2": 400,

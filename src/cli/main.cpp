@@ -47,6 +47,7 @@ json decision_json(const Decision& d, double matching_us) {
   j["decision_distance_m"] = d.decision_distance_m;
   j["goal_clamped"] = d.goal_clamped;
   j["goal_behind"] = d.goal_behind;
+  j["budget_exhausted"] = d.budget_exhausted;
   j["timings_us"] = {{"matching", matching_us},       {"prepare", d.timings.prepare_us},
                      {"speck", d.timings.speck_us},     {"sky", d.timings.sky_us},
                      {"pyramid", d.timings.pyramid_us}, {"tracking", d.timings.tracking_us},

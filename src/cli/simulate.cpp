@@ -239,6 +239,8 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
   j["frames_by_source"] = by_source;
   j["max_speed_mps"] = r.max_speed_mps;
   j["max_acceleration_mps2"] = r.max_acceleration_mps2;
+  j["max_corridors_tested"] = r.max_corridors_tested;
+  j["budget_frames"] = r.budget_frames;
   j["timings_us"] = {{"process", stats_json(process_times(r))},
                      {"matching", stats_json(matching_times(r, source))}};
   j["wall_time_s"] = wall_s;
@@ -252,7 +254,9 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
                       {"clearance_m", number_or_null(s.clearance_m)},
                       {"source", to_string(s.source)},
                       {"process_us", s.process_us},
-                      {"matching_us", s.matching_us}});
+                      {"matching_us", s.matching_us},
+                      {"corridors_tested", s.corridors_tested},
+                      {"budget_exhausted", s.budget_exhausted}});
     }
     j["per_frame"] = list;
   }
@@ -442,7 +446,8 @@ const char* kCsvHeader =
     "path_overhead,"
     "time_s,final_goal_distance_m,hover_time_s,frames,frames_goal,frames_velocity,"
     "frames_tracked,frames_ring,"
-    "frames_quadtree,frames_hover,median_process_us,median_matching_us,wall_s,obstacles";
+    "frames_quadtree,frames_hover,median_process_us,median_matching_us,wall_s,obstacles,"
+    "max_corridors_tested,budget_frames";
 
 std::string csv_row(const BatchRow& b) {
   const sim::FlightResult& r = b.r;
@@ -456,7 +461,8 @@ std::string csv_row(const BatchRow& b) {
   for (DecisionSource src : kSources)
     s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
   s += "," + fmt("%.0f", b.median_process_us) + "," + fmt("%.0f", b.median_matching_us) + "," +
-       fmt("%.2f", b.wall_s) + "," + std::to_string(b.trees);
+       fmt("%.2f", b.wall_s) + "," + std::to_string(b.trees) + "," + std::to_string(r.max_corridors_tested) + "," +
+       std::to_string(r.budget_frames);
   return s;
 }
 

@@ -156,8 +156,17 @@ namespace {
 
 // The row kernels are compiled twice on x86-64 with GCC or Clang, for AVX2 and for the baseline,
 // and the loader picks the one the CPU runs (ifunc): the same arithmetic, 8 instead of 4 floats
-// at a time. Not under AddressSanitizer, whose runtime is not ready when ifunc resolvers run.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(__SANITIZE_ADDRESS__) && \
+// at a time. Not under a sanitizer (AddressSanitizer's and ThreadSanitizer's runtimes are not ready
+// when ifunc resolvers run; GCC names them __SANITIZE_*__, Clang __has_feature).
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define DEPTHAVOID_NO_ROW_CLONES
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define DEPTHAVOID_NO_ROW_CLONES
+#endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(DEPTHAVOID_NO_ROW_CLONES) && \
     defined(__has_attribute)
 #if __has_attribute(target_clones)
 #define DEPTHAVOID_ROW_CLONES __attribute__((target_clones("avx2", "default")))

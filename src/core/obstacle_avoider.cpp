@@ -105,6 +105,11 @@ void AvoiderConfig::validate() const {
   require_at_most("cost.elevation_per_rad", cost.elevation_per_rad, 1e6, " /rad");
   require_at_most("cost.distance_per_m", std::abs(cost.distance_per_m), 1e6, " /m (in magnitude)");
   require_at_most("t_vehicle_cam", t_vehicle_cam.cwiseAbs().maxCoeff(), 1000.0, " m (per coordinate)");
+  detail::require_in_range("AvoiderConfig.max_corridor_tests", max_corridor_tests, 0, 1 << 24, " (0: no limit)");
+  if (!(max_selection_us >= 0) || !std::isfinite(max_selection_us)) {
+    detail::fail("AvoiderConfig.max_selection_us = ", max_selection_us, " must be finite and >= 0 (0: no limit)");
+  }
+  require_at_most("max_selection_us", max_selection_us, 1e7, " us");
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
@@ -118,8 +123,13 @@ ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderCo
 }
 
 void ObstacleAvoider::size_buffers() {
+  // Everything a frame needs is sized (and touched) here, so that the first frame costs what
+  // the others do (docs/performance.md, "The first frame").
   filtered_ = DepthImage(geometry_.width, geometry_.height);
   speck_ws_.reserve(geometry_.width, geometry_.height);
+  sky_ws_.reserve(geometry_.width, geometry_.height);
+  gray_.create(geometry_.height, geometry_.width, CV_8UC1);  // a colour left image's gray
+  tracker_.reserve(geometry_.width, geometry_.height);
   pyramid_.build(filtered_, config_.pyramid_top_level);
   const size_t quadtree_max = max_quadtree_candidates(pyramid_, config_.quadtree);
   const size_t ring_max = std::max(ring_.offsets(1).size(), ring_.offsets(2).size());
@@ -158,6 +168,7 @@ void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   if (a.window_px != b.window_px || a.pyramid_levels != b.pyramid_levels || a.max_iterations != b.max_iterations ||
       a.epsilon_px != b.epsilon_px || a.max_forward_backward_error_px != b.max_forward_backward_error_px) {
     tracker_ = TargetTracker(config_.tracker);
+    tracker_.reserve(geometry_.width, geometry_.height);
     target_px_.reset();
   }
   const NearFieldConfig &m = old.near_field, &n = config.near_field;
@@ -192,6 +203,18 @@ CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
   query.max_unseen_fraction = config_.max_unseen_fraction;
   query.allow_outside_image = config_.allow_outside_image;
   return query;
+}
+
+bool ObstacleAvoider::budget_left(Decision& decision) const {
+  if (decision.budget_exhausted) return false;
+  const bool tests_spent =
+      config_.max_corridor_tests > 0 && decision.counts.corridors_tested >= config_.max_corridor_tests;
+  const bool time_spent = config_.max_selection_us > 0 && micros(select_start_, Clock::now()) >= config_.max_selection_us;
+  if (tests_spent || time_spent) {
+    decision.budget_exhausted = true;
+    return false;
+  }
+  return true;
 }
 
 CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
@@ -276,14 +299,20 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
     const DirectionAngles a = direction_angles(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
     order_.push_back({direction_cost(w, a, reference) + distance_floor, static_cast<std::int32_t>(i)});
   }
-  std::sort(order_.begin(), order_.end(), [](const Scored& a, const Scored& b) {
-    return a.cost_lower_bound < b.cost_lower_bound ||
-           (a.cost_lower_bound == b.cost_lower_bound && a.index < b.index);
-  });
+  // A heap, not a sort: the candidates come out in the same order (the index breaks ties), but
+  // a search that stops after k of n costs O(n + k log n), not O(n log n).
+  const auto later = [](const Scored& a, const Scored& b) {
+    return a.cost_lower_bound > b.cost_lower_bound ||
+           (a.cost_lower_bound == b.cost_lower_bound && a.index > b.index);
+  };
+  std::make_heap(order_.begin(), order_.end(), later);
   Choice best;
   double best_cost = std::numeric_limits<double>::infinity();
-  for (const Scored& s : order_) {
+  for (auto end = order_.end(); end != order_.begin(); --end) {
+    const Scored s = order_.front();
     if (!config_.test_all_candidates && s.cost_lower_bound >= best_cost) break;
+    if (!budget_left(decision)) break;  // the best found so far stands (or none: hover)
+    std::pop_heap(order_.begin(), end, later);
     const Candidate& c = candidates[static_cast<size_t>(s.index)];
     const CorridorResult r = test(c.x_px, c.y_px, step, decision);
     if (!r.free) continue;
@@ -486,6 +515,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     if (target_px_) tracked = tracker_.track(*target_px_);
   }
   const Clock::time_point t_tracked = Clock::now();
+  select_start_ = t_tracked;  // the budget's clock (max_selection_us)
 
   // A zero or backward velocity uses the optical axis.
   Eigen::Vector3d v_dir = v_cam;
@@ -515,7 +545,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
       v_dir.dot(*frame.goal_direction_cam) <= 0) {
     turn_to_goal = true;
   }
-  if (frame.goal_direction_cam && !turn_to_goal) {
+  if (frame.goal_direction_cam && !turn_to_goal && budget_left(decision)) {
     if (const auto g_px = goal_pixel(*frame.goal_direction_cam, decision.goal_clamped)) {
       ++decision.counts.candidates;
       const CorridorResult r = test(g_px->x(), g_px->y(), DecisionSource::kGoal, decision);
@@ -544,7 +574,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   // Step 1: keep the direction of flight.
-  if (!decided && !turn_to_goal && v_px) {
+  if (!decided && !turn_to_goal && v_px && budget_left(decision)) {
     ++decision.counts.candidates;
     const CorridorResult r = test(v_px->x(), v_px->y(), DecisionSource::kVelocity, decision);
     if (r.free) {
@@ -554,7 +584,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     }
   }
   // Step 2: the tracked previous target.
-  if (!decided && !turn_to_goal && tracked) {
+  if (!decided && !turn_to_goal && tracked && budget_left(decision)) {
     ++decision.counts.candidates;
     const CorridorResult r = test(tracked->x(), tracked->y(), DecisionSource::kTracked, decision);
     if (r.free) {
@@ -567,7 +597,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   if (!decided && !turn_to_goal && target_px_) {
     const Eigen::Vector2d centre = tracked ? *tracked : *target_px_;
     const Eigen::Vector3d reference = geometry_.point_from_pixel(centre.x(), centre.y(), 1.0);
-    for (int step = 1; step <= 2 && !decided; ++step) {
+    for (int step = 1; step <= 2 && !decided && !decision.budget_exhausted; ++step) {
       ring_.candidates(step, centre.x(), centre.y(), geometry_.width, geometry_.height, ring_candidates_);
       const Choice c = best_of(ring_candidates_, reference, DecisionSource::kRing, decision);
       if (c.found) {
@@ -577,8 +607,8 @@ Decision ObstacleAvoider::process(const Frame& frame) {
       }
     }
   }
-  // Step 4: the quadtree search of the whole image.
-  if (!decided && !turn_to_goal) {
+  // Step 4: the quadtree search of the whole image (not once the budget is spent: hover).
+  if (!decided && !turn_to_goal && !decision.budget_exhausted) {
     quadtree_candidates(pyramid_, geometry_, tau_, config_.quadtree, quadtree_candidates_);
     decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
     const Choice c = best_of(quadtree_candidates_, v_dir, DecisionSource::kQuadtree, decision);

@@ -224,22 +224,11 @@ void TargetTracker::push_frame(const cv::Mat& gray) {
                  current_[0].height, " to ", gray.cols, "x", gray.rows, " (call reset() first)");
   }
   std::swap(previous_, current_);
+  std::swap(previous_built_, current_built_);
   has_previous_ = has_current_;
-
-  // The levels: each one while both its sides exceed the window (a coarser level would hold
-  // little more than one window).
-  int levels = 1;
-  for (int w = gray.cols, h = gray.rows; levels <= config_.pyramid_levels; ++levels) {
-    w = (w + 1) / 2;
-    h = (h + 1) / 2;
-    if (w <= config_.window_px || h <= config_.window_px) break;
-  }
-  // Both pyramids are sized on the first frame, so that the second allocates nothing either;
-  // for the previous frame's pyramid (the same size) this changes nothing.
-  shape(current_, gray.cols, gray.rows, levels);
-  shape(previous_, gray.cols, gray.rows, levels);
-  if (row_sums_.size() < static_cast<std::size_t>(gray.cols) + 4)
-    row_sums_.resize(static_cast<std::size_t>(gray.cols) + 4);
+  // Both pyramids are sized on the first frame (or by reserve()), so that the second allocates
+  // nothing either; for the previous frame's pyramid (the same size) this changes nothing.
+  reserve(gray.cols, gray.rows);
 
   // Level 0: a copy, never a view of the caller's memory (a driver's reused buffer would
   // otherwise change the previous frame under the tracker).
@@ -247,13 +236,41 @@ void TargetTracker::push_frame(const cv::Mat& gray) {
   const auto row_bytes = static_cast<std::size_t>(gray.cols);
   for (int y = 0; y < gray.rows; ++y)
     std::memcpy(base.row(y), gray.ptr<std::uint8_t>(y), row_bytes);
-  for (std::size_t l = 1; l < current_.size(); ++l) {
-    const Level& below = current_[l - 1];
-    Level& level = current_[l];
+  current_built_ = current_.size() <= 1;  // the levels above wait for a track() that needs them
+  has_current_ = true;
+}
+
+int TargetTracker::levels_for(int width, int height) const {
+  // Each level while both its sides exceed the window (a coarser level would hold little more
+  // than one window).
+  int levels = 1;
+  for (int w = width, h = height; levels <= config_.pyramid_levels; ++levels) {
+    w = (w + 1) / 2;
+    h = (h + 1) / 2;
+    if (w <= config_.window_px || h <= config_.window_px) break;
+  }
+  return levels;
+}
+
+void TargetTracker::reserve(int width, int height) {
+  if (width <= 0 || height <= 0) {
+    detail::fail("TargetTracker::reserve: the size ", width, "x", height, " must be positive");
+  }
+  const int levels = levels_for(width, height);
+  shape(current_, width, height, levels);
+  shape(previous_, width, height, levels);
+  if (row_sums_.size() < static_cast<std::size_t>(width) + 4) row_sums_.resize(static_cast<std::size_t>(width) + 4);
+}
+
+void TargetTracker::build_levels(Pyramid& pyramid, bool& built) const {
+  if (built) return;
+  for (std::size_t l = 1; l < pyramid.size(); ++l) {
+    const Level& below = pyramid[l - 1];
+    Level& level = pyramid[l];
     pyramid_down(below.pixels, below.width, below.height, level.pixels, level.width, level.height,
                  row_sums_);
   }
-  has_current_ = true;
+  built = true;
 }
 
 std::optional<Eigen::Vector2d> TargetTracker::flow(const Pyramid& from, const Pyramid& to,
@@ -371,6 +388,8 @@ std::optional<Eigen::Vector2d> TargetTracker::flow(const Pyramid& from, const Py
 
 std::optional<Eigen::Vector2d> TargetTracker::track(const Eigen::Vector2d& previous_px) const {
   if (!has_previous_ || !has_current_) return std::nullopt;
+  build_levels(previous_, previous_built_);
+  build_levels(current_, current_built_);
   const int w = current_[0].width, h = current_[0].height;
   const std::optional<Eigen::Vector2d> to = flow(previous_, current_, previous_px);
   if (!to || !(to->x() >= 0 && to->y() >= 0 && to->x() <= w - 1 && to->y() <= h - 1))

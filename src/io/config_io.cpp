@@ -86,6 +86,8 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.matrix("t_vehicle_cam", a.t_vehicle_cam.data(), 3, "m");
   v.flag("turn_to_goal_behind", a.turn_to_goal_behind, "0/1; hover and yaw toward a near goal abeam or behind");
   v.flag("test_all_candidates", a.test_all_candidates, "0/1; diagnostics");
+  v.integer("max_corridor_tests", a.max_corridor_tests, "per frame; the budget, 0: no limit");
+  v.number("max_selection_us", a.max_selection_us, "us of wall clock for the decision steps; 0: no limit");
   v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
   v.number("max_frame_age_s", a.max_frame_age_s, "s; an older frame (Frame::now_s - timestamp_s) is stale: hover");
   StereoMatcherConfig& m = c.matcher;

@@ -195,8 +195,12 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       sample.source = d.source;
       sample.process_us = d.timings.total_us;
       sample.matching_us = matching_us;
+      sample.corridors_tested = d.counts.corridors_tested;
+      sample.budget_exhausted = d.budget_exhausted;
       result.samples.push_back(sample);
       ++result.frames_by_source[static_cast<int>(d.source)];
+      result.max_corridors_tested = std::max(result.max_corridors_tested, d.counts.corridors_tested);
+      if (d.budget_exhausted) ++result.budget_frames;
     }
 
     Eigen::Vector3d command = Eigen::Vector3d::Zero();

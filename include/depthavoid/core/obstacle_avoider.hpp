@@ -21,6 +21,7 @@
 // (NearFieldMemory). CorridorModel::kPaper reproduces the paper.
 
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -107,8 +108,22 @@ struct AvoiderConfig {
   }
 
   /// Diagnostics: test every candidate of a search instead of stopping at the cheapest free
-  /// one (same decision, more time; fills tested_corridors() for pictures).
+  /// one (same decision, more time; fills tested_corridors() for pictures). The budget below
+  /// still applies.
   bool test_all_candidates = false;
+
+  /// The per-frame budget of the decision steps (docs/tuning.md, "The per-frame budget"): at
+  /// most this many corridor tests per frame, 0 for no limit. When it is reached, the search
+  /// stops: the decision is the best free corridor found so far (tested, so as safe as any), or
+  /// hover when none was, and Decision::budget_exhausted says so. A count, not a time, so that a
+  /// frame decides the same on every computer; 2000 tests bound the selection to about 1 ms at
+  /// 640×480 on a 2.6 GHz core (docs/performance.md), and no flight of the Monte-Carlo rounds
+  /// needed more than a few hundred.
+  int max_corridor_tests = 2000;
+  /// µs of wall clock for the decision steps, measured from their start, 0 for no limit (the
+  /// default): a hard real-time bound for a flight computer that needs one, at the price of
+  /// decisions that depend on the machine's load. Checked before each corridor test.
+  double max_selection_us = 0.0;
 
   /// Safe model, frames with Frame::goal_distance_m: a goal abeam or behind the heading (the
   /// velocity, or the optical axis at rest) and nearer than τ is turned to in place (hover with
@@ -235,6 +250,10 @@ struct Decision {
   /// corridor tested, tracking reset.
   bool stale_frame = false;
   double frame_age_s = 0.0;  ///< Frame::now_s − timestamp_s, 0 without now_s
+  /// The per-frame budget (AvoiderConfig::max_corridor_tests or max_selection_us) was reached
+  /// before the search ended: the decision is the best free corridor among those tested, or a
+  /// hover when none of them was free. Every target is a tested, free corridor all the same.
+  bool budget_exhausted = false;
   StageTimings timings;
   DecisionCounts counts;
 
@@ -298,6 +317,8 @@ class ObstacleAvoider {
     double free_distance_m = 0;
   };
   CorridorResult test(double x_px, double y_px, DecisionSource step, Decision& decision);
+  /// False (and Decision::budget_exhausted set) once this frame's budget is spent.
+  bool budget_left(Decision& decision) const;
   double corridor_radius(double x_px, double y_px) const;
   bool footprint_observable(double x_px, double y_px) const;
   std::optional<Eigen::Vector2d> pixel_of_direction(const Eigen::Vector3d& dir_cam) const;
@@ -337,6 +358,7 @@ class ObstacleAvoider {
     std::int32_t index;
   };
   std::vector<Scored> order_;
+  std::chrono::steady_clock::time_point select_start_;  // this frame's decision steps began
   std::vector<TestedCorridor> tested_;
 };
 

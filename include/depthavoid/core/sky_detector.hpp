@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -76,6 +77,14 @@ struct SkyDetectorConfig {
 /// between frames of one size without allocating. Not shareable between threads.
 class SkyDetectorWorkspace {
  public:
+  /// Sizes the mask and the flood-fill stack for width × height (then detect_sky allocates
+  /// nothing on a gray left image, not even on the first frame).
+  void reserve(int width, int height) {
+    mask.create(height, width, CV_8UC1);
+    const size_t n = static_cast<size_t>(width) * static_cast<size_t>(height);
+    if (stack.capacity() < n) stack.reserve(n);
+  }
+
   cv::Mat gray;                      // 8-bit gray left image when the input is colour
   cv::Mat mask;                      // CV_8UC1: 1 candidate, 2 kept
   std::vector<std::int32_t> stack;   // flood-fill stack (top-connected option)
@@ -100,13 +109,22 @@ inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat
   // what cv::cvtColor computes; tested), written out: cvtColor runs on a thread pool, whose workers
   // allocate their thread-local state the first time they run, which may be any frame.
   converted.create(left.size(), CV_8UC1);
-  const int channels = left.channels();
-  for (int y = 0; y < left.rows; ++y) {
-    const std::uint8_t* in = left.ptr<std::uint8_t>(y);
-    std::uint8_t* out = converted.ptr<std::uint8_t>(y);
-    for (int x = 0; x < left.cols; ++x, in += channels) {
-      out[x] = static_cast<std::uint8_t>((3735 * in[0] + 19235 * in[1] + 9798 * in[2] + (1 << 14)) >> 15);
+  // The channel count as a constant, so that the row loop is vectorised.
+  const auto convert = [&](auto channels) {
+    constexpr int kChannels = decltype(channels)::value;
+    for (int y = 0; y < left.rows; ++y) {
+      const std::uint8_t* in = left.ptr<std::uint8_t>(y);
+      std::uint8_t* out = converted.ptr<std::uint8_t>(y);
+      for (int x = 0; x < left.cols; ++x) {
+        const std::uint8_t* p = in + kChannels * x;
+        out[x] = static_cast<std::uint8_t>((3735 * p[0] + 19235 * p[1] + 9798 * p[2] + (1 << 14)) >> 15);
+      }
     }
+  };
+  if (left.channels() == 3) {
+    convert(std::integral_constant<int, 3>{});
+  } else {
+    convert(std::integral_constant<int, 4>{});
   }
   return converted;
 }
@@ -199,41 +217,54 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
     std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
     int x_begin, x_end;
     above(y, x_begin, x_end);
+    x_begin = std::max(1, x_begin);
     std::fill(m, m + w, std::uint8_t{0});
-    for (int x = std::max(1, x_begin); x < x_end; ++x) m[x] = (d[x] < 0 && candidate(gr, up, x)) ? 1 : 0;
+    // Only invalid pixels can be sky: blocks of 16 depths with none negative (their OR is not
+    // negative; a loop the compiler vectorises) are skipped, which is most of a matched image.
+    for (int x0 = x_begin; x0 < x_end; x0 += 16) {
+      const int x1 = std::min(x0 + 16, x_end);
+      int any = 0;
+      for (int x = x0; x < x1; ++x) any |= d[x];
+      if (any >= 0) continue;
+      for (int x = x0; x < x1; ++x) m[x] = (d[x] < 0 && candidate(gr, up, x)) ? 1 : 0;
+    }
   }
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(h);
   if (ws.stack.capacity() < n) ws.stack.reserve(n);
   ws.stack.clear();
-  auto mask_at = [&](int x, int y) -> std::uint8_t& { return ws.mask.ptr<std::uint8_t>(y)[x]; };
-  auto push = [&](int x, int y) {
-    std::uint8_t& m = mask_at(x, y);
-    if (m == 1) {
-      m = 2;
-      ws.stack.push_back(y * w + x);
+  // A scan-line flood fill of the candidates (mask 1) 4-connected to row 0: a seed grows to its
+  // whole run in the row, which is set to sky (mask 2) at once, and seeds the runs it touches in
+  // the rows above and below. A queued seed is marked 3 (1 and 3 both have bit 0 set: still to
+  // fill), so that no pixel is queued twice and the stack never holds more than w·h entries.
+  int set = 0;
+  auto seed_runs = [&](int y, int l, int r) {  // queue the first pixel of each run of 1 in [l, r]
+    std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
+    for (int x = l; x <= r; ++x) {
+      if (m[x] == 1 && (x == l || (m[x - 1] & 1) == 0)) {
+        m[x] = 3;
+        ws.stack.push_back(y * w + x);
+      }
     }
   };
-  for (int x = 0; x < w; ++x) push(x, 0);
+  seed_runs(0, 0, w - 1);
   while (!ws.stack.empty()) {
     const std::int32_t i = ws.stack.back();
     ws.stack.pop_back();
     const int x = i % w;
     const int y = i / w;
-    if (x > 0) push(x - 1, y);
-    if (x + 1 < w) push(x + 1, y);
-    if (y > 0) push(x, y - 1);
-    if (y + 1 < h) push(x, y + 1);
-  }
-  int set = 0;
-  for (int y = 0; y < h; ++y) {
+    std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
+    if (m[x] == 2) continue;  // filled by a run queued earlier
+    int l = x, r = x;
+    while (l > 0 && (m[l - 1] & 1) != 0) --l;
+    while (r + 1 < w && (m[r + 1] & 1) != 0) ++r;
     std::int16_t* d = depth.row(y);
-    const std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
-    for (int x = 0; x < w; ++x) {
-      if (m[x] == 2) {
-        d[x] = DepthImage::kInfinity;
-        ++set;
-      }
+    for (int k = l; k <= r; ++k) {
+      m[k] = 2;
+      d[k] = DepthImage::kInfinity;
     }
+    set += r - l + 1;
+    if (y > 0) seed_runs(y - 1, l, r);
+    if (y + 1 < h) seed_runs(y + 1, l, r);
   }
   return set;
 }

@@ -116,6 +116,8 @@ struct FlightSample {
   DecisionSource source = DecisionSource::kHover;
   double process_us = 0;   ///< ObstacleAvoider::process
   double matching_us = 0;  ///< stereo matching (0 with ideal depth)
+  int corridors_tested = 0;       ///< Decision::counts.corridors_tested
+  bool budget_exhausted = false;  ///< Decision::budget_exhausted
 };
 
 struct FlightResult {
@@ -132,6 +134,8 @@ struct FlightResult {
   double final_goal_distance_m = 0;
   double hover_time_s = 0;                  ///< time in hover decisions (braking, then yawing)
   int frames_by_source[6] = {0, 0, 0, 0, 0, 0};  ///< indexed by DecisionSource
+  int max_corridors_tested = 0;             ///< the most corridor tests of one frame
+  int budget_frames = 0;                    ///< frames whose budget was spent (Decision::budget_exhausted)
   double max_speed_mps = 0;                 ///< largest speed seen (≤ the limit)
   double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)
 };

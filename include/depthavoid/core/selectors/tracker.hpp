@@ -5,8 +5,9 @@
 // with the flow (v_x, v_y) from pyramidal Lucas–Kanade (J.-Y. Bouguet, "Pyramidal Implementation
 // of the Lucas Kanade Feature Tracker", Intel, 2000) between the previous and the current left
 // image — the camera images, not the depth images, which have too little texture to track. The
-// image pyramid of each frame is built once and reused as the "previous" pyramid of the next
-// frame. The tracker is the project's own (src/core/tracker.cpp), in plain C++ on 8-bit
+// image pyramid of each frame is built once, when a point is first tracked into or out of it,
+// and reused as the "previous" pyramid of the next frame: a frame with nothing to track (the
+// first one, or one after a hover) costs a copy of the image, not a pyramid. The tracker is the project's own (src/core/tracker.cpp), in plain C++ on 8-bit
 // buffers: core needs no OpenCV module beyond core and imgproc for it. On the same settings its
 // tracks lie within a few thousandths of a pixel of cv::calcOpticalFlowPyrLK's, and it loses
 // the same points (tests/test_tracker.cpp compares them).
@@ -54,15 +55,20 @@ class TargetTracker {
   /// Makes `gray` (8-bit, one channel) the current frame; the former current frame becomes
   /// the previous one. Level 0 of the pyramid is a copy of `gray` (the caller may reuse its
   /// buffer); each further level is the one below smoothed by the 5-tap binomial filter and
-  /// halved, built while both its sides exceed the window. Once sized for a resolution the
-  /// buffers are reused and nothing is allocated. Throws Error for another type or a size
-  /// change without reset().
+  /// halved, built while both its sides exceed the window — by the first track() that needs
+  /// it, so a frame nobody tracks into or out of costs only the copy. Once sized for a
+  /// resolution (here or by reserve()) the buffers are reused and nothing is allocated. Throws
+  /// Error for another type or a size change without reset().
   void push_frame(const cv::Mat& gray);
+
+  /// Sizes both pyramids for width × height, so that not even the first frames allocate.
+  void reserve(int width, int height);
 
   /// Eq. 15: where the point at `previous_px` of the previous frame is in the current frame;
   /// std::nullopt when there is no previous frame, the flow fails (the window's 2×2 gradient
   /// matrix is near-singular: too little texture), the forward–backward check fails, or the
-  /// point leaves the image. Allocates nothing.
+  /// point leaves the image. Builds the two frames' pyramids first where they are not yet
+  /// built (the result is the same either way); allocates nothing.
   std::optional<Eigen::Vector2d> track(const Eigen::Vector2d& previous_px) const;
 
   bool has_previous() const { return has_previous_; }
@@ -99,13 +105,19 @@ class TargetTracker {
 
   /// Gives `pyramid` `levels` levels of width × height halved (rounded up) per level.
   static void shape(Pyramid& pyramid, int width, int height, int levels);
+  /// The levels of a width × height image: each one while both its sides exceed the window.
+  int levels_for(int width, int height) const;
+  /// Fills the levels above 0 of `pyramid` from its level 0, unless `built` says they are.
+  void build_levels(Pyramid& pyramid, bool& built) const;
   /// Pyramidal LK from `from` to `to` of the point `p` (level-0 pixels); nullopt when lost.
   std::optional<Eigen::Vector2d> flow(const Pyramid& from, const Pyramid& to,
                                       const Eigen::Vector2d& p) const;
 
   TrackerConfig config_;
-  Pyramid previous_, current_;
-  std::vector<std::uint16_t> row_sums_;  ///< push_frame's vertical filter sums of one row
+  // The levels above 0 are a cache of level 0 (build_levels), filled by the const track().
+  mutable Pyramid previous_, current_;
+  mutable bool previous_built_ = false, current_built_ = false;
+  mutable std::vector<std::uint16_t> row_sums_;  ///< build_levels' vertical filter sums of one row
   mutable Scratch scratch_;
   bool has_previous_ = false;
   bool has_current_ = false;
