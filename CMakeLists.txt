@@ -16,6 +16,7 @@ option(DEPTHAVOID_BUILD_CLI "Build the depthavoid command (needs CLI11 and nlohm
 option(DEPTHAVOID_BUILD_PYTHON "Build the Python module (needs pybind11 and NumPy)" OFF)
 option(DEPTHAVOID_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 set(DEPTHAVOID_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(DEPTHAVOID_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang; docs/fuzzing.md)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -117,6 +118,9 @@ if(DEPTHAVOID_BUILD_EXAMPLES)
 endif()
 if(DEPTHAVOID_BUILD_PYTHON)
   add_subdirectory(python)
+endif()
+if(DEPTHAVOID_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- install and package --------------------------------------------------------------------

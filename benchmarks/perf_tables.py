@@ -299,6 +299,104 @@ def fmt_pct(v):
     return f"{100 * v:.1f} %"
 
 
+STAGE_NAMES = ["prepare", "speck", "sky", "pyramid", "tracking", "select"]
+
+
+def where_the_time_goes(directory):
+    """The median process() case per size (default, safe model, tracking on where given) and its
+    stages as shares of the frame: the cases are process/* (paper model) and process_model/*/safe."""
+    med, _ = load(directory, "bench_avoider")
+    if not med:
+        return []
+    out = ["| size | cases | median CPU (µs) | goal | the median case | " +
+           " | ".join(STAGE_NAMES) + " |", "|---|---:|---:|---|---|" + "---:|" * len(STAGE_NAMES)]
+    goals = {"640x480": 1000.0, "320x240": 300.0}
+    for s in SIZES:
+        cases = sorted(((us(b), n, b) for n, b in med.items()
+                        if n.startswith("process/") and n.split("/")[2] == s), key=lambda t: t[0])
+        if not cases:
+            continue
+        cpu, name, b = cases[len(cases) // 2]
+        total = sum(b[k] for k in STAGES)
+        shares = " | ".join(f"{100 * b[k] / total:.0f} %" for k in STAGES) if total > 0 else ""
+        goal = goals.get(s)
+        verdict = "–" if goal is None else (f"≤ {goal:.0f}: met" if cpu <= goal else f"≤ {goal:.0f}: **not met**")
+        out.append(f"| {s} | {len(cases)} | **{fmt_us(cpu)}** | {verdict} | {name[len('process/'):]} | {shares} |")
+    return [("where the time goes: the median process() case per size (shares of the stages' wall time)",
+             "\n".join(out))]
+
+
+def first_frame_table(directory):
+    """first_frame/* (a new avoider's first frame) beside the same frame warm."""
+    med, _ = load(directory, "bench_avoider")
+    out = ["| scene | size | model | step | first frame (µs) | warm (µs) | first / warm | tracking, first (µs) | "
+           "tracking, warm (µs) |", "|---|---|---|---|---:|---:|---:|---:|---:|"]
+    for name in sorted(k for k in med if k.startswith("first_frame/")):
+        _, scene, s, model = name.split("/")
+        b = med[name]
+        warm = med.get(f"process/{scene}/{s}/v_free/tracking_on") if model == "paper" else \
+            med.get(f"process_model/{scene}/{s}/v_free/safe")
+        out.append(f"| {scene} | {s} | {model} | {b.get('label', '?')} | {fmt_us(us(b))} | "
+                   f"{fmt_us(us(warm)) if warm else '–'} | {fmt_ratio(us(b) / us(warm)) if warm else '–'} | "
+                   f"{fmt_us(b['tracking_us'])} | {fmt_us(warm['tracking_us']) if warm else '–'} |")
+    return [("the first frame of a new avoider beside the same frame warm", "\n".join(out))] if len(out) > 2 else []
+
+
+def worst_table(directory):
+    med, _ = load(directory, "bench_avoider")
+    out = ["| size | scene | budget | CPU (µs) | dark cells | corridors tested | budget spent | speck | sky | "
+           "pyramid | select (µs, wall) |", "|---|---|---|---:|---:|---:|---|---:|---:|---:|---:|"]
+    for s in SIZES:
+        for scene in ["lines", "points"]:
+            for budget in ["budget", "no_budget"]:
+                b = med.get(f"worst/{s}/{scene}/{budget}")
+                if b is None:
+                    continue
+                out.append(f"| {s} | {scene} | {'default' if budget == 'budget' else 'none'} | **{fmt_us(us(b))}** | "
+                           f"{int(b['dark_cells'])} | {int(b['corridors'])} | {'yes' if b['budget_spent'] else 'no'} | "
+                           f"{fmt_us(b['speck_us'])} | {fmt_us(b['sky_us'])} | {fmt_us(b['pyramid_us'])} | "
+                           f"{fmt_us(b['select_us'])} |")
+    return [("the worst case and the budget", "\n".join(out))] if len(out) > 2 else []
+
+
+def tracker_table(directory):
+    med, _ = load(directory, "bench_tracker")
+    out = ["| size | work | ours (µs) | cv::calcOpticalFlowPyrLK (µs) | OpenCV, 1 thread (µs) | ours / OpenCV |",
+           "|---|---|---:|---:|---:|---:|"]
+    for s in ["640x480", "320x240"]:
+        for work in ["push_track", "push", "track"]:
+            a, b, c = (med.get(f"tracker/{who}/{work}/{s}") for who in ("ours", "opencv", "opencv_1thread"))
+            if a is None:
+                continue
+            # UseRealTime: the tracker benchmarks are timed on the wall clock.
+            wall = lambda x: x["real_time"] * {"ns": 1e-3, "us": 1.0, "ms": 1e3}[x.get("time_unit", "ns")]
+            out.append(f"| {s} | {work} | {fmt_us(wall(a))} | {fmt_us(wall(b)) if b else '–'} | "
+                       f"{fmt_us(wall(c)) if c else '–'} | {fmt_ratio(wall(a) / wall(b)) if b else '–'} |")
+    return [("the tracker (wall clock)", "\n".join(out))] if len(out) > 2 else []
+
+
+def pipeline_table(directory):
+    med, _ = load(directory, "bench_pipeline")
+    out = ["| matcher | size | matcher alone (fps) | process() alone (fps) | sequential (fps) | pipelined (fps) | "
+           "speed-up | dropped |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for a in ["sgbm", "bm"]:
+        for s in ["320x240", "640x480"]:
+            b = med.get(f"paired/{a}/{s}")
+            if b is None:
+                continue
+            out.append(f"| {a.upper()} | {s} | {b['matcher_fps']:.1f} | {b['process_fps']:.0f} | "
+                       f"{b['sequential_fps']:.1f} | {b['pipelined_fps']:.1f} | {b['speedup']:.2f}× | "
+                       f"{b['pipelined_dropped_pct']:.0f} % |")
+    for s in ["320x240", "640x480"]:
+        for wait in ["1ms", "5ms"]:
+            b = med.get(f"device/{s}/wait_{wait}")
+            if b is None:
+                continue
+            out.append(f"| device, next() waits {wait} | {s} | – | – | {b['sequential_fps']:.1f} | "
+                       f"{b['pipelined_fps']:.1f} | {b['speedup']:.2f}× | {b['pipelined_dropped_pct']:.0f} % |")
+    return [("the pipelined runner (paired runs, wall clock)", "\n".join(out))] if len(out) > 2 else []
+
+
 def main():
     directory = sys.argv[1] if len(sys.argv) > 1 else "."
     one, grid = corridor_tables(directory)
@@ -306,7 +404,9 @@ def main():
               ("detect_sky", sky_table(directory)),
               ("DisparityPyramid::build", pyramid_table(directory)),
               ("corridor, one query", one), ("corridor, 16-px grid of rays", grid)]
-    for title, table in tables + avoider_tables(directory) + model_tables(directory):
+    extra = (where_the_time_goes(directory) + first_frame_table(directory) + worst_table(directory) +
+             tracker_table(directory) + pipeline_table(directory))
+    for title, table in tables + avoider_tables(directory) + model_tables(directory) + extra:
         if table:
             print(f"### {title}\n\n{table}\n")
 

@@ -40,6 +40,7 @@
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/config_io.hpp"
 #include "depthavoid/io/depth_io.hpp"
+#include "depthavoid/io/sequences.hpp"
 #include "depthavoid/io/yaml.hpp"
 #include "depthavoid/viz/visualize.hpp"
 #include "test_support.hpp"
@@ -231,6 +232,7 @@ ChildRun run_in_child(const std::function<Outcome()>& f, rlim_t address_space = 
 // the value. The report of the change lists the messages themselves.
 const std::map<std::string, std::vector<std::string>> kExpected = {
     {"calib_f1.txt", {"not a map"}},
+    {"calib_del_in_cam0.txt", {"cam0", "\\x7F", "not a 3x3 matrix"}},
     {"calib_f2.txt", {"'M1'", "not a matrix"}},
     {"calib_huge_baseline.txt", {"baseline", "1e+297"}},
     {"calib_negative_doffs.txt", {"doffs", "-1000"}},
@@ -239,9 +241,11 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"config-3.yaml", {"step2_radius_px", "4096", "spacing"}},
     {"config_duplicate_key.yaml", {"decision_distance_m", "twice", "line 1"}},
     {"config_int_wraps.yaml", {"speck.min_segment_size", "4294967396", "wrap"}},
+    {"config_tab_in_unknown_key.yaml", {"unknown key", "decision_ds\\x09"}},
     {"config_radius_1e300.yaml", {"corridor_radius_m", "1e+300"}},
     {"config_ring_4096_spacing_1.yaml", {"step2_radius_px", "4096", "spacing"}},
     {"dimg-1.dimg", {"32768", "16384"}},
+    {"dimg-2.dimg", {"malformed .dimg header", "\\x03"}},
     {"geometry_yaml-1.yml", {"'width'", "1e+10"}},
     {"geometry_yaml-2.yml", {"line 17", "control character 0x00"}},
     {"geometry_yaml-f1.yml", {"not a map"}},
@@ -264,8 +268,10 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"opencv_calib-f7.yml", {"line 1", "%YAM 64"}},
     {"opencv_calib-f8.yml", {"line 2", "indentation"}},
     {"opencv_calib-f9.yml", {"line 2"}},
+    {"opencv_calib-xml-nul.yml", {"line 1", "control character 0x00", "XML"}},
     {"pfm-1.pfm", {"width", "32768", "16384"}},
     {"pfm-2.pfm", {"width", "22220", "16384"}},
+    {"pfm-3.pfm", {"scale", "\\x1C"}},
     {"stereo_D_3_coefficients.yml", {"'D1'", "3 coefficients"}},
     {"stereo_image_width_1e12.yml", {"'image_width'", "1e+12"}},
     {"stereo_matrix_48GiB.yml", {"line 17", "'%'"}},
@@ -276,7 +282,7 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
 
 TEST(BadInputs, TheCorpusIsComplete) {
   const std::vector<std::string> names = corpus();
-  EXPECT_GE(names.size(), 43u);
+  EXPECT_GE(names.size(), 48u);
   EXPECT_NE(std::find(names.begin(), names.end(), kControl), names.end());
   for (const std::string& name : names) {
     EXPECT_NE(reader_of(name), Reader::kUnknown) << name << ": no reader for this name";
@@ -303,6 +309,11 @@ TEST(BadInputs, EachGivesAOneLineErrorFromItsReader) {
     const std::string& m = run.outcome.message;
     EXPECT_TRUE(starts_with(m, "depthavoid: ")) << m;
     EXPECT_EQ(m.find('\n'), std::string::npos) << "more than one line: " << m;
+    // Text of the file is quoted with its control bytes escaped (fuzz/regressions: a tab, 0x03,
+    // 0x1C and DEL once came through as they were).
+    EXPECT_TRUE(std::none_of(m.begin(), m.end(), [](char c) {
+      return static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) == 0x7f;
+    })) << "a control character in: " << m;
     EXPECT_LE(m.size(), 600u) << m;
     EXPECT_NE(m.find(file.string()), std::string::npos) << "the message does not name the file: " << m;
     const auto expected = kExpected.find(name);
@@ -545,6 +556,41 @@ TEST(BadInputsLimits, HeadersWithinTheLimitButShortFilesAreRefusedBeforeAllocati
         [&] {
           try {
             (void)depthavoid::load_depth_image(path);
+          } catch (const Error& e) {
+            return Outcome{Outcome::kError, e.what()};
+          } catch (const std::exception& e) {
+            return Outcome{Outcome::kOther, e.what()};
+          }
+          return Outcome{Outcome::kLoaded, ""};
+        },
+        limit);
+    ASSERT_TRUE(run.exited) << run.describe();
+    ASSERT_EQ(run.outcome.kind, Outcome::kError) << run.describe();
+    EXPECT_NE(run.outcome.message.find(path), std::string::npos) << run.outcome.message;
+    for (const std::string& f : fragments) EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
+  }
+}
+
+// read_image (the left images of the disk sources and of the command) decodes a PNG through the
+// KITTI reader's bounded decoder: cv::imread allocated what kitti_png-1.png's IHDR declares
+// (32768 x 32768 16-bit, 2 GiB) before looking at its 50 bytes (found by fuzz/fuzz_metric_png).
+TEST(BadInputsLimits, ReadImageBoundsPngsBeforeDecoding) {
+#ifdef DEPTHAVOID_TEST_ASAN
+  const rlim_t limit = 0;
+#else
+  const rlim_t limit = rlim_t{1} << 30;
+#endif
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"kitti_png-1.png", {"IHDR width 32768", "16384"}},
+      {"kitti_png-2.png", {"not 8-bit"}},
+  };
+  for (const auto& [name, fragments] : cases) {
+    SCOPED_TRACE(name);
+    const std::string path = (kCorpus / name).string();
+    const ChildRun run = run_in_child(
+        [&] {
+          try {
+            (void)depthavoid::read_image(path);
           } catch (const Error& e) {
             return Outcome{Outcome::kError, e.what()};
           } catch (const std::exception& e) {

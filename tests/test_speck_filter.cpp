@@ -797,6 +797,223 @@ TEST(SpeckFilterRuns, StripesAndCheckerboards) {
   }
 }
 
+// ---- the two labellings (runs, pixels) and the per-frame choice between them -----------------
+
+using depthavoid::detail::SpeckPath;
+
+constexpr SpeckPath kAllPaths[] = {SpeckPath::kRuns, SpeckPath::kPixels, SpeckPath::kAuto};
+
+const char* path_name(SpeckPath path) {
+  switch (path) {
+    case SpeckPath::kRuns:
+      return "runs";
+    case SpeckPath::kPixels:
+      return "pixels";
+    case SpeckPath::kAuto:
+      return "auto";
+  }
+  return "?";
+}
+
+/// As expect_equals_reference, on one path.
+int expect_path_equals_reference(const cv::Mat& input, const SpeckFilterConfig& c, SpeckPath path,
+                                 const std::string& what, SpeckFilterWorkspace& ws,
+                                 const cv::Mat* reference = nullptr) {
+  const cv::Mat want = reference != nullptr
+                           ? *reference
+                           : reference_remove_specks(input, c.max_difference, c.min_segment_size,
+                                                     c.connectivity == Connectivity::kEight);
+  DepthImage depth(input.clone());
+  const int removed = depthavoid::detail::remove_specks_with(depth, c, ws, path);
+  EXPECT_TRUE(mats_equal(depth.mat(), want))
+      << what << " on the " << path_name(path) << " path (" << describe(input, c, 0)
+      << "): " << first_difference(depth.mat(), want);
+  EXPECT_EQ(removed, count_changed(input, want)) << what << " on the " << path_name(path) << " path";
+  return ::testing::Test::HasFailure() ? -1 : removed;
+}
+
+/// check_against_reference on one path; one workspace for all cases and paths.
+void check_path_against_reference(Connectivity connectivity, SpeckPath path, std::uint64_t salt,
+                                  int cases) {
+  Rng rng = depthavoid::test::rng(salt);
+  SpeckFilterWorkspace ws;
+  for (int i = 0; i < cases; ++i) {
+    const cv::Mat input = random_depth(rng, random_size(rng), false);
+    const SpeckFilterConfig config = random_config(rng, connectivity);
+    std::ostringstream what;
+    what << "case " << i;
+    ASSERT_GE(expect_path_equals_reference(input, config, path, what.str(), ws), 0);
+  }
+}
+
+TEST(SpeckFilterPaths, EightConnectedRunsPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kRuns, 201,
+                               depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilterPaths, EightConnectedPixelsPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kPixels, 202,
+                               depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilterPaths, EightConnectedAutoPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kAuto, 203,
+                               depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilterPaths, FourConnectedRunsPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kRuns, 204,
+                               depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilterPaths, FourConnectedPixelsPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kPixels, 205,
+                               depthavoid::test::case_count(1000));
+}
+
+TEST(SpeckFilterPaths, FourConnectedAutoPathEqualsFloodFill) {
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kAuto, 206,
+                               depthavoid::test::case_count(1000));
+}
+
+/// d = 30 everywhere except 1-px vertical lines d = 245 at x = 0, period, 2·period, ….
+cv::Mat comb_image(cv::Size size, int period) {
+  cv::Mat m(size, CV_16SC1, cv::Scalar(30));
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; x += period) m.at<std::int16_t>(y, x) = 245;
+  }
+  return m;
+}
+
+/// Every pixel uniform in [lo, hi] (lo < 0: some invalid pixels of any negative value).
+cv::Mat noise_image(Rng& rng, cv::Size size, int lo, int hi) {
+  cv::Mat m(size, CV_16SC1);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) m.at<std::int16_t>(y, x) = to_d(uniform(rng, lo, hi));
+  }
+  return m;
+}
+
+TEST(SpeckFilterPaths, CombImages) {
+  // The short-run worst case of the run labelling: lines of 1 px (a segment of `height` px
+  // each) between runs of period − 1 px, at sizes around the default min_segment_size.
+  SpeckFilterWorkspace ws;
+  for (const cv::Size& size : {cv::Size(640, 480), cv::Size(160, 120), cv::Size(33, 99),
+                               cv::Size(17, 100), cv::Size(9, 101)}) {
+    for (int period : {2, 3, 8, 16, 64}) {
+      const cv::Mat input = comb_image(size, period);
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (const auto& [k, s] : {std::pair<int, int>{32, 100}, {216, 100}, {32, 1000}}) {
+          const cv::Mat want =
+              reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
+          for (SpeckPath path : kAllPaths) {
+            std::ostringstream what;
+            what << size << " comb, period " << period;
+            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path,
+                                                   what.str(), ws, &want),
+                      0);
+          }
+        }
+      }
+    }
+  }
+  // With the defaults the 480-px lines and the 30-valued runs between them all stay.
+  DepthImage depth(comb_image({640, 480}, 8));
+  EXPECT_EQ(depthavoid::remove_specks(depth, SpeckFilterConfig{}, ws), 0);
+}
+
+TEST(SpeckFilterPaths, NoiseImages) {
+  // Uniform noise: runs of about one pixel; spans chosen so that segments are single pixels
+  // (0 … 2000), small clusters (0 … 80) or large ones (0 … 40), with and without invalid pixels.
+  Rng rng = depthavoid::test::rng(207);
+  SpeckFilterWorkspace ws;
+  for (const cv::Size& size : {cv::Size(640, 480), cv::Size(160, 120), cv::Size(31, 7)}) {
+    for (const auto& [lo, hi] : {std::pair<int, int>{0, 2000}, {0, 80}, {0, 40}, {-20, 60}}) {
+      const cv::Mat input = noise_image(rng, size, lo, hi);
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (const auto& [k, s] : {std::pair<int, int>{32, 100}, {8, 10}, {100, 5000}}) {
+          const cv::Mat want =
+              reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
+          for (SpeckPath path : kAllPaths) {
+            std::ostringstream what;
+            what << size << " noise " << lo << " … " << hi;
+            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path,
+                                                   what.str(), ws, &want),
+                      0);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterPaths, RandomImagesAllParametersBothPaths) {
+  // The sizes and parameter grid of RandomImagesAllParameterCombinations, thinned, on each
+  // forced path, alternating paths on one workspace (neither path may rely on the other's
+  // leftovers).
+  Rng rng = depthavoid::test::rng(208);
+  SpeckFilterWorkspace ws;
+  const cv::Size sizes[] = {{1, 1},  {2, 2},   {7, 5},   {8, 8},   {9, 3},  {15, 17},
+                            {16, 1}, {1, 16},  {17, 40}, {65, 33}, {3, 90}, {100, 75}};
+  const int images_per_size = std::max(1, depthavoid::test::case_count(2));
+  for (const cv::Size& size : sizes) {
+    for (int i = 0; i < images_per_size; ++i) {
+      const cv::Mat input = random_depth(rng, size, false);
+      for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+        for (int k : {0, 1, 5, 32, 1000, 32768}) {
+          for (int s : {0, 1, 3, 100, size.area(), size.area() + 1}) {
+            for (SpeckPath path : {SpeckPath::kPixels, SpeckPath::kRuns}) {
+              std::ostringstream what;
+              what << size << " image " << i;
+              ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity),
+                                                     path, what.str(), ws),
+                        0);
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(SpeckFilterPaths, ChoiceFollowsTheRuns) {
+  // Only the time depends on the choice, but the choice should be the faster path: pixels for
+  // noise and short runs, runs for long ones and for smooth images.
+  using depthavoid::detail::choose_speck_path;
+  Rng rng = depthavoid::test::rng(209);
+  EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 2)), 32), SpeckPath::kPixels);
+  EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 8)), 32), SpeckPath::kPixels);
+  EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 64)), 32), SpeckPath::kRuns);
+  EXPECT_EQ(choose_speck_path(DepthImage(noise_image(rng, {640, 480}, -16, 2000)), 32),
+            SpeckPath::kPixels);
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(100))), 32),
+            SpeckPath::kRuns);
+  // All invalid: nothing to label, runs (no run at all) are the cheaper path.
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(-16))), 32),
+            SpeckPath::kRuns);
+  // max_difference 0 (nothing similar): every valid pixel is a run of its own.
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(120, 160, CV_16SC1, cv::Scalar(100))), 0),
+            SpeckPath::kPixels);
+  // Images lower than the 16 sampled rows sample every row.
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(3, 640, CV_16SC1, cv::Scalar(5))), 32),
+            SpeckPath::kRuns);
+}
+
+TEST_F(SgbmPairs, BothPathsEqualFloodFill) {
+  SpeckFilterWorkspace ws;
+  for (const auto& [name, mat] : images()) {
+    for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
+      for (SpeckPath path : {SpeckPath::kPixels, SpeckPath::kRuns}) {
+        ASSERT_GE(expect_path_equals_reference(mat, make_config(32, 300, connectivity), path,
+                                               name, ws),
+                  0);
+      }
+    }
+    EXPECT_EQ(depthavoid::detail::choose_speck_path(DepthImage(mat), 32), SpeckPath::kRuns)
+        << name;
+  }
+}
+
 // ---- errors
 // --------------------------------------------------------------------------------------
 

@@ -17,6 +17,7 @@
 
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/yaml.hpp"
+#include "text.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
@@ -91,7 +92,7 @@ StereoGeometry read_middlebury_calibration_text(const std::string& path, const s
     const std::string key = line.substr(0, eq);
     const auto [it, fresh] = fields.emplace(key, std::make_pair(line.substr(eq + 1), number));
     if (!fresh) {
-      detail::fail("calibration '", path, "': field '", key, "' is given twice (lines ", it->second.second, " and ",
+      detail::fail("calibration '", path, "': field '", detail::printable(key), "' is given twice (lines ", it->second.second, " and ",
                    number, ")");
     }
   }
@@ -100,12 +101,7 @@ StereoGeometry read_middlebury_calibration_text(const std::string& path, const s
     if (it == fields.end()) detail::fail("calibration '", path, "' has no field '", name, "'");
     return it->second.first;
   };
-  auto shown = [](std::string t) {
-    for (char& c : t) {
-      if (static_cast<unsigned char>(c) < 0x20) c = ' ';
-    }
-    return t.size() > 40 ? t.substr(0, 40) + "..." : t;
-  };
+  auto shown = [](const std::string& t) { return detail::printable(t); };
   auto number_of = [&](const char* name) {
     const std::string& text_value = field(name);
     size_t used = 0;
@@ -233,6 +229,20 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
   const size_t first = text.find_first_not_of(" \t\r\n", bom);
   yaml::Node root;
   if (first != std::string::npos && text[first] == '<') {
+    // OpenCV 4.6's XML parser reads past a NUL byte (a null pointer read, found by
+    // fuzz/fuzz_opencv_calib): control characters are refused before it sees the text, as the
+    // YAML reader refuses them.
+    int line = 1;
+    for (const char ch : text) {
+      const auto c = static_cast<unsigned char>(ch);
+      if (c == '\n') ++line;
+      if ((c < 0x20 && c != '\t' && c != '\n' && c != '\r') || c == 0x7f) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "0x%02X", c);
+        detail::fail("calibration '", path, "' is malformed: line ", line, ": a control character ", hex,
+                     " in the XML text");
+      }
+    }
     try {
       cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_XML);
       if (!fs.isOpened()) detail::fail("calibration '", path, "' is not an XML file OpenCV can read");
@@ -448,7 +458,7 @@ const char* to_string(LengthUnit unit) {
 LengthUnit length_unit_from_string(const std::string& text, const char* what) {
   if (text == "m") return LengthUnit::kMetre;
   if (text == "mm") return LengthUnit::kMillimetre;
-  detail::fail(what, " = '", text, "' is not a length unit (m or mm)");
+  detail::fail(what, " = '", detail::printable(text), "' is not a length unit (m or mm)");
 }
 
 Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha,

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "depthavoid/io/yaml.hpp"
+#include "text.hpp"
 
 namespace depthavoid {
 namespace {
@@ -226,7 +227,7 @@ class Reader {
       for (const std::string& key : keys) {
         const std::string full = section.empty() ? key : section + "." + key;
         if (collector.known.count(full) == 0) {
-          detail::fail("config '", path_, "': unknown key '", full, "' (see `depthavoid config` for every key)");
+          detail::fail("config '", path_, "': unknown key '", detail::printable(full, 60), "' (see `depthavoid config` for every key)");
         }
       }
     }
@@ -396,16 +397,11 @@ std::string read_text_file(const std::string& path, const char* kind) {
   return text;
 }
 
-namespace yaml {
-namespace {
-
-// Text of the file for a message: control bytes escaped (a message is one line), at most 40
-// characters.
-std::string printable(const std::string& s) {
+std::string detail::printable(const std::string& s, std::size_t max) {
   std::string out;
   for (const char ch : s) {
     const auto c = static_cast<unsigned char>(ch);
-    if (out.size() >= 40) {
+    if (out.size() >= max) {
       out += "...";
       break;
     }
@@ -419,6 +415,11 @@ std::string printable(const std::string& s) {
   }
   return out;
 }
+
+namespace yaml {
+namespace {
+
+std::string printable(const std::string& s) { return detail::printable(s); }
 
 [[noreturn]] void error_at(int line, const std::string& what) { detail::fail("line ", line, ": ", what); }
 

@@ -19,6 +19,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "png_reader.hpp"
+#include "text.hpp"
+
 namespace depthavoid {
 namespace {
 
@@ -137,16 +140,16 @@ cv::Mat read_pfm(const std::string& path) {
   std::ifstream in = open_for_reading(path);
   const std::string magic = header_token(in, path);
   if (magic == "PF") detail::fail("'", path, "' is a colour PFM (PF); expected grayscale (Pf)");
-  if (magic != "Pf") detail::fail("'", path, "' is not a PFM file (magic '", magic, "')");
+  if (magic != "Pf") detail::fail("'", path, "' is not a PFM file (magic '", detail::printable(magic), "')");
   const std::string width_text = header_token(in, path), height_text = header_token(in, path),
                     scale_text = header_token(in, path);
   int width = 0, height = 0;
   if (!parse_side(width_text, width)) {
-    detail::fail("'", path, "' has a malformed PFM header: width '", width_text, "' is not a whole number in [1, ",
+    detail::fail("'", path, "' has a malformed PFM header: width '", detail::printable(width_text), "' is not a whole number in [1, ",
                  kMaxImageSide, "]");
   }
   if (!parse_side(height_text, height)) {
-    detail::fail("'", path, "' has a malformed PFM header: height '", height_text, "' is not a whole number in [1, ",
+    detail::fail("'", path, "' has a malformed PFM header: height '", detail::printable(height_text), "' is not a whole number in [1, ",
                  kMaxImageSide, "]");
   }
   double scale = 0;
@@ -155,7 +158,7 @@ cv::Mat read_pfm(const std::string& path) {
     const char* e = scale_text.data() + scale_text.size();
     const auto r = std::from_chars(b, e, scale);
     if (r.ec != std::errc() || r.ptr != e || scale == 0 || !std::isfinite(scale)) {
-      detail::fail("'", path, "' has a malformed PFM header: scale '", scale_text,
+      detail::fail("'", path, "' has a malformed PFM header: scale '", detail::printable(scale_text),
                    "' is not a finite non-zero number (its sign is the byte order)");
     }
   }
@@ -233,7 +236,7 @@ DepthImage read_dimg(const std::string& path) {
   header >> width_text >> height_text;
   int width = 0, height = 0;
   if (!parse_side(width_text, width) || !parse_side(height_text, height) || (header >> rest)) {
-    detail::fail("'", path, "' has a malformed .dimg header '", line, "': width and height must be whole numbers in [1, ",
+    detail::fail("'", path, "' has a malformed .dimg header '", detail::printable(line, 64), "': width and height must be whole numbers in [1, ",
                  kMaxImageSide, "]");
   }
   const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 2;
@@ -286,10 +289,15 @@ std::uint32_t big_endian_u32(const unsigned char* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
 }
 
-// A KITTI PNG: the header (IHDR) checked and the decoded size bounded by the maximum image size
-// and by what the compressed data can expand to (deflate: at most 1032 bytes per byte) before
-// OpenCV decodes it; values that save_depth_image could not write back are refused.
-cv::Mat read_kitti_png(const std::string& path) {
+}  // namespace
+
+namespace detail {
+
+
+// A PNG: the header (IHDR) checked and the decoded size bounded by the maximum image size and
+// by what the compressed data can expand to (deflate: at most 1032 bytes per byte) before
+// OpenCV decodes it (png_reader.hpp).
+cv::Mat read_png_bounded(const std::string& path) {
   std::ifstream in = open_for_reading(path);
   const std::int64_t size = bytes_left(in);
   // 2 GiB: more than a KITTI PNG of kMaxImageSide² px (512 MiB of pixel rows) stored uncompressed.
@@ -345,6 +353,16 @@ cv::Mat read_kitti_png(const std::string& path) {
   bytes.clear();
   bytes.shrink_to_fit();
   if (png.empty()) detail::fail("'", path, "' is not a readable PNG (truncated or malformed)");
+  return png;
+}
+
+}  // namespace detail
+
+namespace {
+
+// A KITTI PNG, bounded as above; values that save_depth_image could not write back are refused.
+cv::Mat read_kitti_png(const std::string& path) {
+  cv::Mat png = detail::read_png_bounded(path);
   if (png.type() == CV_16UC1) {
     // d = (v + 8) / 16 > 4095 for v >= 65528: a disparity of 256 px that to_kitti() (and so
     // save_depth_image) cannot write back; KITTI's own maps stay far below.

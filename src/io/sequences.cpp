@@ -4,12 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <new>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "depthavoid/io/depth_io.hpp"
+#include "png_reader.hpp"
 
 namespace depthavoid {
 namespace fs = std::filesystem;
@@ -34,8 +37,18 @@ void require_dir(const fs::path& dir) {
 cv::Mat read_image(const std::string& path) {
   if (!fs::is_regular_file(path)) detail::fail("cannot read image '", path, "': no such file");
   cv::Mat m;
+  // A PNG goes through the bounded decoder: cv::imread allocates what the IHDR declares (up to
+  // 2^30 px) before it looks at the data.
+  // Other formats are left to OpenCV's own limit.
+  bool png = false;
+  {
+    char signature[8] = {};
+    std::ifstream in(path, std::ios::binary);
+    in.read(signature, 8);
+    png = in.gcount() == 8 && std::memcmp(signature, "\x89PNG\r\n\x1a\n", 8) == 0;
+  }
   try {
-    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+    m = png ? detail::read_png_bounded(path) : cv::imread(path, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     detail::fail("cannot read image '", path, "': ", e.err);
   } catch (const std::bad_alloc&) {

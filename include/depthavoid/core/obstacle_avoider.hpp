@@ -116,9 +116,8 @@ struct AvoiderConfig {
   /// most this many corridor tests per frame, 0 for no limit. When it is reached, the search
   /// stops: the decision is the best free corridor found so far (tested, so as safe as any), or
   /// hover when none was, and Decision::budget_exhausted says so. A count, not a time, so that a
-  /// frame decides the same on every computer; 2000 tests bound the selection to about 1 ms at
-  /// 640×480 on a 2.6 GHz core (docs/performance.md), and no flight of the Monte-Carlo rounds
-  /// needed more than a few hundred.
+  /// frame decides the same on every computer. No frame of the Monte-Carlo flights needed more
+  /// than 1 342 tests (docs/simulation.md); the worst case's cost is in docs/performance.md.
   int max_corridor_tests = 2000;
   /// µs of wall clock for the decision steps, measured from their start, 0 for no limit (the
   /// default): a hard real-time bound for a flight computer that needs one, at the price of

@@ -10,6 +10,12 @@
 // kFour) that is not yet in its segment and has a similar neighbouring pixel pair with it. Run
 // lengths are summed into the roots; pass 2 overwrites the runs of the specks.
 //
+// Runs pay off when they are long (SGBM output: ~75 px on average); when they are short (noise,
+// thin stripes, many small dissimilar segments) labelling pixels directly is up to 2× faster.
+// So both are kept and each frame picks one from a cheap, vectorised count of the run starts
+// and of the dissimilar vertical pairs on 16 sampled rows (detail::choose_speck_path). Both give
+// exactly the same output, so the choice never changes the result, only the time.
+//
 // Reference facts (tested): with Connectivity::kEight it equals a plain flood fill on any input;
 // with Connectivity::kFour, max_difference = k + 1 and min_segment_size = s + 1 it equals
 // cv::filterSpeckles(img, −16, s, k) on any image whose only negative value is −16.
@@ -48,6 +54,15 @@ struct SpeckFilterConfig {
   }
 };
 
+class SpeckFilterWorkspace;
+
+namespace detail {
+template <Connectivity C>
+int remove_specks_runs(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
+template <Connectivity C>
+int remove_specks_pixels(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
+}  // namespace detail
+
 /// Scratch memory of remove_specks, reused between frames: after the first frame of a size,
 /// further frames of that size (or smaller) allocate nothing. Not shareable between threads.
 class SpeckFilterWorkspace {
@@ -67,7 +82,11 @@ class SpeckFilterWorkspace {
 
  private:
   template <Connectivity C>
-  friend int remove_specks_impl(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
+  friend int detail::remove_specks_runs(DepthImage&, const SpeckFilterConfig&,
+                                        SpeckFilterWorkspace&);
+  template <Connectivity C>
+  friend int detail::remove_specks_pixels(DepthImage&, const SpeckFilterConfig&,
+                                          SpeckFilterWorkspace&);
   static constexpr size_t kPad = 8;  // state_ is read 8 bytes at a time, up to index width + 7
   // A run is a maximal horizontal sequence of valid pixels in which each pixel is similar to its
   // left neighbour; runs are numbered in raster order and are the elements of the union–find.
@@ -75,10 +94,12 @@ class SpeckFilterWorkspace {
                                           // run, 2 continues the run of its left neighbour; + 4
                                           // when it may join a run of the row above
   std::vector<std::int32_t> row_first_;   // index of the first run of each row, then the total
-  std::vector<std::int32_t> first_;       // per run: first column
-  std::vector<std::int32_t> last_;        // per run: last column (inclusive)
+  std::vector<std::int32_t> first_;       // per run: first column (per-pixel path: the
+                                          // provisional label of each pixel, −1 invalid)
+  std::vector<std::int32_t> last_;        // per run: last column, inclusive (per-pixel path:
+                                          // pixels per label, then per label 1 = speck)
   std::vector<std::int32_t> parent_;      // per run: parent (< run) or, at a root, −(pixels of
-                                          // the segment)
+                                          // the segment) (per-pixel path: parent ≤ label)
 };
 
 namespace detail {
@@ -173,10 +194,9 @@ inline bool runs_touch(const std::int16_t* d, int a, int b, const std::int16_t* 
   }
 }
 
-}  // namespace detail
-
+/// The run labelling (see the top of the file); fastest when runs are long.
 template <Connectivity C>
-int remove_specks_impl(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws) {
+int remove_specks_runs(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws) {
   const int w = depth.width();
   const int h = depth.height();
   ws.reserve(w, h);
@@ -287,14 +307,182 @@ int remove_specks_impl(DepthImage& depth, const SpeckFilterConfig& config, Speck
   return removed;
 }
 
-/// Removes specks in place; returns the number of pixels set invalid. Throws Error for a bad
-/// config or a depth image that is not CV_16SC1.
-inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& workspace) {
+/// The per-pixel labelling: every valid pixel takes the label of the first similar earlier
+/// neighbour and merges the labels of the others (Fig. 6). Fastest when runs are short.
+template <Connectivity C>
+int remove_specks_pixels(DepthImage& depth, const SpeckFilterConfig& config,
+                         SpeckFilterWorkspace& ws) {
+  const int w = depth.width();
+  const int h = depth.height();
+  ws.reserve(w, h);
+  std::int32_t* labels = ws.first_.data();
+  std::int32_t* count = ws.last_.data();
+  std::int32_t* parent = ws.parent_.data();
+  const int k = config.max_difference;
+  std::int32_t next = 0;
+
+  auto similar = [k](int a, int b) { return b >= 0 && std::abs(a - b) < k; };
+  auto find = [parent](std::int32_t a) {
+    while (parent[a] != a) {
+      parent[a] = parent[parent[a]];  // path halving
+      a = parent[a];
+    }
+    return a;
+  };
+  // Joins the sets of a and b; the smaller label becomes the root, so parent[i] ≤ i.
+  auto merge = [parent, &find](std::int32_t a, std::int32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a < b) {
+      parent[b] = a;
+      return a;
+    }
+    parent[a] = b;
+    return b;
+  };
+  for (int y = 0; y < h; ++y) {
+    const std::int16_t* d = depth.row(y);
+    const std::int16_t* up = y > 0 ? depth.row(y - 1) : nullptr;
+    std::int32_t* lab = labels + static_cast<size_t>(y) * static_cast<size_t>(w);
+    const std::int32_t* lab_up = y > 0 ? lab - w : nullptr;
+    for (int x = 0; x < w; ++x) {
+      const int v = d[x];
+      if (v < 0) {
+        lab[x] = -1;
+        continue;
+      }
+      std::int32_t l = -1;
+      auto join = [&](std::int32_t m) {
+        if (l < 0) {
+          l = m;
+        } else if (l != m) {
+          l = merge(l, m);
+        }
+      };
+      if (x > 0 && similar(v, d[x - 1])) l = lab[x - 1];
+      // A neighbour that already carries this pixel's label cannot change anything, so its
+      // label is compared before its disparity (most neighbours inside a segment are such).
+      // An invalid neighbour has label −1 and is skipped too once the pixel has a label.
+      if (up != nullptr) {
+        if (C == Connectivity::kEight && x > 0 && lab_up[x - 1] != l && similar(v, up[x - 1])) {
+          join(lab_up[x - 1]);
+        }
+        if (lab_up[x] != l && similar(v, up[x])) join(lab_up[x]);
+        if (C == Connectivity::kEight && x + 1 < w && lab_up[x + 1] != l &&
+            similar(v, up[x + 1])) {
+          join(lab_up[x + 1]);
+        }
+      }
+      if (l < 0) {
+        l = next++;
+        parent[l] = l;
+        count[l] = 0;
+      }
+      lab[x] = l;
+      ++count[l];
+    }
+  }
+  // Flatten: parent[i] ≤ i, so one ascending sweep makes every entry point at its root; sum the
+  // provisional counts into their roots (roots never send, so the order is irrelevant).
+  for (std::int32_t i = 0; i < next; ++i) {
+    parent[i] = parent[parent[i]];
+    if (parent[i] != i) count[parent[i]] += count[i];
+  }
+  // count[i] becomes "label i is in a speck": descending, so that a root (parent[i] ≤ i) is
+  // overwritten only after every label of its segment has read its size.
+  const std::int32_t min_size = config.min_segment_size;
+  for (std::int32_t i = next - 1; i >= 0; --i) count[i] = count[parent[i]] < min_size ? 1 : 0;
+  // Pass 2: invalidate the specks.
+  int removed = 0;
+  for (int y = 0; y < h; ++y) {
+    std::int16_t* d = depth.row(y);
+    const std::int32_t* lab = labels + static_cast<size_t>(y) * static_cast<size_t>(w);
+    for (int x = 0; x < w; ++x) {
+      if (lab[x] >= 0 && count[lab[x]] != 0) {
+        d[x] = DepthImage::kInvalid;
+        ++removed;
+      }
+    }
+  }
+  return removed;
+}
+
+/// Which labelling remove_specks uses; kAuto (the public functions) picks one per frame.
+enum class SpeckPath { kAuto, kRuns, kPixels };
+
+/// The path kAuto takes for this image, from counts on up to 16 evenly spaced rows (one
+/// vectorised pass over them): valid pixels, run starts (valid pixels not similar to their left
+/// neighbour) and broken pixels (valid, above them a valid pixel that is not similar). The run
+/// path costs about 6 pixel steps per run plus about one per broken pixel more than the pixel
+/// path does (its joins scan the whole overlap of two dissimilar runs): measured on combs,
+/// noise, random runs and SGBM output. Only the time depends on the choice, never the output.
+inline SpeckPath choose_speck_path(const DepthImage& depth, int max_difference) {
+  constexpr int kSampleRows = 16;
+  constexpr std::int64_t kRunCost = 6;
+  const int w = depth.width();
+  const int h = depth.height();
+  if (w <= 0 || h <= 0) return SpeckPath::kRuns;
+  const int rows = std::min(h, kSampleRows);
+  const std::int16_t km1 = static_cast<std::int16_t>(max_difference - 1);
+  // Whether b is valid and similar to a (a valid); as in remove_specks_runs, exact where it counts.
+  auto sim = [km1](std::int16_t a, std::int16_t b) -> int {
+    const std::int16_t diff = static_cast<std::int16_t>(a - b);
+    const std::int16_t neg = static_cast<std::int16_t>(b - a);
+    return static_cast<int>(b >= 0) & static_cast<int>(std::max(diff, neg) <= km1);
+  };
+  std::int64_t valid = 0;
+  std::int64_t starts = 0;
+  std::int64_t broken = 0;
+  for (int i = 0; i < rows; ++i) {
+    const int y = static_cast<int>((2 * i + 1) * static_cast<std::int64_t>(h) / (2 * rows));
+    const std::int16_t* d = depth.row(y);
+    int v = d[0] >= 0 ? 1 : 0;
+    int s = v;
+    for (int x = 1; x < w; ++x) {
+      const int ok = static_cast<int>(d[x] >= 0);
+      v += ok;
+      s += ok & (sim(d[x], d[x - 1]) ^ 1);
+    }
+    if (y > 0) {
+      const std::int16_t* up = depth.row(y - 1);
+      int b = 0;
+      for (int x = 0; x < w; ++x) {
+        b += static_cast<int>(d[x] >= 0) & static_cast<int>(up[x] >= 0) & (sim(d[x], up[x]) ^ 1);
+      }
+      broken += b;
+    }
+    valid += v;
+    starts += s;
+  }
+  return kRunCost * starts + broken <= valid ? SpeckPath::kRuns : SpeckPath::kPixels;
+}
+
+/// remove_specks on a chosen path, without validating (tests force each path through this).
+template <Connectivity C>
+int remove_specks_path(DepthImage& depth, const SpeckFilterConfig& config,
+                       SpeckFilterWorkspace& ws, SpeckPath path) {
+  if (path == SpeckPath::kAuto) path = choose_speck_path(depth, config.max_difference);
+  return path == SpeckPath::kRuns ? remove_specks_runs<C>(depth, config, ws)
+                                  : remove_specks_pixels<C>(depth, config, ws);
+}
+
+/// remove_specks with the labelling forced (kRuns, kPixels) or chosen (kAuto): for tests and
+/// benchmarks. The output is the same whichever path runs.
+inline int remove_specks_with(DepthImage& depth, const SpeckFilterConfig& config,
+                              SpeckFilterWorkspace& workspace, SpeckPath path) {
   config.validate();
   DepthImage::check_raw(depth.mat(), "remove_specks: depth");
   return config.connectivity == Connectivity::kEight
-             ? remove_specks_impl<Connectivity::kEight>(depth, config, workspace)
-             : remove_specks_impl<Connectivity::kFour>(depth, config, workspace);
+             ? remove_specks_path<Connectivity::kEight>(depth, config, workspace, path)
+             : remove_specks_path<Connectivity::kFour>(depth, config, workspace, path);
+}
+
+}  // namespace detail
+
+/// Removes specks in place; returns the number of pixels set invalid. Throws Error for a bad
+/// config or a depth image that is not CV_16SC1.
+inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& workspace) {
+  return detail::remove_specks_with(depth, config, workspace, detail::SpeckPath::kAuto);
 }
 
 /// Convenience overload with a temporary workspace (allocates; not for a per-frame loop).
