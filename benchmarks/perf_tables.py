@@ -31,6 +31,8 @@ def load(directory, binary):
     for b in data["benchmarks"]:
         agg = b.get("aggregate_name")
         name = b.get("run_name", b["name"])
+        if name.endswith("/real_time"):  # UseRealTime() benchmarks (tracker, pipeline)
+            name = name[: -len("/real_time")]
         if agg == "median" or (agg is None and name not in median):
             median[name] = b
         elif agg == "cv":
@@ -73,20 +75,24 @@ def speck_table(directory):
     med, cv = load(directory, "bench_speck_filter")
     if not med:
         return ""
-    out = ["| size | copy (µs) | remove_specks 8-conn (µs) | remove_specks 4-conn (µs) | "
-           "cv::filterSpeckles (µs) | 8-conn / cv | 4-conn / cv | 8-conn / cv, copy subtracted | "
+    out = ["| input | size | copy (µs) | remove_specks 8-conn (µs) | 4-conn (µs) | cv::filterSpeckles (µs) | "
+           "**8-conn / cv** | 4-conn / cv | 8-conn, run path forced (µs) | 8-conn, per-pixel path forced (µs) | "
            "pixels removed (8 / 4 / cv) | CV of the 8-conn, cv times |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
-    for s in SIZES:
-        names = [f"copy/{s}", f"remove_specks/8-connected/{s}", f"remove_specks/4-connected/{s}",
-                 f"cv_filterSpeckles/{s}"]
-        if not all(n in med for n in names):
-            continue
-        c, e, f, o = (us(med[n]) for n in names)
-        removed = " / ".join(str(int(med[n]["removed_px"])) for n in names[1:])
-        out.append(f"| {s} | {fmt_us(c)} | {fmt_us(e)} | {fmt_us(f)} | {fmt_us(o)} | "
-                   f"{fmt_ratio(e / o)} | {fmt_ratio(f / o)} | {fmt_ratio((e - c) / (o - c))} | "
-                   f"{removed} | {cv_pct(cv, names[1])}, {cv_pct(cv, names[3])} |")
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
+    for prefix, label in [("", "SGBM motorcycle"), ("comb/", "comb"), ("noise/", "noise")]:
+        for s in SIZES:
+            t = prefix + s
+            names = [f"copy/{s}", f"remove_specks/8-connected/{t}", f"remove_specks/4-connected/{t}",
+                     f"cv_filterSpeckles/{t}"]
+            if not all(n in med for n in names):
+                continue
+            c, e, f, o = (us(med[n]) for n in names)
+            runs, pixels = (med.get(f"remove_specks_{k}/8-connected/{t}") for k in ("runs", "pixels"))
+            removed = " / ".join(str(int(med[n]["removed_px"])) for n in names[1:])
+            out.append(f"| {label} | {s} | {fmt_us(c)} | {fmt_us(e)} | {fmt_us(f)} | {fmt_us(o)} | "
+                       f"**{fmt_ratio(e / o)}** | {fmt_ratio(f / o)} | {fmt_us(us(runs)) if runs else '–'} | "
+                       f"{fmt_us(us(pixels)) if pixels else '–'} | {removed} | "
+                       f"{cv_pct(cv, names[1])}, {cv_pct(cv, names[3])} |")
     return "\n".join(out)
 
 
