@@ -232,6 +232,44 @@ TEST(Budget, TimeBudgetStopsTheSearchToo) {
   EXPECT_FALSE(e.budget_exhausted);
 }
 
+// test_all_candidates (test every candidate, no early stop) still honours the budget: stopped a
+// few tests after the point where the early stop would have ended, it has already found the
+// argmin, so it decides as the early-stopping search, and says the budget was spent.
+TEST(Budget, AppliesWithTestAllCandidates) {
+  const StereoGeometry g = rig(640, 480);
+  DepthImage depth(640, 480, d_of(g, 80.0));  // open beyond τ, but a near box on the axis
+  for (int y = 230; y < 250; ++y) {
+    for (int x = 310; x < 330; ++x) depth.row(y)[x] = d_of(g, 8.0);
+  }
+  const cv::Mat left = texture(640, 480, 11);
+  AvoiderConfig c;
+  c.corridor_radius_m = 0.5;  // most corridors beside the box are seen and free
+  c.max_corridor_tests = 0;
+  c.test_all_candidates = true;
+  ObstacleAvoider all(g, c);
+  const Decision d_all = all.process(frame_of(left, depth, {0, 0, 1}));
+  c.test_all_candidates = false;
+  ObstacleAvoider early(g, c);
+  const Decision d_early = early.process(frame_of(left, depth, {0, 0, 1}));
+  ASSERT_EQ(d_all.source, DecisionSource::kQuadtree);
+  ASSERT_EQ(d_early.source, DecisionSource::kQuadtree);
+  ASSERT_EQ(d_all.pixel, d_early.pixel);  // the early stop keeps the argmin
+  const int k = d_early.counts.corridors_tested;
+  ASSERT_FALSE(d_all.budget_exhausted);
+  ASSERT_EQ(d_all.counts.corridors_tested, 1 + d_all.counts.dark_cells);  // velocity + every cell
+  ASSERT_LT(k + 5, d_all.counts.corridors_tested);
+
+  c.test_all_candidates = true;
+  c.max_corridor_tests = k + 5;
+  ObstacleAvoider limited(g, c);
+  const Decision d = limited.process(frame_of(left, depth, {0, 0, 1}));
+  EXPECT_TRUE(d.budget_exhausted);
+  EXPECT_EQ(d.counts.corridors_tested, k + 5);
+  EXPECT_EQ(d.source, DecisionSource::kQuadtree);
+  EXPECT_EQ(d.pixel, d_early.pixel);
+  EXPECT_EQ(d.target_vehicle, d_early.target_vehicle);
+}
+
 TEST(Budget, ValidationNamesTheField) {
   AvoiderConfig c;
   c.max_corridor_tests = -1;

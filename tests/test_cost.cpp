@@ -143,6 +143,54 @@ TEST(AngleDifference, RandomAnglesAreSymmetricWrappedAndInZeroPi) {
   }
 }
 
+// ---- the bounded atan2 of the candidate order --------------------------------------------------
+
+// The avoider orders candidates by a lower bound of their cost computed with atan2_bounded; the
+// order is exact only if its error stays within kAtan2BoundedError. Checked against std::atan2
+// over whole turns (every 10⁻⁴ rad, so the octant boundaries and the reduction's switch at
+// tan(π/8) are crossed from both sides), on the axes and the diagonals exactly, at tiny and huge
+// magnitudes, and with the error asserted ten times below the bound the order relies on.
+TEST(BoundedAtan2, WithinItsBoundOverWholeTurns) {
+  using depthavoid::detail::atan2_bounded;
+  using depthavoid::detail::kAtan2BoundedError;
+  double worst = 0;
+  for (const double radius : {1e-300, 1e-8, 1.0, 3.7, 1e8, 1e300}) {
+    for (int k = -31416; k <= 31416; ++k) {
+      const double angle = k * 1e-4;
+      const double y = radius * std::sin(angle), x = radius * std::cos(angle);
+      worst = std::max(worst, std::abs(atan2_bounded(y, x) - std::atan2(y, x)));
+    }
+  }
+  for (const double v : {1e-310, 1e-5, 1.0, 2.5e7}) {
+    for (const auto& [y, x] : {std::pair{0.0, v}, {v, 0.0}, {-v, 0.0}, {0.0, -v}, {v, v}, {-v, v}, {v, -v},
+                               {-v, -v}, {v * 0.41421356237309503, v}, {v, v * 0.41421356237309503}}) {
+      worst = std::max(worst, std::abs(atan2_bounded(y, x) - std::atan2(y, x)));
+    }
+  }
+  EXPECT_LE(worst, kAtan2BoundedError / 10) << "largest error " << worst;
+  EXPECT_GT(worst, 0.0) << "an exact atan2 would not need the bound";
+  // Where it falls back: the origin (with its signed zeros), infinities and NaN, as std::atan2.
+  for (const auto& [y, x] : {std::pair{0.0, 0.0}, {-0.0, 0.0}, {0.0, -0.0}, {-0.0, -0.0}, {1.0, kInf},
+                             {kInf, -kInf}, {-kInf, 2.0}}) {
+    EXPECT_EQ(atan2_bounded(y, x), std::atan2(y, x)) << y << ", " << x;
+  }
+  EXPECT_TRUE(std::isnan(atan2_bounded(kNaN, 1.0)));
+  EXPECT_TRUE(std::isnan(atan2_bounded(1.0, kNaN)));
+}
+
+TEST(BoundedAtan2, DirectionAnglesWithinTwiceTheBound) {
+  using depthavoid::detail::direction_angles_bounded;
+  using depthavoid::detail::kAtan2BoundedError;
+  auto rng = depthavoid::test::rng(0xB0B0);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (int c = 0; c < depthavoid::test::case_count(20000); ++c) {
+    const Vector3d p(u(rng), u(rng), u(rng));
+    const DirectionAngles exact = direction_angles(p), bounded = direction_angles_bounded(p);
+    EXPECT_LE(std::abs(exact.azimuth_rad - bounded.azimuth_rad), 2 * kAtan2BoundedError) << p.transpose();
+    EXPECT_LE(std::abs(exact.elevation_rad - bounded.elevation_rad), 2 * kAtan2BoundedError) << p.transpose();
+  }
+}
+
 // ---- eq. 12 ----------------------------------------------------------------------------------
 
 TEST(Cost, DefaultWeightsAreThePapers) {

@@ -333,6 +333,57 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
   EXPECT_LT(refused_extra, brute_free / 10);
 }
 
+// The avoider computes the depth slices once per frame and passes them to every test: the result
+// is the same as with the slices computed per test, and slices made for other distances than the
+// query's are not used (the query's own are computed).
+TEST(SafeEquivalence, SlicesGivenOnceAreTheSlicesComputedPerTest) {
+  Rng rng = depthavoid::test::rng(94);
+  const int total = depthavoid::test::case_count(3000);
+  int cases = 0, differ = 0, several_slices = 0;
+  const auto none = [](int, int, int, depthavoid::CellOutcome) {};
+  while (cases < total) {
+    const RandomCase c = random_case(rng);
+    const DisparityPyramid pyramid(c.depth, c.top);
+    for (int k = 0; k < 6 && cases < total; ++k, ++cases) {
+      const int w = c.g.width, h = c.g.height;
+      CorridorQuery q = safe_query(uniform(rng, -0.2 * w, 1.2 * w), uniform(rng, -0.2 * h, 1.2 * h),
+                                   uniform(rng, 0.05, 2.0), std::exp(uniform(rng, std::log(3.0), std::log(120.0))));
+      q.near_distance_m = uniform(rng, 0.05, 1.2) * q.decision_distance_m;
+      q.max_unseen_fraction = uniform(rng, 0.0, 0.3);
+      q.allow_outside_image = chance(rng, 0.3);
+      const depthavoid::CorridorSlices own(q.near_distance_m, q.decision_distance_m);
+      const depthavoid::CorridorSlices other(0.5 * q.near_distance_m, q.decision_distance_m);
+      if (own.count > 1) ++several_slices;
+      // They hold what corridor_slices gives for these distances.
+      std::array<double, depthavoid::kMaxCorridorSlices> depths{}, weights{};
+      const int n = depthavoid::corridor_slices(q.near_distance_m, q.decision_distance_m, depths, weights);
+      ASSERT_EQ(own.count, n);
+      for (size_t s = 0; s < static_cast<size_t>(n); ++s) {
+        ASSERT_EQ(own.depths[s], depths[s]) << s;
+        ASSERT_EQ(own.weights[s], weights[s]) << s;
+      }
+      ASSERT_TRUE(own.matches(q));
+      ASSERT_FALSE(other.matches(q));
+      const CorridorResult per_test = depthavoid::test_corridor(pyramid, c.g, q);
+      for (const depthavoid::CorridorSlices* given : {&own, &other}) {
+        const CorridorResult r = depthavoid::test_corridor(pyramid, c.g, q, *given, none);
+        const bool same = r.free == per_test.free && r.seen == per_test.seen &&
+                          r.evidence == per_test.evidence && r.leaves_image == per_test.leaves_image &&
+                          r.unseen_fraction == per_test.unseen_fraction &&
+                          r.obstacle_distance_m == per_test.obstacle_distance_m &&
+                          r.cells_visited == per_test.cells_visited;
+        if (!same && ++differ <= 5) {
+          ADD_FAILURE() << "case " << cases << (given == &own ? " (own slices)" : " (other slices)") << ": free "
+                        << r.free << "/" << per_test.free << " seen " << r.seen << "/" << per_test.seen
+                        << " unseen " << r.unseen_fraction << "/" << per_test.unseen_fraction;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(differ, 0);
+  EXPECT_GT(several_slices, total / 2);
+}
+
 // The paper's camera at 320×240 on a plain scene: the fast coverage bound is tight there.
 TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
   const StereoGeometry g = paper_camera(320, 240);

@@ -123,6 +123,36 @@ std::int16_t d_of_depth(const StereoGeometry& g, double depth_m) {
   return static_cast<std::int16_t>(std::lround(16.0 * g.disparity_from_depth(depth_m)));
 }
 
+// ---- dark_limit --------------------------------------------------------------------------------
+
+// The search compares d with dark_limit() instead of computing a depth per cell: that is the
+// same as §4.3.1's darkness for every raw value, on geometries with and without a disparity
+// offset (a negative one makes the smallest d infinitely far), and for τ from all-dark to none.
+TEST(Quadtree, DarkLimitSplitsEveryRawValueAsTheDefinition) {
+  for (const double doffs : {0.0, 37.25, -30.0, -3000.0, 4000.0}) {
+    const StereoGeometry g = geometry_for(640, 480, doffs);
+    for (const double tau : {1e-6, 0.05, 0.5, 3.0, 30.0, 30.000001, 1e3, 1e9}) {
+      const std::int16_t limit = depthavoid::dark_limit(g, tau);
+      int mismatches = 0;
+      for (int d = 0; d <= 32767; ++d) {
+        if ((d <= limit) != dark(d, g, tau)) ++mismatches;
+      }
+      EXPECT_EQ(mismatches, 0) << "doffs " << doffs << " tau " << tau << " limit " << limit;
+      EXPECT_TRUE(dark(limit, g, tau));
+      if (limit < 32767) {
+        EXPECT_FALSE(dark(limit + 1, g, tau));
+      }
+    }
+  }
+  // At τ = 30 m on this rig the limit is the largest d whose depth exceeds 30 m (a hand check:
+  // b·f / 30 m in 1/16 px, rounded down or one below when the quotient is exact).
+  const StereoGeometry g = geometry_for(640, 480);
+  const double d_tau = 16.0 * g.baseline_m * g.focal_px / 30.0;
+  const std::int16_t limit = depthavoid::dark_limit(g, 30.0);
+  EXPECT_GE(limit, static_cast<int>(std::ceil(d_tau)) - 1);
+  EXPECT_LE(limit, static_cast<int>(std::floor(d_tau)));
+}
+
 // ---- random images ---------------------------------------------------------------------------
 
 /// A random depth image of sky, invalid, near and far rectangles over a background, plus

@@ -50,8 +50,13 @@ def test_process_releases_the_gil(motorcycle):
     avoider.process(left, depth)  # sized once
 
     def decide():
-        for t in range(3):
+        # Frames for at least 0.2 s: a frame takes well under a millisecond, too short for the
+        # background thread to be scheduled on a busy machine; held, the GIL gives 0 turns however
+        # long this runs.
+        t, end = 0, time.monotonic() + 0.2
+        while t < 3 or time.monotonic() < end:
             avoider.process(left, depth, timestamp_s=float(t))
+            t += 1
 
     assert turns_of_background_thread_during(decide) > 0
 

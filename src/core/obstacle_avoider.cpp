@@ -219,7 +219,7 @@ bool ObstacleAvoider::budget_left(Decision& decision) const {
 
 CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
   const CorridorQuery query = query_for(x_px, y_px);
-  CorridorResult r = test_corridor(pyramid_, geometry_, query);
+  CorridorResult r = test_corridor(pyramid_, geometry_, query, slices_, [](int, int, int, CellOutcome) {});
   if (memory_active_) {
     // Near-field memory: a point seen in an earlier frame, inside the cylinder before τ, blocks
     // it (its distance is the depth of the axis point beside it, like the pyramid's).
@@ -293,26 +293,61 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
   const double distance_floor = w.distance_per_m >= 0
                                     ? w.distance_per_m * std::min(tau_, w.distance_cap_m)
                                     : w.distance_per_m * w.distance_cap_m;
+  // The heap is keyed first by a lower bound of each candidate's key from the bounded atan2 (a
+  // few multiplications instead of two library calls); an entry that reaches the top gets its
+  // exact key (direction_angles, as eq. 14 is written) and sinks to its place. So the candidates
+  // come out in exactly the order of their exact keys (ties by index: a bound equal to an exact
+  // key with a lower index is made exact first), and those never tested never need it.
+  const double slack_per_key = (w.azimuth_per_rad + w.elevation_per_rad) * (2.0 * detail::kAtan2BoundedError);
+  auto exact_key = [&](const Candidate& c) {
+    const DirectionAngles a = direction_angles(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+    return direction_cost(w, a, reference) + distance_floor;
+  };
   order_.clear();
   for (size_t i = 0; i < candidates.size(); ++i) {
     const Candidate& c = candidates[i];
-    const DirectionAngles a = direction_angles(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
-    order_.push_back({direction_cost(w, a, reference) + distance_floor, static_cast<std::int32_t>(i)});
+    const DirectionAngles a =
+        detail::direction_angles_bounded(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+    const double k = direction_cost(w, a, reference) + distance_floor;
+    // Less the atan2 bound and a margin for the rounding of the sums (~10⁻¹⁶ of the key).
+    order_.push_back({k - slack_per_key - 1e-12 * (1.0 + std::abs(k)), static_cast<std::int32_t>(i), false});
   }
-  // A heap, not a sort: the candidates come out in the same order (the index breaks ties), but
-  // a search that stops after k of n costs O(n + k log n), not O(n log n).
-  const auto later = [](const Scored& a, const Scored& b) {
-    return a.cost_lower_bound > b.cost_lower_bound ||
-           (a.cost_lower_bound == b.cost_lower_bound && a.index > b.index);
+  // A binary heap, not a sort: a search that stops after k of n candidates costs O(n + k log n).
+  // The order (key, index) is total, so the candidates come out as a sort would give them.
+  const auto before = [](const Scored& a, const Scored& b) {
+    return a.cost_lower_bound < b.cost_lower_bound ||
+           (a.cost_lower_bound == b.cost_lower_bound && a.index < b.index);
   };
-  std::make_heap(order_.begin(), order_.end(), later);
+  Scored* heap = order_.data();
+  size_t size = order_.size();
+  const auto sift_down = [&](size_t i) {
+    const Scored v = heap[i];
+    for (;;) {
+      size_t child = 2 * i + 1;
+      if (child >= size) break;
+      if (child + 1 < size && before(heap[child + 1], heap[child])) ++child;
+      if (!before(heap[child], v)) break;
+      heap[i] = heap[child];
+      i = child;
+    }
+    heap[i] = v;
+  };
+  for (size_t i = size / 2; i-- > 0;) sift_down(i);
   Choice best;
   double best_cost = std::numeric_limits<double>::infinity();
-  for (auto end = order_.end(); end != order_.begin(); --end) {
-    const Scored s = order_.front();
-    if (!config_.test_all_candidates && s.cost_lower_bound >= best_cost) break;
+  while (size > 0) {
+    // A bound at the top that reaches the best cost: so does every exact key left.
+    if (!config_.test_all_candidates && heap[0].cost_lower_bound >= best_cost) break;
+    if (!heap[0].exact) {  // its exact key is not below the bound: it sinks to its place
+      heap[0].cost_lower_bound = exact_key(candidates[static_cast<size_t>(heap[0].index)]);
+      heap[0].exact = true;
+      sift_down(0);
+      continue;
+    }
     if (!budget_left(decision)) break;  // the best found so far stands (or none: hover)
-    std::pop_heap(order_.begin(), end, later);
+    const Scored s = heap[0];
+    heap[0] = heap[--size];
+    if (size > 0) sift_down(0);
     const Candidate& c = candidates[static_cast<size_t>(s.index)];
     const CorridorResult r = test(c.x_px, c.y_px, step, decision);
     if (!r.free) continue;
@@ -357,6 +392,7 @@ YawHint ObstacleAvoider::yaw_hint() const {
   const int level = std::min(2, pyramid_.top_level());
   const int side = 1 << level;
   const double cap = 2.0 * config_.decision_distance_m;
+  const std::int16_t dark = dark_limit(geometry_, config_.decision_distance_m);
   double far[2] = {0, 0}, depth_sum[2] = {0, 0};
   for (int j = 0; j < pyramid_.height(level); ++j) {
     for (int i = 0; i < pyramid_.width(level); ++i) {
@@ -367,7 +403,7 @@ YawHint ObstacleAvoider::yaw_hint() const {
       const int half = centre_x < geometry_.cx_px ? 0 : 1;
       const double z = d == 0 ? cap : std::min(cap, detail::depth_of(d, geometry_));
       depth_sum[half] += z;
-      if (is_dark(d, geometry_, config_.decision_distance_m)) far[half] += 1;
+      if (d <= dark) far[half] += 1;  // is_dark(d, geometry_, config_.decision_distance_m)
     }
   }
   if (far[0] != far[1]) return far[0] > far[1] ? YawHint::kLeft : YawHint::kRight;
@@ -535,6 +571,7 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     tau_ = std::min(tau_, std::max(stopping, goal_distance_m_ + config_.corridor_radius_m));
   }
   decision.decision_distance_m = tau_;
+  slices_ = CorridorSlices(config_.near_distance_m, tau_);
 
   bool decided = false;
   bool turn_to_goal = false;

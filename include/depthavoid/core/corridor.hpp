@@ -32,6 +32,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
+#include <utility>
 
 #include <Eigen/Core>
 
@@ -104,7 +106,8 @@ struct CorridorResult {
   /// Safe model: the largest share of unseen pixel positions over the depth slices (the brute
   /// force exactly, the pyramid search an upper bound of it); 0 in the paper model. When the
   /// corridor is not seen the pyramid search stops at the first slice over max_unseen_fraction,
-  /// so its value is then only known to exceed that bound.
+  /// so its value is then only known to exceed that bound; and when the z_near slice may leave
+  /// the image and that is not allowed, it does not count the share at all and reports 1.
   double unseen_fraction = 0.0;
   /// Safe model: some pixel position of the z_near cross-section lies outside the image (the
   /// pyramid search may also say so when the cross-section's bounding box reaches a pixel
@@ -148,6 +151,27 @@ inline int corridor_slices(double near_distance_m, double decision_distance_m,
   }
   return n + 1;
 }
+
+/// The depth slices of one (z_near, τ), computed once (a few logarithms and powers) and passed to
+/// every corridor test of a frame. A CorridorSlices made for other distances than a query's is
+/// not used for it (test_corridor computes that query's own).
+struct CorridorSlices {
+  double near_distance_m = 0;
+  double decision_distance_m = 0;
+  int count = 0;  ///< 0: not computed
+  std::array<double, kMaxCorridorSlices> depths{};
+  std::array<double, kMaxCorridorSlices> weights{};
+
+  CorridorSlices() = default;
+  CorridorSlices(double near_m, double decision_m) : near_distance_m(near_m), decision_distance_m(decision_m) {
+    count = corridor_slices(near_m, decision_m, depths, weights);  // after the arrays' initialisers
+  }
+
+  /// Whether these are the slices of q's z_near and τ.
+  bool matches(const CorridorQuery& q) const {
+    return count > 0 && near_distance_m == q.near_distance_m && decision_distance_m == q.decision_distance_m;
+  }
+};
 
 namespace detail {
 
@@ -364,8 +388,12 @@ struct SliceBound {
   bool clean = false;
 };
 
+///
+/// `share_when_leaving` false (a query that does not allow the image to be left): a slice that
+/// may leave the image is not seen whatever its share, so the strips are skipped and the share
+/// reported as 1 (an upper bound like any other).
 inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const CorridorQuadric& quad, double xp,
-                                       double yp, double t) {
+                                       double yp, double t, bool share_when_leaving = true) {
   SliceBound out;
   const double w_img = pyramid.image_width(), h_img = pyramid.image_height();
   const double hx = std::sqrt(t * quad.width2), hy = std::sqrt(t * quad.height2);
@@ -373,6 +401,10 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   const double xlo = ceil_of(xp - hx), xhi = floor_of(xp + hx);
   if (!(ylo <= yhi) || !(xlo <= xhi)) return out;  // no pixel position inside
   out.leaves = xlo < 0 || ylo < 0 || xhi >= w_img || yhi >= h_img;
+  if (out.leaves && !share_when_leaving) {
+    out.unseen_fraction = 1.0;
+    return out;
+  }
   const int bw = pyramid.coverage_width(), bh = pyramid.coverage_height();
   if (!out.leaves) {
     // One look at the (block-aligned) bounding box: no invalid pixel in it, nothing unseen.
@@ -445,9 +477,13 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
 /// bound of the brute force's), and then at the same distance.
 /// Reads the pyramid only: thread-safe on a const pyramid, allocates nothing.
 /// `on_cell(level, i, j, CellOutcome)` is called for every visited cell.
+///
+/// `slices`: the safe model's depth slices for q (CorridorSlices(q.near_distance_m,
+/// q.decision_distance_m)), to spare computing them for every test of a frame; slices made for
+/// other distances are not used.
 template <typename CellVisitor>
 CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
-                             CellVisitor&& on_cell) {
+                             const CorridorSlices& slices, CellVisitor&& on_cell) {
   q.validate();
   if (pyramid.empty()) detail::fail("test_corridor: the pyramid has not been built");
   if (pyramid.image_width() != g.width || pyramid.image_height() != g.height) {
@@ -501,12 +537,14 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   }
 
   if (safe) {
-    std::array<double, kMaxCorridorSlices> slices{}, weights{};
-    const int n = corridor_slices(q.near_distance_m, q.decision_distance_m, slices, weights);
-    for (int s = 0; s < n; ++s) {
-      const double z = slices[static_cast<size_t>(s)];
+    std::optional<CorridorSlices> computed;
+    const CorridorSlices& own =
+        slices.matches(q) ? slices : computed.emplace(q.near_distance_m, q.decision_distance_m);
+    for (int s = 0; s < own.count; ++s) {
+      const double z = own.depths[static_cast<size_t>(s)];
       const double r_over_z = q.radius_m / z;
-      const detail::SliceBound bound = detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z);
+      const detail::SliceBound bound = detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z,
+                                                                   q.allow_outside_image);
       if (s == 0) result.leaves_image = bound.leaves;
       result.unseen_fraction = std::max(result.unseen_fraction, bound.unseen_fraction);
       if (bound.clean) break;  // the farther slices lie inside this one
@@ -547,62 +585,77 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
       int level, i, j;
     };
     std::array<Cell, 4 * (DisparityPyramid::kMaxTopLevel + 1) + 4> stack{};
-    for (int tj = j0; tj <= j1 && !blocked; ++tj) {
-      for (int ti = i0; ti <= i1 && !blocked; ++ti) {
-        int size = 0;
-        stack[static_cast<size_t>(size++)] = {top, ti, tj};
-        while (size > 0) {
-          const Cell c = stack[static_cast<size_t>(--size)];
-          ++result.cells_visited;
-          const std::int16_t d = pyramid.at(c.level, c.i, c.j);
-          if (d <= best) {  // speed-up 1 (and d ≤ 0: no obstacle in this cell)
-            on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
-            continue;
+    // One top cell's subtree, depth first.
+    auto search_top_cell = [&](int ti, int tj) {
+      int size = 0;
+      stack[static_cast<size_t>(size++)] = {top, ti, tj};
+      while (size > 0) {
+        const Cell c = stack[static_cast<size_t>(--size)];
+        ++result.cells_visited;
+        const std::int16_t d = pyramid.at(c.level, c.i, c.j);
+        if (d <= best) {  // speed-up 1 (and d ≤ 0: no obstacle in this cell)
+          on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
+          continue;
+        }
+        const double t = threshold(d);
+        if (t < 0) {  // at or beyond infinity
+          on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
+          continue;
+        }
+        const double side = static_cast<double>(1 << c.level);
+        const double x0 = c.i * side, x1 = x0 + side - 1.0;
+        const double y0 = c.j * side, y1 = y0 + side - 1.0;
+        const double dx0 = x0 - xp, dx1 = x1 - xp, dy0 = y0 - yp, dy1 = y1 - yp;
+        if (q_min(dx0, dx1, dy0, dy1) > t) {  // entirely outside the ellipse of d
+          on_cell(c.level, c.i, c.j, CellOutcome::kOutside);
+          continue;
+        }
+        if (c.level == 0 || q_max(dx0, dx1, dy0, dy1) <= t) {
+          best = d;  // the cell's nearest point is inside: an obstacle at exactly d
+          on_cell(c.level, c.i, c.j, CellOutcome::kInside);
+          if (detail::depth_of(d, g) <= q.decision_distance_m) {
+            blocked = true;  // speed-up 2
+            break;
           }
-          const double t = threshold(d);
-          if (t < 0) {  // at or beyond infinity
-            on_cell(c.level, c.i, c.j, CellOutcome::kNotNearer);
-            continue;
-          }
-          const double side = static_cast<double>(1 << c.level);
-          const double x0 = c.i * side, x1 = x0 + side - 1.0;
-          const double y0 = c.j * side, y1 = y0 + side - 1.0;
-          const double dx0 = x0 - xp, dx1 = x1 - xp, dy0 = y0 - yp, dy1 = y1 - yp;
-          if (q_min(dx0, dx1, dy0, dy1) > t) {  // entirely outside the ellipse of d
-            on_cell(c.level, c.i, c.j, CellOutcome::kOutside);
-            continue;
-          }
-          if (c.level == 0 || q_max(dx0, dx1, dy0, dy1) <= t) {
-            best = d;  // the cell's nearest point is inside: an obstacle at exactly d
-            on_cell(c.level, c.i, c.j, CellOutcome::kInside);
-            if (detail::depth_of(d, g) <= q.decision_distance_m) {
-              blocked = true;  // speed-up 2
-              break;
+          continue;
+        }
+        on_cell(c.level, c.i, c.j, CellOutcome::kSplit);
+        // Split: push the children worth visiting, the largest disparity last (popped first).
+        const int lv = c.level - 1;
+        std::array<Cell, 4> kids{};
+        std::array<std::int16_t, 4> kd{};
+        int n = 0;
+        for (int dj = 0; dj < 2; ++dj) {
+          for (int di = 0; di < 2; ++di) {
+            const int ci = 2 * c.i + di, cj = 2 * c.j + dj;
+            const std::int16_t v = pyramid.at(lv, ci, cj);
+            if (v <= best) continue;
+            int p = n++;
+            while (p > 0 && kd[static_cast<size_t>(p) - 1] > v) {
+              kd[static_cast<size_t>(p)] = kd[static_cast<size_t>(p) - 1];
+              kids[static_cast<size_t>(p)] = kids[static_cast<size_t>(p) - 1];
+              --p;
             }
-            continue;
+            kd[static_cast<size_t>(p)] = v;
+            kids[static_cast<size_t>(p)] = {lv, ci, cj};
           }
-          on_cell(c.level, c.i, c.j, CellOutcome::kSplit);
-          // Split: push the children worth visiting, the largest disparity last (popped first).
-          const int lv = c.level - 1;
-          std::array<Cell, 4> kids{};
-          std::array<std::int16_t, 4> kd{};
-          int n = 0;
-          for (int dj = 0; dj < 2; ++dj) {
-            for (int di = 0; di < 2; ++di) {
-              const int ci = 2 * c.i + di, cj = 2 * c.j + dj;
-              const std::int16_t v = pyramid.at(lv, ci, cj);
-              if (v <= best) continue;
-              int p = n++;
-              while (p > 0 && kd[static_cast<size_t>(p) - 1] > v) {
-                kd[static_cast<size_t>(p)] = kd[static_cast<size_t>(p) - 1];
-                kids[static_cast<size_t>(p)] = kids[static_cast<size_t>(p) - 1];
-                --p;
-              }
-              kd[static_cast<size_t>(p)] = v;
-              kids[static_cast<size_t>(p)] = {lv, ci, cj};
-            }
-          }
-          for (int m = 0; m < n; ++m) stack[static_cast<size_t>(size++)] = kids[static_cast<size_t>(m)];
+        }
+        for (int m = 0; m < n; ++m) stack[static_cast<size_t>(size++)] = kids[static_cast<size_t>(m)];
+      }
+    };
+    // The top cells in rings around the one that holds the ray pixel (clamped into the box): an
+    // obstacle on the axis blocks the corridor at the first cells searched. The order changes
+    // neither free/blocked nor a free corridor's distance (every cell is searched then).
+    const int ri = std::clamp(static_cast<int>(std::clamp(std::floor(xp / unit), -1.0, 1e9)), i0, std::max(i0, i1));
+    const int rj = std::clamp(static_cast<int>(std::clamp(std::floor(yp / unit), -1.0, 1e9)), j0, std::max(j0, j1));
+    const int rings = i0 > i1 || j0 > j1 ? -1 : std::max(std::max(ri - i0, i1 - ri), std::max(rj - j0, j1 - rj));
+    for (int ring = 0; ring <= rings && !blocked; ++ring) {
+      for (int tj = std::max(j0, rj - ring); tj <= std::min(j1, rj + ring) && !blocked; ++tj) {
+        if (tj == rj - ring || tj == rj + ring) {
+          for (int ti = std::max(i0, ri - ring); ti <= std::min(i1, ri + ring) && !blocked; ++ti) search_top_cell(ti, tj);
+        } else {
+          if (ri - ring >= i0) search_top_cell(ri - ring, tj);
+          if (ri + ring <= i1 && !blocked) search_top_cell(ri + ring, tj);
         }
       }
     }
@@ -616,10 +669,17 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   return result;
 }
 
+/// The pyramid search, its depth slices computed for this query (see above).
+template <typename CellVisitor>
+CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
+                             CellVisitor&& on_cell) {
+  return test_corridor(pyramid, g, q, CorridorSlices(), std::forward<CellVisitor>(on_cell));
+}
+
 /// The pyramid search without a cell visitor (see above).
 inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g,
                                     const CorridorQuery& q) {
-  return test_corridor(pyramid, g, q, [](int, int, int, CellOutcome) {});
+  return test_corridor(pyramid, g, q, CorridorSlices(), [](int, int, int, CellOutcome) {});
 }
 
 }  // namespace depthavoid

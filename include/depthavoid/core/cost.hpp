@@ -53,10 +53,59 @@ inline DirectionAngles direction_angles(const Eigen::Vector3d& p_cam) {
   return {std::atan2(p_cam.x(), p_cam.z()), std::atan2(p_cam.y(), std::hypot(p_cam.x(), p_cam.z()))};
 }
 
+namespace detail {
+
+/// A bound (rad) on |atan2_bounded(y, x) − std::atan2(y, x)|, with a wide margin: the series of
+/// atan2_bounded stops after u²³ with |u| ≤ tan(π/8), so its truncation error is below
+/// tan(π/8)²⁵/25 ≈ 1.1·10⁻¹¹, and the rounding of the few operations around it is ~10⁻¹⁶.
+inline constexpr double kAtan2BoundedError = 1e-9;
+
+/// atan2(y, x) within kAtan2BoundedError, without the library call: the octant reduction to
+/// t = min/max ∈ [0, 1], then atan(t) = π/4 + atan((t − 1)/(t + 1)) above tan(π/8), and the
+/// Taylor series of atan on |u| ≤ tan(π/8). Not finite, or (0, 0): std::atan2.
+inline double atan2_bounded(double y, double x) {
+  constexpr double kPi = 3.14159265358979323846;
+  constexpr double kTanPi8 = 0.41421356237309503;
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double mx = std::max(ax, ay), mn = std::min(ax, ay);
+  if (!(std::isfinite(x) && std::isfinite(y)) || !(mx > 0)) return std::atan2(y, x);
+  const double t = mn / mx;
+  const bool big = t > kTanPi8;
+  const double u = big ? (t - 1.0) / (t + 1.0) : t;
+  const double s = u * u;
+  double p = -1.0 / 23;
+  p = p * s + 1.0 / 21;
+  p = p * s - 1.0 / 19;
+  p = p * s + 1.0 / 17;
+  p = p * s - 1.0 / 15;
+  p = p * s + 1.0 / 13;
+  p = p * s - 1.0 / 11;
+  p = p * s + 1.0 / 9;
+  p = p * s - 1.0 / 7;
+  p = p * s + 1.0 / 5;
+  p = p * s - 1.0 / 3;
+  p = p * s + 1.0;
+  double r = u * p + (big ? 0.25 * kPi : 0.0);
+  if (ay > ax) r = 0.5 * kPi - r;
+  if (x < 0) r = kPi - r;
+  return y < 0 ? -r : r;
+}
+
+/// direction_angles through atan2_bounded (and √ for hypot): each angle within
+/// 2·kAtan2BoundedError of direction_angles'.
+inline DirectionAngles direction_angles_bounded(const Eigen::Vector3d& p_cam) {
+  const double x = p_cam.x(), y = p_cam.y(), z = p_cam.z();
+  return {atan2_bounded(x, z), atan2_bounded(y, std::sqrt(x * x + z * z))};
+}
+
+}  // namespace detail
+
 /// |a − b| for angles, wrapped into [0, π] (eq. 13; the wrap only matters behind the camera).
 inline double angle_difference(double a_rad, double b_rad) {
   constexpr double kPi = 3.14159265358979323846;
-  double d = std::fmod(std::abs(a_rad - b_rad), 2.0 * kPi);
+  double d = std::abs(a_rad - b_rad);
+  if (d <= kPi) return d;  // what fmod would leave unchanged, without its library call
+  d = std::fmod(d, 2.0 * kPi);
   return d > kPi ? 2.0 * kPi - d : d;
 }
 

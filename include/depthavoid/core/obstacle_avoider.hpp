@@ -344,6 +344,7 @@ class ObstacleAvoider {
   Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
   VehicleLimits limits_;                             // this frame's: latency + the frame's age
   double tau_ = 0;                                   // this frame's decision distance
+  CorridorSlices slices_;                            // this frame's depth slices (z_near, τ)
   double goal_distance_m_ = std::numeric_limits<double>::infinity();  // this frame's, or +inf
   Eigen::Matrix3d R_level_cam_ = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)
   NearFieldMemory memory_;
@@ -353,8 +354,9 @@ class ObstacleAvoider {
   YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
   std::vector<Candidate> quadtree_candidates_, ring_candidates_;
   struct Scored {
-    double cost_lower_bound;
+    double cost_lower_bound;  // exact: the direction cost + the distance floor; else below it
     std::int32_t index;
+    bool exact;
   };
   std::vector<Scored> order_;
   std::chrono::steady_clock::time_point select_start_;  // this frame's decision steps began

@@ -35,6 +35,20 @@ inline bool is_dark(std::int16_t d, const StereoGeometry& g, double decision_dis
   return g.depth_from_disparity(DepthImage::disparity_px(d)) > decision_distance_m;
 }
 
+/// The largest raw value d ≥ 0 with is_dark(d): is_dark holds exactly for 0 ≤ d ≤ dark_limit
+/// (the depth of d falls as d grows, and +inf where d/16 + doffs ≤ 0 lies below the rest), so a
+/// search compares integers instead of dividing per cell. Found by bisection on is_dark itself.
+inline std::int16_t dark_limit(const StereoGeometry& g, double decision_distance_m) {
+  constexpr int kMax = 32767;
+  if (is_dark(static_cast<std::int16_t>(kMax), g, decision_distance_m)) return static_cast<std::int16_t>(kMax);
+  int lo = 0, hi = kMax;  // is_dark(lo), !is_dark(hi)
+  while (hi - lo > 1) {
+    const int mid = lo + (hi - lo) / 2;
+    (is_dark(static_cast<std::int16_t>(mid), g, decision_distance_m) ? lo : hi) = mid;
+  }
+  return static_cast<std::int16_t>(lo);
+}
+
 /// The most candidates quadtree_candidates can give for this pyramid and config (every cell of
 /// min_level): reserve this much once to search without allocating.
 inline size_t max_quadtree_candidates(const DisparityPyramid& pyramid, const QuadtreeConfig& config) {
@@ -50,6 +64,7 @@ inline void quadtree_candidates(const DisparityPyramid& pyramid, const StereoGeo
   config.validate(pyramid.top_level());
   out.clear();
   const double max_x = pyramid.image_width() - 1, max_y = pyramid.image_height() - 1;
+  const std::int16_t dark = dark_limit(g, decision_distance_m);
   // Depth-first over the quadtree, with an explicit fixed-size stack (≤ 3 per level + 4).
   struct Cell {
     int level, i, j;
@@ -63,7 +78,7 @@ inline void quadtree_candidates(const DisparityPyramid& pyramid, const StereoGeo
         const Cell c = stack[--size];
         const std::int16_t d = pyramid.at(c.level, c.i, c.j);
         if (d < 0) continue;  // only invalid (or padding) below: no candidate, nothing to find
-        if (is_dark(d, g, decision_distance_m)) {
+        if (d <= dark) {  // is_dark(d, g, decision_distance_m)
           const double side = static_cast<double>(1 << c.level);
           const double cx = std::min(c.i * side + 0.5 * (side - 1.0), max_x);
           const double cy = std::min(c.j * side + 0.5 * (side - 1.0), max_y);
