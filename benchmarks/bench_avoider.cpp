@@ -235,6 +235,32 @@ const AvoiderScene& scene_of(const std::string& name, int w, int h) {
 
 // ---- process() ------------------------------------------------------------------------------------
 
+/// Decision::timings summed over a benchmark's iterations, written as counters of the mean per
+/// iteration (µs) for each stage.
+struct StageSums {
+  StageTimings sum;
+  void add(const Decision& d) {
+    sum.prepare_us += d.timings.prepare_us;
+    sum.speck_us += d.timings.speck_us;
+    sum.sky_us += d.timings.sky_us;
+    sum.pyramid_us += d.timings.pyramid_us;
+    sum.tracking_us += d.timings.tracking_us;
+    sum.select_us += d.timings.select_us;
+    sum.total_us += d.timings.total_us;
+  }
+  void write(benchmark::State& state) const {
+    using benchmark::Counter;
+    const auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
+    state.counters["prepare_us"] = mean(sum.prepare_us);
+    state.counters["speck_us"] = mean(sum.speck_us);
+    state.counters["sky_us"] = mean(sum.sky_us);
+    state.counters["pyramid_us"] = mean(sum.pyramid_us);
+    state.counters["tracking_us"] = mean(sum.tracking_us);
+    state.counters["select_us"] = mean(sum.select_us);
+    state.counters["total_us"] = mean(sum.total_us);
+  }
+};
+
 void bench_process(benchmark::State& state, std::string scene_name, int w, int h, Case c, bool tracking,
                    CorridorModel model) {
   const AvoiderScene& s = scene_of(scene_name, w, h);
@@ -270,7 +296,7 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
   }
   const DecisionSource expected = warmup[2];
 
-  StageTimings sum;
+  StageSums sum;
   for (auto _ : state) {
     if (reset) avoider.reset();
     last = avoider.process(frame);
@@ -280,27 +306,13 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
                               .c_str());
       break;
     }
-    sum.prepare_us += last.timings.prepare_us;
-    sum.speck_us += last.timings.speck_us;
-    sum.sky_us += last.timings.sky_us;
-    sum.pyramid_us += last.timings.pyramid_us;
-    sum.tracking_us += last.timings.tracking_us;
-    sum.select_us += last.timings.select_us;
-    sum.total_us += last.timings.total_us;
+    sum.add(last);
     benchmark::DoNotOptimize(last.pixel.data());
     benchmark::ClobberMemory();
   }
   state.SetLabel(to_string(expected));
   state.SetItemsProcessed(state.iterations() * w * h);
-  using benchmark::Counter;
-  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
-  state.counters["prepare_us"] = mean(sum.prepare_us);
-  state.counters["speck_us"] = mean(sum.speck_us);
-  state.counters["sky_us"] = mean(sum.sky_us);
-  state.counters["pyramid_us"] = mean(sum.pyramid_us);
-  state.counters["tracking_us"] = mean(sum.tracking_us);
-  state.counters["select_us"] = mean(sum.select_us);
-  state.counters["total_us"] = mean(sum.total_us);
+  sum.write(state);
   state.counters["source"] = static_cast<double>(expected);
   state.counters["corridors"] = last.counts.corridors_tested;
   state.counters["candidates"] = last.counts.candidates;
@@ -329,33 +341,19 @@ void bench_first_frame(benchmark::State& state, std::string scene_name, int w, i
   frame.v_cam = s.v_free_cam;
   std::optional<ObstacleAvoider> avoider;
   Decision last;
-  StageTimings sum;
+  StageSums sum;
   for (auto _ : state) {
     state.PauseTiming();
     avoider.reset();
     avoider.emplace(s.geometry, config);
     state.ResumeTiming();
     last = avoider->process(frame);
-    sum.prepare_us += last.timings.prepare_us;
-    sum.speck_us += last.timings.speck_us;
-    sum.sky_us += last.timings.sky_us;
-    sum.pyramid_us += last.timings.pyramid_us;
-    sum.tracking_us += last.timings.tracking_us;
-    sum.select_us += last.timings.select_us;
-    sum.total_us += last.timings.total_us;
+    sum.add(last);
     benchmark::DoNotOptimize(last.pixel.data());
     benchmark::ClobberMemory();
   }
   state.SetLabel(to_string(last.source));
-  using benchmark::Counter;
-  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
-  state.counters["prepare_us"] = mean(sum.prepare_us);
-  state.counters["speck_us"] = mean(sum.speck_us);
-  state.counters["sky_us"] = mean(sum.sky_us);
-  state.counters["pyramid_us"] = mean(sum.pyramid_us);
-  state.counters["tracking_us"] = mean(sum.tracking_us);
-  state.counters["select_us"] = mean(sum.select_us);
-  state.counters["total_us"] = mean(sum.total_us);
+  sum.write(state);
 }
 
 // ---- the worst case and the budget --------------------------------------------------------------------
@@ -401,29 +399,17 @@ void bench_worst(benchmark::State& state, int w, int h, bool points, bool budget
                   std::to_string(last.counts.dark_cells) + " dark cells, expected hover with " +
                   std::to_string(expected_cells));
   }
-  StageTimings sum;
+  StageSums sum;
   for (auto _ : state) {
     avoider.reset();
     last = avoider.process(frame);
-    sum.speck_us += last.timings.speck_us;
-    sum.sky_us += last.timings.sky_us;
-    sum.pyramid_us += last.timings.pyramid_us;
-    sum.tracking_us += last.timings.tracking_us;
-    sum.select_us += last.timings.select_us;
-    sum.total_us += last.timings.total_us;
+    sum.add(last);
     benchmark::DoNotOptimize(last.pixel.data());
     benchmark::ClobberMemory();
   }
   if (!last.hover()) state.SkipWithError("the worst case did not hover");
   state.SetLabel(last.budget_exhausted ? "hover, budget spent" : "hover");
-  using benchmark::Counter;
-  auto mean = [](double total) { return Counter(total, Counter::kAvgIterations); };
-  state.counters["speck_us"] = mean(sum.speck_us);
-  state.counters["sky_us"] = mean(sum.sky_us);
-  state.counters["pyramid_us"] = mean(sum.pyramid_us);
-  state.counters["tracking_us"] = mean(sum.tracking_us);
-  state.counters["select_us"] = mean(sum.select_us);
-  state.counters["total_us"] = mean(sum.total_us);
+  sum.write(state);
   state.counters["dark_cells"] = last.counts.dark_cells;
   state.counters["corridors"] = last.counts.corridors_tested;
   state.counters["budget_spent"] = last.budget_exhausted ? 1 : 0;
