@@ -228,6 +228,28 @@ ChildRun run_in_child(const std::function<Outcome()>& f, rlim_t address_space = 
   return run;
 }
 
+// Runs `reader` in a child (run_in_child, with `address_space`) and expects it to throw Error with
+// a message that names `path` and holds every fragment.
+void expect_child_error(const std::string& path, const std::vector<std::string>& fragments, rlim_t address_space,
+                        const std::function<void()>& reader) {
+  const ChildRun run = run_in_child(
+      [&] {
+        try {
+          reader();
+        } catch (const Error& e) {
+          return Outcome{Outcome::kError, e.what()};
+        } catch (const std::exception& e) {
+          return Outcome{Outcome::kOther, e.what()};
+        }
+        return Outcome{Outcome::kLoaded, ""};
+      },
+      address_space);
+  ASSERT_TRUE(run.exited) << run.describe();
+  ASSERT_EQ(run.outcome.kind, Outcome::kError) << run.describe();
+  EXPECT_NE(run.outcome.message.find(path), std::string::npos) << run.outcome.message;
+  for (const std::string& f : fragments) EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
+}
+
 // What the message of each file must name besides the file: the field (or the problem) and
 // the value. The report of the change lists the messages themselves.
 const std::map<std::string, std::vector<std::string>> kExpected = {
@@ -552,22 +574,7 @@ TEST(BadInputsLimits, HeadersWithinTheLimitButShortFilesAreRefusedBeforeAllocati
 #endif
   for (const auto& [path, fragments] : cases) {
     SCOPED_TRACE(path);
-    const ChildRun run = run_in_child(
-        [&] {
-          try {
-            (void)depthavoid::load_depth_image(path);
-          } catch (const Error& e) {
-            return Outcome{Outcome::kError, e.what()};
-          } catch (const std::exception& e) {
-            return Outcome{Outcome::kOther, e.what()};
-          }
-          return Outcome{Outcome::kLoaded, ""};
-        },
-        limit);
-    ASSERT_TRUE(run.exited) << run.describe();
-    ASSERT_EQ(run.outcome.kind, Outcome::kError) << run.describe();
-    EXPECT_NE(run.outcome.message.find(path), std::string::npos) << run.outcome.message;
-    for (const std::string& f : fragments) EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
+    expect_child_error(path, fragments, limit, [&] { (void)depthavoid::load_depth_image(path); });
   }
 }
 
@@ -587,22 +594,7 @@ TEST(BadInputsLimits, ReadImageBoundsPngsBeforeDecoding) {
   for (const auto& [name, fragments] : cases) {
     SCOPED_TRACE(name);
     const std::string path = (kCorpus / name).string();
-    const ChildRun run = run_in_child(
-        [&] {
-          try {
-            (void)depthavoid::read_image(path);
-          } catch (const Error& e) {
-            return Outcome{Outcome::kError, e.what()};
-          } catch (const std::exception& e) {
-            return Outcome{Outcome::kOther, e.what()};
-          }
-          return Outcome{Outcome::kLoaded, ""};
-        },
-        limit);
-    ASSERT_TRUE(run.exited) << run.describe();
-    ASSERT_EQ(run.outcome.kind, Outcome::kError) << run.describe();
-    EXPECT_NE(run.outcome.message.find(path), std::string::npos) << run.outcome.message;
-    for (const std::string& f : fragments) EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
+    expect_child_error(path, fragments, limit, [&] { (void)depthavoid::read_image(path); });
   }
 }
 

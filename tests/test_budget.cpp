@@ -27,21 +27,14 @@ namespace {
 
 using namespace depthavoid;
 
-constexpr double kPi = 3.14159265358979323846;
 
-StereoGeometry rig(int w, int h) { return StereoGeometry::from_fov(w, h, 64.0 * kPi / 180.0, 0.30); }
+StereoGeometry rig(int w, int h) { return depthavoid::test::paper_rig(w, h); }
 
 std::int16_t d_of(const StereoGeometry& g, double z_m) {
   return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z_m));
 }
 
-cv::Mat texture(int w, int h, std::uint64_t seed) {
-  cv::Mat m(h, w, CV_8UC1);
-  cv::RNG r(seed);
-  r.fill(m, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(m, m, cv::Size(3, 3), 0.8);
-  return m;
-}
+cv::Mat texture(int w, int h, std::uint64_t seed) { return depthavoid::test::textured_image(w, h, seed); }
 
 /// The worst case: a far background (80 m, beyond τ) behind 1 px wide vertical lines at 10 m,
 /// every `spacing` columns. Each 8×8 cell holds a line in its left half, so its two right 4×4

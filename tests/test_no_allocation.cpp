@@ -242,11 +242,8 @@ using depthavoid::StereoGeometry;
   return ::backtrace(frames, 4) >= 0;
 }();
 
-constexpr double kPi = 3.14159265358979323846;
 
-StereoGeometry rig(int w, int h) {
-  return StereoGeometry::from_fov(w, h, 64.0 * kPi / 180.0, 0.30);
-}
+StereoGeometry rig(int w, int h) { return depthavoid::test::paper_rig(w, h); }
 
 std::int16_t d_of(const StereoGeometry& g, double z_m) {
   return static_cast<std::int16_t>(std::lround(16.0 * g.bf() / z_m));
@@ -258,13 +255,7 @@ void fill_rect(DepthImage& depth, int x0, int y0, int x1, int y1, std::int16_t d
   if (r.area() > 0) depth.mat()(r).setTo(d);
 }
 
-cv::Mat texture(int w, int h, std::uint64_t seed) {
-  cv::Mat m(h, w, CV_8UC1);
-  cv::RNG r(seed);
-  r.fill(m, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(m, m, cv::Size(3, 3), 0.8);
-  return m;
-}
+cv::Mat texture(int w, int h, std::uint64_t seed) { return depthavoid::test::textured_image(w, h, seed); }
 
 // ---- the positive controls --------------------------------------------------------------------
 

@@ -49,11 +49,7 @@ using depthavoid::StereoGeometry;
 using depthavoid::YawHint;
 using Rng = std::mt19937_64;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kHfov = 64.0 * kPi / 180.0;  // the paper's rig: 64° horizontal, b = 0.30 m
-constexpr double kBaseline = 0.30;
-
-StereoGeometry rig(int w, int h) { return StereoGeometry::from_fov(w, h, kHfov, kBaseline); }
+StereoGeometry rig(int w, int h) { return depthavoid::test::paper_rig(w, h); }
 
 /// d = round(16·b·f/Z): the raw depth value of a point at Z metres.
 std::int16_t d_of(const StereoGeometry& g, double z_m) {
@@ -62,13 +58,7 @@ std::int16_t d_of(const StereoGeometry& g, double z_m) {
 double z_of(const StereoGeometry& g, std::int16_t d) { return depthavoid::detail::depth_of(d, g); }
 
 /// A random, slightly smoothed texture: sky detection never fires on it, LK tracks it well.
-cv::Mat texture(int w, int h, std::uint64_t seed) {
-  cv::Mat m(h, w, CV_8UC1);
-  cv::RNG r(seed);
-  r.fill(m, cv::RNG::UNIFORM, 0, 256);
-  cv::GaussianBlur(m, m, cv::Size(3, 3), 0.8);
-  return m;
-}
+cv::Mat texture(int w, int h, std::uint64_t seed) { return depthavoid::test::textured_image(w, h, seed); }
 
 void fill_rect(DepthImage& depth, int x0, int y0, int x1, int y1, std::int16_t d) {
   x0 = std::max(0, x0);

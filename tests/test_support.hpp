@@ -141,4 +141,17 @@ inline cv::Mat noise_image(int width, int height, std::uint64_t seed) {
   return m;
 }
 
+/// Uniform noise smoothed by a 3×3 Gaussian (σ 0.8): a textured left image on which the sky
+/// rule never fires and the tracker tracks well.
+inline cv::Mat textured_image(int width, int height, std::uint64_t seed) {
+  cv::Mat m = noise_image(width, height, seed);
+  cv::GaussianBlur(m, m, cv::Size(3, 3), 0.8);
+  return m;
+}
+
+/// The paper's rig (§5): 64° horizontal field of view, baseline 0.30 m, at this size.
+inline StereoGeometry paper_rig(int width, int height) {
+  return StereoGeometry::from_fov(width, height, 64.0 * 3.14159265358979323846 / 180.0, 0.30);
+}
+
 }  // namespace depthavoid::test

@@ -106,6 +106,26 @@ bool read_bounded(std::istream& in, std::int64_t n, std::vector<char>& out) {
   return true;
 }
 
+// The pixels after a header that declares width × height values of `element_bytes` each (`what`:
+// "floats", "values"), read with read_bounded; a file that holds fewer is refused, with how many
+// rows it does hold when that is known.
+std::vector<char> read_payload(std::istream& in, const std::string& path, int width, int height,
+                               int element_bytes, const char* what) {
+  const std::int64_t row_bytes = static_cast<std::int64_t>(width) * element_bytes;
+  const std::int64_t needed = row_bytes * height;
+  const std::int64_t left = bytes_left(in);
+  if (left >= 0 && left < needed) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " ", what, " (", needed,
+                 " bytes) but ", left, " bytes follow it (", left / row_bytes, " of ", height, " rows present)");
+  }
+  std::vector<char> data;
+  if (!read_bounded(in, needed, data)) {
+    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " ", what, " (", needed,
+                 " bytes) but fewer follow it");
+  }
+  return data;
+}
+
 // One whitespace-delimited token of a PNM-style header, at most 32 characters.
 std::string header_token(std::istream& in, const std::string& path) {
   std::string token;
@@ -167,17 +187,7 @@ cv::Mat read_pfm(const std::string& path) {
   }
   const bool file_little = scale < 0;
   const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 4;
-  const std::int64_t needed = row_bytes * height;
-  const std::int64_t left = bytes_left(in);
-  if (left >= 0 && left < needed) {
-    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " floats (", needed,
-                 " bytes) but ", left, " bytes follow it (", left / row_bytes, " of ", height, " rows present)");
-  }
-  std::vector<char> data;
-  if (!read_bounded(in, needed, data)) {
-    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " floats (", needed,
-                 " bytes) but fewer follow it");
-  }
+  std::vector<char> data = read_payload(in, path, width, height, 4, "floats");
   cv::Mat out(height, width, CV_32FC1);
   for (int r = 0; r < height; ++r) {
     char* row = data.data() + static_cast<size_t>(r) * static_cast<size_t>(row_bytes);
@@ -240,17 +250,7 @@ DepthImage read_dimg(const std::string& path) {
                  kMaxImageSide, "]");
   }
   const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 2;
-  const std::int64_t needed = row_bytes * height;
-  const std::int64_t left = bytes_left(in);
-  if (left >= 0 && left < needed) {
-    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " values (", needed,
-                 " bytes) but ", left, " bytes follow it (", left / row_bytes, " of ", height, " rows present)");
-  }
-  std::vector<char> data;
-  if (!read_bounded(in, needed, data)) {
-    detail::fail("'", path, "' is truncated: its header declares ", width, "x", height, " values (", needed,
-                 " bytes) but fewer follow it");
-  }
+  const std::vector<char> data = read_payload(in, path, width, height, 2, "values");
   DepthImage out(width, height);
   for (int y = 0; y < height; ++y) {
     const auto* b = reinterpret_cast<const unsigned char*>(data.data()) + static_cast<size_t>(y) * static_cast<size_t>(row_bytes);
