@@ -388,7 +388,6 @@ struct SliceBound {
   bool clean = false;
 };
 
-///
 /// `share_when_leaving` false (a query that does not allow the image to be left): a slice that
 /// may leave the image is not seen whatever its share, so the strips are skipped and the share
 /// reported as 1 (an upper bound like any other).
