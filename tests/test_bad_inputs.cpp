@@ -291,6 +291,7 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"opencv_calib-f8.yml", {"line 2", "indentation"}},
     {"opencv_calib-f9.yml", {"line 2"}},
     {"opencv_calib-xml-nul.yml", {"line 1", "control character 0x00", "XML"}},
+    {"opencv_calib-xml-truncated.yml", {"ends inside the tag", "line 1"}},
     {"pfm-1.pfm", {"width", "32768", "16384"}},
     {"pfm-2.pfm", {"width", "22220", "16384"}},
     {"pfm-3.pfm", {"scale", "\\x1C"}},

@@ -243,6 +243,45 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
                      " in the XML text");
       }
     }
+    // It also reads past the end of a text that stops inside a tag (`<?xml version=`, a null
+    // pointer read found by fuzz/fuzz_opencv_calib): every tag, quoted value and comment the text
+    // opens must be closed before OpenCV sees it.
+    {
+      int open_line = 0;
+      line = 1;
+      bool in_tag = false, in_comment = false;
+      char quote = 0;
+      for (size_t i = 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (c == '\n') ++line;
+        if (in_comment) {
+          if (text.compare(i, 3, "-->") == 0) {
+            in_comment = false;
+            i += 2;
+          }
+        } else if (quote != 0) {
+          if (c == quote) quote = 0;
+        } else if (in_tag) {
+          if (c == '"' || c == '\'') {
+            quote = c;
+          } else if (c == '>') {
+            in_tag = false;
+          }
+        } else if (c == '<') {
+          open_line = line;
+          if (text.compare(i, 4, "<!--") == 0) {
+            in_comment = true;
+            i += 3;
+          } else {
+            in_tag = true;
+          }
+        }
+      }
+      if (in_tag || in_comment || quote != 0) {
+        detail::fail("calibration '", path, "' is malformed: the XML text ends inside the ",
+                     in_comment ? "comment" : "tag", " opened on line ", open_line);
+      }
+    }
     try {
       cv::FileStorage fs(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_XML);
       if (!fs.isOpened()) detail::fail("calibration '", path, "' is not an XML file OpenCV can read");
