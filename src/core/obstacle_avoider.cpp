@@ -91,8 +91,6 @@ void AvoiderConfig::validate() const {
   detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
   // Plausible ranges (docs/formats.md): every distance, speed and time a vehicle can have.
   require_at_most("near_distance_m", near_distance_m, 1000.0, " m");
-  require_at_most("vehicle.max_speed_mps", vehicle.max_speed_mps, 100.0, " m/s");
-  require_at_most("vehicle.max_acceleration_mps2", vehicle.max_acceleration_mps2, 100.0, " m/s^2");
   require_at_most("near_field.range_m", near_field.range_m, 1000.0, " m");
   require_at_most("near_field.max_age_s", near_field.max_age_s, 3600.0, " s");
   require_at_most("near_field.cell_size_m", near_field.cell_size_m, 100.0, " m");
@@ -466,6 +464,12 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const Eigen::Vector3d v_cam = frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle)
                                                 : frame.v_cam;
   if (!v_cam.allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
+  if (!(v_cam.norm() <= kMaxVehicleSpeedMps)) {
+    const Eigen::Vector3d& v = frame.v_vehicle ? *frame.v_vehicle : frame.v_cam;
+    detail::fail("ObstacleAvoider::process: frame.", frame.v_vehicle ? "v_vehicle" : "v_cam", " = (", v.x(), ", ",
+                 v.y(), ", ", v.z(), ") m/s, |v| = ", v.stableNorm(), " m/s, is faster than ", kMaxVehicleSpeedMps,
+                 " m/s, the fastest velocity the avoider takes (odometry in another unit?)");
+  }
   // The cost's frame: rows right, down, forward of a level camera (down = gravity, forward = the
   // optical axis made horizontal); the camera's own axes without gravity or looking straight
   // down or up.

@@ -38,18 +38,26 @@ struct VehicleLimits {
   /// stack's control loop): the vehicle keeps its velocity for this long.
   double latency_s = 0.1;
 
+  /// The plausible ranges (docs/formats.md): beyond them a value is a unit mistake, and the path
+  /// offset and the stopping distance of a frame at up to kMaxVehicleSpeedMps would leave the
+  /// range of a double (a subnormal acceleration makes the turn last forever).
+  static constexpr double kMinSpeedMps = 0.01, kMaxSpeedMps = 100.0;
+  static constexpr double kMinAccelerationMps2 = 0.01, kMaxAccelerationMps2 = 100.0;
+  static constexpr double kMaxLatencyS = 10.0;
+
   /// Throws Error naming the first field out of range.
   void validate() const {
-    if (!(max_speed_mps > 0) || !std::isfinite(max_speed_mps)) {
-      detail::fail("VehicleLimits.max_speed_mps = ", max_speed_mps, " must be finite and > 0 m/s");
-    }
-    if (!(max_acceleration_mps2 > 0) || !std::isfinite(max_acceleration_mps2)) {
-      detail::fail("VehicleLimits.max_acceleration_mps2 = ", max_acceleration_mps2,
-                   " must be finite and > 0 m/s^2");
-    }
-    detail::require_in_range("VehicleLimits.latency_s", latency_s, 0.0, 10.0, " s");
+    detail::require_in_range("VehicleLimits.max_speed_mps", max_speed_mps, kMinSpeedMps, kMaxSpeedMps, " m/s");
+    detail::require_in_range("VehicleLimits.max_acceleration_mps2", max_acceleration_mps2, kMinAccelerationMps2,
+                             kMaxAccelerationMps2, " m/s^2");
+    detail::require_in_range("VehicleLimits.latency_s", latency_s, 0.0, kMaxLatencyS, " s");
   }
 };
+
+/// The fastest velocity (m/s) a frame may carry (`Frame::v_cam`, `Frame::v_vehicle`): a faster
+/// one is an input Error naming it (odometry in another unit, or garbage). Up to it, with limits
+/// that validate, every path offset and stopping distance is finite.
+constexpr double kMaxVehicleSpeedMps = 1000.0;
 
 /// v²/(2a) + v·L (m): how far a vehicle at `speed_mps` travels before it stands still.
 inline double braking_distance_m(const VehicleLimits& limits, double speed_mps) {
