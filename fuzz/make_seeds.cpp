@@ -209,6 +209,33 @@ int main(int argc, char** argv) {
     write_bytes(path, text);
   }
 
+  // ---- opencv_calib, XML shapes at the reader's bounds (docs/formats.md, "Limits"): nesting at
+  // and beyond 32 levels below <opencv_storage> (OpenCV's recursive parser overflowed its stack
+  // on 22 000), many keys in one map and many values in one sequence (both were read in
+  // quadratic time); each within the fuzzers' 16 KiB inputs ----
+  {
+    const std::string xml = read_bytes(seed("opencv_calib", "motorcycle_64x43.xml"));
+    const size_t close = xml.rfind("</opencv_storage>");
+    auto with_body = [&](const std::string& body) { return xml.substr(0, close) + body + "\n" + xml.substr(close); };
+    auto nested = [](int levels, bool closed) {
+      std::string open, end;
+      for (int i = 0; i < levels; ++i) {
+        open += "<n>";
+        if (closed) end += "</n>";
+      }
+      return open + "1" + end;
+    };
+    write_bytes(seed("opencv_calib", "xml_nesting_32.xml"), with_body(nested(32, true)));
+    write_bytes(seed("opencv_calib", "xml_nesting_33.xml"), with_body(nested(33, true)));
+    write_bytes(seed("opencv_calib", "xml_nesting_4000_open.xml"), with_body(nested(4000, false)));
+    std::string keys;
+    for (int i = 0; i < 1000; ++i) keys += "<k" + std::to_string(i) + ">1</k" + std::to_string(i) + ">";
+    write_bytes(seed("opencv_calib", "xml_map_1000_keys.xml"), with_body(keys));
+    std::string values = "<s>";
+    for (int i = 0; i < 6000; ++i) values += "1 ";
+    write_bytes(seed("opencv_calib", "xml_seq_6000.xml"), with_body(values + "</s>"));
+  }
+
   // ---- config: the defaults as depthavoid config prints them, and a short one ----
   {
     FileConfig defaults;

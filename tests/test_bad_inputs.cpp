@@ -261,6 +261,8 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"config-1.yaml", {"line 17", "control character 0x00"}},
     {"config-2.yaml", {"line 1", "%YAMcL"}},
     {"config-3.yaml", {"step2_radius_px", "4096", "spacing"}},
+    {"config_acceleration_subnormal.yaml", {"max_acceleration_mps2", "4.94066e-324", "out of range [0.01"}},
+    {"config_minus_inf.yaml", {"line 2", "tracker.max_forward_backward_error_px", "-.inf", "a finite number"}},
     {"config_duplicate_key.yaml", {"decision_distance_m", "twice", "line 1"}},
     {"config_int_wraps.yaml", {"speck.min_segment_size", "4294967396", "wrap"}},
     {"config_tab_in_unknown_key.yaml", {"unknown key", "decision_ds\\x09"}},
@@ -276,6 +278,7 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"geometry_yaml-f4.yml", {"line 2"}},
     {"kitti_png-1.png", {"width", "32768", "16384"}},
     {"kitti_png-2.png", {"65535", "4096"}},
+    {"kitti_png-palette_1bit_decodes_1GiB.png", {"16384x16384", "colour type 3", "decodes to 1073741824 bytes", "512 MiB"}},
     {"opencv_calib-1.yml", {"'image_width'", "1e+12"}},
     {"opencv_calib-2.yml", {"'image_width'", "32768", "16384"}},
     {"opencv_calib-f1.yml", {"not a map"}},
@@ -292,6 +295,9 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"opencv_calib-f9.yml", {"line 2"}},
     {"opencv_calib-xml-nul.yml", {"line 1", "control character 0x00", "XML"}},
     {"opencv_calib-xml-truncated.yml", {"ends inside the tag", "line 1"}},
+    {"opencv_calib-xml_20000_keys.yml", {"malformed", "line 3", "more than 16384 XML elements"}},
+    {"opencv_calib-xml_nesting_22000.yml", {"malformed", "line 3", "nested deeper than 32 levels"}},
+    {"opencv_calib-xml_seq_80000.yml", {"no matrix 'M1'"}},
     {"pfm-1.pfm", {"width", "32768", "16384"}},
     {"pfm-2.pfm", {"width", "22220", "16384"}},
     {"pfm-3.pfm", {"scale", "\\x1C"}},
@@ -819,6 +825,325 @@ TEST(BadInputsLimits, YamlReaderLimits) {
   EXPECT_EQ(n.find("c")->text, "x # y");
   std::int64_t i = 0;
   EXPECT_FALSE(depthavoid::yaml::parse("a: 99999999999999999999\n").find("a")->to_int64(i));
+}
+
+// ---- the XML reader's bounds, the decoded PNG size, finite config values, vehicle limits and
+// velocities at their extremes, the smallest corridor radius --------------------------------------
+
+std::string xml_calibration(const std::string& body) {
+  return "<?xml version=\"1.0\"?>\n<opencv_storage>\n" + body + "\n</opencv_storage>\n";
+}
+
+std::string write_file(TempDir& dir, const std::string& name, const std::string& bytes) {
+  const std::string path = dir.file(name);
+  std::ofstream out(path, std::ios::binary);
+  out << bytes;
+  return path;
+}
+
+// The readers that hand an XML text to OpenCV: the OpenCV stereo reader, the geometry reader and
+// load_calibration (which takes a text naming M1 for an OpenCV calibration).
+const std::vector<std::pair<const char*, std::function<void(const std::string&)>>>& xml_readers() {
+  static const std::vector<std::pair<const char*, std::function<void(const std::string&)>>> readers = {
+      {"read_opencv_stereo_calibration", [](const std::string& p) { (void)depthavoid::read_opencv_stereo_calibration(p); }},
+      {"read_geometry_yaml", [](const std::string& p) { (void)depthavoid::read_geometry_yaml(p); }},
+      {"load_calibration", [](const std::string& p) { (void)depthavoid::load_calibration(p); }},
+  };
+  return readers;
+}
+
+// OpenCV's XML parser is recursive (22 000 nested elements overflowed its stack) and its maps and
+// sequences are linear lists: the nesting depth and the number of elements are bounded before it
+// parses, through every reader that hands it XML. At the limits the text is parsed (and refused
+// for what it lacks, not for its shape); one beyond, it is refused before OpenCV sees it.
+TEST(BadInputsLimits, XmlNestingAndElementCountAreBoundedBeforeOpenCvParses) {
+  TempDir dir;
+  auto nested = [](int levels) {
+    std::string open, close;
+    for (int i = 0; i < levels; ++i) {
+      open += "<M1>";
+      close = "</M1>" + close;
+    }
+    return open + "1" + close;
+  };
+  auto keys = [](long count) {
+    std::string body;
+    for (long i = 0; i < count; ++i) body += "<k" + std::to_string(i) + ">1</k" + std::to_string(i) + ">";
+    return body;
+  };
+  // Elements below <opencv_storage> are nodes below the root: kMaxYamlDepth levels are the YAML
+  // reader's limit; the root counts as one element.
+  const std::string deep_ok = write_file(dir, "deep_ok.xml", xml_calibration(nested(depthavoid::kMaxYamlDepth)));
+  const std::string deep = write_file(dir, "deep.xml", xml_calibration(nested(depthavoid::kMaxYamlDepth + 1)));
+  const std::string many_ok = write_file(dir, "many_ok.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 2)));
+  const std::string many = write_file(dir, "many.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 1)));
+  for (const auto& [reader, read] : xml_readers()) {
+    SCOPED_TRACE(reader);
+    for (const std::string& path : {deep_ok, many_ok}) {
+      SCOPED_TRACE(path);
+      const std::string m = depthavoid::test::error_message([&] { read(path); });
+      EXPECT_NE(m.find(path), std::string::npos) << m;
+      EXPECT_EQ(m.find("nested deeper"), std::string::npos) << m;
+      EXPECT_EQ(m.find("XML elements"), std::string::npos) << m;
+    }
+    expect_child_error(deep, {"malformed", "line 3", "nested deeper than 32 levels"}, 0, [&] { read(deep); });
+    expect_child_error(many, {"malformed", "line 3", "more than 16384 XML elements"}, 0, [&] { read(many); });
+    const std::string corpus_file = (kCorpus / "opencv_calib-xml_nesting_22000.yml").string();
+    expect_child_error(corpus_file, {"nested deeper than 32 levels"}, 0, [&] { read(corpus_file); });
+  }
+  // Comments, the prolog and closed elements open no level.
+  std::string flat = "<!-- <a><b><c> -->";
+  for (int i = 0; i < 100; ++i) flat += "<e" + std::to_string(i) + ">1</e" + std::to_string(i) + "><!-- <d> -->";
+  const std::string flat_path = write_file(dir, "flat.xml", xml_calibration(flat));
+  const std::string m = depthavoid::test::error_message([&] { (void)depthavoid::read_opencv_stereo_calibration(flat_path); });
+  EXPECT_EQ(m.find("nested deeper"), std::string::npos) << m;
+  EXPECT_NE(m.find("'M1'"), std::string::npos) << m;
+}
+
+// The largest XML texts the reader takes (1 MiB): a map of kMaxXmlElements keys and a sequence of
+// half a million values are read once each (iterators, not n[key] and n[i], which search from the
+// collection's start) and refused for what they lack, well within the watchdog.
+TEST(BadInputsLimits, LargeXmlMapsAndSequencesAreReadInOnePass) {
+  TempDir dir;
+  std::string map_body;
+  for (long i = 0; i < depthavoid::kMaxXmlElements - 1; ++i) map_body += "<k" + std::to_string(i) + ">1</k" + std::to_string(i) + ">";
+  std::string seq_body = "<a>";
+  while (seq_body.size() < depthavoid::kMaxTextFileBytes - 200) seq_body += "1 ";
+  seq_body += "</a>";
+  for (const auto& [name, body] : {std::pair<std::string, const std::string&>{"map.xml", map_body},
+                                   std::pair<std::string, const std::string&>{"seq.xml", seq_body}}) {
+    SCOPED_TRACE(name);
+    const std::string path = write_file(dir, name, xml_calibration(body));
+    ASSERT_LE(fs::file_size(path), depthavoid::kMaxTextFileBytes);
+    expect_child_error(path, {"'M1'"}, 0, [&] { (void)depthavoid::read_opencv_stereo_calibration(path); });
+  }
+}
+
+// A PNG of the given header, with a palette and a one-entry tRNS where asked, and a few bytes of
+// IDAT (CRCs correct; the reader refuses the header before any decoding).
+std::string png_with_header(std::uint32_t width, std::uint32_t height, int bit_depth, int colour_type, bool trns) {
+  auto u32 = [](std::uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)};
+  };
+  auto crc32 = [](const std::string& bytes) {
+    std::uint32_t c = 0xFFFFFFFFu;
+    for (const char ch : bytes) {
+      c ^= static_cast<unsigned char>(ch);
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xFFFFFFFFu;
+  };
+  auto chunk = [&](const std::string& type, const std::string& data) {
+    return u32(static_cast<std::uint32_t>(data.size())) + type + data + u32(crc32(type + data));
+  };
+  std::string ihdr = u32(width) + u32(height);
+  ihdr += {static_cast<char>(bit_depth), static_cast<char>(colour_type), 0, 0, 0};
+  std::string png = "\x89PNG\r\n\x1A\n" + chunk("IHDR", ihdr);
+  if (colour_type == 3) png += chunk("PLTE", std::string(6, '\x7F'));
+  if (trns) png += chunk("tRNS", colour_type == 3 ? std::string(1, '\0') : std::string(colour_type == 2 ? 6 : 2, '\0'));
+  png += chunk("IDAT", std::string(64, '\0')) + chunk("IEND", "");
+  return png;
+}
+
+// The decoded size is what OpenCV allocates: 4 channels for palette or RGB with tRNS, grey +
+// alpha and RGBA, 3 for palette and RGB, 1 for grey; bit depths below 8 become 8. At 16384² px,
+// everything above one 16-bit channel (512 MiB) is refused before decoding — also by read_image —
+// under a 1 GiB address-space limit; a header within it goes on to the compressed-size check.
+TEST(BadInputsLimits, PngsAreBoundedByTheSizeOpenCvDecodesThemTo) {
+#ifdef DEPTHAVOID_TEST_ASAN
+  const rlim_t limit = 0;
+#else
+  const rlim_t limit = rlim_t{1} << 30;
+#endif
+  TempDir dir;
+  const std::uint32_t side = 16384;
+  struct Case {
+    const char* name;
+    int bit_depth, colour_type;
+    bool trns;
+    long long decoded;  // bytes, or 0: within the bound
+  };
+  const std::vector<Case> cases = {
+      {"palette1_trns.png", 1, 3, true, 4LL * side * side},  {"palette1.png", 1, 3, false, 3LL * side * side},
+      {"palette8_trns.png", 8, 3, true, 4LL * side * side},  {"rgb8.png", 8, 2, false, 3LL * side * side},
+      {"rgb8_trns.png", 8, 2, true, 4LL * side * side},      {"grey_alpha8.png", 8, 4, false, 4LL * side * side},
+      {"rgba8.png", 8, 6, false, 4LL * side * side},         {"grey16.png", 16, 0, false, 0},
+      {"grey1.png", 1, 0, false, 0},                         {"grey8_trns.png", 8, 0, true, 0},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string path = write_file(dir, c.name, png_with_header(side, side, c.bit_depth, c.colour_type, c.trns));
+    if (c.decoded > 0) {
+      const std::vector<std::string> fragments = {"16384x16384", "decodes to " + std::to_string(c.decoded) + " bytes",
+                                                  "512 MiB"};
+      expect_child_error(path, fragments, limit, [&] { (void)depthavoid::load_depth_image(path); });
+      expect_child_error(path, fragments, limit, [&] { (void)depthavoid::read_image(path); });
+    } else {
+      expect_child_error(path, {"truncated PNG", "16384x16384"}, limit, [&] { (void)depthavoid::load_depth_image(path); });
+    }
+  }
+}
+
+// No config number may be infinite or NaN: each is refused on read, naming the key and its line
+// (`-.inf` was accepted and written back as `-inf`, which does not read); the writer spells the
+// non-finite values as YAML does.
+TEST(BadInputsLimits, ConfigNumbersMustBeFinite) {
+  TempDir dir;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"decision_distance_m: .inf\n", "'decision_distance_m' = .inf"},
+      {"tracker:\n  max_forward_backward_error_px: -.inf\n", "'tracker.max_forward_backward_error_px' = -.inf"},
+      {"cost:\n  distance_per_m: .nan\n", "'cost.distance_per_m' = .nan"},
+      {"vehicle:\n  latency_s: -.Inf\n", "'vehicle.latency_s' = -.Inf"},
+  };
+  for (const auto& [text, named] : cases) {
+    SCOPED_TRACE(text);
+    const std::string path = write_file(dir, "c.yaml", text);
+    depthavoid::FileConfig fc;
+    depthavoid::test::expect_error([&] { depthavoid::read_config(path, fc); }, {path, named, "a finite number"});
+  }
+  depthavoid::FileConfig fc;
+  fc.avoider.tracker.max_forward_backward_error_px = -std::numeric_limits<double>::infinity();
+  fc.avoider.cost.distance_per_m = std::numeric_limits<double>::quiet_NaN();
+  const std::string yaml = depthavoid::config_to_yaml(fc);
+  EXPECT_NE(yaml.find("max_forward_backward_error_px: -.inf"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("distance_per_m: .nan"), std::string::npos) << yaml;
+  // A config that reads writes back to one that reads to the same text.
+  const std::string path = write_file(dir, "default.yaml", depthavoid::config_to_yaml(depthavoid::FileConfig{}));
+  depthavoid::FileConfig back;
+  depthavoid::read_config(path, back);
+  EXPECT_EQ(depthavoid::config_to_yaml(back), depthavoid::config_to_yaml(depthavoid::FileConfig{}));
+}
+
+// The vehicle limits have stated ranges (a subnormal acceleration validated, then made the turn
+// onto a ray last forever and process() throw a corridor-radius Error).
+TEST(BadInputsLimits, VehicleLimitsHaveStatedRanges) {
+  using depthavoid::VehicleLimits;
+  struct Bad {
+    const char* field;
+    std::function<void(VehicleLimits&)> set;
+  };
+  const std::vector<Bad> bad = {
+      {"max_acceleration_mps2", [](VehicleLimits& l) { l.max_acceleration_mps2 = 5e-324; }},
+      {"max_acceleration_mps2", [](VehicleLimits& l) { l.max_acceleration_mps2 = 0.0099; }},
+      {"max_acceleration_mps2", [](VehicleLimits& l) { l.max_acceleration_mps2 = 101; }},
+      {"max_speed_mps", [](VehicleLimits& l) { l.max_speed_mps = 1e-300; }},
+      {"max_speed_mps", [](VehicleLimits& l) { l.max_speed_mps = 100.5; }},
+      {"max_speed_mps", [](VehicleLimits& l) { l.max_speed_mps = std::numeric_limits<double>::quiet_NaN(); }},
+      {"latency_s", [](VehicleLimits& l) { l.latency_s = -1e-9; }},
+      {"latency_s", [](VehicleLimits& l) { l.latency_s = 10.5; }},
+  };
+  for (const Bad& b : bad) {
+    VehicleLimits l;
+    b.set(l);
+    depthavoid::test::expect_error([&] { l.validate(); }, {b.field, "out of range"});
+    depthavoid::AvoiderConfig c;
+    c.vehicle = l;
+    depthavoid::test::expect_error([&] { c.validate(); }, {b.field, "out of range"});
+  }
+  VehicleLimits edges;
+  for (const double speed : {VehicleLimits::kMinSpeedMps, VehicleLimits::kMaxSpeedMps}) {
+    for (const double acc : {VehicleLimits::kMinAccelerationMps2, VehicleLimits::kMaxAccelerationMps2}) {
+      for (const double latency : {0.0, VehicleLimits::kMaxLatencyS}) {
+        edges = {speed, acc, latency};
+        EXPECT_NO_THROW(edges.validate());
+      }
+    }
+  }
+}
+
+// A frame velocity faster than kMaxVehicleSpeedMps is an input Error naming it (it made the
+// corridor radius infinite or NaN deep inside process(), and render_chain after it); up to it, with every combination of the
+// vehicle limits' extremes and the oldest frame, every frame gives a decision with finite targets,
+// through process() and through render_chain.
+TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
+  const StereoGeometry g = depthavoid::test::paper_rig(160, 120);
+  const cv::Mat left = depthavoid::test::textured_image(160, 120, 7);
+  DepthImage depth(160, 120, depthavoid::test::code_of_depth(g, 40.0));
+  for (int y = 40; y < 80; ++y) {
+    for (int x = 60; x < 100; ++x) depth.at(x, y) = depthavoid::test::code_of_depth(g, 12.0);
+  }
+  const std::vector<Eigen::Vector3d> too_fast = {{1e200, 0, 0}, {0, 0, 1e160}, {0, 0, 1e300}, {0, -1000.5, 0}, {600, 0, 900}};
+  for (const Eigen::Vector3d& v : too_fast) {
+    for (const bool in_vehicle_frame : {false, true}) {
+      SCOPED_TRACE(::testing::Message() << v.transpose() << (in_vehicle_frame ? " v_vehicle" : " v_cam"));
+      depthavoid::ObstacleAvoider avoider(g, depthavoid::AvoiderConfig{});
+      depthavoid::Frame frame;
+      frame.depth = depth;
+      frame.left = left;
+      if (in_vehicle_frame) {
+        frame.v_vehicle = v;
+      } else {
+        frame.v_cam = v;
+      }
+      depthavoid::test::expect_error([&] { (void)avoider.process(frame); },
+                                     {in_vehicle_frame ? "frame.v_vehicle" : "frame.v_cam", "faster than 1000 m/s"});
+    }
+  }
+  const double s = depthavoid::kMaxVehicleSpeedMps / std::sqrt(3.0) * (1 - 1e-12);
+  const std::vector<Eigen::Vector3d> fastest = {
+      {depthavoid::kMaxVehicleSpeedMps, 0, 0}, {0, 0, depthavoid::kMaxVehicleSpeedMps}, {0, 0, -depthavoid::kMaxVehicleSpeedMps},
+      {s, -s, s}, {-s, s, -s}, {0, 0, 0}};
+  using depthavoid::VehicleLimits;
+  for (const double speed : {VehicleLimits::kMinSpeedMps, VehicleLimits::kMaxSpeedMps}) {
+    for (const double acc : {VehicleLimits::kMinAccelerationMps2, VehicleLimits::kMaxAccelerationMps2}) {
+      for (const double latency : {0.0, VehicleLimits::kMaxLatencyS}) {
+        depthavoid::AvoiderConfig c;
+        c.vehicle = {speed, acc, latency};
+        c.max_frame_age_s = 3600.0;
+        for (const Eigen::Vector3d& v : fastest) {
+          SCOPED_TRACE(::testing::Message() << "v " << v.transpose() << " limits " << speed << " " << acc << " " << latency);
+          depthavoid::ObstacleAvoider avoider(g, c);
+          depthavoid::Frame frame;
+          frame.depth = depth;
+          frame.left = left;
+          frame.v_cam = v;
+          frame.timestamp_s = 1.0;
+          frame.now_s = 1.0 + 3600.0;
+          depthavoid::Decision d;
+          ASSERT_NO_THROW(d = avoider.process(frame));
+          EXPECT_TRUE(d.target_cam.allFinite());
+          EXPECT_TRUE(d.target_vehicle.allFinite());
+          EXPECT_TRUE(std::isfinite(d.decision_distance_m) || d.source == depthavoid::DecisionSource::kHover);
+          ASSERT_NO_THROW((void)depthavoid::render_chain(left, depth, avoider, d));
+        }
+      }
+    }
+  }
+}
+
+// The smallest corridor radius: below it a query (and a config) is refused; at it, the pyramid
+// search and the brute-force references agree on an obstacle on the ray itself (at r = 0 they
+// parted: the ray pixel's own point lies ~1e-16 Z off the computed axis).
+TEST(BadInputsLimits, TheSmallestCorridorRadiusIsStatedAndExact) {
+  const StereoGeometry g = depthavoid::test::paper_rig(96, 72);
+  for (const double r : {0.0, depthavoid::kMinCorridorRadiusM * (1 - 1e-9), std::numeric_limits<double>::min()}) {
+    depthavoid::CorridorQuery q;
+    q.x_px = 40;
+    q.y_px = 30;
+    q.radius_m = r;
+    depthavoid::test::expect_error([&] { q.validate(); }, {"CorridorQuery.radius_m", "kMinCorridorRadiusM"});
+    depthavoid::AvoiderConfig c;
+    c.corridor_radius_m = r;
+    depthavoid::test::expect_error([&] { c.validate(); }, {"corridor_radius_m"});
+  }
+  DepthImage depth(96, 72, DepthImage::kInfinity);  // sky everywhere
+  const std::int16_t far_code = depthavoid::test::code_of_depth(g, 73.0);
+  depth.at(40, 30) = far_code;
+  const depthavoid::DisparityPyramid pyramid(depth, 3);
+  for (const auto model : {depthavoid::CorridorModel::kSafe, depthavoid::CorridorModel::kPaper}) {
+    depthavoid::CorridorQuery q;
+    q.x_px = 40;
+    q.y_px = 30;
+    q.radius_m = depthavoid::kMinCorridorRadiusM;
+    q.decision_distance_m = 30.0;
+    q.near_distance_m = 5.0;
+    q.model = model;
+    const depthavoid::CorridorResult fast = depthavoid::test_corridor(pyramid, g, q);
+    const depthavoid::CorridorResult slow = depthavoid::test_corridor_brute_force(depth, g, q);
+    EXPECT_EQ(fast.free, slow.free);
+    EXPECT_EQ(fast.obstacle_distance_m, slow.obstacle_distance_m);
+    EXPECT_NEAR(slow.obstacle_distance_m, depthavoid::detail::depth_of(far_code, g), 1e-9);
+  }
 }
 
 }  // namespace

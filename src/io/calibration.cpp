@@ -11,6 +11,8 @@
 #include <map>
 #include <new>
 #include <sstream>
+#include <unordered_set>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -186,15 +188,22 @@ std::string opencv_message(const cv::Exception& e) {
 yaml::Node from_file_node(const cv::FileNode& n, int depth) {
   if (depth > kMaxYamlDepth) detail::fail("nested deeper than ", kMaxYamlDepth, " levels");
   yaml::Node out;
+  // Iterators, not n[key] or n[i]: both search from the start of the collection (quadratic in
+  // its size); a key given twice keeps its first value, as n[key] does.
   if (n.isMap()) {
     out.kind = yaml::Node::Kind::kMap;
-    for (const std::string& key : n.keys()) {
-      if (out.find(key) == nullptr) out.entries.emplace_back(key, from_file_node(n[key], depth + 1));
+    std::unordered_set<std::string> seen;
+    for (cv::FileNodeIterator it = n.begin(), end = n.end(); it != end; ++it) {
+      const cv::FileNode child = *it;
+      std::string key = child.name();
+      if (seen.insert(key).second) out.entries.emplace_back(std::move(key), from_file_node(child, depth + 1));
     }
   } else if (n.isSeq()) {
     out.kind = yaml::Node::Kind::kSequence;
-    const size_t count = n.size();
-    for (size_t i = 0; i < count; ++i) out.items.push_back(from_file_node(n[static_cast<int>(i)], depth + 1));
+    out.items.reserve(n.size());
+    for (cv::FileNodeIterator it = n.begin(), end = n.end(); it != end; ++it) {
+      out.items.push_back(from_file_node(*it, depth + 1));
+    }
   } else if (n.isInt()) {
     out.kind = yaml::Node::Kind::kScalar;
     out.text = std::to_string(static_cast<int>(n));
@@ -246,11 +255,19 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
     // It also reads past the end of a text that stops inside a tag (`<?xml version=`, a null
     // pointer read found by fuzz/fuzz_opencv_calib): every tag, quoted value and comment the text
     // opens must be closed before OpenCV sees it.
+    //
+    // Its parser is recursive (22 000 nested elements overflow the stack) and its maps and
+    // sequences are linear lists: the nesting depth and the number of elements are bounded here,
+    // before it sees the text, by the limits the YAML reader applies (the elements of the root,
+    // <opencv_storage>, are the top-level keys: an element at depth d is a node at depth d - 1).
     {
       int open_line = 0;
       line = 1;
       bool in_tag = false, in_comment = false;
       char quote = 0;
+      enum class Tag { kOpen, kClose, kOther } tag = Tag::kOther;
+      int depth = 0;
+      long elements = 0;
       for (size_t i = 0; i < text.size(); ++i) {
         const char c = text[i];
         if (c == '\n') ++line;
@@ -266,6 +283,14 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
             quote = c;
           } else if (c == '>') {
             in_tag = false;
+            if (tag == Tag::kOpen && text[i - 1] != '/') {
+              if (++depth > kMaxYamlDepth + 1) {
+                detail::fail("calibration '", path, "' is malformed: line ", line, ": XML elements nested deeper than ",
+                             kMaxYamlDepth, " levels");
+              }
+            } else if (tag == Tag::kClose && depth > 0) {
+              --depth;
+            }
           }
         } else if (c == '<') {
           open_line = line;
@@ -274,6 +299,12 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
             i += 3;
           } else {
             in_tag = true;
+            const char next = i + 1 < text.size() ? text[i + 1] : '\0';
+            tag = next == '/' ? Tag::kClose : next == '?' || next == '!' ? Tag::kOther : Tag::kOpen;
+            if (tag == Tag::kOpen && ++elements > kMaxXmlElements) {
+              detail::fail("calibration '", path, "' is malformed: line ", line, ": more than ", kMaxXmlElements,
+                           " XML elements, more than any calibration holds");
+            }
           }
         }
       }

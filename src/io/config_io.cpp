@@ -3,6 +3,7 @@
 #include "depthavoid/io/config_io.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
@@ -132,6 +133,8 @@ class Reader {
     if (n == nullptr) return;
     if (!n->is_number()) fail(name, *n, "a number");
     if (!n->to_double(value)) fail(name, *n, "a number within the range of a double");
+    // No field takes .inf or .nan (each has a finite range, and "off" is a finite value).
+    if (!std::isfinite(value)) fail(name, *n, "a finite number");
   }
   void integer(const char* name, int& value, const char*) {
     const yaml::Node* n = node(name);
@@ -299,6 +302,10 @@ class Writer {
     out << "\n";
   }
   static std::string fmt(double v) {
+    // YAML's spelling of the non-finite values, which the reader takes back (a value that reads
+    // must write back: -inf is no YAML number).
+    if (std::isnan(v)) return ".nan";
+    if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
     std::ostringstream s;
     s << std::setprecision(17) << v;
     std::string t = s.str();

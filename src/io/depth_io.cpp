@@ -19,11 +19,16 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "binary_file.hpp"
 #include "png_reader.hpp"
 #include "text.hpp"
 
 namespace depthavoid {
 namespace {
+
+using detail::bytes_left;
+using detail::open_for_reading;
+using detail::read_bounded;
 
 std::string type_name(int type) {
   switch (type) {
@@ -52,12 +57,6 @@ std::string extension_of(const std::string& path) {
   return ext;
 }
 
-std::ifstream open_for_reading(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) detail::fail("cannot open '", path, "' for reading (missing or unreadable)");
-  return in;
-}
-
 std::ofstream open_for_writing(const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) detail::fail("cannot open '", path, "' for writing");
@@ -69,41 +68,6 @@ bool host_is_little_endian() {
   unsigned char first = 0;
   std::memcpy(&first, &probe, 1);
   return first == 1;
-}
-
-// Bytes left in `in` after its position; -1 when the stream cannot tell (not seekable).
-std::int64_t bytes_left(std::istream& in) {
-  const std::streampos here = in.tellg();
-  if (here == std::streampos(-1)) return -1;
-  in.seekg(0, std::ios::end);
-  const std::streampos end = in.tellg();
-  in.seekg(here);
-  if (end == std::streampos(-1) || !in) {
-    in.clear();
-    in.seekg(here);
-    return -1;
-  }
-  return static_cast<std::int64_t>(end - here);
-}
-
-// Reads exactly `n` bytes into `out` (resized as the data arrives, so that a short file never
-// makes it allocate more than it holds); false when the file ends first.
-bool read_bounded(std::istream& in, std::int64_t n, std::vector<char>& out) {
-  out.clear();
-  const std::int64_t left = bytes_left(in);
-  if (left >= 0 && left < n) return false;
-  if (left >= 0) {
-    out.resize(static_cast<size_t>(n));
-    return static_cast<bool>(in.read(out.data(), static_cast<std::streamsize>(n)));
-  }
-  constexpr std::int64_t kChunk = 1 << 20;
-  while (static_cast<std::int64_t>(out.size()) < n) {
-    const std::int64_t take = std::min(kChunk, n - static_cast<std::int64_t>(out.size()));
-    const size_t at = out.size();
-    out.resize(at + static_cast<size_t>(take));
-    if (!in.read(out.data() + at, static_cast<std::streamsize>(take))) return false;
-  }
-  return true;
 }
 
 // The pixels after a header that declares width × height values of `element_bytes` each (`what`:
@@ -282,81 +246,6 @@ void write_dimg(const std::string& path, const DepthImage& depth) {
   }
   if (!out) detail::fail("write_dimg: writing '", path, "' failed");
 }
-
-namespace {
-
-std::uint32_t big_endian_u32(const unsigned char* p) {
-  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | std::uint32_t{p[3]};
-}
-
-}  // namespace
-
-namespace detail {
-
-
-// A PNG: the header (IHDR) checked and the decoded size bounded by the maximum image size and
-// by what the compressed data can expand to (deflate: at most 1032 bytes per byte) before
-// OpenCV decodes it (png_reader.hpp).
-cv::Mat read_png_bounded(const std::string& path) {
-  std::ifstream in = open_for_reading(path);
-  const std::int64_t size = bytes_left(in);
-  // 2 GiB: more than a KITTI PNG of kMaxImageSide² px (512 MiB of pixel rows) stored uncompressed.
-  const std::int64_t max_size = std::numeric_limits<int>::max();
-  if (size < 0) detail::fail("'", path, "' is not a readable PNG (its size cannot be determined)");
-  if (size > max_size) detail::fail("'", path, "' is larger than 2 GiB, more than any PNG the reader takes");
-  std::vector<char> bytes;
-  if (!read_bounded(in, size, bytes)) detail::fail("'", path, "' is not a readable PNG (read error)");
-  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
-  const size_t n = bytes.size();
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  if (n < 8 || std::memcmp(b, kSignature, 8) != 0) detail::fail("'", path, "' is not a readable PNG (no PNG signature)");
-  if (n < 33 || big_endian_u32(b + 8) != 13 || std::memcmp(b + 12, "IHDR", 4) != 0) {
-    detail::fail("'", path, "' is not a readable PNG (truncated or malformed: no IHDR header)");
-  }
-  const std::uint32_t width = big_endian_u32(b + 16), height = big_endian_u32(b + 20);
-  const int bit_depth = b[24], colour_type = b[25], interlace = b[28];
-  if (width < 1 || width > static_cast<std::uint32_t>(kMaxImageSide)) {
-    detail::fail("'", path, "': PNG IHDR width ", width, " is outside [1, ", kMaxImageSide, "] px");
-  }
-  if (height < 1 || height > static_cast<std::uint32_t>(kMaxImageSide)) {
-    detail::fail("'", path, "': PNG IHDR height ", height, " is outside [1, ", kMaxImageSide, "] px");
-  }
-  const int channels = colour_type == 0 ? 1 : colour_type == 2 ? 3 : colour_type == 3 ? 1 : colour_type == 4 ? 2
-                                           : colour_type == 6 ? 4 : 0;
-  if (channels == 0 || !(bit_depth == 1 || bit_depth == 2 || bit_depth == 4 || bit_depth == 8 || bit_depth == 16)) {
-    detail::fail("'", path, "' is not a readable PNG (malformed IHDR: colour type ", colour_type, ", bit depth ",
-                 bit_depth, ")");
-  }
-  // The compressed image data: the IDAT chunks (every step moves on by at least 12 bytes).
-  std::int64_t compressed = 0;
-  for (size_t at = 8; at + 12 <= n;) {
-    const std::uint32_t length = big_endian_u32(b + at);
-    if (std::memcmp(b + at + 4, "IDAT", 4) == 0) compressed += std::min<std::int64_t>(length, static_cast<std::int64_t>(n - (at + 8)));
-    if (length > n) break;
-    at += 12 + static_cast<size_t>(length);
-  }
-  const std::int64_t row_bytes = 1 + (static_cast<std::int64_t>(width) * channels * bit_depth + 7) / 8;
-  const std::int64_t raw = row_bytes * height;
-  // Adam7 adds at most a filter byte per row of each of its 7 passes.
-  const std::int64_t raw_bound = raw + (interlace != 0 ? 7 * static_cast<std::int64_t>(height) : 0);
-  if (raw_bound > 1032 * compressed + 1024) {
-    detail::fail("'", path, "' is a truncated PNG: its IHDR declares ", width, "x", height, " px (", raw,
-                 " bytes of pixel rows) but it holds ", compressed, " bytes of compressed data, which can expand to at most ",
-                 1032 * compressed);
-  }
-  cv::Mat png;
-  try {
-    png = cv::imdecode(cv::Mat(1, static_cast<int>(n), CV_8UC1, bytes.data()), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    png.release();
-  }
-  bytes.clear();
-  bytes.shrink_to_fit();
-  if (png.empty()) detail::fail("'", path, "' is not a readable PNG (truncated or malformed)");
-  return png;
-}
-
-}  // namespace detail
 
 namespace {
 

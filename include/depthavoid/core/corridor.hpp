@@ -54,6 +54,11 @@ inline const char* to_string(CorridorModel model) {
   return model == CorridorModel::kPaper ? "paper" : "safe";
 }
 
+/// The smallest corridor radius (m) a test takes. Below it the cylinder is a ray, on which the
+/// pyramid search and the brute-force references part by rounding alone (the ray pixel's own
+/// point lies ~1e-16·Z off the computed axis, and squares of radii near DBL_MIN underflow).
+inline constexpr double kMinCorridorRadiusM = 1e-6;
+
 /// One corridor to test.
 struct CorridorQuery {
   double x_px = 0.0;                 ///< ray pixel x (px), sub-pixel allowed (cell centres)
@@ -76,8 +81,9 @@ struct CorridorQuery {
     if (!std::isfinite(x_px) || !std::isfinite(y_px)) {
       detail::fail("CorridorQuery ray pixel (", x_px, ", ", y_px, ") must be finite");
     }
-    if (!(radius_m >= 0) || !std::isfinite(radius_m)) {
-      detail::fail("CorridorQuery.radius_m = ", radius_m, " must be finite and >= 0 m");
+    if (!(radius_m >= kMinCorridorRadiusM) || !std::isfinite(radius_m)) {
+      detail::fail("CorridorQuery.radius_m = ", radius_m, " must be finite and >= ", kMinCorridorRadiusM,
+                   " m (kMinCorridorRadiusM)");
     }
     if (!(decision_distance_m > 0) || !std::isfinite(decision_distance_m)) {
       detail::fail("CorridorQuery.decision_distance_m = ", decision_distance_m,

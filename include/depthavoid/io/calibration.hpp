@@ -38,6 +38,9 @@ constexpr double kFocalFactor = 10.0;
 /// ... and |doffs| at most kDoffsFactor x the image width (the right principal point lies
 /// within one image width of the left's).
 constexpr double kDoffsFactor = 1.0;
+/// An XML calibration holds at most this many elements (and nests them at most kMaxYamlDepth
+/// levels below <opencv_storage>); both are checked before cv::FileStorage parses the text.
+constexpr long kMaxXmlElements = 1 << 14;
 
 /// OpenCV FileStorage (YAML/XML) with M1 D1 M2 D2 R T, and the image size as image_width /
 /// image_height, width / height or imageSize — or, when the file has none, `image_size`.
