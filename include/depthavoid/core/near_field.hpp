@@ -75,6 +75,11 @@ struct RememberedPoint {
   double time_s = 0;         ///< timestamp of the frame that saw it
 };
 
+/// The memory of one camera (ObstacleAvoider holds one). Not thread-safe: update() and reset()
+/// change it, so use one memory from one thread at a time. The const members
+/// (nearest_in_cylinder() and the accessors) only read it and may run on several threads at
+/// once while no thread calls update() or reset(). No static or global state: distinct memories
+/// may be used on distinct threads.
 class NearFieldMemory {
  public:
   explicit NearFieldMemory(const NearFieldConfig& config = {}) : config_(config) {

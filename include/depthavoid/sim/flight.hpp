@@ -28,8 +28,8 @@ struct VehicleConfig {
   /// the path ahead); below it, the commanded direction. +inf: always the command.
   double yaw_from_velocity_above_mps = 1.0;
   /// m/s: when hovering, the vehicle yaws toward the hint only when slower than this; until then
-  /// it brakes with the camera looking along its motion. Default +inf: it yaws at once while
-  /// braking.
+  /// it brakes with the camera looking along its motion. Default 0.5 m/s; +inf: it yaws at once
+  /// while braking.
   double hover_yaw_max_speed_mps = 0.5;
   /// Camera mounting misalignment (eq. 18): p_vehicle = R_vehicle_cam · p_cam + t_vehicle_cam,
   /// vehicle axes x right, y down, z forward (the camera's when aligned).
@@ -58,7 +58,8 @@ Eigen::Matrix3d R_world_vehicle(double yaw_rad);
 Eigen::Matrix3d R_world_vehicle(double yaw_rad, const Eigen::Vector3d& acceleration_world);
 
 /// One physics step toward a commanded velocity: acceleration limited to max_acceleration,
-/// speed to max_speed, yaw turned toward `desired_yaw_rad` at most max_yaw_rate.
+/// speed to max_speed, yaw turned toward `desired_yaw_rad` at most max_yaw_rate. Changes
+/// `state` only (no other state), so it is safe on distinct states from several threads.
 void step_vehicle(VehicleState& state, const Eigen::Vector3d& commanded_velocity, double desired_yaw_rad,
                   const VehicleConfig& config, double dt_s);
 
@@ -90,7 +91,7 @@ struct FlightConfig {
   bool use_goal_distance = true;
   /// Give the avoider the attitude estimate's gravity direction (Frame::gravity_vehicle) and the
   /// velocity in the vehicle frame (Frame::v_vehicle), exact here. Off: the velocity in the
-  /// camera frame only (the flights of Monte-Carlo rounds 1–4).
+  /// camera frame only (a level body, as in the paper's simulation).
   bool use_attitude = false;
   bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
   YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
@@ -140,7 +141,11 @@ struct FlightResult {
   double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)
 };
 
-/// Flies one flight. Deterministic: the same scene and config give the same flight.
+/// Flies one flight. Deterministic: the same scene and config give the same flight. Every
+/// object of the flight (the Renderer, the StereoMatcher, the ObstacleAvoider) is made inside
+/// the call, and `scene`, `geometry` and `config` are only read, so flights may run on several
+/// threads at once, also on the same scene, as long as no thread changes it meanwhile. Their
+/// recorded times (process_us, matching_us) are wall clock and then include the contention.
 FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const FlightConfig& config);
 
 /// The paper's camera at a resolution: 64° horizontal field of view, b = 0.30 m.

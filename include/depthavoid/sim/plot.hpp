@@ -3,6 +3,10 @@
 // obstacles to scale (cylinders as filled circles, boxes as rectangles), flown paths solid or
 // dotted (the straight reference without avoidance), start and goal marked, a metre scale bar,
 // a legend, and every collision marked with a red X.
+//
+// Threads: free functions without mutable static or global state (the palette is a constant
+// table); plot_top_view() only reads its arguments and returns a new image, so it may run on
+// several threads at once.
 
 #include <optional>
 #include <string>

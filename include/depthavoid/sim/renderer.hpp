@@ -29,7 +29,12 @@ struct RenderConfig {
   int supersampling = 1;       ///< samples per pixel side for the textured images (2: less aliasing)
 };
 
-/// Renders one scene through one StereoGeometry, rows in parallel (cv::parallel_for_).
+/// Renders one scene through one StereoGeometry, rows in parallel (cv::parallel_for_, OpenCV's
+/// process-wide thread pool, sized by cv::setNumThreads, which no part of the library calls).
+/// Holds a copy of the scene. Not thread-safe: every render call (depth, metric_depth, image,
+/// render_left) rewrites the renderer's per-column cull lists, so use one renderer from one
+/// thread at a time; distinct renderers may render on distinct threads. value_noise() is a pure
+/// function (a hash of its arguments, no random-number state).
 class Renderer {
  public:
   Renderer(const Scene& scene, const StereoGeometry& geometry, const RenderConfig& config = {});

@@ -3,6 +3,11 @@
 // (trees, poles) and boxes (walls, buildings), each with a procedural texture.
 //
 // World frame: x east, y north, z up (m); the ground is the plane z = 0.
+//
+// Threads: a Scene is a plain value; its const members (clearance, validate) may run on
+// several threads at once while nobody changes it. The scene builders keep no static or global
+// state: random_forest() draws from its own generator seeded by ForestSpec::seed (no global
+// RNG, neither std::rand nor cv::theRNG), so a seed gives the same forest on any thread.
 
 #include <cstdint>
 #include <optional>

@@ -1,5 +1,11 @@
 #pragma once
 // Pictures of what the avoider saw and decided: the paper's Fig. 1 as panels.
+//
+// Threads: free functions without static or global state; each returns a new cv::Mat. They may
+// run on several threads at once on distinct arguments, or on the same arguments read only.
+// render_chain() reads the avoider's last frame (its cleaned depth, pyramid, dark cells and
+// tested corridors), so it must not run while that avoider's process() runs on another thread.
+// The OpenCV calls inside (cvtColor, resize, applyColorMap) may use OpenCV's own thread pool.
 
 #include <opencv2/core.hpp>
 

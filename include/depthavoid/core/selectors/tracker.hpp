@@ -7,10 +7,27 @@
 // image — the camera images, not the depth images, which have too little texture to track. The
 // image pyramid of each frame is built once, when a point is first tracked into or out of it,
 // and reused as the "previous" pyramid of the next frame: a frame with nothing to track (the
-// first one, or one after a hover) costs a copy of the image, not a pyramid. The tracker is the project's own (src/core/tracker.cpp), in plain C++ on 8-bit
-// buffers: core needs no OpenCV module beyond core and imgproc for it. On the same settings its
-// tracks lie within a few thousandths of a pixel of cv::calcOpticalFlowPyrLK's, and it loses
-// the same points (tests/test_tracker.cpp compares them).
+// first one, or one after a hover) costs a copy of the image, not a pyramid.
+//
+// Why the project's own tracker (src/core/tracker.cpp, plain C++ on 8-bit buffers) rather than
+// cv::calcOpticalFlowPyrLK:
+//   - no allocation per frame: every buffer is sized once (constructor or reserve()), so
+//     process() allocates nothing with tracking on (tests/test_no_allocation.cpp), while
+//     calcOpticalFlowPyrLK allocates its working buffers on every call;
+//   - pyramid reuse between frames: a frame's pyramid is built once and serves as the previous
+//     pyramid of the next frame, where calcOpticalFlowPyrLK on two images builds both pyramids
+//     on every call;
+//   - speed, at 640x480 for one new frame and one point tracked forward and back (what
+//     process() spends on tracking): 93 µs against 312 µs for cv::buildOpticalFlowPyramid +
+//     cv::calcOpticalFlowPyrLK (271 µs with OpenCV on one thread), 0.30×; a frame pushed with
+//     nothing to track costs 7 µs (the copy), and tracking alone between two built pyramids is
+//     OpenCV's speed within 10 %. Wall clock, from bench_tracker
+//     (`build/release/benchmarks/bench_tracker --benchmark_filter=640x480`, or
+//     benchmarks/run_all.sh; docs/performance.md, "The tracker", has the table);
+//   - core then needs no OpenCV module beyond core and imgproc (no video, no calib3d).
+// On the same settings its tracks lie within a few thousandths of a pixel of
+// cv::calcOpticalFlowPyrLK's (a median of 0.0001 px), and it loses the same points
+// (tests/test_tracker.cpp compares them).
 
 #include <cstddef>
 #include <cstdint>
