@@ -52,7 +52,7 @@ struct Scene {
 };
 
 /// The paper's experiment (§5): one tree of 10 m diameter on the straight path from the start
-/// to the goal, 20 m tall.
+/// to the goal, 25 m tall.
 Scene paper_tree_scene();
 
 /// A random forest in the rectangle [x0, x1] × [y0, y1]: `density` trees per 100 m², trunk
