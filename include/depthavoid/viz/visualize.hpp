@@ -1,8 +1,9 @@
 #pragma once
 // Pictures of what the avoider saw and decided: the paper's Fig. 1 as panels.
 //
-// Threads: free functions without static or global state; each returns a new cv::Mat. They may
-// run on several threads at once on distinct arguments, or on the same arguments read only.
+// Threads: free functions without mutable static or global state that only read their arguments
+// (colorize_depth and render_chain return a new image). They may run on several threads at once
+// on distinct arguments, or on the same arguments while nobody changes them.
 // render_chain() reads the avoider's last frame (its cleaned depth, pyramid, dark cells and
 // tested corridors), so it must not run while that avoider's process() runs on another thread.
 // The OpenCV calls inside (cvtColor, resize, applyColorMap) may use OpenCV's own thread pool.
