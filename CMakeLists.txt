@@ -42,7 +42,8 @@ set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.c
 set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc Threads::Threads)
 set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
 set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d opencv_video)
-set(DEPTHAVOID_io_SOURCES src/io/binary_file.cpp src/io/calibration.cpp src/io/config_io.cpp src/io/depth_io.cpp src/io/png_reader.cpp
+set(DEPTHAVOID_io_SOURCES src/io/binary_file.cpp src/io/calibration.cpp src/io/config_io.cpp src/io/decision_json.cpp
+    src/io/depth_io.cpp src/io/png_reader.cpp
     src/io/sequences.cpp)
 set(DEPTHAVOID_io_LINK depthavoid_stereo opencv_imgcodecs)
 set(DEPTHAVOID_viz_SOURCES src/viz/visualize.cpp)

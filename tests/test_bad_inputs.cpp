@@ -1111,39 +1111,54 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
   }
 }
 
-// The smallest corridor radius: below it a query (and a config) is refused; at it, the pyramid
-// search and the brute-force references agree on an obstacle on the ray itself (at r = 0 they
-// parted: the ray pixel's own point lies ~1e-16 Z off the computed axis).
-TEST(BadInputsLimits, TheSmallestCorridorRadiusIsStatedAndExact) {
+// The brute-force references are exact where the pyramid search is, down to r = 0: an obstacle on
+// the ray itself blocks (or, beyond tau, bounds the free distance) in both, one pixel beside it in
+// neither (at r = 0 the reference put the ray pixel's own point ~1e-16 Z off its normalised axis
+// and said "free at infinity" where the search said 73.69 m; near DBL_MIN its squares underflowed).
+TEST(BadInputsLimits, TheBruteForceReferencesAreExactAtDegenerateRadii) {
   const StereoGeometry g = depthavoid::test::paper_rig(96, 72);
-  for (const double r : {0.0, depthavoid::kMinCorridorRadiusM * (1 - 1e-9), std::numeric_limits<double>::min()}) {
-    depthavoid::CorridorQuery q;
-    q.x_px = 40;
-    q.y_px = 30;
-    q.radius_m = r;
-    depthavoid::test::expect_error([&] { q.validate(); }, {"CorridorQuery.radius_m", "kMinCorridorRadiusM"});
-    depthavoid::AvoiderConfig c;
-    c.corridor_radius_m = r;
-    depthavoid::test::expect_error([&] { c.validate(); }, {"corridor_radius_m"});
+  for (const double r : {0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(), 1e-300,
+                         1e-9}) {
+    for (const double z_obstacle : {73.69, 12.0}) {
+      for (const bool on_axis : {true, false}) {
+        for (const auto model : {depthavoid::CorridorModel::kSafe, depthavoid::CorridorModel::kPaper}) {
+          SCOPED_TRACE(::testing::Message() << "r " << r << " Z " << z_obstacle << (on_axis ? " on" : " beside")
+                                            << " the axis, " << depthavoid::to_string(model));
+          DepthImage depth(96, 72, DepthImage::kInfinity);  // sky: seen, never an obstacle
+          const std::int16_t code = depthavoid::test::code_of_depth(g, z_obstacle);
+          depth.at(on_axis ? 40 : 41, 30) = code;
+          const depthavoid::DisparityPyramid pyramid(depth, 3);
+          depthavoid::CorridorQuery q;
+          q.x_px = 40;
+          q.y_px = 30;
+          q.radius_m = r;
+          q.decision_distance_m = 30.0;
+          q.near_distance_m = 5.0;
+          q.model = model;
+          const depthavoid::CorridorResult fast = depthavoid::test_corridor(pyramid, g, q);
+          const depthavoid::CorridorResult slow = depthavoid::test_corridor_brute_force(depth, g, q);
+          const bool blocks = on_axis && z_obstacle <= q.decision_distance_m;
+          EXPECT_EQ(fast.free, !blocks);
+          EXPECT_EQ(slow.free, !blocks);
+          if (!blocks) {
+            const double expected = on_axis ? depthavoid::detail::depth_of(code, g) : std::numeric_limits<double>::infinity();
+            EXPECT_EQ(fast.obstacle_distance_m, expected);
+            EXPECT_EQ(slow.obstacle_distance_m, expected);
+          }
+        }
+      }
+    }
   }
-  DepthImage depth(96, 72, DepthImage::kInfinity);  // sky everywhere
-  const std::int16_t far_code = depthavoid::test::code_of_depth(g, 73.0);
-  depth.at(40, 30) = far_code;
-  const depthavoid::DisparityPyramid pyramid(depth, 3);
-  for (const auto model : {depthavoid::CorridorModel::kSafe, depthavoid::CorridorModel::kPaper}) {
-    depthavoid::CorridorQuery q;
-    q.x_px = 40;
-    q.y_px = 30;
-    q.radius_m = depthavoid::kMinCorridorRadiusM;
-    q.decision_distance_m = 30.0;
-    q.near_distance_m = 5.0;
-    q.model = model;
-    const depthavoid::CorridorResult fast = depthavoid::test_corridor(pyramid, g, q);
-    const depthavoid::CorridorResult slow = depthavoid::test_corridor_brute_force(depth, g, q);
-    EXPECT_EQ(fast.free, slow.free);
-    EXPECT_EQ(fast.obstacle_distance_m, slow.obstacle_distance_m);
-    EXPECT_NEAR(slow.obstacle_distance_m, depthavoid::detail::depth_of(far_code, g), 1e-9);
+  // The references' distance is the distance from the ray's line, to rounding.
+  std::mt19937_64 rng = depthavoid::test::rng(26);
+  std::uniform_real_distribution<double> px(-50.0, 150.0), depth_m(0.1, 200.0);
+  for (int k = 0; k < 2000; ++k) {
+    const double xp = px(rng), yp = px(rng), x = px(rng), y = px(rng), z = depth_m(rng);
+    const Eigen::Vector3d u = g.point_from_pixel(xp, yp, 1.0).normalized();
+    const double exact = depthavoid::distance_from_ray_line(g.point_from_pixel(x, y, z), u);
+    EXPECT_NEAR(depthavoid::pixel_distance_from_ray_line(g, xp, yp, x, y, z), exact, 1e-12 * (1.0 + z));
   }
+  EXPECT_EQ(depthavoid::pixel_distance_from_ray_line(g, 40.25, 30.5, 40.25, 30.5, 73.69), 0.0);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "depthavoid/core.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/config_io.hpp"
+#include "depthavoid/io/decision_json.hpp"
 #include "depthavoid/io/depth_io.hpp"
 #include "depthavoid/io/sequences.hpp"
 #include "depthavoid/stereo/rectifier.hpp"

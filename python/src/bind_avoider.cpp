@@ -29,54 +29,9 @@ Decision run(PyAvoider& self, const Frame& frame) {
   return d;
 }
 
-// A number as the command's JSON writes it: non-finite values become null.
-py::object number(double v) { return std::isfinite(v) ? py::object(py::float_(v)) : py::object(py::none()); }
-py::list vector3(const Eigen::Vector3d& v) {
-  py::list l;
-  for (int k = 0; k < 3; ++k) l.append(number(v(k)));
-  return l;
-}
-
-// The decision in the layout of the command's decision JSON (src/cli/main.cpp, docs/formats.md).
+// The decision in the layout of the command's decision JSON (io/decision_json.hpp), as a dict.
 py::dict decision_dict(const Decision& d, double matching_us) {
-  py::dict j;
-  j["source"] = to_string(d.source);
-  if (d.hover()) {
-    j["pixel"] = py::none();
-  } else {
-    py::list pixel;
-    pixel.append(number(d.pixel.x()));
-    pixel.append(number(d.pixel.y()));
-    j["pixel"] = pixel;
-  }
-  j["target_camera"] = vector3(d.target_cam);
-  j["target_vehicle"] = vector3(d.target_vehicle);
-  j["free_distance_m"] = number(d.free_distance_m);
-  j["yaw_hint"] = to_string(d.yaw_hint);
-  j["decision_distance_m"] = number(d.decision_distance_m);
-  j["goal_clamped"] = d.goal_clamped;
-  j["goal_behind"] = d.goal_behind;
-  j["budget_exhausted"] = d.budget_exhausted;
-  py::dict t;
-  t["matching"] = number(matching_us);
-  t["prepare"] = number(d.timings.prepare_us);
-  t["speck"] = number(d.timings.speck_us);
-  t["sky"] = number(d.timings.sky_us);
-  t["pyramid"] = number(d.timings.pyramid_us);
-  t["tracking"] = number(d.timings.tracking_us);
-  t["select"] = number(d.timings.select_us);
-  t["total"] = number(d.timings.total_us);
-  j["timings_us"] = t;
-  py::dict c;
-  c["specks_removed"] = d.counts.specks_removed;
-  c["sky_pixels"] = d.counts.sky_pixels;
-  c["dark_cells"] = d.counts.dark_cells;
-  c["candidates"] = d.counts.candidates;
-  c["corridors_tested"] = d.counts.corridors_tested;
-  c["corridors_unseen"] = d.counts.corridors_unseen;
-  c["cells_visited"] = d.counts.cells_visited;
-  j["counts"] = c;
-  return j;
+  return py::module_::import("json").attr("loads")(decision_to_json(d, matching_us));
 }
 
 Frame make_frame(py::handle left, py::handle depth, std::optional<Eigen::Vector3d> v_cam,
@@ -357,9 +312,7 @@ thread to decide in parallel.)doc")
   m.def(
       "with_unmatched_columns",
       [](AvoiderConfig c, const PyStereoMatcher& matcher) {
-        const StereoMatcher::UnmatchedColumns band = matcher.matcher.unmatched_columns();
-        c.unseen_left_columns = std::max(c.unseen_left_columns, band.left);
-        c.unseen_right_columns = std::max(c.unseen_right_columns, band.right);
+        c = with_unmatched_columns(c, matcher.matcher);
         return c;
       },
       py::arg("config"), py::arg("matcher"),

@@ -33,31 +33,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-
-json decision_json(const Decision& d, double matching_us) {
-  json j;
-  j["source"] = to_string(d.source);
-  j["pixel"] = d.hover() ? json(nullptr) : json::array({d.pixel.x(), d.pixel.y()});
-  j["target_camera"] = vec(d.target_cam);
-  j["target_vehicle"] = vec(d.target_vehicle);
-  j["free_distance_m"] = number_or_null(d.free_distance_m);  // null: no obstacle in the corridor
-  j["yaw_hint"] = to_string(d.yaw_hint);
-  j["decision_distance_m"] = d.decision_distance_m;
-  j["goal_clamped"] = d.goal_clamped;
-  j["goal_behind"] = d.goal_behind;
-  j["budget_exhausted"] = d.budget_exhausted;
-  j["timings_us"] = {{"matching", matching_us},       {"prepare", d.timings.prepare_us},
-                     {"speck", d.timings.speck_us},     {"sky", d.timings.sky_us},
-                     {"pyramid", d.timings.pyramid_us}, {"tracking", d.timings.tracking_us},
-                     {"select", d.timings.select_us},   {"total", d.timings.total_us}};
-  j["counts"] = {{"specks_removed", d.counts.specks_removed}, {"sky_pixels", d.counts.sky_pixels},
-                 {"dark_cells", d.counts.dark_cells},         {"candidates", d.counts.candidates},
-                 {"corridors_tested", d.counts.corridors_tested}, {"corridors_unseen", d.counts.corridors_unseen},
-                 {"cells_visited", d.counts.cells_visited}};
-  return j;
-}
+// The library's decision JSON (io/decision_json.hpp) as an object the subcommands can add to.
+json decision_json(const Decision& d, double matching_us) { return json::parse(decision_to_json(d, matching_us)); }
 
 Eigen::Vector3d parse_vector(const std::string& text, const char* what) {
   std::vector<double> v;
@@ -186,14 +163,6 @@ void write_outputs(const std::string& dir, const json& decision, const cv::Mat& 
 }
 
 // ---- subcommands -------------------------------------------------------------------------------
-
-// The avoider's blind columns: the config's, or the matcher's when it leaves more unmatched.
-AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher) {
-  const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
-  config.unseen_left_columns = std::max(config.unseen_left_columns, band.left);
-  config.unseen_right_columns = std::max(config.unseen_right_columns, band.right);
-  return config;
-}
 
 int run_pair(const std::string& left_path, const std::string& right_path, const Common& c, bool skip_check) {
   const FileConfig config = load_config(c);

@@ -64,10 +64,6 @@ void AvoiderConfig::validate() const {
   require_at_most("decision_distance_m", decision_distance_m, 1000.0, " m");
   require_finite_positive("corridor_radius_m", corridor_radius_m, " m");
   require_at_most("corridor_radius_m", corridor_radius_m, 100.0, " m");
-  if (!(corridor_radius_m >= kMinCorridorRadiusM)) {
-    detail::fail("AvoiderConfig.corridor_radius_m = ", corridor_radius_m, " m is below ", kMinCorridorRadiusM,
-                 " m, the smallest corridor radius (kMinCorridorRadiusM)");
-  }
   require_finite_positive("target_distance_m", target_distance_m, " m");
   if (target_distance_m > decision_distance_m) {
     detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m, " m must be <= decision_distance_m = ",

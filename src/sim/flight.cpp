@@ -123,9 +123,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       StereoMatcherConfig mc = config.matcher;
       mc.algorithm = config.depth_source == DepthSource::kStereoBM ? MatcherAlgorithm::kBM : MatcherAlgorithm::kSGBM;
       matcher.emplace(geometry, mc);
-      const StereoMatcher::UnmatchedColumns band = matcher->unmatched_columns();
-      ac.unseen_left_columns = std::max(ac.unseen_left_columns, band.left);
-      ac.unseen_right_columns = std::max(ac.unseen_right_columns, band.right);
+      ac = with_unmatched_columns(ac, *matcher);
     }
     avoider.emplace(geometry, ac);
   }

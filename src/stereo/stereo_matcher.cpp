@@ -2,6 +2,8 @@
 
 #include "depthavoid/stereo/stereo_matcher.hpp"
 
+#include "depthavoid/core/obstacle_avoider.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -275,6 +277,13 @@ void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_
     detail::fail("stereo pair is not rectified: features are ", dy, " px apart vertically (at most ",
                  max_vertical_px, " px expected); rectify it with a stereo calibration first");
   }
+}
+
+AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher) {
+  const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
+  config.unseen_left_columns = std::max(config.unseen_left_columns, band.left);
+  config.unseen_right_columns = std::max(config.unseen_right_columns, band.right);
+  return config;
 }
 
 }  // namespace depthavoid

@@ -54,11 +54,6 @@ inline const char* to_string(CorridorModel model) {
   return model == CorridorModel::kPaper ? "paper" : "safe";
 }
 
-/// The smallest corridor radius (m) a test takes. Below it the cylinder is a ray, on which the
-/// pyramid search and the brute-force references part by rounding alone (the ray pixel's own
-/// point lies ~1e-16·Z off the computed axis, and squares of radii near DBL_MIN underflow).
-inline constexpr double kMinCorridorRadiusM = 1e-6;
-
 /// One corridor to test.
 struct CorridorQuery {
   double x_px = 0.0;                 ///< ray pixel x (px), sub-pixel allowed (cell centres)
@@ -81,9 +76,8 @@ struct CorridorQuery {
     if (!std::isfinite(x_px) || !std::isfinite(y_px)) {
       detail::fail("CorridorQuery ray pixel (", x_px, ", ", y_px, ") must be finite");
     }
-    if (!(radius_m >= kMinCorridorRadiusM) || !std::isfinite(radius_m)) {
-      detail::fail("CorridorQuery.radius_m = ", radius_m, " must be finite and >= ", kMinCorridorRadiusM,
-                   " m (kMinCorridorRadiusM)");
+    if (!(radius_m >= 0) || !std::isfinite(radius_m)) {
+      detail::fail("CorridorQuery.radius_m = ", radius_m, " must be finite and >= 0 m");
     }
     if (!(decision_distance_m > 0) || !std::isfinite(decision_distance_m)) {
       detail::fail("CorridorQuery.decision_distance_m = ", decision_distance_m,
@@ -247,8 +241,13 @@ inline double nearest_obstacle_brute_force(const DepthImage& depth, const Stereo
   const double f = g.focal_px;
   const double ax = std::sqrt(f * f + (xp - g.cx_px) * (xp - g.cx_px)) * radius_m / f;  // eq. 10
   const double ay = std::sqrt(f * f + (yp - g.cy_px) * (yp - g.cy_px)) * radius_m / f;
-  // A zero-length semi-axis admits only points on the ray itself.
-  auto term = [](double diff, double a) { return diff == 0.0 ? 0.0 : diff * diff / (a * a); };
+  // A zero-length semi-axis admits only points on the ray itself. (diff/a)², not diff²/a²: the
+  // squares of a semi-axis near DBL_MIN would underflow to 0.
+  auto term = [](double diff, double a) {
+    if (diff == 0.0) return 0.0;
+    const double q = diff / a;
+    return q * q;
+  };
   double nearest = std::numeric_limits<double>::infinity();
   for (int y = 0; y < depth.height(); ++y) {
     const std::int16_t* row = depth.row(y);
@@ -270,11 +269,24 @@ inline double distance_from_ray_line(const Eigen::Vector3d& p, const Eigen::Vect
   return c.norm();  // |p × u|
 }
 
+/// Distance (m) of the point of pixel (x, y) at depth z from the line of the ray through pixel
+/// (xp, yp): (z/f)·|a × w|/|w| with a = (x − cx, y − cy, f) and w = (xp − cx, yp − cy, f). The
+/// references' form of distance_from_ray_line: exactly 0 for the ray pixel's own point (a = w
+/// term by term, so a × w has exact zeros; a normalised u leaves ~1e-16·z), and scaled norms, so
+/// that no square underflows at radii near DBL_MIN.
+inline double pixel_distance_from_ray_line(const StereoGeometry& g, double xp, double yp, double x, double y,
+                                           double z) {
+  const double f = g.focal_px;
+  const Eigen::Vector3d a(x - g.cx_px, y - g.cy_px, f), w(xp - g.cx_px, yp - g.cy_px, f);
+  const Eigen::Vector3d c(a.y() * w.z() - a.z() * w.y(), a.z() * w.x() - a.x() * w.z(), a.x() * w.y() - a.y() * w.x());
+  if (c.x() == 0.0 && c.y() == 0.0 && c.z() == 0.0) return 0.0;
+  return (z / f) * (c.stableNorm() / w.stableNorm());
+}
+
 /// The reference of the safe model's obstacles: the exact cylinder in 3-D over every pixel.
 /// Returns the smallest depth Z (m) of a pixel whose point lies within r of the ray's line.
 inline double nearest_obstacle_in_cylinder_brute_force(const DepthImage& depth, const StereoGeometry& g,
                                                        double xp, double yp, double radius_m) {
-  const Eigen::Vector3d u = g.point_from_pixel(xp, yp, 1.0).normalized();
   double nearest = std::numeric_limits<double>::infinity();
   for (int y = 0; y < depth.height(); ++y) {
     const std::int16_t* row = depth.row(y);
@@ -282,7 +294,7 @@ inline double nearest_obstacle_in_cylinder_brute_force(const DepthImage& depth, 
       if (row[x] <= 0) continue;
       const double z = detail::depth_of(row[x], g);
       if (!std::isfinite(z) || z >= nearest) continue;
-      if (distance_from_ray_line(g.point_from_pixel(x, y, z), u) <= radius_m) nearest = z;
+      if (pixel_distance_from_ray_line(g, xp, yp, x, y, z) <= radius_m) nearest = z;
     }
   }
   return nearest;
@@ -313,7 +325,7 @@ inline SliceCoverage slice_coverage_brute_force(const DepthImage& depth, const S
   SliceCoverage s;
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
-      if (distance_from_ray_line(g.point_from_pixel(x, y, depth_m), u) > radius_m) continue;
+      if (pixel_distance_from_ray_line(g, xp, yp, x, y, depth_m) > radius_m) continue;
       s.positions += 1;
       if (x < 0 || y < 0 || x >= depth.width() || y >= depth.height()) {
         s.outside += 1;

@@ -65,6 +65,8 @@ struct StereoMatcherConfig {
   StereoMatcherConfig resolved(const StereoGeometry& geometry) const;
 };
 
+struct AvoiderConfig;  // core/obstacle_avoider.hpp
+
 /// Wraps cv::StereoSGBM / cv::StereoBM. Not shareable between threads.
 class StereoMatcher {
  public:
@@ -104,6 +106,11 @@ class StereoMatcher {
   std::unique_ptr<Impl> impl_;
   Removed removed_;
 };
+
+/// `config` with blind columns that cover `matcher`'s (StereoMatcher::unmatched_columns): each side
+/// the larger of the config's and the matcher's. What the command, the simulator and Python give
+/// an avoider that flies this matcher's depth.
+AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher);
 
 /// The left–right check on its own: invalidates the pixels of `left_depth` whose match in
 /// `right_depth` (the disparity map with the right image as reference, same encoding: the right
