@@ -1,5 +1,5 @@
-// Tests of selectors/quadtree.hpp: the quadtree search for dark regions (paper §4.3.1, Fig. 10)
-// against a direct, per-cell definition written here.
+// Tests of core/selectors/quadtree.hpp: the quadtree search for dark regions (paper §4.3.1,
+// Fig. 10) against a direct, per-cell definition written here.
 //
 // Reference (independent of the library's depth-first descent and of DisparityPyramid): the
 // value of a level-L cell (i, j) is the largest d of the depth-image pixels it covers,

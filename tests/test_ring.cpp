@@ -1,4 +1,4 @@
-// Tests of selectors/ring.hpp: the ring search around a previous target (paper §4.3.3,
+// Tests of core/selectors/ring.hpp: the ring search around a previous target (paper §4.3.3,
 // eq. 16–17, Fig. 11) against a direct enumeration of the two equations.
 //
 //   step 1 (eq. 16): x_t − x ≡ 0 mod d1 ∧ y_t − y ≡ 0 mod d1 ∧ (x_t − x)² + (y_t − y)² ≤ r1²

@@ -1,4 +1,4 @@
-// Tests of selectors/tracker.hpp (src/core/tracker.cpp): target tracking by pyramidal
+// Tests of core/selectors/tracker.hpp (src/core/tracker.cpp): target tracking by pyramidal
 // Lucas–Kanade (paper §4.3.2, eq. 15) — known sub-pixel shifts of textured images, points that
 // leave the view, no previous frame, textureless images, the real RubberWhale pair forward and
 // back, and input errors; and the project's own Lucas–Kanade against OpenCV's

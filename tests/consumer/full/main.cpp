@@ -1,7 +1,13 @@
-// A downstream project: builds against the installed package and runs one corridor test.
+// A downstream project: builds against the installed package and runs one corridor test. It
+// includes every umbrella header, so that each compiles from the installed prefix.
 #include <cstdio>
 
+#include <depthavoid/core.hpp>
 #include <depthavoid/depthavoid.hpp>
+#include <depthavoid/io.hpp>
+#include <depthavoid/sim.hpp>
+#include <depthavoid/stereo.hpp>
+#include <depthavoid/viz.hpp>
 
 int main() {
   using namespace depthavoid;

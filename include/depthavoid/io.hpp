@@ -1,0 +1,9 @@
+#pragma once
+// depthavoid::io: depth image files, the calibration readers, the config YAML and the disk
+// sources (image pairs and depth files as StereoCamera). Links stereo and OpenCV imgcodecs. The
+// YAML reader the readers share (depthavoid/io/yaml.hpp) is an implementation detail, not included.
+
+#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/io/depth_io.hpp"
+#include "depthavoid/io/sequences.hpp"

@@ -1,3 +1,0 @@
-#pragma once
-// Compatibility header (depthavoid 0.1 path): the header is now depthavoid/core/selectors/candidate.hpp.
-#include "depthavoid/core/selectors/candidate.hpp"

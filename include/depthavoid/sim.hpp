@@ -1,0 +1,8 @@
+#pragma once
+// depthavoid::sim: the closed-loop simulator (scene, renderer, flight, top-view plot; see
+// docs/simulation.md). Links stereo. Not part of depthavoid/depthavoid.hpp.
+
+#include "depthavoid/sim/flight.hpp"
+#include "depthavoid/sim/plot.hpp"
+#include "depthavoid/sim/renderer.hpp"
+#include "depthavoid/sim/scene.hpp"

@@ -1,0 +1,4 @@
+#pragma once
+// depthavoid::viz: pictures of the chain (what the avoider saw and decided). Links core.
+
+#include "depthavoid/viz/visualize.hpp"
