@@ -19,29 +19,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "depthavoid/core/detail/mat_checks.hpp"
 #include "png_reader.hpp"
 #include "text.hpp"
 
 namespace depthavoid {
 namespace {
 
-std::string type_name(int type) {
-  switch (type) {
-    case CV_8UC1: return "CV_8UC1";
-    case CV_8UC3: return "CV_8UC3";
-    case CV_8UC4: return "CV_8UC4";
-    case CV_16UC1: return "CV_16UC1";
-    case CV_16SC1: return "CV_16SC1";
-    case CV_32SC1: return "CV_32SC1";
-    case CV_32FC1: return "CV_32FC1";
-    case CV_64FC1: return "CV_64FC1";
-    default: return cv::typeToString(type);
-  }
-}
-
-void require_non_empty(const cv::Mat& m, const char* what) {
-  if (m.empty()) detail::fail(what, ": the image is empty");
-}
+using detail::require_non_empty;
+using detail::type_name;
 
 std::string extension_of(const std::string& path) {
   const auto dot = path.find_last_of('.');
