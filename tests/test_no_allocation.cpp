@@ -37,17 +37,6 @@
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "test_support.hpp"
 
-#if defined(__SANITIZE_ADDRESS__)
-#define DEPTHAVOID_TEST_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define DEPTHAVOID_TEST_ASAN 1
-#endif
-#endif
-#ifndef DEPTHAVOID_TEST_ASAN
-#define DEPTHAVOID_TEST_ASAN 0
-#endif
-
 // ---- the counters -----------------------------------------------------------------------------
 
 namespace alloc_count {
@@ -183,7 +172,7 @@ void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcep
 
 // ---- the C allocator, interposed over glibc (not under ASan) ----------------------------------
 
-#if !DEPTHAVOID_TEST_ASAN && defined(__GLIBC__)
+#if !defined(DEPTHAVOID_TEST_ASAN) && defined(__GLIBC__)
 #define DEPTHAVOID_TEST_COUNTS_MALLOC 1
 extern "C" {
 void* __libc_malloc(std::size_t size);

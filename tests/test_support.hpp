@@ -24,6 +24,16 @@
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
 
+// DEPTHAVOID_TEST_ASAN is defined (as 1) when this build runs under AddressSanitizer (GCC's
+// __SANITIZE_ADDRESS__, Clang's __has_feature(address_sanitizer)) and not defined otherwise.
+#if defined(__SANITIZE_ADDRESS__)
+#define DEPTHAVOID_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define DEPTHAVOID_TEST_ASAN 1
+#endif
+#endif
+
 namespace depthavoid::test {
 
 /// Runs `f`, expects it to throw depthavoid::Error, and returns the message.
