@@ -40,3 +40,7 @@ foreach(mode package subdirectory)
       -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
   set_tests_properties(consumer_${mode} PROPERTIES TIMEOUT 900)
 endforeach()
+
+# The decision JSON is read back with the JSON library the command uses (header-only).
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(test_decision_json PRIVATE nlohmann_json::nlohmann_json)
