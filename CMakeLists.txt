@@ -38,7 +38,8 @@ find_package(Threads REQUIRED)
 #   sim     the closed-loop simulator                         stereo
 # depthavoid::depthavoid is all of them (docs/usage.md, "Using it from CMake").
 set(DEPTHAVOID_COMPONENTS core stereo io viz sim)
-set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.cpp src/core/pipeline.cpp src/core/tracker.cpp)
+set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/goal.cpp src/core/obstacle_avoider.cpp src/core/pipeline.cpp
+  src/core/tracker.cpp)
 set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc Threads::Threads)
 set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
 set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d opencv_video)

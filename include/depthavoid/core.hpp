@@ -13,6 +13,7 @@
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/pipeline.hpp"
 #include "depthavoid/core/selectors/candidate.hpp"
+#include "depthavoid/core/selectors/goal.hpp"
 #include "depthavoid/core/selectors/quadtree.hpp"
 #include "depthavoid/core/selectors/ring.hpp"
 #include "depthavoid/core/selectors/tracker.hpp"

@@ -111,10 +111,12 @@ void AvoiderConfig::validate() const {
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
-    : geometry_(geometry), config_(config), limits_(config.vehicle), memory_(config.near_field) {
+    : geometry_(geometry), config_(config), memory_(config.near_field) {
   geometry_.validate();
   config_.validate();
   require_columns_fit(config_, geometry_);
+  last_context_.corridor = config_.corridor();
+  last_context_.limits = config_.vehicle;
   ring_ = RingPattern(config_.ring);
   tracker_ = TargetTracker(config_.tracker);
   size_buffers();
@@ -143,7 +145,6 @@ void ObstacleAvoider::reset() {
   hovering_ = false;
   held_hint_ = YawHint::kNone;
   memory_.reset();
-  memory_active_ = false;
   last_timestamp_s_.reset();
 }
 
@@ -152,7 +153,9 @@ void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   require_columns_fit(config, geometry_);
   const AvoiderConfig old = config_;
   config_ = config;
-  limits_ = config_.vehicle;
+  // query_for() between frames: the new rule and vehicle, the last frame's velocity and τ.
+  last_context_.corridor = config_.corridor();
+  last_context_.limits = config_.vehicle;
   const bool ring_changed = old.ring.step1_spacing_px != config.ring.step1_spacing_px ||
                             old.ring.step2_spacing_px != config.ring.step2_spacing_px ||
                             old.ring.step1_radius_px != config.ring.step1_radius_px ||
@@ -173,41 +176,39 @@ void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   if (m.range_m != n.range_m || m.max_age_s != n.max_age_s || m.cell_size_m != n.cell_size_m ||
       m.capacity != n.capacity) {
     memory_ = NearFieldMemory(config_.near_field);
-    memory_active_ = false;
   }
 }
 
-std::optional<Eigen::Vector2d> ObstacleAvoider::pixel_of_direction(const Eigen::Vector3d& dir_cam) const {
-  if (!(dir_cam.z() > 0)) return std::nullopt;
-  const Eigen::Vector2d px = geometry_.pixel_from_point(dir_cam);
-  if (!geometry_.contains(px.x(), px.y())) return std::nullopt;
-  return px;
-}
-
-double ObstacleAvoider::corridor_radius(double x_px, double y_px) const {
-  if (config_.corridor_model == CorridorModel::kPaper) return config_.corridor_radius_m;
-  return config_.corridor_radius_m +
-         path_offset_m(limits_, v_cam_, geometry_.point_from_pixel(x_px, y_px, 1.0));
+double ObstacleAvoider::corridor_radius(const FrameContext& ctx, double x_px, double y_px) const {
+  if (ctx.corridor.model == CorridorModel::kPaper) return ctx.corridor.radius_m;
+  return ctx.corridor.radius_m + path_offset_m(ctx.limits, ctx.v_cam, geometry_.point_from_pixel(x_px, y_px, 1.0));
 }
 
 CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
+  const FrameContext& ctx = last_context_;
+  const CorridorConfig& rule = ctx.corridor;
   CorridorQuery query;
   query.x_px = x_px;
   query.y_px = y_px;
-  query.radius_m = corridor_radius(x_px, y_px);
-  query.decision_distance_m = tau_ > 0 ? tau_ : config_.decision_distance_m;
-  query.model = config_.corridor_model;
-  query.near_distance_m = config_.near_distance_m;
-  query.max_unseen_fraction = config_.max_unseen_fraction;
-  query.allow_outside_image = config_.allow_outside_image;
+  query.radius_m = corridor_radius(ctx, x_px, y_px);
+  query.decision_distance_m = ctx.tau() > 0 ? ctx.tau() : rule.decision_distance_m;  // before the first frame
+  query.model = rule.model;
+  query.near_distance_m = rule.near_distance_m;
+  query.max_unseen_fraction = rule.max_unseen_fraction;
+  query.allow_outside_image = rule.allow_outside_image;
   return query;
 }
 
-bool ObstacleAvoider::budget_left(Decision& decision) const {
+GoalSearchConfig ObstacleAvoider::goal_search() const {
+  return {config_.corridor_model, config_.near_distance_m, config_.unseen_left_columns, config_.unseen_right_columns};
+}
+
+bool ObstacleAvoider::budget_left(const FrameContext& ctx, Decision& decision) const {
   if (decision.budget_exhausted) return false;
   const bool tests_spent =
       config_.max_corridor_tests > 0 && decision.counts.corridors_tested >= config_.max_corridor_tests;
-  const bool time_spent = config_.max_selection_us > 0 && micros(select_start_, Clock::now()) >= config_.max_selection_us;
+  const bool time_spent =
+      config_.max_selection_us > 0 && micros(ctx.select_start, Clock::now()) >= config_.max_selection_us;
   if (tests_spent || time_spent) {
     decision.budget_exhausted = true;
     return false;
@@ -215,14 +216,15 @@ bool ObstacleAvoider::budget_left(Decision& decision) const {
   return true;
 }
 
-CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource step, Decision& decision) {
-  const CorridorQuery query = query_for(x_px, y_px);
-  CorridorResult r = test_corridor(pyramid_, geometry_, query, slices_, [](int, int, int, CellOutcome) {});
-  if (memory_active_) {
+CorridorResult ObstacleAvoider::test(const FrameContext& ctx, double x_px, double y_px, DecisionSource step,
+                                     Decision& decision) {
+  const CorridorRay ray{x_px, y_px, corridor_radius(ctx, x_px, y_px), ctx.tau()};
+  CorridorResult r = test_corridor(pyramid_, geometry_, ctx.corridor, ray, ctx.slices, [](int, int, int, CellOutcome) {});
+  if (ctx.memory_active) {
     // Near-field memory: a point seen in an earlier frame, inside the cylinder before τ, blocks
     // it (its distance is the depth of the axis point beside it, like the pyramid's).
     const Eigen::Vector3d u = geometry_.ray_direction(x_px, y_px);
-    const double t = memory_.nearest_in_cylinder(u, query.radius_m, query.decision_distance_m / u.z());
+    const double t = memory_.nearest_in_cylinder(u, ray.radius_m, ray.decision_distance_m / u.z());
     if (t * u.z() < r.obstacle_distance_m) {
       r.obstacle_distance_m = t * u.z();
       if (r.free) ++decision.counts.corridors_remembered;
@@ -233,121 +235,94 @@ CorridorResult ObstacleAvoider::test(double x_px, double y_px, DecisionSource st
   if (!r.seen) ++decision.counts.corridors_unseen;
   decision.counts.cells_visited += r.cells_visited;
   if (tested_.size() < tested_.capacity()) {
-    tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m, query.radius_m, r.seen, r.unseen_fraction});
+    tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m, ray.radius_m, r.seen, r.unseen_fraction});
   }
   return r;
 }
 
-bool ObstacleAvoider::footprint_observable(double x_px, double y_px) const {
-  // The bounding box of the cross-section at z_near (half-widths (r/z_near)·√(f² + Δx²) and
-  // likewise in y) inside the image and right/left of the blind columns.
-  const double R = corridor_radius(x_px, y_px) / config_.near_distance_m;
-  const CorridorQuadric quad = corridor_quadric(geometry_, x_px, y_px, CorridorModel::kSafe);
-  const double hx = R * std::sqrt(quad.width2), hy = R * std::sqrt(quad.height2);
-  return std::ceil(x_px - hx) >= config_.unseen_left_columns &&
-         std::floor(x_px + hx) <= geometry_.width - 1 - config_.unseen_right_columns &&
-         std::ceil(y_px - hy) >= 0 && std::floor(y_px + hy) <= geometry_.height - 1;
-}
-
-std::optional<Eigen::Vector2d> ObstacleAvoider::goal_pixel(const Eigen::Vector3d& dir_cam, bool& clamped) const {
-  clamped = false;
-  if (config_.corridor_model == CorridorModel::kPaper) return pixel_of_direction(dir_cam);
-  // Where the goal's direction meets the image plane; a goal beside or behind the camera is
-  // taken as a direction far out on its side (4 f from the centre, 76° off the axis).
-  const Eigen::Vector2d centre(geometry_.cx_px, geometry_.cy_px);
-  Eigen::Vector2d far;
-  if (dir_cam.z() > 1e-6 * dir_cam.norm()) {
-    far = geometry_.pixel_from_point(dir_cam);
-    const double reach = (far - centre).norm(), limit = 4.0 * geometry_.focal_px;
-    if (reach > limit) far = centre + (far - centre) * (limit / reach);
-  } else {
-    far = centre + Eigen::Vector2d(dir_cam.x() >= 0 ? 4.0 * geometry_.focal_px : -4.0 * geometry_.focal_px, 0.0);
-  }
-  if (dir_cam.z() > 1e-6 * dir_cam.norm() && geometry_.contains(far.x(), far.y()) &&
-      footprint_observable(far.x(), far.y())) {
-    return far;
-  }
-  // The farthest point toward it, from the image centre, whose corridor can be observed.
-  if (!footprint_observable(centre.x(), centre.y())) return std::nullopt;
-  double lo = 0.0, hi = 1.0;
-  for (int i = 0; i < 20; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    const Eigen::Vector2d p = centre + mid * (far - centre);
-    (footprint_observable(p.x(), p.y()) ? lo : hi) = mid;
-  }
-  clamped = true;
-  return centre + lo * (far - centre);
-}
-
-ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& candidates,
-                                                 const Eigen::Vector3d& reference_cam,
-                                                 DecisionSource step, Decision& decision) {
-  decision.counts.candidates += static_cast<int>(candidates.size());
+double ObstacleAvoider::order_candidates(const FrameContext& ctx, const std::vector<Candidate>& candidates,
+                                         const DirectionAngles& reference) {
   const CostWeights& w = config_.cost;
-  const DirectionAngles reference = direction_angles(R_level_cam_ * reference_cam);
   // A free corridor has Z > τ, so c_z·min(Z, cap) is bounded below: testing in the order of
   // this lower bound and stopping once it reaches the best cost found gives the argmin of
   // eq. 12 over all free candidates with far fewer corridor tests.
-  const double distance_floor = w.distance_per_m >= 0
-                                    ? w.distance_per_m * std::min(tau_, w.distance_cap_m)
-                                    : w.distance_per_m * w.distance_cap_m;
+  const double distance_floor = w.distance_per_m >= 0 ? w.distance_per_m * std::min(ctx.tau(), w.distance_cap_m)
+                                                      : w.distance_per_m * w.distance_cap_m;
   // The heap is keyed first by a lower bound of each candidate's key from the bounded atan2 (a
-  // few multiplications instead of two library calls); an entry that reaches the top gets its
-  // exact key (direction_angles, as eq. 14 is written) and sinks to its place. So the candidates
-  // come out in exactly the order of their exact keys (ties by index: a bound equal to an exact
-  // key with a lower index is made exact first), and those never tested never need it.
+  // few multiplications instead of two library calls); best_of gives an entry that reaches the
+  // top its exact key (direction_angles, as eq. 14 is written), and it sinks to its place.
   const double slack_per_key = (w.azimuth_per_rad + w.elevation_per_rad) * (2.0 * detail::kAtan2BoundedError);
-  auto exact_key = [&](const Candidate& c) {
-    const DirectionAngles a = direction_angles(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
-    return direction_cost(w, a, reference) + distance_floor;
-  };
   order_.clear();
   for (size_t i = 0; i < candidates.size(); ++i) {
     const Candidate& c = candidates[i];
     const DirectionAngles a =
-        detail::direction_angles_bounded(R_level_cam_ * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+        detail::direction_angles_bounded(ctx.R_level_cam * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
     const double k = direction_cost(w, a, reference) + distance_floor;
     // Less the atan2 bound and a margin for the rounding of the sums (~10⁻¹⁶ of the key).
     order_.push_back({k - slack_per_key - 1e-12 * (1.0 + std::abs(k)), static_cast<std::int32_t>(i), false});
   }
-  // A binary heap, not a sort: a search that stops after k of n candidates costs O(n + k log n).
-  // The order (key, index) is total, so the candidates come out as a sort would give them.
-  const auto before = [](const Scored& a, const Scored& b) {
-    return a.cost_lower_bound < b.cost_lower_bound ||
-           (a.cost_lower_bound == b.cost_lower_bound && a.index < b.index);
-  };
+  return distance_floor;
+}
+
+namespace {
+
+/// The order of best_of's heap: (key, index), a total order, so that the candidates come out as a
+/// sort would give them.
+template <typename Scored>
+bool before(const Scored& a, const Scored& b) {
+  return a.cost_lower_bound < b.cost_lower_bound || (a.cost_lower_bound == b.cost_lower_bound && a.index < b.index);
+}
+
+/// Sinks heap[i] to its place in the binary heap heap[0, size).
+template <typename Scored>
+void sift_down(Scored* heap, size_t size, size_t i) {
+  const Scored v = heap[i];
+  for (;;) {
+    size_t child = 2 * i + 1;
+    if (child >= size) break;
+    if (child + 1 < size && before(heap[child + 1], heap[child])) ++child;
+    if (!before(heap[child], v)) break;
+    heap[i] = heap[child];
+    i = child;
+  }
+  heap[i] = v;
+}
+
+}  // namespace
+
+ObstacleAvoider::Choice ObstacleAvoider::best_of(const FrameContext& ctx, const std::vector<Candidate>& candidates,
+                                                 const Eigen::Vector3d& reference_cam, DecisionSource step,
+                                                 Decision& decision) {
+  decision.counts.candidates += static_cast<int>(candidates.size());
+  const CostWeights& w = config_.cost;
+  const DirectionAngles reference = direction_angles(ctx.R_level_cam * reference_cam);
+  const double distance_floor = order_candidates(ctx, candidates, reference);
+  // The candidates come out in exactly the order of their exact keys (ties by index: a bound
+  // equal to an exact key with a lower index is made exact first), and those never tested never
+  // need it. A binary heap, not a sort: a search that stops after k of n candidates costs
+  // O(n + k log n).
   Scored* heap = order_.data();
   size_t size = order_.size();
-  const auto sift_down = [&](size_t i) {
-    const Scored v = heap[i];
-    for (;;) {
-      size_t child = 2 * i + 1;
-      if (child >= size) break;
-      if (child + 1 < size && before(heap[child + 1], heap[child])) ++child;
-      if (!before(heap[child], v)) break;
-      heap[i] = heap[child];
-      i = child;
-    }
-    heap[i] = v;
-  };
-  for (size_t i = size / 2; i-- > 0;) sift_down(i);
+  for (size_t i = size / 2; i-- > 0;) sift_down(heap, size, i);
   Choice best;
   double best_cost = std::numeric_limits<double>::infinity();
   while (size > 0) {
     // A bound at the top that reaches the best cost: so does every exact key left.
     if (!config_.test_all_candidates && heap[0].cost_lower_bound >= best_cost) break;
     if (!heap[0].exact) {  // its exact key is not below the bound: it sinks to its place
-      heap[0].cost_lower_bound = exact_key(candidates[static_cast<size_t>(heap[0].index)]);
+      const Candidate& c = candidates[static_cast<size_t>(heap[0].index)];
+      const DirectionAngles a = direction_angles(ctx.R_level_cam * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
+      heap[0].cost_lower_bound = direction_cost(w, a, reference) + distance_floor;
       heap[0].exact = true;
-      sift_down(0);
+      sift_down(heap, size, 0);
       continue;
     }
-    if (!budget_left(decision)) break;  // the best found so far stands (or none: hover)
+    if (!budget_left(ctx, decision)) break;  // the best found so far stands (or none: hover)
     const Scored s = heap[0];
     heap[0] = heap[--size];
-    if (size > 0) sift_down(0);
+    if (size > 0) sift_down(heap, size, 0);
     const Candidate& c = candidates[static_cast<size_t>(s.index)];
-    const CorridorResult r = test(c.x_px, c.y_px, step, decision);
+    const CorridorResult r = test(ctx, c.x_px, c.y_px, step, decision);
     if (!r.free) continue;
     const double k = s.cost_lower_bound - distance_floor + distance_cost(w, r.obstacle_distance_m);
     if (k < best_cost) {
@@ -358,16 +333,16 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const std::vector<Candidate>& c
   return best;
 }
 
-void ObstacleAvoider::finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m,
-                             double max_range_m) {
+void ObstacleAvoider::set_target(const FrameContext& ctx, Decision& decision, DecisionSource source, double x_px,
+                                 double y_px, double free_m, double max_range_m) const {
   decision.source = source;
   decision.pixel = {x_px, y_px};
   decision.free_distance_m = free_m;
   // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor.
-  const double cap = config_.corridor_model == CorridorModel::kSafe ? free_m - config_.corridor_radius_m : free_m;
+  const double cap = ctx.corridor.model == CorridorModel::kSafe ? free_m - ctx.corridor.radius_m : free_m;
   double z = std::min(config_.target_distance_m, cap);
   // A range along the ray (the goal's distance) as a depth: range / |(x − cx, y − cy, f)| · f.
-  const double range_cap = std::min(max_range_m, goal_distance_m_);
+  const double range_cap = std::min(max_range_m, ctx.goal_distance_m);
   if (range_cap < std::numeric_limits<double>::infinity()) {
     const double dx = x_px - geometry_.cx_px, dy = y_px - geometry_.cy_px, f = geometry_.focal_px;
     z = std::min(z, range_cap * f / std::sqrt(f * f + dx * dx + dy * dy));
@@ -414,8 +389,9 @@ YawHint ObstacleAvoider::yaw_hint() const {
   return YawHint::kNone;
 }
 
-Decision ObstacleAvoider::process(const Frame& frame) {
-  const Clock::time_point t0 = Clock::now();
+// ---- process(): validate → prepare → clean → pyramid → track → select → timings ------------------
+
+void ObstacleAvoider::validate(const Frame& frame) const {
   DepthImage::check_raw(frame.depth.mat(), "ObstacleAvoider::process: frame.depth");
   if (frame.depth.width() != geometry_.width || frame.depth.height() != geometry_.height) {
     detail::fail("ObstacleAvoider::process: the depth image is ", frame.depth.width(), "x",
@@ -435,6 +411,19 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                  " s (feed the frames in order, or call reset() for a new sequence)");
   }
   if (frame.horizon) frame.horizon->validate("ObstacleAvoider::process: frame.horizon");
+  validate_vehicle_state(frame);
+  // The velocity in the camera frame (prepare() turns it again): finite and plausible.
+  const Eigen::Vector3d v_cam = velocity_cam(frame);
+  if (!v_cam.allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
+  if (!(v_cam.norm() <= kMaxVehicleSpeedMps)) {
+    const Eigen::Vector3d& v = frame.v_vehicle ? *frame.v_vehicle : frame.v_cam;
+    detail::fail("ObstacleAvoider::process: frame.", frame.v_vehicle ? "v_vehicle" : "v_cam", " = (", v.x(), ", ",
+                 v.y(), ", ", v.z(), ") m/s, |v| = ", v.stableNorm(), " m/s, is faster than ", kMaxVehicleSpeedMps,
+                 " m/s, the fastest velocity the avoider takes (odometry in another unit?)");
+  }
+}
+
+void ObstacleAvoider::validate_vehicle_state(const Frame& frame) const {
   if (frame.v_vehicle) {
     if (!frame.v_vehicle->allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle must be finite");
     if (frame.v_cam != Eigen::Vector3d::Zero()) {
@@ -460,20 +449,37 @@ Decision ObstacleAvoider::process(const Frame& frame) {
                    " m must be finite and > 0");
     }
   }
-  // The velocity in the camera frame, given or from the vehicle frame's.
-  const Eigen::Vector3d v_cam = frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle)
-                                                : frame.v_cam;
-  if (!v_cam.allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
-  if (!(v_cam.norm() <= kMaxVehicleSpeedMps)) {
-    const Eigen::Vector3d& v = frame.v_vehicle ? *frame.v_vehicle : frame.v_cam;
-    detail::fail("ObstacleAvoider::process: frame.", frame.v_vehicle ? "v_vehicle" : "v_cam", " = (", v.x(), ", ",
-                 v.y(), ", ", v.z(), ") m/s, |v| = ", v.stableNorm(), " m/s, is faster than ", kMaxVehicleSpeedMps,
-                 " m/s, the fastest velocity the avoider takes (odometry in another unit?)");
-  }
+}
+
+Eigen::Vector3d ObstacleAvoider::velocity_cam(const Frame& frame) const {
+  return frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle) : frame.v_cam;
+}
+
+std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Frame& frame, const cv::Mat*& gray,
+                                                                       Decision& decision) {
+  FrameContext ctx;
+  level_frame(frame, ctx);
+  // Validates the left image's type and size against the depth image (throws Error).
+  gray = &detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
+  if (!begin_frame(frame, decision)) return std::nullopt;  // stale: a hover
+  ctx.corridor = config_.corridor();
+  // The reaction starts the latency after now, the frame's age after the image.
+  ctx.limits = config_.vehicle;
+  ctx.limits.latency_s += decision.frame_age_s;
+  steering(frame, ctx);
+  ctx.slices = CorridorSlices(ctx.corridor.near_distance_m, decision_distance(ctx));
+  decision.decision_distance_m = ctx.tau();
+  // Near-field memory (safe model, frames with a camera pose).
+  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.near_field.enabled && frame.pose;
+  frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
+  last_context_ = ctx;
+  return ctx;
+}
+
+void ObstacleAvoider::level_frame(const Frame& frame, FrameContext& ctx) const {
   // The cost's frame: rows right, down, forward of a level camera (down = gravity, forward = the
   // optical axis made horizontal); the camera's own axes without gravity or looking straight
   // down or up.
-  R_level_cam_.setIdentity();
   std::optional<Eigen::Vector3d> gravity_cam;
   if (frame.gravity_vehicle) {
     const Eigen::Vector3d down = (config_.R_vehicle_cam.transpose() * *frame.gravity_vehicle).stableNormalized();
@@ -481,17 +487,16 @@ Decision ObstacleAvoider::process(const Frame& frame) {
     const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d forward = axis - axis.dot(down) * down;
     if (forward.norm() > 1e-6) {
-      R_level_cam_.row(2) = forward.normalized().transpose();
-      R_level_cam_.row(1) = down.transpose();
-      R_level_cam_.row(0) = down.cross(forward.normalized()).transpose();
+      ctx.R_level_cam.row(2) = forward.normalized().transpose();
+      ctx.R_level_cam.row(1) = down.transpose();
+      ctx.R_level_cam.row(0) = down.cross(forward.normalized()).transpose();
     }
   }
-  std::optional<SkyHorizon> horizon = frame.horizon;
-  if (!horizon && gravity_cam) horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
-  // Validates the left image's type and size against the depth image (throws Error).
-  const cv::Mat& gray = detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
+  ctx.horizon = frame.horizon;
+  if (!ctx.horizon && gravity_cam) ctx.horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
+}
 
-  Decision decision;
+bool ObstacleAvoider::begin_frame(const Frame& frame, Decision& decision) {
   decision.timestamp_s = frame.timestamp_s;
   if (last_timestamp_s_ && frame.timestamp_s - *last_timestamp_s_ > config_.max_frame_gap_s) {
     // Too long since the previous frame: nothing to track from, no hover to continue.
@@ -504,32 +509,51 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   last_timestamp_s_ = frame.timestamp_s;
   tested_.clear();
   quadtree_candidates_.clear();
-  if (frame.now_s) {
-    decision.frame_age_s = *frame.now_s - frame.timestamp_s;
-    if (decision.frame_age_s > config_.max_frame_age_s) {
-      // Too old to fly on: hover, and track nothing from it.
-      decision.stale_frame = true;
-      target_px_.reset();
-      tracker_.reset();
-      hovering_ = true;
-      set_hover_target(decision);
-      decision.timings.total_us = micros(t0, Clock::now());
-      decision.timings.prepare_us = decision.timings.total_us;
-      return decision;
-    }
-  }
-  // The reaction starts the latency after now, the frame's age after the image.
-  limits_ = config_.vehicle;
-  limits_.latency_s += decision.frame_age_s;
-  frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
-  const Clock::time_point t_prepared = Clock::now();
+  if (!frame.now_s) return true;
+  decision.frame_age_s = *frame.now_s - frame.timestamp_s;
+  if (decision.frame_age_s <= config_.max_frame_age_s) return true;
+  // Too old to fly on: hover, and track nothing from it.
+  decision.stale_frame = true;
+  target_px_.reset();
+  tracker_.reset();
+  hovering_ = true;
+  set_hover_target(decision);
+  return false;
+}
+
+void ObstacleAvoider::steering(const Frame& frame, FrameContext& ctx) const {
+  ctx.v_cam = velocity_cam(frame);
+  // A zero or backward velocity uses the optical axis.
+  ctx.heading_cam = ctx.v_cam;
+  if (!(ctx.heading_cam.norm() > 1e-9) || !(ctx.heading_cam.z() > 0)) ctx.heading_cam = Eigen::Vector3d::UnitZ();
+  ctx.heading_px = pixel_of_direction(geometry_, ctx.heading_cam);
+  ctx.goal_dir_cam = frame.goal_direction_cam;
+  // The goal's distance (safe model; +inf when unknown): no target is placed beyond it (set_target).
+  if (frame.goal_distance_m && ctx.corridor.model == CorridorModel::kSafe) ctx.goal_distance_m = *frame.goal_distance_m;
+  // Step 0 (extension): a goal abeam or behind (safe model, its distance known and nearer than τ)
+  // is turned to in place: the nearest observable ray toward it lies at the edge of the view, so
+  // flying it would circle the goal.
+  ctx.turn_to_goal = config_.turn_to_goal_behind && ctx.goal_distance_m < ctx.corridor.decision_distance_m &&
+                     ctx.heading_cam.dot(*frame.goal_direction_cam) <= 0;
+}
+
+double ObstacleAvoider::decision_distance(const FrameContext& ctx) const {
+  const CorridorConfig& rule = ctx.corridor;
+  if (rule.model != CorridorModel::kSafe) return rule.decision_distance_m;
+  const double stopping = stopping_distance_m(ctx.limits, ctx.v_cam.norm(), rule.radius_m);
+  // A goal nearer than τ: no target lies beyond it, so a corridor must be free up to the goal
+  // plus r, or the stopping distance when that is longer — not to τ past the goal.
+  return std::min(std::max(rule.decision_distance_m, stopping), std::max(stopping, ctx.goal_distance_m + rule.radius_m));
+}
+
+void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision) {
+  const Clock::time_point t0 = Clock::now();
   if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
   const Clock::time_point t1 = Clock::now();
   if (config_.sky_detection) {
     decision.counts.sky_pixels =
-        detect_sky(filtered_, gray, config_.sky, sky_ws_, horizon ? &*horizon : nullptr);
+        detect_sky(filtered_, gray, config_.sky, sky_ws_, ctx.horizon ? &*ctx.horizon : nullptr);
   }
-  const Clock::time_point t2 = Clock::now();
   // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
   if (config_.unseen_left_columns > 0 || config_.unseen_right_columns > 0) {
     for (int y = 0; y < filtered_.height(); ++y) {
@@ -538,154 +562,154 @@ Decision ObstacleAvoider::process(const Frame& frame) {
       std::fill(row + filtered_.width() - config_.unseen_right_columns, row + filtered_.width(), DepthImage::kInvalid);
     }
   }
+  decision.timings.speck_us = micros(t0, t1);
+  decision.timings.sky_us = micros(t1, Clock::now());
+}
+
+void ObstacleAvoider::build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision) {
   pyramid_.build(filtered_, config_.pyramid_top_level);
-  // Near-field memory (safe model, frames with a camera pose).
-  memory_active_ = config_.corridor_model == CorridorModel::kSafe && config_.near_field.enabled && frame.pose;
-  if (memory_active_) {
+  if (ctx.memory_active) {
     memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_left_columns,
                    config_.unseen_right_columns);
     decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
   }
-  const Clock::time_point t3 = Clock::now();
+}
 
+ObstacleAvoider::TrackedPixel ObstacleAvoider::track(const cv::Mat& gray) {
   // §4.3.2: the previous target, moved by the optical flow.
-  std::optional<Eigen::Vector2d> tracked;
-  if (config_.tracking) {
-    tracker_.push_frame(gray);
-    if (target_px_) tracked = tracker_.track(*target_px_);
-  }
-  const Clock::time_point t_tracked = Clock::now();
-  select_start_ = t_tracked;  // the budget's clock (max_selection_us)
+  if (!config_.tracking) return std::nullopt;
+  tracker_.push_frame(gray);
+  if (!target_px_) return std::nullopt;
+  return tracker_.track(*target_px_);
+}
 
-  // A zero or backward velocity uses the optical axis.
-  Eigen::Vector3d v_dir = v_cam;
-  if (!(v_dir.norm() > 1e-9) || !(v_dir.z() > 0)) v_dir = Eigen::Vector3d::UnitZ();
-  const std::optional<Eigen::Vector2d> v_px = pixel_of_direction(v_dir);
-  v_cam_ = v_cam;
-  // The goal's distance (safe model; +inf when unknown): no target is placed beyond it (finish).
-  goal_distance_m_ = frame.goal_distance_m && config_.corridor_model == CorridorModel::kSafe
-                        ? *frame.goal_distance_m
-                        : std::numeric_limits<double>::infinity();
-  tau_ = config_.decision_distance_m;
-  if (config_.corridor_model == CorridorModel::kSafe) {
-    const double stopping = stopping_distance_m(limits_, v_cam.norm(), config_.corridor_radius_m);
-    tau_ = std::max(tau_, stopping);
-    // A goal nearer than τ: no target lies beyond it, so a corridor must be free up to the goal
-    // plus r, or the stopping distance when that is longer — not to τ past the goal.
-    tau_ = std::min(tau_, std::max(stopping, goal_distance_m_ + config_.corridor_radius_m));
-  }
-  decision.decision_distance_m = tau_;
-  slices_ = CorridorSlices(config_.near_distance_m, tau_);
-
-  bool decided = false;
-  bool turn_to_goal = false;
-  // Step 0 (extension): back to the route of the global planner. A goal abeam or behind (safe
-  // model, its distance known and nearer than τ) is turned to in place: the nearest observable
-  // ray toward it lies at the edge of the view, so flying it would circle the goal.
-  if (config_.turn_to_goal_behind && goal_distance_m_ < config_.decision_distance_m &&
-      v_dir.dot(*frame.goal_direction_cam) <= 0) {
-    turn_to_goal = true;
-  }
-  if (frame.goal_direction_cam && !turn_to_goal && budget_left(decision)) {
-    if (const auto g_px = goal_pixel(*frame.goal_direction_cam, decision.goal_clamped)) {
-      ++decision.counts.candidates;
-      const CorridorResult r = test(g_px->x(), g_px->y(), DecisionSource::kGoal, decision);
-      if (r.free) {
-        // A goal out of view, at distance D and angle β from the heading (the velocity, or the
-        // optical axis at rest), is flown toward on a ray at angle α < β. The arc from the
-        // vehicle onto a target at range L on that ray has radius L / (2 sin α), the arc through
-        // the goal D / (2 sin β) (D / 2 once the goal is abeam or behind): L ≤ D sin α / sin β
-        // keeps the first no wider than the second, so the vehicle closes on the goal instead
-        // of circling it. At least r, so that a ray near the heading still moves the vehicle.
-        double max_range = std::numeric_limits<double>::infinity();
-        if (decision.goal_clamped && goal_distance_m_ < std::numeric_limits<double>::infinity()) {
-          const Eigen::Vector3d heading = v_dir.normalized();
-          const Eigen::Vector3d ray = geometry_.ray_direction(g_px->x(), g_px->y());
-          const Eigen::Vector3d goal = frame.goal_direction_cam->normalized();
-          const double sin_a = heading.cross(ray).norm();
-          const double sin_b = heading.dot(goal) <= 0 ? 1.0 : heading.cross(goal).norm();
-          if (sin_a < sin_b) {
-            max_range = std::max(config_.corridor_radius_m, goal_distance_m_ * sin_a / sin_b);
-          }
-        }
-        finish(decision, DecisionSource::kGoal, g_px->x(), g_px->y(), r.obstacle_distance_m, max_range);
-        target_px_ = *g_px;
-        decided = true;
-      }
-    }
-  }
-  // Step 1: keep the direction of flight.
-  if (!decided && !turn_to_goal && v_px && budget_left(decision)) {
-    ++decision.counts.candidates;
-    const CorridorResult r = test(v_px->x(), v_px->y(), DecisionSource::kVelocity, decision);
-    if (r.free) {
-      finish(decision, DecisionSource::kVelocity, v_px->x(), v_px->y(), r.obstacle_distance_m);
-      target_px_ = tracked ? *tracked : *v_px;  // the tracked target lives on beside it
-      decided = true;
-    }
-  }
-  // Step 2: the tracked previous target.
-  if (!decided && !turn_to_goal && tracked && budget_left(decision)) {
-    ++decision.counts.candidates;
-    const CorridorResult r = test(tracked->x(), tracked->y(), DecisionSource::kTracked, decision);
-    if (r.free) {
-      finish(decision, DecisionSource::kTracked, tracked->x(), tracked->y(), r.obstacle_distance_m);
-      target_px_ = *tracked;
-      decided = true;
-    }
-  }
-  // Step 3: the ring search around the previous target (where the flow put it, if it could).
-  if (!decided && !turn_to_goal && target_px_) {
-    const Eigen::Vector2d centre = tracked ? *tracked : *target_px_;
-    const Eigen::Vector3d reference = geometry_.point_from_pixel(centre.x(), centre.y(), 1.0);
-    for (int step = 1; step <= 2 && !decided && !decision.budget_exhausted; ++step) {
-      ring_.candidates(step, centre.x(), centre.y(), geometry_.width, geometry_.height, ring_candidates_);
-      const Choice c = best_of(ring_candidates_, reference, DecisionSource::kRing, decision);
-      if (c.found) {
-        finish(decision, DecisionSource::kRing, c.x_px, c.y_px, c.free_distance_m);
-        target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
-        decided = true;
-      }
-    }
-  }
-  // Step 4: the quadtree search of the whole image (not once the budget is spent: hover).
-  if (!decided && !turn_to_goal && !decision.budget_exhausted) {
-    quadtree_candidates(pyramid_, geometry_, tau_, config_.quadtree, quadtree_candidates_);
-    decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
-    const Choice c = best_of(quadtree_candidates_, v_dir, DecisionSource::kQuadtree, decision);
-    if (c.found) {
-      finish(decision, DecisionSource::kQuadtree, c.x_px, c.y_px, c.free_distance_m);
-      target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
-      decided = true;
-    }
-  }
-  // Step 5: nothing is free — stop and turn toward the more open side.
-  if (!decided) {
-    set_hover_target(decision);
-    if (turn_to_goal) {
-      // Toward the goal's side; straight behind, the side it is already turning to.
-      decision.goal_behind = true;
-      const double x = frame.goal_direction_cam->x();
-      const YawHint goal_side = x < 0 ? YawHint::kLeft : YawHint::kRight;
-      const bool straight_behind = std::abs(x) <= 1e-3 * frame.goal_direction_cam->norm();
-      decision.yaw_hint = straight_behind && hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : goal_side;
-    } else {
-      // Hysteresis: the hint of the first hover frame holds while the hover lasts.
-      decision.yaw_hint = hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : yaw_hint();
-    }
-    held_hint_ = decision.yaw_hint;
-    target_px_.reset();
-  }
+void ObstacleAvoider::select(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision) {
+  // Steps 0–4, the first free corridor wins; a goal turned to in place skips them (step 5 turns).
+  static constexpr Step kSteps[] = {&ObstacleAvoider::goal_step, &ObstacleAvoider::velocity_step,
+                                    &ObstacleAvoider::tracked_step, &ObstacleAvoider::ring_step,
+                                    &ObstacleAvoider::quadtree_step};
+  const bool decided = !ctx.turn_to_goal && std::any_of(std::begin(kSteps), std::end(kSteps), [&](Step step) {
+    return (this->*step)(ctx, tracked, decision);
+  });
+  if (!decided) hover(ctx, decision);
   hovering_ = !decided;
+}
 
-  const Clock::time_point t4 = Clock::now();
+bool ObstacleAvoider::goal_step(const FrameContext& ctx, const TrackedPixel&, Decision& decision) {
+  // Step 0 (extension): back to the route of the global planner.
+  if (!ctx.goal_dir_cam || !budget_left(ctx, decision)) return false;
+  const auto radius_at = [&](double x_px, double y_px) { return corridor_radius(ctx, x_px, y_px); };
+  const std::optional<GoalPixel> goal = goal_pixel(geometry_, goal_search(), *ctx.goal_dir_cam, radius_at);
+  decision.goal_clamped = goal && goal->clamped;
+  if (!goal) return false;
+  const Eigen::Vector2d& px = goal->pixel;
+  ++decision.counts.candidates;
+  const CorridorResult r = test(ctx, px.x(), px.y(), DecisionSource::kGoal, decision);
+  if (!r.free) return false;
+  // A clamped ray toward a goal at a known distance: the arc rule caps the target's range.
+  const double max_range = decision.goal_clamped && ctx.goal_distance_m < std::numeric_limits<double>::infinity()
+                               ? goal_max_range_m(ctx.heading_cam, geometry_.point_from_pixel(px.x(), px.y(), 1.0),
+                                                  *ctx.goal_dir_cam, ctx.goal_distance_m, ctx.corridor.radius_m)
+                               : std::numeric_limits<double>::infinity();
+  set_target(ctx, decision, DecisionSource::kGoal, px.x(), px.y(), r.obstacle_distance_m, max_range);
+  target_px_ = px;
+  return true;
+}
+
+bool ObstacleAvoider::velocity_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision) {
+  // Step 1: keep the direction of flight.
+  if (!ctx.heading_px || !budget_left(ctx, decision)) return false;
+  const Eigen::Vector2d& px = *ctx.heading_px;
+  ++decision.counts.candidates;
+  const CorridorResult r = test(ctx, px.x(), px.y(), DecisionSource::kVelocity, decision);
+  if (!r.free) return false;
+  set_target(ctx, decision, DecisionSource::kVelocity, px.x(), px.y(), r.obstacle_distance_m);
+  target_px_ = tracked ? *tracked : px;  // the tracked target lives on beside it
+  return true;
+}
+
+bool ObstacleAvoider::tracked_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision) {
+  // Step 2: the tracked previous target.
+  if (!tracked || !budget_left(ctx, decision)) return false;
+  ++decision.counts.candidates;
+  const CorridorResult r = test(ctx, tracked->x(), tracked->y(), DecisionSource::kTracked, decision);
+  if (!r.free) return false;
+  set_target(ctx, decision, DecisionSource::kTracked, tracked->x(), tracked->y(), r.obstacle_distance_m);
+  target_px_ = *tracked;
+  return true;
+}
+
+bool ObstacleAvoider::ring_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision) {
+  // Step 3: the ring search around the previous target (where the flow put it, if it could).
+  if (!target_px_) return false;
+  const Eigen::Vector2d centre = tracked ? *tracked : *target_px_;
+  const Eigen::Vector3d reference = geometry_.point_from_pixel(centre.x(), centre.y(), 1.0);
+  for (int step = 1; step <= 2 && !decision.budget_exhausted; ++step) {
+    ring_.candidates(step, centre.x(), centre.y(), geometry_.width, geometry_.height, ring_candidates_);
+    const Choice c = best_of(ctx, ring_candidates_, reference, DecisionSource::kRing, decision);
+    if (c.found) {
+      set_target(ctx, decision, DecisionSource::kRing, c.x_px, c.y_px, c.free_distance_m);
+      target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
+      return true;
+    }
+  }
+  return false;
+}
+
+bool ObstacleAvoider::quadtree_step(const FrameContext& ctx, const TrackedPixel&, Decision& decision) {
+  // Step 4: the quadtree search of the whole image (not once the budget is spent: hover).
+  if (decision.budget_exhausted) return false;
+  quadtree_candidates(pyramid_, geometry_, ctx.tau(), config_.quadtree, quadtree_candidates_);
+  decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
+  const Choice c = best_of(ctx, quadtree_candidates_, ctx.heading_cam, DecisionSource::kQuadtree, decision);
+  if (!c.found) return false;
+  set_target(ctx, decision, DecisionSource::kQuadtree, c.x_px, c.y_px, c.free_distance_m);
+  target_px_ = Eigen::Vector2d(c.x_px, c.y_px);
+  return true;
+}
+
+void ObstacleAvoider::hover(const FrameContext& ctx, Decision& decision) {
+  // Step 5: nothing is free — stop and turn toward the more open side.
+  set_hover_target(decision);
+  if (ctx.turn_to_goal) {
+    // Toward the goal's side; straight behind, the side it is already turning to.
+    decision.goal_behind = true;
+    const double x = ctx.goal_dir_cam->x();
+    const YawHint goal_side = x < 0 ? YawHint::kLeft : YawHint::kRight;
+    const bool straight_behind = std::abs(x) <= 1e-3 * ctx.goal_dir_cam->norm();
+    decision.yaw_hint = straight_behind && hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : goal_side;
+  } else {
+    // Hysteresis: the hint of the first hover frame holds while the hover lasts.
+    decision.yaw_hint = hovering_ && held_hint_ != YawHint::kNone ? held_hint_ : yaw_hint();
+  }
+  held_hint_ = decision.yaw_hint;
+  target_px_.reset();
+}
+
+Decision ObstacleAvoider::process(const Frame& frame) {
+  const Clock::time_point t0 = Clock::now();
+  validate(frame);
+  Decision decision;
+  const cv::Mat* gray = nullptr;
+  std::optional<FrameContext> ctx = prepare(frame, gray, decision);
+  const Clock::time_point t_prepared = Clock::now();
   decision.timings.prepare_us = micros(t0, t_prepared);
-  decision.timings.speck_us = micros(t_prepared, t1);
-  decision.timings.sky_us = micros(t1, t2);
-  decision.timings.pyramid_us = micros(t2, t3);
-  decision.timings.tracking_us = micros(t3, t_tracked);
-  decision.timings.select_us = micros(t_tracked, t4);
-  decision.timings.total_us = micros(t0, t4);
+  if (!ctx) {  // stale: a hover, nothing tested
+    decision.timings.total_us = decision.timings.prepare_us;
+    return decision;
+  }
+  clean(*ctx, *gray, decision);
+  const Clock::time_point t_cleaned = Clock::now();
+  build_pyramid(frame, *ctx, decision);
+  const Clock::time_point t_pyramid = Clock::now();
+  const TrackedPixel tracked = track(*gray);
+  ctx->select_start = Clock::now();  // the budget's clock (max_selection_us)
+  select(*ctx, tracked, decision);
+  const Clock::time_point t_selected = Clock::now();
+  decision.timings.pyramid_us = micros(t_cleaned, t_pyramid);
+  decision.timings.tracking_us = micros(t_pyramid, ctx->select_start);
+  decision.timings.select_us = micros(ctx->select_start, t_selected);
+  decision.timings.total_us = micros(t0, t_selected);
   return decision;
 }
 

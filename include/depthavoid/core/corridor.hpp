@@ -54,13 +54,14 @@ inline const char* to_string(CorridorModel model) {
   return model == CorridorModel::kPaper ? "paper" : "safe";
 }
 
-/// One corridor to test.
-struct CorridorQuery {
-  double x_px = 0.0;                 ///< ray pixel x (px), sub-pixel allowed (cell centres)
-  double y_px = 0.0;                 ///< ray pixel y (px)
-  double radius_m = 1.5;             ///< corridor radius r (m): vehicle half-size plus margin
-  double decision_distance_m = 30.0; ///< τ (m): obstacles at or nearer than this block
+/// The corridor rule: the parameters that every corridor test of a frame shares, one copy
+/// (ObstacleAvoider gathers them from its AvoiderConfig fields, AvoiderConfig::corridor()). A
+/// single test adds its own values (CorridorRay): the ray pixel, r widened for that ray and the
+/// frame's τ.
+struct CorridorConfig {
   CorridorModel model = CorridorModel::kSafe;
+  double radius_m = 1.5;              ///< r (m) as configured: vehicle half-size plus margin
+  double decision_distance_m = 30.0;  ///< τ (m) as configured: obstacles at or nearer than this block
   /// z_near (m), safe model: the corridor must be observed from this depth to τ; nearer than
   /// it the vehicle relies on earlier frames. A corridor of radius r fits into the image from
   /// about r / tan(half the vertical field of view) on (docs/tuning.md).
@@ -72,24 +73,77 @@ struct CorridorQuery {
   /// counts as unseen).
   bool allow_outside_image = false;
 
-  void validate() const {
-    if (!std::isfinite(x_px) || !std::isfinite(y_px)) {
-      detail::fail("CorridorQuery ray pixel (", x_px, ", ", y_px, ") must be finite");
-    }
+  /// Throws Error naming the first field out of range (`what` names the struct in the message).
+  void validate(const char* what = "CorridorConfig") const {
     if (!(radius_m >= 0) || !std::isfinite(radius_m)) {
-      detail::fail("CorridorQuery.radius_m = ", radius_m, " must be finite and >= 0 m");
+      detail::fail(what, ".radius_m = ", radius_m, " must be finite and >= 0 m");
     }
     if (!(decision_distance_m > 0) || !std::isfinite(decision_distance_m)) {
-      detail::fail("CorridorQuery.decision_distance_m = ", decision_distance_m,
-                   " must be finite and > 0 m");
+      detail::fail(what, ".decision_distance_m = ", decision_distance_m, " must be finite and > 0 m");
     }
+    validate_rule(what);
+  }
+
+  /// The checks of the fields a corridor test reads from the rule (all but r and τ, which the
+  /// test takes from its CorridorRay).
+  void validate_rule(const char* what = "CorridorConfig") const {
     if (model != CorridorModel::kSafe && model != CorridorModel::kPaper) {
-      detail::fail("CorridorQuery.model = ", static_cast<int>(model), " is not a CorridorModel");
+      detail::fail(what, ".model = ", static_cast<int>(model), " is not a CorridorModel");
     }
     if (!(near_distance_m > 0) || !std::isfinite(near_distance_m)) {
-      detail::fail("CorridorQuery.near_distance_m = ", near_distance_m, " must be finite and > 0 m");
+      detail::fail(what, ".near_distance_m = ", near_distance_m, " must be finite and > 0 m");
     }
-    detail::require_in_range("CorridorQuery.max_unseen_fraction", max_unseen_fraction, 0.0, 1.0);
+    if (!(max_unseen_fraction >= 0.0 && max_unseen_fraction <= 1.0)) {  // detail::require_in_range's message
+      detail::fail(what, ".max_unseen_fraction = ", max_unseen_fraction, " is out of range [", 0.0, ", ", 1.0, "]");
+    }
+  }
+};
+
+/// One corridor test's own values: which ray, and the radius and τ the frame tests it with.
+struct CorridorRay {
+  double x_px = 0.0;  ///< ray pixel x (px), sub-pixel allowed (cell centres)
+  double y_px = 0.0;  ///< ray pixel y (px)
+  double radius_m = CorridorConfig{}.radius_m;  ///< r (m), in the safe model widened by the path offset
+  double decision_distance_m = CorridorConfig{}.decision_distance_m;  ///< the frame's τ (m)
+
+  /// Throws Error naming the first value out of range (`what` names the struct in the message).
+  void validate(const char* what = "CorridorRay") const {
+    if (!std::isfinite(x_px) || !std::isfinite(y_px)) {
+      detail::fail(what, " ray pixel (", x_px, ", ", y_px, ") must be finite");
+    }
+    if (!(radius_m >= 0) || !std::isfinite(radius_m)) {
+      detail::fail(what, ".radius_m = ", radius_m, " must be finite and >= 0 m");
+    }
+    if (!(decision_distance_m > 0) || !std::isfinite(decision_distance_m)) {
+      detail::fail(what, ".decision_distance_m = ", decision_distance_m, " must be finite and > 0 m");
+    }
+  }
+};
+
+/// One corridor to test, rule and ray in one: for a single test (tests, tools, the Python
+/// module). The avoider passes the frame's CorridorConfig and each test's CorridorRay instead, so
+/// that the rule is not copied into every test. The fields are those of CorridorRay followed by
+/// those of CorridorConfig's rule, with the same defaults.
+struct CorridorQuery {
+  double x_px = 0.0;                                                  ///< ray pixel x (px)
+  double y_px = 0.0;                                                  ///< ray pixel y (px)
+  double radius_m = CorridorConfig{}.radius_m;                        ///< r (m)
+  double decision_distance_m = CorridorConfig{}.decision_distance_m;  ///< τ (m)
+  CorridorModel model = CorridorConfig{}.model;                       ///< see CorridorConfig
+  double near_distance_m = CorridorConfig{}.near_distance_m;          ///< z_near (m), see CorridorConfig
+  double max_unseen_fraction = CorridorConfig{}.max_unseen_fraction;  ///< see CorridorConfig
+  bool allow_outside_image = CorridorConfig{}.allow_outside_image;    ///< see CorridorConfig
+
+  /// The rule part (r and τ as given here).
+  CorridorConfig rule() const {
+    return {model, radius_m, decision_distance_m, near_distance_m, max_unseen_fraction, allow_outside_image};
+  }
+  /// The per-test part.
+  CorridorRay ray() const { return {x_px, y_px, radius_m, decision_distance_m}; }
+
+  void validate() const {
+    ray().validate("CorridorQuery");
+    rule().validate_rule("CorridorQuery");
   }
 };
 
@@ -167,10 +221,12 @@ struct CorridorSlices {
     count = corridor_slices(near_m, decision_m, depths, weights);  // after the arrays' initialisers
   }
 
-  /// Whether these are the slices of q's z_near and τ.
-  bool matches(const CorridorQuery& q) const {
-    return count > 0 && near_distance_m == q.near_distance_m && decision_distance_m == q.decision_distance_m;
+  /// Whether these are the slices of this z_near and τ.
+  bool matches(double near_m, double decision_m) const {
+    return count > 0 && near_distance_m == near_m && decision_distance_m == decision_m;
   }
+  /// Whether these are the slices of q's z_near and τ.
+  bool matches(const CorridorQuery& q) const { return matches(q.near_distance_m, q.decision_distance_m); }
 };
 
 namespace detail {
@@ -461,29 +517,12 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   return out;
 }
 
-}  // namespace detail
-
-/// The pyramid search with the paper's three speed-ups (§4.2): (1) cells whose largest
-/// disparity is not nearer than the nearest obstacle so far are skipped; (2) the search stops at
-/// the first obstacle at or nearer than τ; (3) it descends from the top level, skipping cells
-/// whose nearest point is outside the ellipse of their own largest disparity, accepting cells
-/// whose farthest point is inside, splitting the rest. In the safe model the observation of the
-/// depth slices is checked first (from the pyramid's coverage table); an unobserved corridor is
-/// not searched for obstacles.
-///
-/// Paper model: equal to test_corridor_brute_force on free/blocked and, when free, on the
-/// distance. Safe model: free only when the brute force is free (its unseen share is an upper
-/// bound of the brute force's), and then at the same distance.
-/// Reads the pyramid only: thread-safe on a const pyramid, allocates nothing.
-/// `on_cell(level, i, j, CellOutcome)` is called for every visited cell.
-///
-/// `slices`: the safe model's depth slices for q (CorridorSlices(q.near_distance_m,
-/// q.decision_distance_m)), to spare computing them for every test of a frame; slices made for
-/// other distances are not used.
+/// The pyramid search of test_corridor below, its inputs checked (the safe model's `slices` are
+/// those of the rule's z_near and the ray's τ).
 template <typename CellVisitor>
-CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
-                             const CorridorSlices& slices, CellVisitor&& on_cell) {
-  q.validate();
+CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const StereoGeometry& g,
+                                     const CorridorConfig& rule, const CorridorRay& q, const CorridorSlices& slices,
+                                     CellVisitor&& on_cell) {
   if (pyramid.empty()) detail::fail("test_corridor: the pyramid has not been built");
   if (pyramid.image_width() != g.width || pyramid.image_height() != g.height) {
     detail::fail("test_corridor: the pyramid is ", pyramid.image_width(), "x",
@@ -491,8 +530,8 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   }
   CorridorResult result;
   const double xp = q.x_px, yp = q.y_px;
-  const CorridorQuadric quad = corridor_quadric(g, xp, yp, q.model);
-  const bool safe = q.model == CorridorModel::kSafe;
+  const CorridorQuadric quad = corridor_quadric(g, xp, yp, rule.model);
+  const bool safe = rule.model == CorridorModel::kSafe;
   const double qa = quad.a, qb = quad.b, qc = quad.c;
   const double k = q.radius_m / g.bf();  // r/Z = k·(δ + doffs)
   auto threshold = [&](std::int16_t d) {
@@ -536,21 +575,18 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   }
 
   if (safe) {
-    std::optional<CorridorSlices> computed;
-    const CorridorSlices& own =
-        slices.matches(q) ? slices : computed.emplace(q.near_distance_m, q.decision_distance_m);
-    for (int s = 0; s < own.count; ++s) {
-      const double z = own.depths[static_cast<size_t>(s)];
+    for (int s = 0; s < slices.count; ++s) {
+      const double z = slices.depths[static_cast<size_t>(s)];
       const double r_over_z = q.radius_m / z;
       const detail::SliceBound bound = detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z,
-                                                                   q.allow_outside_image);
+                                                                   rule.allow_outside_image);
       if (s == 0) result.leaves_image = bound.leaves;
       result.unseen_fraction = std::max(result.unseen_fraction, bound.unseen_fraction);
       if (bound.clean) break;  // the farther slices lie inside this one
-      if (result.unseen_fraction > q.max_unseen_fraction) break;  // decided: not seen
-      if (result.leaves_image && !q.allow_outside_image) break;
+      if (result.unseen_fraction > rule.max_unseen_fraction) break;  // decided: not seen
+      if (result.leaves_image && !rule.allow_outside_image) break;
     }
-    result.seen = result.unseen_fraction <= q.max_unseen_fraction && (q.allow_outside_image || !result.leaves_image);
+    result.seen = result.unseen_fraction <= rule.max_unseen_fraction && (rule.allow_outside_image || !result.leaves_image);
     if (!result.seen) return result;  // not searched: free = false, obstacle distance +inf
   }
 
@@ -666,6 +702,53 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   }
   result.free = !blocked && (safe || result.evidence);
   return result;
+}
+
+}  // namespace detail
+
+/// The pyramid search with the paper's three speed-ups (§4.2): (1) cells whose largest
+/// disparity is not nearer than the nearest obstacle so far are skipped; (2) the search stops at
+/// the first obstacle at or nearer than τ; (3) it descends from the top level, skipping cells
+/// whose nearest point is outside the ellipse of their own largest disparity, accepting cells
+/// whose farthest point is inside, splitting the rest. In the safe model the observation of the
+/// depth slices is checked first (from the pyramid's coverage table); an unobserved corridor is
+/// not searched for obstacles.
+///
+/// Paper model: equal to test_corridor_brute_force on free/blocked and, when free, on the
+/// distance. Safe model: free only when the brute force is free (its unseen share is an upper
+/// bound of the brute force's), and then at the same distance.
+/// Reads the pyramid only: thread-safe on a const pyramid, allocates nothing.
+/// `on_cell(level, i, j, CellOutcome)` is called for every visited cell.
+///
+/// `rule`: the model and the observation bounds (its r and τ are not read: the ray's are);
+/// `slices`: the safe model's depth slices, CorridorSlices(rule.near_distance_m,
+/// ray.decision_distance_m), computed once for all tests of a frame (Error when made for other
+/// distances; not read in the paper model).
+template <typename CellVisitor>
+CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorConfig& rule,
+                             const CorridorRay& ray, const CorridorSlices& slices, CellVisitor&& on_cell) {
+  ray.validate();
+  rule.validate_rule();
+  if (rule.model == CorridorModel::kSafe && !slices.matches(rule.near_distance_m, ray.decision_distance_m)) {
+    detail::fail("test_corridor: the slices are those of z_near = ", slices.near_distance_m, " m, tau = ",
+                 slices.decision_distance_m, " m (", slices.count, " slices), not of the test's z_near = ",
+                 rule.near_distance_m, " m, tau = ", ray.decision_distance_m, " m");
+  }
+  return detail::test_corridor_checked(pyramid, g, rule, ray, slices, std::forward<CellVisitor>(on_cell));
+}
+
+/// The pyramid search of one CorridorQuery (see above). `slices`: the safe model's depth slices
+/// for q (CorridorSlices(q.near_distance_m, q.decision_distance_m)), to spare computing them for
+/// every test; slices made for other distances are not used (q's own are computed).
+template <typename CellVisitor>
+CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
+                             const CorridorSlices& slices, CellVisitor&& on_cell) {
+  q.validate();
+  std::optional<CorridorSlices> computed;
+  const CorridorSlices& own = q.model != CorridorModel::kSafe || slices.matches(q)
+                                  ? slices
+                                  : computed.emplace(q.near_distance_m, q.decision_distance_m);
+  return detail::test_corridor_checked(pyramid, g, q.rule(), q.ray(), own, std::forward<CellVisitor>(on_cell));
 }
 
 /// The pyramid search, its depth slices computed for this query (see above).

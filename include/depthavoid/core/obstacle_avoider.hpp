@@ -37,6 +37,7 @@
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/near_field.hpp"
+#include "depthavoid/core/selectors/goal.hpp"
 #include "depthavoid/core/selectors/quadtree.hpp"
 #include "depthavoid/core/selectors/ring.hpp"
 #include "depthavoid/core/selectors/tracker.hpp"
@@ -49,28 +50,31 @@ namespace depthavoid {
 /// Every parameter of the avoider. Defaults are the paper's where it gives them (τ = 30 m,
 /// Fig. 11's ring d1 = 2, d2 = 4, r1 = 5, r2 = 19, c_z = 0, c_x = c_y = 1).
 struct AvoiderConfig {
-  double decision_distance_m = 30.0;  ///< τ (m): an obstacle at or nearer than this blocks
+  /// τ (m): an obstacle at or nearer than this blocks. The corridor rule's fields (τ, r, the
+  /// model, z_near, the unseen share, the image border) default to CorridorConfig's; corridor()
+  /// gathers them.
+  double decision_distance_m = CorridorConfig{}.decision_distance_m;
   /// r (m): corridor radius = vehicle half-size plus a safety margin. The paper gives none;
   /// 1.5 m suits a small helicopter (ARTIS: about 2 m rotor diameter) with 0.5 m of margin.
-  double corridor_radius_m = 1.5;
+  double corridor_radius_m = CorridorConfig{}.radius_m;
   /// m: depth of the target point on the chosen ray, ≤ τ. Safe model: capped at the corridor's
   /// free distance − r; paper model: at the free distance.
   double target_distance_m = 30.0;
 
   /// The corridor rule: kSafe (free means seen, the default) or kPaper (eq. 10 and the paper's
   /// evidence rule, no observation, path or stopping check; for reproducing the paper).
-  CorridorModel corridor_model = CorridorModel::kSafe;
+  CorridorModel corridor_model = CorridorConfig{}.model;
   /// z_near (m), safe model: corridors must be observed from this depth to τ; nearer than it the
   /// vehicle relies on earlier frames. Must exceed r / tan(half the vertical field of view) for
   /// any corridor to fit into the image (3.2 m for r = 1.5 m and the paper's 50°); larger values
   /// let corridors lie nearer the image border but trust more of the old view (docs/tuning.md).
-  double near_distance_m = 5.0;
+  double near_distance_m = CorridorConfig{}.near_distance_m;
   /// Safe model: the largest share (0–1) of a depth slice of a corridor that may be unseen
   /// (invalid pixels and the matcher's blind columns; sky counts as seen).
-  double max_unseen_fraction = 0.05;
+  double max_unseen_fraction = CorridorConfig{}.max_unseen_fraction;
   /// Safe model: whether a corridor's cross-section may leave the image (its outside part then
   /// counts as unseen). Off: no part of it may.
-  bool allow_outside_image = false;
+  bool allow_outside_image = CorridorConfig{}.allow_outside_image;
   /// Safe model: the vehicle the decisions are flown by (speed, acceleration, reaction latency):
   /// widens each corridor by the offset of the path onto it and raises τ to the stopping
   /// distance v²/(2a) + v·latency + r when that is larger. With Frame::now_s the frame's age
@@ -135,6 +139,13 @@ struct AvoiderConfig {
   double max_frame_gap_s = 1.0;
   /// s: a frame whose age (Frame::now_s − Frame::timestamp_s) exceeds this is stale (hover).
   double max_frame_age_s = 0.5;
+
+  /// The corridor rule of these fields (the configured r and τ; a frame widens r per ray and
+  /// may raise τ to the stopping distance).
+  CorridorConfig corridor() const {
+    return {corridor_model, corridor_radius_m, decision_distance_m, near_distance_m, max_unseen_fraction,
+            allow_outside_image};
+  }
 
   /// Throws Error naming the first field out of range, its value and the bound.
   void validate() const;
@@ -201,7 +212,7 @@ const char* to_string(YawHint hint);
 struct StageTimings {
   double prepare_us = 0;   ///< input checks, gray conversion of a colour left image, depth copy
   double speck_us = 0;     ///< remove_specks
-  double sky_us = 0;       ///< detect_sky
+  double sky_us = 0;       ///< detect_sky, and the matcher's blind columns set unseen
   double pyramid_us = 0;   ///< DisparityPyramid::build
   double tracking_us = 0;  ///< the tracker's image pyramid and the optical flow of the target
   double select_us = 0;    ///< decision steps 0–5 (corridor tests, quadtree, ring)
@@ -310,22 +321,71 @@ class ObstacleAvoider {
   const std::optional<Eigen::Vector2d>& target_pixel() const { return target_px_; }
 
  private:
+  using Clock = std::chrono::steady_clock;
+  using TrackedPixel = std::optional<Eigen::Vector2d>;
+
+  /// What the stages of one frame share: made once by prepare(), passed by const reference to
+  /// the decision steps, the corridor tests and the target. Values only (no heap memory), so
+  /// that a frame allocates nothing.
+  struct FrameContext {
+    CorridorConfig corridor;                              // the rule: config_.corridor()
+    Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();      // m/s, the frame's velocity
+    Eigen::Vector3d heading_cam = Eigen::Vector3d::UnitZ();  // v_cam, or the optical axis at rest or backward
+    std::optional<Eigen::Vector2d> heading_px;            // its pixel, when in view (step 1)
+    VehicleLimits limits;                                 // config_.vehicle, latency + the frame's age
+    CorridorSlices slices;                                // z_near to this frame's τ (tau())
+    Eigen::Matrix3d R_level_cam = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)
+    std::optional<SkyHorizon> horizon;                    // the sky rule's: the frame's, or from gravity
+    std::optional<Eigen::Vector3d> goal_dir_cam;          // Frame::goal_direction_cam
+    double goal_distance_m = std::numeric_limits<double>::infinity();  // m, safe model; +inf when unknown
+    bool turn_to_goal = false;                            // step 0 turns to a goal abeam or behind: hover
+    bool memory_active = false;                           // the corridor tests consult the near-field memory
+    Clock::time_point select_start;                       // the budget's clock (set when the steps begin)
+
+    double tau() const { return slices.decision_distance_m; }  ///< m, this frame's decision distance
+  };
   struct Choice {
     bool found = false;
     double x_px = 0, y_px = 0;
     double free_distance_m = 0;
   };
-  CorridorResult test(double x_px, double y_px, DecisionSource step, Decision& decision);
+  /// A decision step (0–4): true when it found a free corridor and set the target.
+  using Step = bool (ObstacleAvoider::*)(const FrameContext&, const TrackedPixel&, Decision&);
+
+  // The stages of process(), in order.
+  void validate(const Frame& frame) const;
+  void validate_vehicle_state(const Frame& frame) const;
+  Eigen::Vector3d velocity_cam(const Frame& frame) const;
+  std::optional<FrameContext> prepare(const Frame& frame, const cv::Mat*& gray, Decision& decision);
+  void level_frame(const Frame& frame, FrameContext& ctx) const;
+  bool begin_frame(const Frame& frame, Decision& decision);
+  void steering(const Frame& frame, FrameContext& ctx) const;
+  double decision_distance(const FrameContext& ctx) const;
+  void clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision);
+  void build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision);
+  TrackedPixel track(const cv::Mat& gray);
+  void select(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+
+  // The decision steps and what they share.
+  bool goal_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+  bool velocity_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+  bool tracked_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+  bool ring_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+  bool quadtree_step(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);
+  void hover(const FrameContext& ctx, Decision& decision);
+  CorridorResult test(const FrameContext& ctx, double x_px, double y_px, DecisionSource step, Decision& decision);
   /// False (and Decision::budget_exhausted set) once this frame's budget is spent.
-  bool budget_left(Decision& decision) const;
-  double corridor_radius(double x_px, double y_px) const;
-  bool footprint_observable(double x_px, double y_px) const;
-  std::optional<Eigen::Vector2d> pixel_of_direction(const Eigen::Vector3d& dir_cam) const;
-  std::optional<Eigen::Vector2d> goal_pixel(const Eigen::Vector3d& dir_cam, bool& clamped) const;
-  Choice best_of(const std::vector<Candidate>& candidates, const Eigen::Vector3d& reference_cam,
-                 DecisionSource step, Decision& decision);
-  void finish(Decision& decision, DecisionSource source, double x_px, double y_px, double free_m,
-              double max_range_m = std::numeric_limits<double>::infinity());
+  bool budget_left(const FrameContext& ctx, Decision& decision) const;
+  double corridor_radius(const FrameContext& ctx, double x_px, double y_px) const;
+  GoalSearchConfig goal_search() const;
+  Choice best_of(const FrameContext& ctx, const std::vector<Candidate>& candidates,
+                 const Eigen::Vector3d& reference_cam, DecisionSource step, Decision& decision);
+  /// Fills order_ with the candidates' lower bounds of their cost keys, as a heap; returns the
+  /// distance floor added to every key.
+  double order_candidates(const FrameContext& ctx, const std::vector<Candidate>& candidates,
+                          const DirectionAngles& reference);
+  void set_target(const FrameContext& ctx, Decision& decision, DecisionSource source, double x_px, double y_px,
+                  double free_m, double max_range_m = std::numeric_limits<double>::infinity()) const;
   /// A hover decision: source, the vehicle origin as the target, no free distance.
   void set_hover_target(Decision& decision) const;
   YawHint yaw_hint() const;
@@ -341,14 +401,9 @@ class ObstacleAvoider {
   TargetTracker tracker_;
   cv::Mat gray_;
   std::optional<Eigen::Vector2d> target_px_;
-  Eigen::Vector3d v_cam_ = Eigen::Vector3d::Zero();  // this frame's velocity
-  VehicleLimits limits_;                             // this frame's: latency + the frame's age
-  double tau_ = 0;                                   // this frame's decision distance
-  CorridorSlices slices_;                            // this frame's depth slices (z_near, τ)
-  double goal_distance_m_ = std::numeric_limits<double>::infinity();  // this frame's, or +inf
-  Eigen::Matrix3d R_level_cam_ = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)
+  /// The last frame's context, read only by query_for() (its rule follows set_config).
+  FrameContext last_context_;
   NearFieldMemory memory_;
-  bool memory_active_ = false;                       // this frame tests the memory
   bool hovering_ = false;                            // the last frame hovered
   std::optional<double> last_timestamp_s_;           // of the previous frame
   YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
@@ -359,7 +414,6 @@ class ObstacleAvoider {
     bool exact;
   };
   std::vector<Scored> order_;
-  std::chrono::steady_clock::time_point select_start_;  // this frame's decision steps began
   std::vector<TestedCorridor> tested_;
 };
 
