@@ -199,8 +199,8 @@ CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
   return query;
 }
 
-GoalSearchConfig ObstacleAvoider::goal_search() const {
-  return {config_.corridor_model, config_.near_distance_m, config_.unseen_left_columns, config_.unseen_right_columns};
+GoalSearchConfig ObstacleAvoider::goal_search(const FrameContext& ctx) const {
+  return {ctx.corridor.model, ctx.corridor.near_distance_m, config_.unseen_left_columns, config_.unseen_right_columns};
 }
 
 bool ObstacleAvoider::budget_left(const FrameContext& ctx, Decision& decision) const {
@@ -599,7 +599,7 @@ bool ObstacleAvoider::goal_step(const FrameContext& ctx, const TrackedPixel&, De
   // Step 0 (extension): back to the route of the global planner.
   if (!ctx.goal_dir_cam || !budget_left(ctx, decision)) return false;
   const auto radius_at = [&](double x_px, double y_px) { return corridor_radius(ctx, x_px, y_px); };
-  const std::optional<GoalPixel> goal = goal_pixel(geometry_, goal_search(), *ctx.goal_dir_cam, radius_at);
+  const std::optional<GoalPixel> goal = goal_pixel(geometry_, goal_search(ctx), *ctx.goal_dir_cam, radius_at);
   decision.goal_clamped = goal && goal->clamped;
   if (!goal) return false;
   const Eigen::Vector2d& px = goal->pixel;

@@ -377,7 +377,7 @@ class ObstacleAvoider {
   /// False (and Decision::budget_exhausted set) once this frame's budget is spent.
   bool budget_left(const FrameContext& ctx, Decision& decision) const;
   double corridor_radius(const FrameContext& ctx, double x_px, double y_px) const;
-  GoalSearchConfig goal_search() const;
+  GoalSearchConfig goal_search(const FrameContext& ctx) const;
   Choice best_of(const FrameContext& ctx, const std::vector<Candidate>& candidates,
                  const Eigen::Vector3d& reference_cam, DecisionSource step, Decision& decision);
   /// Fills order_ with the candidates' lower bounds of their cost keys, as a heap; returns the
