@@ -455,6 +455,8 @@ Eigen::Vector3d ObstacleAvoider::velocity_cam(const Frame& frame) const {
   return frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle) : frame.v_cam;
 }
 
+// The frame's context (and `gray`: the left image in gray), or nullopt for a stale frame, whose
+// decision is then a hover. Everything the decision steps share is computed here, once.
 std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Frame& frame, const cv::Mat*& gray,
                                                                        Decision& decision) {
   FrameContext ctx;
@@ -496,6 +498,7 @@ void ObstacleAvoider::level_frame(const Frame& frame, FrameContext& ctx) const {
   if (!ctx.horizon && gravity_cam) ctx.horizon = SkyHorizon::from_gravity(*gravity_cam, geometry_);
 }
 
+// The gap since the previous frame and the frame's age: false (a hover set) when it is stale.
 bool ObstacleAvoider::begin_frame(const Frame& frame, Decision& decision) {
   decision.timestamp_s = frame.timestamp_s;
   if (last_timestamp_s_ && frame.timestamp_s - *last_timestamp_s_ > config_.max_frame_gap_s) {
@@ -521,6 +524,7 @@ bool ObstacleAvoider::begin_frame(const Frame& frame, Decision& decision) {
   return false;
 }
 
+// The velocity, the heading and its pixel, and the goal: what the decision steps steer by.
 void ObstacleAvoider::steering(const Frame& frame, FrameContext& ctx) const {
   ctx.v_cam = velocity_cam(frame);
   // A zero or backward velocity uses the optical axis.
@@ -537,6 +541,8 @@ void ObstacleAvoider::steering(const Frame& frame, FrameContext& ctx) const {
                      ctx.heading_cam.dot(*frame.goal_direction_cam) <= 0;
 }
 
+// τ of this frame (m): the configured one; in the safe model at least the stopping distance, and
+// no farther past a near goal than r.
 double ObstacleAvoider::decision_distance(const FrameContext& ctx) const {
   const CorridorConfig& rule = ctx.corridor;
   if (rule.model != CorridorModel::kSafe) return rule.decision_distance_m;
