@@ -28,14 +28,17 @@ include(CMakePackageConfigHelpers)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc video calib3d imgcodecs)
 find_package(Threads REQUIRED)
+# libyaml parses the YAML of the io part (src/io/yaml.cpp); Debian: libyaml-dev.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 
 # ---- the library: five parts, dependencies pointing down ---------------------------------------
 #   core    the chain (depth image, cleaning, pyramid, corridor, selectors, cost, ObstacleAvoider,
 #           StereoCamera, the pipelined runner); Eigen + OpenCV core/imgproc + threads
 #   stereo  matcher adapters and rectification               core + OpenCV calib3d/video
-#   io      file formats, calibration readers, config YAML    stereo + OpenCV imgcodecs
+#   io      file formats, calibration readers, config YAML    stereo + OpenCV imgcodecs + libyaml
 #   viz     pictures of the chain                             core
-#   sim     the closed-loop simulator                         stereo
+#   sim     the closed-loop simulator                         io (its scene files)
 # depthavoid::depthavoid is all of them (docs/usage.md, "Using it from CMake").
 set(DEPTHAVOID_COMPONENTS core stereo io viz sim)
 set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/obstacle_avoider.cpp src/core/pipeline.cpp src/core/tracker.cpp)
@@ -43,12 +46,12 @@ set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc Threads::Threa
 set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
 set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d opencv_video)
 set(DEPTHAVOID_io_SOURCES src/io/binary_file.cpp src/io/calibration.cpp src/io/config_io.cpp src/io/depth_io.cpp src/io/png_reader.cpp
-    src/io/sequences.cpp)
+    src/io/sequences.cpp src/io/yaml.cpp)
 set(DEPTHAVOID_io_LINK depthavoid_stereo opencv_imgcodecs)
 set(DEPTHAVOID_viz_SOURCES src/viz/visualize.cpp)
 set(DEPTHAVOID_viz_LINK depthavoid_core)
 set(DEPTHAVOID_sim_SOURCES src/sim/flight.cpp src/sim/plot.cpp src/sim/renderer.cpp src/sim/scene.cpp)
-set(DEPTHAVOID_sim_LINK depthavoid_stereo)
+set(DEPTHAVOID_sim_LINK depthavoid_io)
 
 foreach(component ${DEPTHAVOID_COMPONENTS})
   set(target depthavoid_${component})
@@ -66,6 +69,9 @@ foreach(component ${DEPTHAVOID_COMPONENTS})
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(${target} PUBLIC ${DEPTHAVOID_${component}_LINK})
 endforeach()
+# libyaml is linked privately: not in the headers. The libraries are static, so consumers link it
+# too; the package config finds it for them (cmake/depthavoidConfig.cmake.in).
+target_link_libraries(depthavoid_io PRIVATE PkgConfig::YAML)
 # The metric depth conversion's row loop is branch-free; without FP traps (which the library
 # never enables) GCC and Clang vectorise its float comparisons.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

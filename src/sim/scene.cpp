@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/io/yaml.hpp"
 
 namespace depthavoid::sim {
 
@@ -169,65 +170,77 @@ Scene dead_end() {
 }
 
 Scene load_scene(const std::string& path) {
-  std::string text;
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) detail::fail("cannot open scene '", path, "' (missing or unreadable)");
-    text.assign(std::istreambuf_iterator<char>(probe), std::istreambuf_iterator<char>());
-  }
-  // OpenCV's FileStorage only reads YAML that starts with a "%YAML" directive (as read_config).
-  const size_t start = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // UTF-8 byte order mark
-  if (text.compare(start, 5, "%YAML") != 0) {
-    text = (text.compare(start, 3, "---") == 0 ? "%YAML:1.0\n" : "%YAML:1.0\n---\n") + text.substr(start);
-  }
-  cv::FileStorage fs;
+  // The io part's YAML reader (bounded, libyaml): the same one as the config and calibrations.
+  const std::string text = read_text_file(path, "scene");
+  yaml::Node root;
   try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    detail::fail("scene '", path, "' is not valid YAML: ", e.err);
+    root = yaml::parse(text);
+  } catch (const Error& e) {
+    detail::fail("scene '", path, "' is not valid YAML: ", std::string(e.what()).substr(12));  // drop the prefix
   }
-  if (!fs.isOpened()) detail::fail("scene '", path, "' is not valid YAML");
-  auto number = [&](const cv::FileNode& n, const char* key) {
-    const cv::FileNode v = n[key];
-    if (v.empty() || (!v.isReal() && !v.isInt())) detail::fail("scene '", path, "': '", key, "' must be a number");
-    return static_cast<double>(v);
+  if (!root.is_null() && !root.is_map()) {
+    detail::fail("scene '", path, "' is not a map of key: value pairs (line ", root.line, ": ", root.describe(), ")");
+  }
+  auto fail = [&](const yaml::Node& n, const std::string& key, const char* expected) {
+    detail::fail("scene '", path, "': line ", n.line, ": '", key, "' must be ", expected, " (found ", n.describe(), ")");
   };
-  auto vector3 = [&](const cv::FileNode& n, const char* key) {
-    const cv::FileNode v = n[key];
-    bool ok = v.isSeq() && v.size() == 3;
-    for (int i = 0; ok && i < 3; ++i) ok = v[i].isReal() || v[i].isInt();
-    if (!ok) detail::fail("scene '", path, "': '", key, "' must be a list of 3 numbers");
-    return Eigen::Vector3d(static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2]));
+  auto number = [&](const yaml::Node& map, const std::string& where, const char* key) {
+    const yaml::Node* v = map.find(key);
+    if (v == nullptr) detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a number)");
+    double out = 0;
+    if (!v->to_double(out)) fail(*v, where + key, "a number");
+    return out;
+  };
+  auto vector3 = [&](const yaml::Node& map, const std::string& where, const char* key) {
+    const yaml::Node* v = map.find(key);
+    if (v == nullptr) detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a list of 3 numbers)");
+    Eigen::Vector3d out;
+    bool ok = v->is_sequence() && v->items.size() == 3;
+    for (int i = 0; ok && i < 3; ++i) ok = v->items[static_cast<size_t>(i)].to_double(out[i]);
+    if (!ok) fail(*v, where + key, "a list of 3 numbers");
+    return out;
+  };
+  // Each element of the list `key`: a map.
+  auto each = [&](const char* key, auto&& read) {
+    const yaml::Node* list = root.find(key);
+    if (list == nullptr || list->is_null()) return;
+    if (!list->is_sequence()) fail(*list, key, "a list");
+    for (size_t i = 0; i < list->items.size(); ++i) {
+      const yaml::Node& n = list->items[i];
+      const std::string where = std::string(key) + "[" + std::to_string(i) + "].";
+      if (!n.is_map()) fail(n, where.substr(0, where.size() - 1), "a map");
+      read(n, where);
+    }
   };
   Scene s;
   std::uint32_t seed = 100;
-  const cv::FileNode cylinders = fs["cylinders"];
-  if (!cylinders.empty()) {
-    if (!cylinders.isSeq()) detail::fail("scene '", path, "': 'cylinders' must be a list");
-    for (const cv::FileNode& n : cylinders) {
-      Cylinder c;
-      c.centre_xy = {number(n, "x"), number(n, "y")};
-      c.radius_m = number(n, "radius");
-      c.height_m = number(n, "height");
-      c.texture_seed = seed++;
-      s.cylinders.push_back(c);
-    }
+  each("cylinders", [&](const yaml::Node& n, const std::string& where) {
+    Cylinder c;
+    c.centre_xy = {number(n, where, "x"), number(n, where, "y")};
+    c.radius_m = number(n, where, "radius");
+    c.height_m = number(n, where, "height");
+    c.texture_seed = seed++;
+    s.cylinders.push_back(c);
+  });
+  each("boxes", [&](const yaml::Node& n, const std::string& where) {
+    Box b;
+    b.min_corner = vector3(n, where, "min");
+    b.max_corner = vector3(n, where, "max");
+    b.texture_seed = seed++;
+    s.boxes.push_back(b);
+  });
+  auto present = [&](const char* key) {
+    const yaml::Node* v = root.find(key);
+    return v != nullptr && !v->is_null();
+  };
+  if (present("sky_gray")) s.sky_gray = number(root, "", "sky_gray");
+  if (present("start")) s.start = vector3(root, "", "start");
+  if (present("goal")) s.goal = vector3(root, "", "goal");
+  try {
+    s.validate();
+  } catch (const Error& e) {
+    detail::fail("scene '", path, "': ", std::string(e.what()).substr(12));  // drop the prefix
   }
-  const cv::FileNode boxes = fs["boxes"];
-  if (!boxes.empty()) {
-    if (!boxes.isSeq()) detail::fail("scene '", path, "': 'boxes' must be a list");
-    for (const cv::FileNode& n : boxes) {
-      Box b;
-      b.min_corner = vector3(n, "min");
-      b.max_corner = vector3(n, "max");
-      b.texture_seed = seed++;
-      s.boxes.push_back(b);
-    }
-  }
-  if (!fs["sky_gray"].empty()) s.sky_gray = number(fs.root(), "sky_gray");
-  if (!fs["start"].empty()) s.start = vector3(fs.root(), "start");
-  if (!fs["goal"].empty()) s.goal = vector3(fs.root(), "goal");
-  s.validate();
   return s;
 }
 
