@@ -19,6 +19,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstring>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -115,6 +116,7 @@ class Text {
     }
   }
   const std::string& str() const { return s_; }
+  int lines() const { return static_cast<int>(std::min<size_t>(line_starts_.size(), std::numeric_limits<int>::max())); }
   size_t size() const { return s_.size(); }
   char at(size_t byte) const { return byte < s_.size() ? s_[byte] : '\0'; }
   // The byte offset of character `index` (the size for one past the end).
@@ -306,17 +308,23 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
   struct Edit {
     size_t at, end;  // bytes [at, end) replaced by `with`
     std::string with;
-    bool quoted;
+    size_t quote;  // where in `with` a quote the readers take as plain is; npos: none
   };
   std::vector<Edit> edits;
   std::vector<char> flow;  // '{' or '[' per open flow collection
   bool flow_key = false;   // at a key of the innermost flow map
   bool token_start = true;
   const size_t n = t.size();
+  // The end of the line of t[i]; remembered, so that a long line is searched once.
+  size_t memo_from = 1, memo_end = 0;
   auto line_end = [&](size_t i) {
+    if (i >= memo_from && i <= memo_end) return memo_end;
     const size_t e = t.find('\n', i);
-    return e == std::string::npos ? n : e;
+    memo_from = i;
+    memo_end = e == std::string::npos ? n : e;
+    return memo_end;
   };
+  auto one_of = [](char c, const char* set) { return c != '\0' && std::strchr(set, c) != nullptr; };
   auto comment_at = [&](size_t i, size_t begin) { return t[i] == '#' && (i == begin || is_space(t[i - 1])); };
   // A quoted string from t[i] (a quote); returns the offset after it (it may span lines).
   auto skip_quoted = [&](size_t i) {
@@ -351,34 +359,39 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
         while (j < le && is_space(t[j])) ++j;
       }
       size_t value = j;  // where a value (or a flow collection, a string) may start
-      const bool plain_start = j < le && std::string("[]{},#&*!|>'\"%@`?:\r").find(t[j]) == std::string::npos &&
+      const bool plain_start = j < le && !one_of(t[j], "[]{},#&*!|>'\"%@`?:\r") &&
                                !(t[j] == '-' && j + 1 < le && is_space(t[j + 1]));
-      const bool document_marker = j == line_begin && (t.compare(j, 3, "---") == 0 || t.compare(j, 3, "...") == 0);
+      const bool document_marker = j == line_begin && (t.compare(j, 3, "---") == 0 || t.compare(j, 3, "...") == 0) &&
+                                   (j + 3 >= le || is_space(t[j + 3]) || t[j + 3] == '\r');
       if (plain_start && !document_marker) {
         value = le;
         for (size_t k = j; k < le && !comment_at(k, line_begin); ++k) {
           if (t[k] != ':') continue;
           value = k + 1;
-          if (k + 1 < le && !is_space(t[k + 1]) && t[k + 1] != '\r') {
-            // The value: the rest of the line, a comment and trailing spaces cut.
-            size_t end = k + 1;
-            for (size_t m = k + 1; m < le && !comment_at(m, line_begin); ++m) {
-              if (!is_space(t[m]) && t[m] != '\r') end = m + 1;
-            }
-            const std::string rest = t.substr(k + 1, end - k - 1);
-            bool colon_space = false;
-            for (size_t m = 0; m < rest.size(); ++m) {
-              if (rest[m] == ':' && (m + 1 == rest.size() || is_space(rest[m + 1]))) colon_space = true;
-            }
-            const bool special = std::string("[{\"'!&*|>%@`?#-").find(rest[0]) != std::string::npos;
-            if (special || !colon_space) {
-              edits.push_back({k + 1, k + 1, " ", false});
-            } else {
-              std::string q = " '";
-              for (const char c : rest) q += c == '\'' ? std::string("''") : std::string(1, c);
-              edits.push_back({k + 1, end, q + "'", true});
-              value = le;
-            }
+          const bool no_space = k + 1 < le && !is_space(t[k + 1]) && t[k + 1] != '\r';
+          // The value: the rest of the line, a comment and trailing spaces cut.
+          size_t from = k + 1;
+          while (from < le && is_space(t[from])) ++from;
+          size_t end = from;
+          for (size_t m = from; m < le && !comment_at(m, line_begin); ++m) {
+            if (!is_space(t[m]) && t[m] != '\r') end = m + 1;
+          }
+          const std::string rest = t.substr(from, end - from);
+          bool colon_space = false;
+          for (size_t m = 0; m < rest.size(); ++m) {
+            if (rest[m] == ':' && (m + 1 == rest.size() || is_space(rest[m + 1]))) colon_space = true;
+          }
+          // "key:#x" has the value "#x" (no comment without a space before the '#'): quoted too.
+          const bool hash = no_space && !rest.empty() && rest[0] == '#';
+          const bool special = rest.empty() || one_of(rest[0], "[{\"'!&*|>%@`?#-");
+          if ((!special && colon_space) || hash) {
+            std::string q = no_space ? " '" : "'";
+            const size_t quote = q.size() - 1;
+            for (const char c : rest) q += c == '\'' ? std::string("''") : std::string(1, c);
+            edits.push_back({from, end, q + "'", quote});
+            value = le;
+          } else if (no_space) {
+            edits.push_back({k + 1, k + 1, " ", std::string::npos});
           }
           break;
         }
@@ -470,13 +483,14 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
     // A plain scalar: to its end (a flow indicator, ": ", a comment or the line's end).
     const size_t le = line_end(i);
     size_t k = i;
-    while (k < le && std::string(",[]{}").find(t[k]) == std::string::npos && !comment_at(k, line_begin)) {
+    while (k < le && !one_of(t[k], ",[]{}") && !comment_at(k, line_begin)) {
       if (t[k] == ':') {
         const bool indicator = k + 1 >= le || is_space(t[k + 1]) || t[k + 1] == '\r' ||
-                               std::string(",[]{}").find(t[k + 1]) != std::string::npos;
-        if (indicator) break;
+                               one_of(t[k + 1], ",[]{}");
+        // libyaml refuses "{a:}" (a ':' right before a flow indicator): given as "{a: }" too.
+        if (indicator && !(flow_key && k + 1 < le && one_of(t[k + 1], ",]}"))) break;
         if (flow_key) {
-          edits.push_back({k + 1, k + 1, " ", false});
+          edits.push_back({k + 1, k + 1, " ", std::string::npos});
           break;
         }
       }
@@ -490,7 +504,7 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
   size_t from = 0;
   for (const Edit& ed : edits) {
     out.append(t, from, ed.at - from);
-    if (ed.quoted) unquoted.push_back(out.size() + 1);  // the quote, after the space
+    if (ed.quote != std::string::npos) unquoted.push_back(out.size() + ed.quote);
     out += ed.with;
     from = ed.end;
   }
@@ -548,7 +562,8 @@ Refusal scan(const std::string& checked) {
   };
 
   Parser parser(checked);
-  size_t flow = 0;                 // open flow collections
+  std::vector<char> flow;          // 'm' or 's' per open flow collection
+  bool map_entry = false;          // the next token starts an entry of the innermost flow map
   bool have_content = false;       // a token that holds text came before, on line content_line
   size_t content_line = 0;
   yaml_token_type_t content_type = YAML_NO_TOKEN;
@@ -559,6 +574,14 @@ Refusal scan(const std::string& checked) {
     if (type == YAML_STREAM_END_TOKEN || type == YAML_NO_TOKEN) break;
     const size_t line0 = tok.t.start_mark.line;
     const size_t b = text.byte(tok.t.start_mark.index), e = text.byte(tok.t.end_mark.index);
+    // libyaml takes "{a}" as {a: null}, and "[a: 1]" as [{a: 1}].
+    if (map_entry && type != YAML_KEY_TOKEN && type != YAML_FLOW_MAPPING_END_TOKEN) {
+      refuse(line0, "a key without ':' in a '{ }' map");
+      break;
+    }
+    map_entry = false;
+    const bool first_on_line = !have_content || content_line < line0 ||
+                               (content_type == YAML_BLOCK_ENTRY_TOKEN && content_line == line0);
     switch (type) {
       case YAML_ANCHOR_TOKEN:
       case YAML_ALIAS_TOKEN: refuse(line0, "anchors and aliases ('&', '*') are not supported"); break;
@@ -567,7 +590,11 @@ Refusal scan(const std::string& checked) {
         refuse(line0, "a directive ('" + printable(text.trimmed_line(line0)) + "') inside the document");
         break;
       case YAML_KEY_TOKEN:
-        if (text.at(b) == '?') refuse(line0, "complex keys ('?') are not supported");
+        if (text.at(b) == '?') {
+          refuse(line0, "complex keys ('?') are not supported");
+        } else if (!flow.empty() && flow.back() == 's') {
+          refuse(line0, "a 'key: value' pair in a '[ ]' list (write it as a map: {key: value})");
+        }
         break;
       case YAML_BLOCK_ENTRY_TOKEN:
         if (have_content && content_type == YAML_BLOCK_ENTRY_TOKEN && content_line == line0) {
@@ -578,14 +605,19 @@ Refusal scan(const std::string& checked) {
       case YAML_FLOW_MAPPING_START_TOKEN:
         // libyaml's scanner keeps a record per open level: bounded here (the parser's events
         // are bounded by the same limit, maps and lists of every kind counted).
-        if (++flow > static_cast<size_t>(kMaxYamlDepth) + 1) {
+        if (flow.size() > static_cast<size_t>(kMaxYamlDepth)) {
           refuse(line0, "nested deeper than " + std::to_string(kMaxYamlDepth) + " levels");
         }
+        flow.push_back(type == YAML_FLOW_MAPPING_START_TOKEN ? 'm' : 's');
+        map_entry = flow.back() == 'm';
         break;
       case YAML_FLOW_SEQUENCE_END_TOKEN:
       case YAML_FLOW_MAPPING_END_TOKEN:
-        if (flow > 0) --flow;
+        if (!flow.empty()) flow.pop_back();
+        // libyaml takes a '#' right after a token as a comment; YAML (and the readers) do not.
+        if (text.at(e) == '#') refuse(line0, "unexpected text after the closing bracket: '" + printable(text.line_rest(line0, e)) + "'");
         break;
+      case YAML_FLOW_ENTRY_TOKEN: map_entry = !flow.empty() && flow.back() == 'm'; break;
       case YAML_SCALAR_TOKEN: {
         const yaml_scalar_style_t style = tok.t.data.scalar.style;
         const bool multi_line = tok.t.end_mark.line != line0;
@@ -599,6 +631,10 @@ Refusal scan(const std::string& checked) {
             refuse(line0, std::string("a string without its closing ") + q + " (strings end on their line)");
             break;
           }
+          if (text.at(e) == '#') {
+            refuse(line0, "unexpected text after the string: '" + printable(text.line_rest(line0, e)) + "'");
+            break;
+          }
           for (size_t j = b + 1; q == '"' && j + 1 < e; ++j) {
             if (checked[j] != '\\') continue;
             if (!json_escape(checked[j + 1])) {
@@ -609,9 +645,20 @@ Refusal scan(const std::string& checked) {
           }
           break;
         }
+        // libyaml takes a plain scalar that starts with '?' or ':' and a character.
+        if (text.at(b) == '?') {
+          refuse(line0, "complex keys ('?') are not supported");
+          break;
+        }
+        if (text.at(b) == ':' && (first_on_line || !flow.empty())) {
+          refuse(line0, flow.empty() ? "an empty key (':' with nothing before it)" : "unexpected ':'");
+          break;
+        }
         if (multi_line) {
-          refuse(line0 + 1, "unexpected text '" + printable(text.trimmed_line(line0 + 1)) +
-                                "' (a value ends on its line: check the indentation)");
+          size_t next = line0 + 1;  // the first line it goes on to with text
+          while (next < tok.t.end_mark.line && text.trimmed_line(next).empty()) ++next;
+          refuse(next, "unexpected text '" + printable(text.trimmed_line(next)) +
+                           "' (a value ends on its line: check the indentation)");
           break;
         }
         break;
@@ -642,7 +689,8 @@ std::string tag_of(const yaml_char_t* t) {
 }
 
 // libyaml's error as "line N: ..." in the words of the readers.
-[[noreturn]] void libyaml_error(const yaml_parser_t& p, const Text& text, bool after_explicit_end) {
+// `open_flow_line`: where the innermost open '[' or '{' is (0: none).
+[[noreturn]] void libyaml_error(const yaml_parser_t& p, const Text& text, bool after_explicit_end, int open_flow_line) {
   const std::string problem = p.problem != nullptr ? p.problem : "unknown error";
   if (p.error == YAML_MEMORY_ERROR) detail::fail("out of memory while reading YAML");
   if (p.error == YAML_READER_ERROR) {
@@ -652,13 +700,18 @@ std::string tag_of(const yaml_char_t* t) {
   const int line = line_of(p.problem_mark);
   const std::string context = p.context != nullptr ? p.context : "";
   if (context == "while scanning a quoted scalar") {
-    error_at(line_of(p.context_mark), "a string without its closing quote (strings end on their line)");
+    const char q = text.at(text.byte(p.context_mark.index)) == '\'' ? '\'' : '"';
+    error_at(line_of(p.context_mark), std::string("a string without its closing ") + q + " (strings end on their line)");
   }
   if (problem.find("tab") != std::string::npos) error_at(line, "a tab in the indentation (indent with spaces)");
   if (problem == "found character that cannot start any token") {
     const char c = text.at(text.byte(p.problem_mark.index));
     if (c == '\t') error_at(line, "a tab in the indentation (indent with spaces)");
     error_at(line, "a value cannot start with '" + printable(std::string(1, c)) + "'");
+  }
+  if (context.compare(0, 20, "while parsing a flow") == 0 && text.byte(p.problem_mark.index) >= text.size()) {
+    error_at(open_flow_line > 0 ? open_flow_line : line_of(p.context_mark),
+             "a '[' or '{' without its closing bracket (the text ends inside it)");
   }
   if (problem == "mapping values are not allowed in this context") {
     error_at(line, "a ': ' where no key can be (check the indentation; quote a value that holds ': ')");
@@ -667,6 +720,9 @@ std::string tag_of(const yaml_char_t* t) {
     error_at(line, after_explicit_end ? "text after the end of the document ('...')"
                                       : "unexpected text '" + printable(text.trimmed_line(p.problem_mark.line)) +
                                             "' (check the indentation)");
+  }
+  if (problem == "did not find expected key" && text.at(text.byte(p.problem_mark.index)) == ':') {
+    error_at(line, "an empty key (':' with nothing before it)");
   }
   if (problem == "did not find expected key" || problem == "did not find expected '-' indicator") {
     error_at(line, "unexpected text '" + printable(text.trimmed_line(p.problem_mark.line)) + "' (check the indentation)");
@@ -684,24 +740,26 @@ class Builder {
     Parser parser(scanned_.text);
     int documents = 0;
     bool explicit_end = false;
-    int last_line = 1;
     while (true) {
       Event ev;
       if (!yaml_parser_parse(&parser.p, &ev.e)) {
         pending(parser.p.error == YAML_READER_ERROR
                     ? static_cast<int>(text_.line_at(std::min(parser.p.problem_offset, text_.size()))) + 1
                     : line_of(parser.p.problem_mark));
-        libyaml_error(parser.p, text_, explicit_end);
+        int open_flow_line = 0;
+        for (auto f = stack_.rbegin(); f != stack_.rend() && open_flow_line == 0; ++f) {
+          if (f->flow) open_flow_line = f->node.line;
+        }
+        libyaml_error(parser.p, text_, explicit_end, open_flow_line);
       }
       const yaml_event_t& e = ev.e;
       const int line = line_of(e.start_mark);
       pending(line);
-      last_line = line_of(e.end_mark);
       switch (e.type) {
         case YAML_STREAM_START_EVENT: break;
         case YAML_STREAM_END_EVENT: {
           if (scanned_.refusal.line > 0) error_at(scanned_.refusal.line, scanned_.refusal.what);
-          if (!have_root_) root_.line = last_line;
+          if (!have_root_ || (root_.is_null() && root_.tag.empty())) root_.line = text_.lines();
           return std::move(root_);
         }
         case YAML_DOCUMENT_START_EVENT:
@@ -748,6 +806,8 @@ class Builder {
           f.node.kind = map ? Node::Kind::kMap : Node::Kind::kSequence;
           f.node.tag = tag_of(map ? e.data.mapping_start.tag : e.data.sequence_start.tag);
           f.node.line = line_of(e.end_mark);
+          f.flow = map ? e.data.mapping_start.style == YAML_FLOW_MAPPING_STYLE
+                       : e.data.sequence_start.style == YAML_FLOW_SEQUENCE_STYLE;
           stack_.push_back(std::move(f));
           break;
         }
@@ -766,6 +826,7 @@ class Builder {
  private:
   struct Frame {
     Node node;
+    bool flow = false;  // "[ ]" or "{ }"
     bool have_key = false;
     std::string key;
     int key_line = 0;
@@ -795,6 +856,7 @@ class Builder {
     }
     if (!f.have_key) {
       if (n.is_null()) error_at(n.line, "an empty key (':' with nothing before it)");
+      if (f.flow && n.text.empty()) error_at(n.line, "an empty key in a '{ }' map");
       if (!n.tag.empty()) error_at(n.line, "a tag on a key ('" + printable(n.tag) + "') is not supported");
       const auto [it, fresh] = f.seen.emplace(n.text, n.line);
       if (!fresh) {

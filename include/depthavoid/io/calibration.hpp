@@ -44,7 +44,7 @@ constexpr long kMaxXmlElements = 1 << 14;
 
 /// OpenCV FileStorage (YAML/XML) with M1 D1 M2 D2 R T, and the image size as image_width /
 /// image_height, width / height or imageSize — or, when the file has none, `image_size`.
-/// YAML and JSON are read by the io part's own parser (yaml.hpp), XML by cv::FileStorage; every
+/// YAML and JSON are read by the io part's YAML reader (yaml.hpp), XML by cv::FileStorage; every
 /// matrix header is checked against the values its data holds before it is read, D1 and D2
 /// must have 4, 5, 8, 12 or 14 coefficients, every value must be finite. gzip is refused.
 /// `alpha` is cv::stereoRectify's free scaling (0: only valid pixels; 1: all pixels);

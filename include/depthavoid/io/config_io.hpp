@@ -1,6 +1,6 @@
 #pragma once
 // Reading and writing AvoiderConfig (and the matcher's parameters) as YAML. The file is read by
-// the io part's own YAML reader (depthavoid/io/yaml.hpp; src/io/config_io.cpp), not by OpenCV's
+// the io part's own YAML reader (depthavoid/io/yaml.hpp; src/io/yaml.cpp, libyaml), not by OpenCV's
 // FileStorage, and written as text by config_to_yaml. Every field has the name of the struct
 // member; nested structs are maps. Unknown keys are an error (a typo must not silently fall back
 // to a default). The stereo calibration readers (calibration.hpp) use the same YAML reader; only

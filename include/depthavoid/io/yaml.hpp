@@ -1,22 +1,23 @@
 #pragma once
-// The small YAML reader behind the config and calibration readers (docs/formats.md, "Limits and
+// The YAML reader behind the config, calibration and scene readers (docs/formats.md, "Limits and
 // what the readers reject"). Part of depthavoid::io; an implementation detail of its readers,
 // public only so that the readers share it.
 //
 // Why not cv::FileStorage: OpenCV 4.6's YAML parser loops forever on some short inputs (e.g.
 // "----l\n%\n"), lets std::length_error and cv::Exception escape on others, allocates what a
 // matrix header declares before it looks at the data, wraps integers silently and keeps the last
-// of two equal keys. These files are a few kilobytes, so a reader of our own is cheap: one pass
-// over a bounded input, every step consumes at least one character or ends, nesting is bounded,
-// nothing is allocated beyond what the text holds.
+// of two equal keys. libyaml (a fuzzed C library, linked privately) parses instead, behind the
+// checks of src/io/yaml.cpp: a bounded input, nesting bounded on libyaml's event stream before a
+// level is built, nothing allocated beyond what the text holds.
 //
-// The subset: an optional "%YAML" directive (OpenCV's "%YAML:1.0" or "%YAML 1.2") and "---";
-// block maps ("key: value", OpenCV's "key:value" too) and block sequences ("- item") nested by
-// indentation (spaces only); flow sequences "[a, b]" and flow maps "{k: v}", which may span lines
-// (so JSON is read as well); plain, 'single'- and "double"-quoted scalars on one line; a tag in
-// front of a value ("!!opencv-matrix"); "#" comments. Anchors, aliases, block scalars ("|", ">"),
-// multi-line plain scalars, several documents and control characters are errors, as are a key
-// given twice and nesting deeper than kMaxYamlDepth.
+// What is read: an optional "%YAML" directive (OpenCV's "%YAML:1.0", which libyaml refuses, or
+// "%YAML 1.2") and "---"; block maps ("key: value", OpenCV's "key:value" too) and block sequences
+// ("- item") nested by indentation (spaces only); flow sequences "[a, b]" and flow maps "{k: v}",
+// which may span lines (so JSON is read as well); plain, 'single'- and "double"-quoted scalars on
+// one line (escapes: JSON's and \0); a tag in front of a value ("!!opencv-matrix"); "#" comments.
+// Anchors, aliases, block scalars ("|", ">"), complex keys ("?"), multi-line scalars, several
+// documents, control characters, Unicode line breaks and a tab in the indentation are errors, as
+// are a key given twice and nesting deeper than kMaxYamlDepth.
 
 #include <cstddef>
 #include <cstdint>
@@ -29,7 +30,7 @@ namespace depthavoid {
 /// The largest calibration or config file the readers take (bytes): a config or an OpenCV
 /// stereo calibration is a few kilobytes.
 constexpr std::size_t kMaxTextFileBytes = std::size_t{1} << 20;
-/// The deepest nesting of maps and sequences the YAML reader takes.
+/// The deepest nesting of maps and sequences the YAML reader takes: levels below the top one.
 constexpr int kMaxYamlDepth = 32;
 
 /// Reads a whole text file of at most kMaxTextFileBytes; `kind` ("config", "calibration") names
