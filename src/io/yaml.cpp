@@ -1,16 +1,19 @@
 // The YAML reader (yaml.hpp): libyaml parses, this file bounds the input, refuses what the
 // readers do not take and builds the Node tree from libyaml's events.
 //
-// Three steps over a text of at most kMaxTextFileBytes:
-//  1. a pass over the lines: control characters, Unicode line breaks (libyaml would count them as
-//     lines), the "%YAML" directive (OpenCV's "%YAML:1.0" too, which libyaml refuses: blanked, so
-//     that the line numbers stay) and text after "---";
-//  2. libyaml's scanner over the text: refuses anchors, aliases, block scalars, complex keys,
-//     values continued on the next line, strings over several lines and escapes beyond JSON's;
-//     finds OpenCV's "key:value" (no space), which it rewrites to "key: value";
-//  3. libyaml's parser over the rewritten text: its events build the tree, nesting bounded by
-//     kMaxYamlDepth before a level is entered, keys given twice refused.
-// Errors are "line N: what is wrong"; a refusal of step 2 is given when the parser gets to its
+// Four steps over a text of at most kMaxTextFileBytes:
+//  1. a pass over the bytes and the lines before the document: control characters, Unicode line
+//     breaks (libyaml would count them as lines), the "%YAML" directive (OpenCV's "%YAML:1.0"
+//     too, which libyaml refuses: blanked, so that the line numbers stay), text after "---";
+//     bytes that are not UTF-8 as private-use characters (transcode), given back in the Nodes;
+//  2. OpenCV's "key:value" (no space), which libyaml reads as one plain scalar, rewritten to
+//     "key: value" (rewrite_key_value; the lines stay);
+//  3. libyaml's scanner over the text: refuses anchors, aliases, block scalars, complex keys,
+//     values continued on the next line, strings over several lines, escapes beyond JSON's, and
+//     what libyaml takes but YAML or the readers do not ("{a}", "[a: 1]", "]#");
+//  4. libyaml's parser over it: its events build the tree, nesting bounded by kMaxYamlDepth
+//     before a level is entered, keys given twice refused, libyaml's errors in the readers' words.
+// Errors are "line N: what is wrong"; a refusal of step 3 is given when the parser gets to its
 // line, so that the first fault in the file is the one named.
 
 #include "depthavoid/io/yaml.hpp"
