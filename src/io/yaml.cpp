@@ -417,6 +417,7 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
         size_t m = after;
         while (m < le && is_space(t[m])) ++m;
         if (m < le && t[m] == ':') {
+          if (m + 1 < le && !is_space(t[m + 1]) && t[m + 1] != '\r') edits.push_back({m + 1, m + 1, " ", std::string::npos});
           ++m;
           while (m < le && is_space(t[m])) ++m;
           if (m < le && (t[m] == '[' || t[m] == '{')) {
