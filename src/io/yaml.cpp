@@ -785,13 +785,15 @@ class Builder {
           n.line = line_of(e.end_mark);
           if (s.style == YAML_PLAIN_SCALAR_STYLE && s.length == 0) {
             n.line = line;
+            // "[!x, 1]": libyaml takes a tag without a value in a flow collection.
+            if (s.tag != nullptr && !stack_.empty() && stack_.back().flow) error_at(line, "a tag without a value");
           } else {
             n.kind = Node::Kind::kScalar;
             n.text.assign(reinterpret_cast<const char*>(s.value), s.length);
             if (scanned_.transcoded) restore_bytes(n.text);
             n.quoted = s.style != YAML_PLAIN_SCALAR_STYLE && !unquoted(e.start_mark);
           }
-          add(std::move(n));
+          add(std::move(n), s.tag != nullptr);
           break;
         }
         case YAML_SEQUENCE_START_EVENT:
@@ -819,7 +821,7 @@ class Builder {
         case YAML_MAPPING_END_EVENT: {
           Node n = std::move(stack_.back().node);
           stack_.pop_back();
-          add(std::move(n));
+          add(std::move(n), false);
           break;
         }
         case YAML_NO_EVENT: error_at(line, "unexpected end of the YAML events");
@@ -847,7 +849,8 @@ class Builder {
            std::binary_search(scanned_.unquoted.begin(), scanned_.unquoted.end(), text_.byte(m.index));
   }
 
-  void add(Node n) {
+  // `tagged`: the node had a tag, also the non-specific "!" (an empty Node::tag).
+  void add(Node n, bool tagged) {
     if (stack_.empty()) {
       root_ = std::move(n);
       have_root_ = true;
@@ -861,7 +864,7 @@ class Builder {
     if (!f.have_key) {
       if (n.is_null()) error_at(n.line, "an empty key (':' with nothing before it)");
       if (f.flow && n.text.empty()) error_at(n.line, "an empty key in a '{ }' map");
-      if (!n.tag.empty()) error_at(n.line, "a tag on a key ('" + printable(n.tag) + "') is not supported");
+      if (tagged) error_at(n.line, "a tag on a key ('!" + printable(n.tag) + "') is not supported");
       const auto [it, fresh] = f.seen.emplace(n.text, n.line);
       if (!fresh) {
         error_at(n.line, "key '" + printable(n.text) + "' given twice (first on line " + std::to_string(it->second) + ")");
