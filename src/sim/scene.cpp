@@ -4,12 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <random>
-
-#include <opencv2/core.hpp>
+#include <string>
 
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/io/yaml.hpp"
