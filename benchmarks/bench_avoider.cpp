@@ -140,8 +140,7 @@ const AvoiderScene& middlebury(int w, int h) {
   s.depth = motorcycle_sgbm(w, h);
   // The rays of bench_corridor's mixed scene: the far wall above the bike, and the bike.
   s.v_free_cam = velocity_toward(s.geometry, kMixedFreeRay[0] * w - 0.5, kMixedFreeRay[1] * h - 0.5);
-  s.v_blocked_cam =
-      velocity_toward(s.geometry, kMixedBlockedRay[0] * w - 0.5, kMixedBlockedRay[1] * h - 0.5);
+  s.v_blocked_cam = velocity_toward(s.geometry, kMixedBlockedRay[0] * w - 0.5, kMixedBlockedRay[1] * h - 0.5);
   return cache.emplace(std::make_pair(w, h), std::move(s)).first->second;
 }
 
@@ -149,8 +148,8 @@ sim::Scene forest_world() { return sim::goal_forest(1, 120.0); }  // --scenario 
 
 /// A synthetic scene rendered on the paper's camera. With `sgbm_depth`, the avoider gets the
 /// StereoMatcher (default SGBM) depth of the rendered pair instead of the ideal depth.
-AvoiderScene render_scene(const std::string& name, const sim::Scene& world,
-                          const sim::CameraPose& pose, int w, int h, bool sgbm_depth) {
+AvoiderScene render_scene(const std::string& name, const sim::Scene& world, const sim::CameraPose& pose, int w, int h,
+                          bool sgbm_depth) {
   AvoiderScene s;
   s.name = name;
   s.geometry = sim::paper_camera(w, h);
@@ -177,8 +176,7 @@ const AvoiderScene& tree(int w, int h, bool sgbm_depth) {
   if (it != cache.end()) return it->second;
   // 40 m from the tree's centre (its near side at 35 m, beyond τ = 30 m): straight ahead is free.
   const sim::CameraPose pose = sim::level_camera({20.0, 0.0, 5.0}, 0.0);
-  AvoiderScene s =
-      render_scene(sgbm_depth ? "tree_sgbm" : "tree", sim::paper_tree_scene(), pose, w, h, sgbm_depth);
+  AvoiderScene s = render_scene(sgbm_depth ? "tree_sgbm" : "tree", sim::paper_tree_scene(), pose, w, h, sgbm_depth);
   // No ray into the tree is blocked from here, so only v_free (straight ahead) is benchmarked.
   s.v_free_cam = kSpeedMps * Eigen::Vector3d::UnitZ();
   return cache.emplace(std::make_tuple(w, h, sgbm_depth), std::move(s)).first->second;
@@ -280,8 +278,8 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
   const CorridorResult along = corridor_along(s, frame.v_cam);
   if (model == CorridorModel::kPaper && along.free != (c == Case::kVelocityFree)) {
     setup_failure(scene_name + " " + size_name(w, h) + " " + case_name(c) + ": the velocity's corridor is " +
-                  (along.free ? "free" : "blocked") + " (obstacle at " +
-                  std::to_string(along.obstacle_distance_m) + " m)");
+                  (along.free ? "free" : "blocked") + " (obstacle at " + std::to_string(along.obstacle_distance_m) +
+                  " m)");
   }
   Decision last;
   std::array<DecisionSource, 3> warmup{};
@@ -301,9 +299,9 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
     if (reset) avoider.reset();
     last = avoider.process(frame);
     if (last.source != expected) {
-      state.SkipWithError((std::string("the decision step changed from ") + to_string(expected) +
-                           " to " + to_string(last.source))
-                              .c_str());
+      state.SkipWithError(
+          (std::string("the decision step changed from ") + to_string(expected) + " to " + to_string(last.source))
+              .c_str());
       break;
     }
     sum.add(last);
@@ -528,10 +526,7 @@ void register_all() {
   };
   const std::vector<Case> all = {Case::kVelocityFree, Case::kVelocityBlocked, Case::kVelocityBlockedReset};
   const std::vector<SceneCases> scenes = {
-      {"middlebury", all},
-      {"tree", {Case::kVelocityFree}},
-      {"forest", all},
-      {"tree_sgbm", {Case::kVelocityFree}},
+      {"middlebury", all},  {"tree", {Case::kVelocityFree}}, {"forest", all}, {"tree_sgbm", {Case::kVelocityFree}},
       {"forest_sgbm", all},
   };
   for (const ImageSize& size : kSizes) {
@@ -550,9 +545,9 @@ void register_all() {
       for (const SceneCases& sc : scenes) {
         for (Case c : sc.cases) {
           for (const CorridorModel model : {CorridorModel::kPaper, CorridorModel::kSafe}) {
-            add_benchmark(std::string("process_model/") + sc.scene + "/" + sz + "/" + case_name(c) + "/" +
-                              to_string(model),
-                          bench_process, std::string(sc.scene), w, h, c, true, model);
+            add_benchmark(
+                std::string("process_model/") + sc.scene + "/" + sz + "/" + case_name(c) + "/" + to_string(model),
+                bench_process, std::string(sc.scene), w, h, c, true, model);
           }
         }
       }
@@ -565,9 +560,9 @@ void register_all() {
     }
     for (const bool points : {false, true}) {
       for (const bool budget : {true, false}) {
-        add_benchmark(std::string("worst/") + sz + (points ? "/points" : "/lines") +
-                          (budget ? "/budget" : "/no_budget"),
-                      bench_worst, w, h, points, budget);
+        add_benchmark(
+            std::string("worst/") + sz + (points ? "/points" : "/lines") + (budget ? "/budget" : "/no_budget"),
+            bench_worst, w, h, points, budget);
       }
     }
     if (w == 640) {
@@ -581,15 +576,15 @@ void register_all() {
     }
     // The matchers, once per stereo pair (tree_sgbm and forest_sgbm share tree's and forest's).
     for (const char* scene : {"middlebury", "tree", "forest"}) {
-      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm", bench_matcher, std::string(scene), w,
-                    h, MatcherAlgorithm::kSGBM, Confidence::kNone);
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm", bench_matcher, std::string(scene), w, h,
+                    MatcherAlgorithm::kSGBM, Confidence::kNone);
       add_benchmark(std::string("matcher/") + scene + "/" + sz + "/bm", bench_matcher, std::string(scene), w, h,
                     MatcherAlgorithm::kBM, Confidence::kNone);
       // The confidence checks after matching, beside plain SGBM (min_texture 1, left–right 1 px).
-      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_texture", bench_matcher, std::string(scene),
-                    w, h, MatcherAlgorithm::kSGBM, Confidence::kTexture);
-      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_lr", bench_matcher, std::string(scene), w,
-                    h, MatcherAlgorithm::kSGBM, Confidence::kLeftRight);
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_texture", bench_matcher, std::string(scene), w,
+                    h, MatcherAlgorithm::kSGBM, Confidence::kTexture);
+      add_benchmark(std::string("matcher/") + scene + "/" + sz + "/sgbm_lr", bench_matcher, std::string(scene), w, h,
+                    MatcherAlgorithm::kSGBM, Confidence::kLeftRight);
     }
   }
 }

@@ -24,12 +24,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/corridor.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/sky_detector.hpp"
 #include "depthavoid/core/speck_filter.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/depth_io.hpp"
 
@@ -42,9 +42,7 @@ struct ImageSize {
 };
 inline constexpr ImageSize kSizes[] = {{640, 480}, {320, 240}, {160, 120}};
 
-inline std::string size_name(int width, int height) {
-  return std::to_string(width) + "x" + std::to_string(height);
-}
+inline std::string size_name(int width, int height) { return std::to_string(width) + "x" + std::to_string(height); }
 
 /// Prints "bench setup: <message>" and ends the process (exit code 2).
 [[noreturn]] inline void setup_failure(const std::string& message) {
@@ -54,9 +52,7 @@ inline std::string size_name(int width, int height) {
 }
 
 /// Absolute path of a bundled data file under examples/data.
-inline std::string data_path(const std::string& relative) {
-  return std::string(DEPTHAVOID_DATA_DIR) + "/" + relative;
-}
+inline std::string data_path(const std::string& relative) { return std::string(DEPTHAVOID_DATA_DIR) + "/" + relative; }
 
 inline cv::Mat read_image(const std::string& relative, int flags) {
   cv::Mat m = cv::imread(data_path(relative), flags);
@@ -103,12 +99,12 @@ inline const StereoPair& motorcycle_pair(int width, int height) {
   if (it != cache.end()) return it->second;
   StereoPair p;
   const cv::Size size(width, height);
-  cv::resize(read_image(std::string(kMotorcycle) + "/left.png", cv::IMREAD_GRAYSCALE), p.left_gray,
-             size, 0, 0, cv::INTER_AREA);
-  cv::resize(read_image(std::string(kMotorcycle) + "/right.png", cv::IMREAD_GRAYSCALE),
-             p.right_gray, size, 0, 0, cv::INTER_AREA);
-  cv::resize(read_image(std::string(kMotorcycle) + "/left.png", cv::IMREAD_COLOR), p.left_bgr, size,
-             0, 0, cv::INTER_AREA);
+  cv::resize(read_image(std::string(kMotorcycle) + "/left.png", cv::IMREAD_GRAYSCALE), p.left_gray, size, 0, 0,
+             cv::INTER_AREA);
+  cv::resize(read_image(std::string(kMotorcycle) + "/right.png", cv::IMREAD_GRAYSCALE), p.right_gray, size, 0, 0,
+             cv::INTER_AREA);
+  cv::resize(read_image(std::string(kMotorcycle) + "/left.png", cv::IMREAD_COLOR), p.left_bgr, size, 0, 0,
+             cv::INTER_AREA);
   return cache.emplace(std::make_pair(width, height), std::move(p)).first->second;
 }
 
@@ -121,8 +117,8 @@ inline const DepthImage& motorcycle_sgbm(int width, int height) {
   const StereoPair& p = motorcycle_pair(width, height);
   // minDisparity 0, blockSize 5, P1 = 8·5², P2 = 32·5² (gray input), disp12MaxDiff 1,
   // preFilterCap 0, uniquenessRatio 10, speckleWindowSize 0, speckleRange 0.
-  auto sgbm = cv::StereoSGBM::create(0, sgbm_num_disparities(width), 5, 8 * 25, 32 * 25, 1, 0, 10,
-                                     0, 0, cv::StereoSGBM::MODE_SGBM);
+  auto sgbm = cv::StereoSGBM::create(0, sgbm_num_disparities(width), 5, 8 * 25, 32 * 25, 1, 0, 10, 0, 0,
+                                     cv::StereoSGBM::MODE_SGBM);
   cv::Mat disparity;
   sgbm->compute(p.left_gray, p.right_gray, disparity);
   DepthImage d = DepthImage::from_matcher(disparity).clone();
@@ -132,8 +128,7 @@ inline const DepthImage& motorcycle_sgbm(int width, int height) {
 /// The Middlebury calibration scaled to the resized images. The pair is 741×497, so 640×480 is
 /// not a uniform scale: f takes the x scale (StereoGeometry::scaled), good enough for timing.
 inline StereoGeometry motorcycle_geometry(int width, int height) {
-  const StereoGeometry full =
-      read_middlebury_calibration(data_path(std::string(kMotorcycle) + "/calib.txt"));
+  const StereoGeometry full = read_middlebury_calibration(data_path(std::string(kMotorcycle) + "/calib.txt"));
   return full.scaled(width, height);
 }
 
@@ -206,8 +201,7 @@ inline const Scene& wall_scene(int width, int height) {
     const int sw = 1 + static_cast<int>(uniform(rng, 0, 3));
     const int sh = 1 + static_cast<int>(uniform(rng, 0, 3));
     for (int yy = y; yy < std::min(height, y + sh); ++yy) {
-      for (int xx = x; xx < std::min(width, x + sw); ++xx)
-        s.depth.at(xx, yy) = DepthImage::kInvalid;
+      for (int xx = x; xx < std::min(width, x + sw); ++xx) s.depth.at(xx, yy) = DepthImage::kInvalid;
     }
   }
   s.free_ray = heli_query(0.5 * (gx0 + gx1 - 1), 0.5 * (gy0 + gy1 - 1));
@@ -261,13 +255,10 @@ inline const Scene& poles_scene(int width, int height) {
     const double u = g.focal_px * p.x_m / p.z_m + g.cx_px;
     const double half_px = 0.5 * std::max(1.0, g.focal_px * kPoleWidthM / p.z_m);
     const int x0 = std::max(0, static_cast<int>(std::lround(u - half_px)));
-    const int x1 =
-        std::min(width - 1, std::max(x0, static_cast<int>(std::lround(u + half_px)) - 1));
-    const int y0 = std::max(
-        0, static_cast<int>(
-               std::lround(g.cy_px - g.focal_px * (kPoleHeightM - kCameraHeightM) / p.z_m)));
-    const int y1 = std::min(
-        height - 1, static_cast<int>(std::lround(g.cy_px + g.focal_px * kCameraHeightM / p.z_m)));
+    const int x1 = std::min(width - 1, std::max(x0, static_cast<int>(std::lround(u + half_px)) - 1));
+    const int y0 =
+        std::max(0, static_cast<int>(std::lround(g.cy_px - g.focal_px * (kPoleHeightM - kCameraHeightM) / p.z_m)));
+    const int y1 = std::min(height - 1, static_cast<int>(std::lround(g.cy_px + g.focal_px * kCameraHeightM / p.z_m)));
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) s.depth.at(x, y) = std::max(s.depth.at(x, y), d);
     }
@@ -317,8 +308,7 @@ inline const Scene& mixed_scene(int width, int height) {
 /// "remove_specks/8-connected/640x480") with extra arguments for `fn`, reported in microseconds.
 template <class Fn, class... Args>
 benchmark::internal::Benchmark* add_benchmark(const std::string& name, Fn&& fn, Args&&... args) {
-  return benchmark::RegisterBenchmark(name.c_str(), std::forward<Fn>(fn),
-                                      std::forward<Args>(args)...)
+  return benchmark::RegisterBenchmark(name.c_str(), std::forward<Fn>(fn), std::forward<Args>(args)...)
       ->Unit(benchmark::kMicrosecond);
 }
 

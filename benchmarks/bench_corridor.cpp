@@ -62,18 +62,15 @@ CorridorResult run_query(const Scene& scene, int top_level, const CorridorQuery&
 }
 
 std::string describe(const Scene& scene, const CorridorQuery& q) {
-  return scene.name + " " + size_name(scene.depth.width(), scene.depth.height()) + " ray (" +
-         std::to_string(q.x_px) + ", " + std::to_string(q.y_px) + ")";
+  return scene.name + " " + size_name(scene.depth.width(), scene.depth.height()) + " ray (" + std::to_string(q.x_px) +
+         ", " + std::to_string(q.y_px) + ")";
 }
 
-void check_agrees(const Scene& scene, int top_level, const CorridorQuery& q,
-                  const CorridorResult& brute) {
+void check_agrees(const Scene& scene, int top_level, const CorridorQuery& q, const CorridorResult& brute) {
   const CorridorResult fast = run_query(scene, top_level, q);
-  const bool same = brute.free == fast.free &&
-                    (!brute.free || brute.obstacle_distance_m == fast.obstacle_distance_m);
+  const bool same = brute.free == fast.free && (!brute.free || brute.obstacle_distance_m == fast.obstacle_distance_m);
   if (!same) {
-    setup_failure(method_name(top_level) + " disagrees with the brute force on " +
-                  describe(scene, q));
+    setup_failure(method_name(top_level) + " disagrees with the brute force on " + describe(scene, q));
   }
 }
 
@@ -96,14 +93,11 @@ const Scene& checked_scene(SceneFn scene_fn, int w, int h) {
   const Scene& scene = scene_fn(w, h);
   static std::map<const Scene*, bool> done;
   if (done[&scene]) return scene;
-  const CorridorResult free_r =
-      test_corridor_brute_force(scene.depth, scene.geometry, scene.free_ray);
+  const CorridorResult free_r = test_corridor_brute_force(scene.depth, scene.geometry, scene.free_ray);
   if (!free_r.free) setup_failure("the free ray is not free on " + describe(scene, scene.free_ray));
-  const CorridorResult blocked_r =
-      test_corridor_brute_force(scene.depth, scene.geometry, scene.blocked_ray);
+  const CorridorResult blocked_r = test_corridor_brute_force(scene.depth, scene.geometry, scene.blocked_ray);
   if (blocked_r.free || !blocked_r.evidence) {
-    setup_failure("the blocked ray is not blocked by an obstacle on " +
-                  describe(scene, scene.blocked_ray));
+    setup_failure("the blocked ray is not blocked by an obstacle on " + describe(scene, scene.blocked_ray));
   }
   std::vector<CorridorQuery> checked = grid_queries(scene);
   checked.push_back(scene.free_ray);
@@ -116,8 +110,7 @@ const Scene& checked_scene(SceneFn scene_fn, int w, int h) {
   return scene;
 }
 
-void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool free_ray,
-               int top_level) {
+void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool free_ray, int top_level) {
   const Scene& scene = checked_scene(scene_fn, w, h);
   const CorridorQuery& q = free_ray ? scene.free_ray : scene.blocked_ray;
   if (top_level != kBruteForce) pyramid_of(scene, top_level);
@@ -132,7 +125,8 @@ void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool fre
 }
 
 // Times one pass over `queries` per iteration; per_query is the mean time of one query.
-void time_queries(benchmark::State& state, const Scene& scene, int top_level, const std::vector<CorridorQuery>& queries) {
+void time_queries(benchmark::State& state, const Scene& scene, int top_level,
+                  const std::vector<CorridorQuery>& queries) {
   if (top_level != kBruteForce) pyramid_of(scene, top_level);
   long cells = 0;
   int free_count = 0;
@@ -150,8 +144,8 @@ void time_queries(benchmark::State& state, const Scene& scene, int top_level, co
   const auto n = static_cast<double>(queries.size());
   state.SetItemsProcessed(state.iterations() * static_cast<long>(queries.size()));
   state.counters["queries"] = n;
-  state.counters["per_query"] = benchmark::Counter(
-      n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["per_query"] =
+      benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.counters["cells_visited"] = static_cast<double>(cells) / n;
   state.counters["free_fraction"] = free_count / n;
 }
@@ -219,14 +213,12 @@ void register_all() {
       const int levels[] = {5, max_useful_top_level(w, h), kBruteForce};
       for (const bool free_ray : {true, false}) {
         for (int level : levels) {
-          add_benchmark(
-              "corridor/" + prefix + (free_ray ? "/free/" : "/blocked/") + method_name(level),
-              bench_one, scenes[k], w, h, free_ray, level);
+          add_benchmark("corridor/" + prefix + (free_ray ? "/free/" : "/blocked/") + method_name(level), bench_one,
+                        scenes[k], w, h, free_ray, level);
         }
       }
       for (int level : levels) {
-        add_benchmark("corridor_grid/" + prefix + "/" + method_name(level), bench_grid, scenes[k],
-                      w, h, level);
+        add_benchmark("corridor_grid/" + prefix + "/" + method_name(level), bench_grid, scenes[k], w, h, level);
       }
       for (const bool free_ray : {true, false}) {
         const std::string p = "corridor_model/" + prefix + (free_ray ? "/free/" : "/blocked/");

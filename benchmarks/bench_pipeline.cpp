@@ -58,9 +58,7 @@ using namespace depthavoid::bench;
 constexpr std::size_t kFramesPerRun = 16;
 constexpr double kCameraFps = 30.0;  // timestamps only; the camera runs as fast as it matches
 
-const char* algorithm_name(MatcherAlgorithm a) {
-  return a == MatcherAlgorithm::kSGBM ? "sgbm" : "bm";
-}
+const char* algorithm_name(MatcherAlgorithm a) { return a == MatcherAlgorithm::kSGBM ? "sgbm" : "bm"; }
 
 struct Chain {
   StereoGeometry geometry;
@@ -84,8 +82,7 @@ Chain chain(int w, int h, MatcherAlgorithm algorithm) {
   c.matcher = file.matcher;
   c.matcher.algorithm = algorithm;
   c.avoider = file.avoider;
-  const StereoMatcher::UnmatchedColumns blind =
-      StereoMatcher(c.geometry, c.matcher).unmatched_columns();
+  const StereoMatcher::UnmatchedColumns blind = StereoMatcher(c.geometry, c.matcher).unmatched_columns();
   c.avoider.unseen_left_columns = blind.left;
   c.avoider.unseen_right_columns = blind.right;
   return c;
@@ -95,11 +92,7 @@ Chain chain(int w, int h, MatcherAlgorithm algorithm) {
 class MatchingReplayCamera : public StereoCamera {
  public:
   MatchingReplayCamera(const Chain& c, std::size_t frames)
-      : geometry_(c.geometry),
-        matcher_(c.geometry, c.matcher),
-        left_(c.left),
-        right_(c.right),
-        frames_(frames) {}
+      : geometry_(c.geometry), matcher_(c.geometry, c.matcher), left_(c.left), right_(c.right), frames_(frames) {}
   const StereoGeometry& geometry() const override { return geometry_; }
   bool next(StereoFrame& frame) override {
     if (index_ >= frames_) return false;
@@ -170,8 +163,8 @@ void bench_sequential(benchmark::State& state, int w, int h, MatcherAlgorithm al
   set_fps(state, frames);
 }
 
-void bench_pipelined(benchmark::State& state, int w, int h, MatcherAlgorithm algorithm,
-                     QueuePolicy policy, int capacity) {
+void bench_pipelined(benchmark::State& state, int w, int h, MatcherAlgorithm algorithm, QueuePolicy policy,
+                     int capacity) {
   const Chain c = chain(w, h, algorithm);
   MatchingReplayCamera camera(c, kFramesPerRun);
   ObstacleAvoider avoider(c.geometry, c.avoider);
@@ -183,9 +176,8 @@ void bench_pipelined(benchmark::State& state, int w, int h, MatcherAlgorithm alg
   for (auto _ : state) {
     camera.rewind();
     avoider.reset();
-    const PipelineStats s = runner.run([](const PipelineFrameInfo&, const Decision& d) {
-      benchmark::DoNotOptimize(d.free_distance_m);
-    });
+    const PipelineStats s =
+        runner.run([](const PipelineFrameInfo&, const Decision& d) { benchmark::DoNotOptimize(d.free_distance_m); });
     produced += static_cast<double>(s.produced);
     processed += static_cast<double>(s.processed);
     dropped += static_cast<double>(s.dropped);
@@ -255,9 +247,8 @@ void bench_paired(benchmark::State& state, int w, int h, MatcherAlgorithm algori
         case kPipelined: {
           camera.rewind();
           avoider.reset();
-          const PipelineStats s = runner.run([](const PipelineFrameInfo&, const Decision& d) {
-            benchmark::DoNotOptimize(d.free_distance_m);
-          });
+          const PipelineStats s = runner.run(
+              [](const PipelineFrameInfo&, const Decision& d) { benchmark::DoNotOptimize(d.free_distance_m); });
           n = static_cast<double>(s.processed);
           produced += static_cast<double>(s.produced);
           dropped += static_cast<double>(s.dropped);
@@ -266,15 +257,12 @@ void bench_paired(benchmark::State& state, int w, int h, MatcherAlgorithm algori
         case kPipelinedWait: {
           camera.rewind();
           avoider.reset();
-          const PipelineStats s =
-              lossless_runner.run([](const PipelineFrameInfo&, const Decision& d) {
-                benchmark::DoNotOptimize(d.free_distance_m);
-              });
+          const PipelineStats s = lossless_runner.run(
+              [](const PipelineFrameInfo&, const Decision& d) { benchmark::DoNotOptimize(d.free_distance_m); });
           n = static_cast<double>(s.processed);
           break;
         }
-        case kWays:
-          break;
+        case kWays: break;
       }
       seconds[way] += std::chrono::duration<double>(Clock::now() - t0).count();
       frames[way] += n;
@@ -286,13 +274,11 @@ void bench_paired(benchmark::State& state, int w, int h, MatcherAlgorithm algori
   state.counters["process_fps"] = fps(kProcess);
   state.counters["sequential_fps"] = fps(kSequential);
   state.counters["pipelined_fps"] = fps(kPipelined);
-  state.counters["pipelined_camera_fps"] =
-      seconds[kPipelined] > 0 ? produced / seconds[kPipelined] : 0.0;
+  state.counters["pipelined_camera_fps"] = seconds[kPipelined] > 0 ? produced / seconds[kPipelined] : 0.0;
   state.counters["pipelined_dropped_pct"] = produced > 0 ? 100.0 * dropped / produced : 0.0;
   state.counters["pipelined_wait_fps"] = fps(kPipelinedWait);
   state.counters["speedup"] = fps(kSequential) > 0 ? fps(kPipelined) / fps(kSequential) : 0.0;
-  state.counters["speedup_wait"] =
-      fps(kSequential) > 0 ? fps(kPipelinedWait) / fps(kSequential) : 0.0;
+  state.counters["speedup_wait"] = fps(kSequential) > 0 ? fps(kPipelinedWait) / fps(kSequential) : 0.0;
   const double m = 1.0 / fps(kMatcher), p = 1.0 / fps(kProcess);
   state.counters["ideal_speedup"] = (m + p) / std::max(m, p);
 }
@@ -353,9 +339,8 @@ void bench_device(benchmark::State& state, int w, int h, int wait_us) {
           frames[0] += 1;
         }
       } else {
-        const PipelineStats s = runner.run([](const PipelineFrameInfo&, const Decision& d) {
-          benchmark::DoNotOptimize(d.free_distance_m);
-        });
+        const PipelineStats s = runner.run(
+            [](const PipelineFrameInfo&, const Decision& d) { benchmark::DoNotOptimize(d.free_distance_m); });
         frames[1] += static_cast<double>(s.processed);
         dropped += static_cast<double>(s.dropped);
       }
@@ -378,17 +363,13 @@ void register_all() {
       add_benchmark("matcher/" + tail, bench_matcher, w, h, a)->UseRealTime();
       add_benchmark("process/" + tail, bench_process, w, h, a)->UseRealTime();
       add_benchmark("sequential/" + tail, bench_sequential, w, h, a)->UseRealTime();
-      add_benchmark("pipelined/" + tail + "/drop_oldest/q1", bench_pipelined, w, h, a,
-                    QueuePolicy::kDropOldest, 1)
+      add_benchmark("pipelined/" + tail + "/drop_oldest/q1", bench_pipelined, w, h, a, QueuePolicy::kDropOldest, 1)
           ->UseRealTime();
-      add_benchmark("pipelined/" + tail + "/wait/q2", bench_pipelined, w, h, a, QueuePolicy::kWait,
-                    2)
-          ->UseRealTime();
+      add_benchmark("pipelined/" + tail + "/wait/q2", bench_pipelined, w, h, a, QueuePolicy::kWait, 2)->UseRealTime();
       add_benchmark("paired/" + tail, bench_paired, w, h, a)->UseRealTime();
     }
     for (const int wait_us : {1000, 5000}) {
-      add_benchmark("device/" + sz + "/wait_" + std::to_string(wait_us / 1000) + "ms", bench_device,
-                    w, h, wait_us)
+      add_benchmark("device/" + sz + "/wait_" + std::to_string(wait_us / 1000) + "ms", bench_device, w, h, wait_us)
           ->UseRealTime();
     }
   }
@@ -397,7 +378,6 @@ void register_all() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  cv::setNumThreads(
-      1);  // one core per caller: the matcher on the camera thread, process() on run()'s
+  cv::setNumThreads(1);  // one core per caller: the matcher on the camera thread, process() on run()'s
   return run_benchmarks(argc, argv, register_all);
 }

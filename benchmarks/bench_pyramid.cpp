@@ -70,8 +70,7 @@ void register_all() {
     const std::string size = size_name(w, h);
     const int deepest = max_useful_top_level(w, h);
     add_benchmark("pyramid_build/top5/" + size, bench_build, w, h, 5);
-    add_benchmark("pyramid_build/top" + std::to_string(deepest) + "/" + size, bench_build, w, h,
-                  deepest);
+    add_benchmark("pyramid_build/top" + std::to_string(deepest) + "/" + size, bench_build, w, h, deepest);
     add_benchmark("metric_depth/" + size + "/float_m", bench_metric, w, h, false);
     add_benchmark("metric_depth/" + size + "/u16_mm", bench_metric, w, h, true);
   }

@@ -81,8 +81,8 @@ void bench_copy(benchmark::State& state, int w, int h) {
   state.SetItemsProcessed(state.iterations() * w * h);
 }
 
-void bench_remove_specks(benchmark::State& state, Input input, int w, int h,
-                         Connectivity connectivity, SpeckPath path) {
+void bench_remove_specks(benchmark::State& state, Input input, int w, int h, Connectivity connectivity,
+                         SpeckPath path) {
   const DepthImage& sgbm = input(w, h);
   DepthImage buffer(w, h);
   SpeckFilterConfig config;
@@ -94,9 +94,8 @@ void bench_remove_specks(benchmark::State& state, Input input, int w, int h,
   int removed = 0;
   for (auto _ : state) {
     sgbm.mat().copyTo(buffer.mat());
-    removed = path == SpeckPath::kAuto
-                  ? remove_specks(buffer, config, workspace)
-                  : detail::remove_specks_with(buffer, config, workspace, path);
+    removed = path == SpeckPath::kAuto ? remove_specks(buffer, config, workspace)
+                                       : detail::remove_specks_with(buffer, config, workspace, path);
     benchmark::DoNotOptimize(removed);
     benchmark::ClobberMemory();
   }
@@ -119,13 +118,12 @@ void check_equivalence(Input input, const std::string& name, int w, int h) {
   cv::filterSpeckles(theirs, DepthImage::kInvalid, kMaxSpeckleSizeCv, kMaxDiffCv);
   const int differ = cv::countNonZero(ours.mat() != theirs);
   if (differ != 0) {
-    setup_failure("4-connected remove_specks differs from cv::filterSpeckles in " +
-                  std::to_string(differ) + " px on " + name + " at " + size_name(w, h));
+    setup_failure("4-connected remove_specks differs from cv::filterSpeckles in " + std::to_string(differ) + " px on " +
+                  name + " at " + size_name(w, h));
   }
 }
 
-void bench_filter_speckles(benchmark::State& state, Input input, const std::string& name, int w,
-                           int h) {
+void bench_filter_speckles(benchmark::State& state, Input input, const std::string& name, int w, int h) {
   check_equivalence(input, name, w, h);
   const DepthImage& sgbm = input(w, h);
   DepthImage buffer(w, h);
@@ -157,16 +155,15 @@ void register_all() {
     add_benchmark("copy/" + size, bench_copy, w, h);
     for (const NamedInput& in : inputs) {
       const std::string tail = std::string(in.prefix) + size;
-      add_benchmark("remove_specks/8-connected/" + tail, bench_remove_specks, in.input, w, h,
-                    Connectivity::kEight, SpeckPath::kAuto);
-      add_benchmark("remove_specks/4-connected/" + tail, bench_remove_specks, in.input, w, h,
-                    Connectivity::kFour, SpeckPath::kAuto);
-      add_benchmark("cv_filterSpeckles/" + tail, bench_filter_speckles, in.input,
-                    std::string(in.name), w, h);
-      add_benchmark("remove_specks_runs/8-connected/" + tail, bench_remove_specks, in.input, w, h,
-                    Connectivity::kEight, SpeckPath::kRuns);
-      add_benchmark("remove_specks_pixels/8-connected/" + tail, bench_remove_specks, in.input, w,
-                    h, Connectivity::kEight, SpeckPath::kPixels);
+      add_benchmark("remove_specks/8-connected/" + tail, bench_remove_specks, in.input, w, h, Connectivity::kEight,
+                    SpeckPath::kAuto);
+      add_benchmark("remove_specks/4-connected/" + tail, bench_remove_specks, in.input, w, h, Connectivity::kFour,
+                    SpeckPath::kAuto);
+      add_benchmark("cv_filterSpeckles/" + tail, bench_filter_speckles, in.input, std::string(in.name), w, h);
+      add_benchmark("remove_specks_runs/8-connected/" + tail, bench_remove_specks, in.input, w, h, Connectivity::kEight,
+                    SpeckPath::kRuns);
+      add_benchmark("remove_specks_pixels/8-connected/" + tail, bench_remove_specks, in.input, w, h,
+                    Connectivity::kEight, SpeckPath::kPixels);
     }
   }
 }

@@ -59,25 +59,24 @@ class OpenCvTracker {
 
   void push_frame(const cv::Mat& gray) {
     std::swap(previous_, current_);
-    cv::buildOpticalFlowPyramid(gray, current_, window(), config_.pyramid_levels, true,
-                                cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+    cv::buildOpticalFlowPyramid(gray, current_, window(), config_.pyramid_levels, true, cv::BORDER_REFLECT_101,
+                                cv::BORDER_CONSTANT, false);
   }
 
   /// Forward and back, with the same checks as TargetTracker; writes the forward track.
   bool track(const Eigen::Vector2d& p, Eigen::Vector2d& out) {
-    const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                                    config_.max_iterations, config_.epsilon_px);
+    const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, config_.max_iterations,
+                                    config_.epsilon_px);
     from_.assign(1, cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())));
-    cv::calcOpticalFlowPyrLK(previous_, current_, from_, to_, status_, error_, window(),
-                             config_.pyramid_levels, criteria);
+    cv::calcOpticalFlowPyrLK(previous_, current_, from_, to_, status_, error_, window(), config_.pyramid_levels,
+                             criteria);
     const cv::Size size = current_[0].size();
     if (status_.empty() || status_[0] == 0 || to_[0].x < 0 || to_[0].y < 0 ||
-        to_[0].x > static_cast<float>(size.width - 1) ||
-        to_[0].y > static_cast<float>(size.height - 1)) {
+        to_[0].x > static_cast<float>(size.width - 1) || to_[0].y > static_cast<float>(size.height - 1)) {
       return false;
     }
-    cv::calcOpticalFlowPyrLK(current_, previous_, to_, back_, status_, error_, window(),
-                             config_.pyramid_levels, criteria);
+    cv::calcOpticalFlowPyrLK(current_, previous_, to_, back_, status_, error_, window(), config_.pyramid_levels,
+                             criteria);
     if (status_.empty() || status_[0] == 0) return false;
     const double dx = back_[0].x - from_[0].x, dy = back_[0].y - from_[0].y;
     const double limit = config_.max_forward_backward_error_px;
@@ -96,10 +95,8 @@ class OpenCvTracker {
 };
 
 /// Checks, before timing, that a side tracks the centre across the shift within 0.1 px.
-void expect_tracked(bool ok, const Eigen::Vector2d& q, const Eigen::Vector2d& p, double sign,
-                    const std::string& what) {
-  if (!ok || std::abs(q.x() - p.x() - sign * kShiftX) > 0.1 ||
-      std::abs(q.y() - p.y() - sign * kShiftY) > 0.1) {
+void expect_tracked(bool ok, const Eigen::Vector2d& q, const Eigen::Vector2d& p, double sign, const std::string& what) {
+  if (!ok || std::abs(q.x() - p.x() - sign * kShiftX) > 0.1 || std::abs(q.y() - p.y() - sign * kShiftY) > 0.1) {
     setup_failure(what + ": the centre is not tracked across the shift");
   }
 }

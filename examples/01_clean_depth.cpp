@@ -59,8 +59,7 @@ cv::Mat colourise(const DepthImage& depth) {
 void label(cv::Mat& image, const std::string& text) {
   const cv::Point at(10, 30);
   cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(0, 0, 0), 5, cv::LINE_AA);
-  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(255, 255, 255), 2,
-              cv::LINE_AA);
+  cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.8, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
 }
 
 }  // namespace
@@ -75,8 +74,8 @@ int main(int argc, char** argv) try {
   const cv::Mat right = read_image(right_path);
   if (left.size() != right.size()) {
     throw std::runtime_error("the images differ in size: " + std::to_string(left.cols) + "x" +
-                             std::to_string(left.rows) + " and " + std::to_string(right.cols) +
-                             "x" + std::to_string(right.rows));
+                             std::to_string(left.rows) + " and " + std::to_string(right.cols) + "x" +
+                             std::to_string(right.rows));
   }
 
   // OpenCV's own speckle filter is off (speckleWindowSize 0): remove_specks does that job here.
@@ -105,24 +104,20 @@ int main(int argc, char** argv) try {
   const int pixels = depth.width() * depth.height();
   auto percent = [pixels](int n) { return 100.0 * n / pixels; };
   std::printf("depthavoid %s: %s\n", depthavoid::kVersion, left_path.c_str());
-  std::printf("  size            %d x %d px, SGBM %d disparities\n", depth.width(), depth.height(),
-              kNumDisparities);
+  std::printf("  size            %d x %d px, SGBM %d disparities\n", depth.width(), depth.height(), kNumDisparities);
   std::printf("  valid before    %d px (%.1f %%)\n", count_valid(raw), percent(count_valid(raw)));
   std::printf("  specks removed  %d px\n", specks);
   std::printf("  sky pixels set  %d px\n", sky);
-  std::printf("  valid after     %d px (%.1f %%)\n", count_valid(depth),
-              percent(count_valid(depth)));
+  std::printf("  valid after     %d px (%.1f %%)\n", count_valid(depth), percent(count_valid(depth)));
 
   const fs::path calib = fs::path(left_path).parent_path() / "calib.txt";
   if (fs::exists(calib)) {
-    const depthavoid::StereoGeometry camera =
-        depthavoid::read_middlebury_calibration(calib.string());
+    const depthavoid::StereoGeometry camera = depthavoid::read_middlebury_calibration(calib.string());
     double min_d = 0, max_d = 0;
     cv::minMaxLoc(depth.mat(), nullptr, &max_d);
     cv::minMaxLoc(depth.mat(), &min_d, nullptr, nullptr, nullptr, depth.mat() > 0);
     if (camera.width != depth.width() || camera.height != depth.height()) {
-      std::printf("  depth range     (calib.txt is for %d x %d px, not used)\n", camera.width,
-                  camera.height);
+      std::printf("  depth range     (calib.txt is for %d x %d px, not used)\n", camera.width, camera.height);
     } else if (max_d > 0) {
       std::printf("  depth range     %.2f m .. %.2f m (calib.txt)\n",
                   camera.depth_from_disparity(max_d / DepthImage::kSubpixel),

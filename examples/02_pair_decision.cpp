@@ -18,9 +18,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <depthavoid/depthavoid.hpp>
 #include <depthavoid/io/calibration.hpp>
 #include <depthavoid/io/config_io.hpp>
-#include <depthavoid/depthavoid.hpp>
 #include <depthavoid/stereo/stereo_matcher.hpp>
 #include <depthavoid/viz/visualize.hpp>
 
@@ -33,10 +33,7 @@ int main(int argc, char** argv) try {
   const std::string right_path = argc > 2 ? argv[2] : data + "/right.png";
   const std::string calib_path = argc > 3 ? argv[3] : data + "/calib.txt";
   const std::string config_path =
-      argc > 4 ? argv[4]
-               : (fs::path(DEPTHAVOID_DATA_DIR) / "../config/motorcycle.yaml")
-                     .lexically_normal()
-                     .string();
+      argc > 4 ? argv[4] : (fs::path(DEPTHAVOID_DATA_DIR) / "../config/motorcycle.yaml").lexically_normal().string();
   const fs::path out_dir = argc > 5 ? argv[5] : "out";
 
   // Fields absent from the file keep the defaults (the paper's values where it gives them).
@@ -64,34 +61,29 @@ int main(int argc, char** argv) try {
 
   const depthavoid::StereoMatcherConfig& m = matcher.config();  // with the derived fields
   std::printf("depthavoid %s: %s\n", depthavoid::kVersion, left_path.c_str());
-  std::printf("  camera        %d x %d px, f %.1f px, b %.3f m, doffs %.2f px (%s)\n", camera.width,
-              camera.height, camera.focal_px, camera.baseline_m, camera.doffs_px,
-              calib.format.c_str());
+  std::printf("  camera        %d x %d px, f %.1f px, b %.3f m, doffs %.2f px (%s)\n", camera.width, camera.height,
+              camera.focal_px, camera.baseline_m, camera.doffs_px, calib.format.c_str());
   std::printf("  matcher       %s, %d disparities, block %d px\n",
-              m.algorithm == depthavoid::MatcherAlgorithm::kSGBM ? "SGBM" : "BM", m.num_disparities,
-              m.block_size);
+              m.algorithm == depthavoid::MatcherAlgorithm::kSGBM ? "SGBM" : "BM", m.num_disparities, m.block_size);
   std::printf("  config        %s: tau %.2f m, r %.2f m, target %.2f m\n", config_path.c_str(),
-              config.avoider.decision_distance_m, config.avoider.corridor_radius_m,
-              config.avoider.target_distance_m);
+              config.avoider.decision_distance_m, config.avoider.corridor_radius_m, config.avoider.target_distance_m);
   std::printf("  decision      %s\n", depthavoid::to_string(d.source));
   if (d.hover()) {
     std::printf("  hover         no free corridor; yaw %s\n", depthavoid::to_string(d.yaw_hint));
   } else {
     std::printf("  pixel         (%.1f, %.1f) px\n", d.pixel.x(), d.pixel.y());
-    std::printf("  target_cam    (%.3f, %.3f, %.3f) m\n", d.target_cam.x(), d.target_cam.y(),
-                d.target_cam.z());
-    std::printf("  target_veh    (%.3f, %.3f, %.3f) m\n", d.target_vehicle.x(),
-                d.target_vehicle.y(), d.target_vehicle.z());
+    std::printf("  target_cam    (%.3f, %.3f, %.3f) m\n", d.target_cam.x(), d.target_cam.y(), d.target_cam.z());
+    std::printf("  target_veh    (%.3f, %.3f, %.3f) m\n", d.target_vehicle.x(), d.target_vehicle.y(),
+                d.target_vehicle.z());
     if (std::isfinite(d.free_distance_m)) {
-      std::printf("  free          %.2f m to the nearest obstacle in the corridor\n",
-                  d.free_distance_m);
+      std::printf("  free          %.2f m to the nearest obstacle in the corridor\n", d.free_distance_m);
     } else {
       std::printf("  free          no obstacle in the corridor\n");
     }
   }
   std::printf("  counts        %d speck px, %d sky px, %d dark cells, %d corridors, %ld cells\n",
-              d.counts.specks_removed, d.counts.sky_pixels, d.counts.dark_cells,
-              d.counts.corridors_tested, d.counts.cells_visited);
+              d.counts.specks_removed, d.counts.sky_pixels, d.counts.dark_cells, d.counts.corridors_tested,
+              d.counts.cells_visited);
   std::printf(
       "  time          matching %.1f ms; speck %.2f, sky %.2f, pyramid %.2f, select %.2f,"
       " total %.2f ms\n",

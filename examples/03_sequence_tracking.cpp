@@ -18,8 +18,8 @@
 #include <stdexcept>
 #include <string>
 
-#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/depthavoid.hpp>
+#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/stereo/stereo_matcher.hpp>
 
 int main(int argc, char** argv) try {
@@ -28,13 +28,12 @@ int main(int argc, char** argv) try {
   const std::string data = std::string(DEPTHAVOID_DATA_DIR) + "/middlebury2014-motorcycle";
   const cv::Mat left = depthavoid::read_image(data + "/left.png");
   const cv::Mat right = depthavoid::read_image(data + "/right.png");
-  const depthavoid::StereoGeometry full =
-      depthavoid::read_middlebury_calibration(data + "/calib.txt");
+  const depthavoid::StereoGeometry full = depthavoid::read_middlebury_calibration(data + "/calib.txt");
 
   const int width = 640, height = 480, ox0 = 8, oy = 8;
   if (frames < 1 || step_px < 0 || ox0 + (frames - 1) * step_px + width > left.cols) {
-    throw std::runtime_error("FRAMES >= 1 and STEP_PX >= 0 with the last crop inside the " +
-                             std::to_string(left.cols) + " px wide image expected");
+    throw std::runtime_error("FRAMES >= 1 and STEP_PX >= 0 with the last crop inside the " + std::to_string(left.cols) +
+                             " px wide image expected");
   }
   depthavoid::StereoGeometry camera = full;  // the first crop's geometry
   camera.width = width;
@@ -47,8 +46,7 @@ int main(int argc, char** argv) try {
   depthavoid::StereoMatcher matcher(camera, config.matcher);
   depthavoid::ObstacleAvoider avoider(camera, config.avoider);  // one avoider, frames in order
 
-  std::printf(
-      "frame  crop x  source    pixel (px)        target moved (px)  free (m)  select (ms)\n");
+  std::printf("frame  crop x  source    pixel (px)        target moved (px)  free (m)  select (ms)\n");
   bool have_previous = false;
   Eigen::Vector2d previous = Eigen::Vector2d::Zero();
   int held = 0;
@@ -81,9 +79,8 @@ int main(int argc, char** argv) try {
     previous = d.pixel;
     have_previous = true;
   }
-  std::printf(
-      "target held by tracking in %d of %d frames; the scene moves %d px/frame to the left\n", held,
-      frames - 1, step_px);
+  std::printf("target held by tracking in %d of %d frames; the scene moves %d px/frame to the left\n", held, frames - 1,
+              step_px);
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "error: %s\n", e.what());

@@ -74,15 +74,15 @@ class WallWithGapCamera : public depthavoid::StereoCamera {
 int main(int argc, char** argv) try {
   WallWithGapCamera camera(argc > 1 ? std::atoi(argv[1]) : 12);
   const depthavoid::StereoGeometry& g = camera.geometry();
-  std::printf("camera %d x %d px, f %.1f px, b %.2f m; wall at 20 m, tau 30 m, r 1.5 m\n", g.width,
-              g.height, g.focal_px, g.baseline_m);
+  std::printf("camera %d x %d px, f %.1f px, b %.2f m; wall at 20 m, tau 30 m, r 1.5 m\n", g.width, g.height,
+              g.focal_px, g.baseline_m);
 
   depthavoid::ObstacleAvoider avoider(g);  // the paper's defaults: tau = 30 m, r = 1.5 m
   depthavoid::StereoFrame frame;
   std::printf("  t (s)  source    pixel (px)      sky px  azimuth (deg)  corridors\n");
   while (camera.next(frame)) {
     depthavoid::Frame in(frame);  // the camera's part: images and time
-    in.v_cam = {0.0, 0.0, 5.0};  // m/s: 5 m/s straight on, as in the paper's §5 flights
+    in.v_cam = {0.0, 0.0, 5.0};   // m/s: 5 m/s straight on, as in the paper's §5 flights
     const depthavoid::Decision d = avoider.process(in);
     std::printf("  %5.1f  %-8s", frame.timestamp_s, depthavoid::to_string(d.source));
     if (d.hover()) {
@@ -90,10 +90,8 @@ int main(int argc, char** argv) try {
     } else {
       std::printf("  (%5.1f, %5.1f)", d.pixel.x(), d.pixel.y());
     }
-    const double azimuth_deg =
-        d.hover() ? 0.0 : std::atan2(d.target_cam.x(), d.target_cam.z()) * 180.0 / kPi;
-    std::printf("  %6d  %13.1f  %9d\n", d.counts.sky_pixels, azimuth_deg,
-                d.counts.corridors_tested);
+    const double azimuth_deg = d.hover() ? 0.0 : std::atan2(d.target_cam.x(), d.target_cam.z()) * 180.0 / kPi;
+    std::printf("  %6d  %13.1f  %9d\n", d.counts.sky_pixels, azimuth_deg, d.counts.corridors_tested);
   }
   return 0;
 } catch (const std::exception& e) {

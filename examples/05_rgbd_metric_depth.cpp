@@ -28,8 +28,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/depthavoid.hpp>
+#include <depthavoid/io/config_io.hpp>
 #include <depthavoid/stereo/stereo_matcher.hpp>
 
 namespace fs = std::filesystem;
@@ -39,8 +39,7 @@ namespace {
 // What a sensor driver would have written: millimetres as uint16, 0 where nothing was measured.
 void write_depth_mm_from_ground_truth(const std::string& data, const fs::path& path) {
   const cv::Mat disparity = depthavoid::read_pfm(data + "/gt_disp.pfm");  // px, +inf: unknown
-  const depthavoid::StereoGeometry rig =
-      depthavoid::read_middlebury_calibration(data + "/calib.txt");
+  const depthavoid::StereoGeometry rig = depthavoid::read_middlebury_calibration(data + "/calib.txt");
   cv::Mat mm(disparity.size(), CV_16UC1);
   for (int y = 0; y < disparity.rows; ++y) {
     for (int x = 0; x < disparity.cols; ++x) {
@@ -78,8 +77,7 @@ int main(int argc, char** argv) try {
     std::printf("wrote %s from the ground truth\n", depth_path.c_str());
   }
 
-  if (!fs::is_regular_file(depth_path))
-    throw std::runtime_error("no such file '" + depth_path + "'");
+  if (!fs::is_regular_file(depth_path)) throw std::runtime_error("no such file '" + depth_path + "'");
   const cv::Mat mm = cv::imread(depth_path, cv::IMREAD_UNCHANGED);
   if (mm.empty() || mm.type() != CV_16UC1) {
     throw std::runtime_error("'" + depth_path + "' is not a 16-bit one-channel PNG");
@@ -91,11 +89,11 @@ int main(int argc, char** argv) try {
 
   depthavoid::MetricDepthCounts counts;
   const depthavoid::DepthImage depth = depthavoid::DepthImage::from_metric_depth(mm, sensor, {}, &counts);
-  std::printf("metric depth: %ld invalid, %ld infinitely far, %ld nearer than encodable (clamped)\n",
-              counts.invalid, counts.infinitely_far, counts.clamped_near);
+  std::printf("metric depth: %ld invalid, %ld infinitely far, %ld nearer than encodable (clamped)\n", counts.invalid,
+              counts.infinitely_far, counts.clamped_near);
   // Without a colour image the left image is flat gray: no sky, nothing to track.
-  const cv::Mat left = color_path.empty() ? cv::Mat(mm.size(), CV_8UC1, cv::Scalar(64))
-                                          : depthavoid::read_image(color_path);
+  const cv::Mat left =
+      color_path.empty() ? cv::Mat(mm.size(), CV_8UC1, cv::Scalar(64)) : depthavoid::read_image(color_path);
 
   depthavoid::FileConfig config;  // tau 3 m, r 0.1 m, sky detection off: indoors
   depthavoid::read_config(std::string(DEPTHAVOID_DATA_DIR) + "/../config/motorcycle.yaml", config);
@@ -113,21 +111,19 @@ int main(int argc, char** argv) try {
   cv::absdiff(depth.to_metric_depth(sensor) * 1e3, mm_f, error_mm);
   double worst_mm = 0;
   cv::minMaxLoc(error_mm, nullptr, &worst_mm, nullptr, nullptr, mm > 0);
-  std::printf("depth %s: %d x %d px, %d px measured (%.1f %%)\n", depth_path.c_str(), mm.cols,
-              mm.rows, measured, 100.0 * measured / static_cast<double>(mm.total()));
-  std::printf("  virtual b     %.2f m, b*f %.1f m*px; mm -> d -> m round trip within %.2f mm\n",
-              sensor.baseline_m, sensor.bf(), worst_mm);
+  std::printf("depth %s: %d x %d px, %d px measured (%.1f %%)\n", depth_path.c_str(), mm.cols, mm.rows, measured,
+              100.0 * measured / static_cast<double>(mm.total()));
+  std::printf("  virtual b     %.2f m, b*f %.1f m*px; mm -> d -> m round trip within %.2f mm\n", sensor.baseline_m,
+              sensor.bf(), worst_mm);
   if (d.hover()) {
     std::printf("  decision      hover, yaw %s\n", depthavoid::to_string(d.yaw_hint));
   } else {
-    std::printf("  decision      %s at pixel (%.1f, %.1f), free for %.2f m\n",
-                depthavoid::to_string(d.source), d.pixel.x(), d.pixel.y(), d.free_distance_m);
-    std::printf("  target_cam    (%.3f, %.3f, %.3f) m\n", d.target_cam.x(), d.target_cam.y(),
-                d.target_cam.z());
+    std::printf("  decision      %s at pixel (%.1f, %.1f), free for %.2f m\n", depthavoid::to_string(d.source),
+                d.pixel.x(), d.pixel.y(), d.free_distance_m);
+    std::printf("  target_cam    (%.3f, %.3f, %.3f) m\n", d.target_cam.x(), d.target_cam.y(), d.target_cam.z());
   }
-  std::printf("  counts        %d speck px, %d dark cells, %d corridors; %.2f ms\n",
-              d.counts.specks_removed, d.counts.dark_cells, d.counts.corridors_tested,
-              d.timings.total_us / 1e3);
+  std::printf("  counts        %d speck px, %d dark cells, %d corridors; %.2f ms\n", d.counts.specks_removed,
+              d.counts.dark_cells, d.counts.corridors_tested, d.timings.total_us / 1e3);
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "error: %s\n", e.what());

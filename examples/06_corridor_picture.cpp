@@ -79,14 +79,13 @@ double scene_depth(const StereoGeometry& g, int x, int y) {
   }
   // Vertical poles: the ray (u·Z, Z) meets the circle around (x, z) in the ground plane.
   static const std::array<Pole, 4> poles{{
-      {-4.0, 8.0, 0.25, 11.0},   // left, in front of the wall
-      {4.6, 10.0, 0.25, 5.0},    // right, in front of the wall
-      {-1.9, 20.0, 0.2, 9.0},    // behind the gap, just outside the central corridor
-      {2.3, 25.0, 0.2, 14.0},    // behind the gap
+      {-4.0, 8.0, 0.25, 11.0},  // left, in front of the wall
+      {4.6, 10.0, 0.25, 5.0},   // right, in front of the wall
+      {-1.9, 20.0, 0.2, 9.0},   // behind the gap, just outside the central corridor
+      {2.3, 25.0, 0.2, 14.0},   // behind the gap
   }};
   for (const Pole& p : poles) {
-    const double a = u * u + 1.0, b = -2.0 * (u * p.x + p.z),
-                 c = p.x * p.x + p.z * p.z - p.radius * p.radius;
+    const double a = u * u + 1.0, b = -2.0 * (u * p.x + p.z), c = p.x * p.x + p.z * p.z - p.radius * p.radius;
     const double disc = b * b - 4.0 * a * c;
     if (disc < 0) continue;
     const double z = (-b - std::sqrt(disc)) / (2.0 * a);
@@ -102,9 +101,9 @@ DepthImage make_scene(const StereoGeometry& g) {
     for (int x = 0; x < g.width; ++x) {
       const double z = scene_depth(g, x, y);
       // d = 16·δ, δ = b·f/Z (doffs = 0); sky is d = 0, infinitely far.
-      depth.at(x, y) = std::isfinite(z) ? static_cast<std::int16_t>(std::lround(
-                                              DepthImage::kSubpixel * g.disparity_from_depth(z)))
-                                        : DepthImage::kInfinity;
+      depth.at(x, y) = std::isfinite(z)
+                           ? static_cast<std::int16_t>(std::lround(DepthImage::kSubpixel * g.disparity_from_depth(z)))
+                           : DepthImage::kInfinity;
     }
   }
   return depth;
@@ -120,9 +119,7 @@ struct Canvas {
   int scale = 2;
   int margin_x = 0, margin_y = 0;
   // Canvas position of image point (x, y) (pixel centres at integers).
-  cv::Point2d at(double x, double y) const {
-    return {scale * (x + margin_x + 0.5), scale * (y + margin_y + 0.5)};
-  }
+  cv::Point2d at(double x, double y) const { return {scale * (x + margin_x + 0.5), scale * (y + margin_y + 0.5)}; }
 };
 
 constexpr int kShift = 4;  // sub-pixel bits for cv drawing
@@ -141,8 +138,7 @@ void line(Canvas& c, const cv::Point2d& a, const cv::Point2d& b, const cv::Scala
 }
 
 // Text with a dark outline, legible on any background.
-void text(cv::Mat& m, const std::string& s, cv::Point at, double size, const cv::Scalar& colour,
-          bool outline = true) {
+void text(cv::Mat& m, const std::string& s, cv::Point at, double size, const cv::Scalar& colour, bool outline = true) {
   const int thick = std::max(1, static_cast<int>(std::lround(2 * size)));
   if (outline) cv::putText(m, s, at, cv::FONT_HERSHEY_SIMPLEX, size, kBlack, thick + 3, cv::LINE_AA);
   cv::putText(m, s, at, cv::FONT_HERSHEY_SIMPLEX, size, colour, thick, cv::LINE_AA);
@@ -275,7 +271,8 @@ cv::Mat draw_ellipses(const DepthImage& depth, const StereoGeometry& g, const de
   std::vector<std::string> head{
       "Corridor cross-sections (eq. 10-11): r = 1.5 m, tau = 30 m; 640x480, 64 deg, b = 0.30 m, f = " +
           fmt("%.1f px", g.focal_px),
-      "A pixel of depth Z is an obstacle of the corridor when it lies inside the ellipse of Z; the ellipse shrinks as 1/Z."};
+      "A pixel of depth Z is an obstacle of the corridor when it lies inside the ellipse of Z; the ellipse shrinks as "
+      "1/Z."};
   head.insert(head.end(), lines.begin(), lines.end());
   cv::Mat out;
   cv::vconcat(std::vector<cv::Mat>{c.mat, color_bar(g, scale, c.mat.cols), caption(head, c.mat.cols, 0.75)}, out);
@@ -291,10 +288,10 @@ struct VisitedCell {
 
 cv::Scalar outcome_colour(CellOutcome o) {
   switch (o) {
-    case CellOutcome::kSplit: return {0, 215, 255};        // yellow
-    case CellOutcome::kOutside: return {235, 235, 235};    // light grey
-    case CellOutcome::kNotNearer: return {255, 170, 40};   // blue
-    case CellOutcome::kInside: return {255, 40, 255};      // magenta
+    case CellOutcome::kSplit: return {0, 215, 255};       // yellow
+    case CellOutcome::kOutside: return {235, 235, 235};   // light grey
+    case CellOutcome::kNotNearer: return {255, 170, 40};  // blue
+    case CellOutcome::kInside: return {255, 40, 255};     // magenta
   }
   return kWhite;
 }
@@ -360,8 +357,9 @@ cv::Mat cells_panel(const DepthImage& depth, const StereoGeometry& g, const dept
                     std::vector<std::string>& lines) {
   std::vector<VisitedCell> cells;
   const CorridorQuery q = paper_query(ray);
-  const CorridorResult r = depthavoid::test_corridor(
-      pyramid, g, q, [&](int level, int i, int j, CellOutcome o) { cells.push_back({level, i, j, o}); });
+  const CorridorResult r = depthavoid::test_corridor(pyramid, g, q, [&](int level, int i, int j, CellOutcome o) {
+    cells.push_back({level, i, j, o});
+  });
   const CorridorResult brute = depthavoid::test_corridor_brute_force(depth, g, q);
   if (brute.free != r.free || (r.free && brute.obstacle_distance_m != r.obstacle_distance_m)) {
     throw std::runtime_error("pyramid search and brute force disagree on ray " + std::string(ray.name));
@@ -388,15 +386,15 @@ cv::Mat cells_panel(const DepthImage& depth, const StereoGeometry& g, const dept
   cv::drawMarker(m, p, ray.colour, cv::MARKER_CROSS, 30, 3);
 
   // Inset: the 16×16 px around the first cell found inside (on the 4 px grid), ×16.
-  auto first_inside = std::find_if(cells.begin(), cells.end(),
-                                   [](const VisitedCell& v) { return v.outcome == CellOutcome::kInside; });
+  auto first_inside =
+      std::find_if(cells.begin(), cells.end(), [](const VisitedCell& v) { return v.outcome == CellOutcome::kInside; });
   if (first_inside != cells.end()) {
     const int block = 16, zoom = 16;
     const int half_cell = (1 << first_inside->level) / 2;
-    const int bx = std::clamp(((first_inside->i << first_inside->level) + half_cell - block / 2) / 4 * 4, 0,
-                              g.width - block);
-    const int by = std::clamp(((first_inside->j << first_inside->level) + half_cell - block / 2) / 4 * 4, 0,
-                              g.height - block);
+    const int bx =
+        std::clamp(((first_inside->i << first_inside->level) + half_cell - block / 2) / 4 * 4, 0, g.width - block);
+    const int by =
+        std::clamp(((first_inside->j << first_inside->level) + half_cell - block / 2) / 4 * 4, 0, g.height - block);
     const View inset_view{cv::Rect(bx, by, block, block), zoom};
     cv::Mat inset = render_cells(colour, inset_view, cells, g, ray, rings, 2);
     cv::rectangle(inset, {0, 0}, {inset.cols - 1, inset.rows - 1}, kWhite, 3);
@@ -455,7 +453,8 @@ cv::Mat draw_cells(const DepthImage& depth, const StereoGeometry& g, const depth
   // Legend of the outcomes.
   cv::Mat legend(60, panels.cols, CV_8UC3, kWhite);
   int x = 16;
-  for (const CellOutcome o : {CellOutcome::kSplit, CellOutcome::kOutside, CellOutcome::kNotNearer, CellOutcome::kInside}) {
+  for (const CellOutcome o :
+       {CellOutcome::kSplit, CellOutcome::kOutside, CellOutcome::kNotNearer, CellOutcome::kInside}) {
     cv::rectangle(legend, {x, 16}, {x + 34, 44}, outcome_colour(o), cv::FILLED);
     cv::rectangle(legend, {x, 16}, {x + 34, 44}, kBlack, 1);
     text(legend, outcome_name(o), {x + 44, 40}, 0.8, kBlack, false);
@@ -538,8 +537,7 @@ cv::Mat draw_ring(const depthavoid::RingPattern& ring) {
           std::to_string(ring.offsets(1).size()) + " pixels",
       fmt("black: step 2, eq. 17 (d2 = %.0f, r1 < distance <= r2): ", cfg.step2_spacing_px) +
           std::to_string(ring.offsets(2).size()) + " pixels",
-      "crossed: the previous target (x(t-1), y(t-1)), itself a step-1",
-      "candidate; grid: image pixels"};
+      "crossed: the previous target (x(t-1), y(t-1)), itself a step-1", "candidate; grid: image pixels"};
   std::printf("  ring: step 1 %zu pixels, step 2 %zu pixels\n", ring.offsets(1).size(), ring.offsets(2).size());
   cv::Mat out;
   cv::vconcat(m, caption(lines, m.cols, 0.7), out);
@@ -575,8 +573,8 @@ cv::Mat draw_frames() {
     const cv::Point2d origin(panel * static_cast<double>(k) + panel * 0.5, h * 0.42);
     // A ground grid for depth perception, and the flight direction.
     for (int i = -2; i <= 2; ++i) {
-      cv::line(m, project({-0.6, i * 0.5, -1.9}, origin), project({1.6, i * 0.5, -1.9}, origin), cv::Scalar(225, 225, 225), 1,
-               cv::LINE_AA);
+      cv::line(m, project({-0.6, i * 0.5, -1.9}, origin), project({1.6, i * 0.5, -1.9}, origin),
+               cv::Scalar(225, 225, 225), 1, cv::LINE_AA);
     }
     for (const Axis& a : frames[k].second) {
       const cv::Point2d tip = project(a.direction * 1.15, origin);
@@ -588,7 +586,8 @@ cv::Mat draw_frames() {
     }
     cv::circle(m, origin, 5, cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
     text(m, frames[k].first, cv::Point(static_cast<int>(panel * k) + 12, 36), 0.55, cv::Scalar(0, 0, 0), false);
-    cv::arrowedLine(m, project({-0.6, 0, -1.9}, origin), project({1.6, 0, -1.9}, origin), grey, 2, cv::LINE_AA, 0, 0.06);
+    cv::arrowedLine(m, project({-0.6, 0, -1.9}, origin), project({1.6, 0, -1.9}, origin), grey, 2, cv::LINE_AA, 0,
+                    0.06);
     text(m, "flight", project({1.65, -0.1, -1.9}, origin), 0.5, grey, false);
   }
   text(m, "target_vehicle is in the body frame the mount names: 30 m ahead of a level camera is (0, 0, 30) in camera",
@@ -618,7 +617,7 @@ int main(int argc, char** argv) try {
 
   const std::vector<Ray> rays{
       {"A", g.cx_px, g.cy_px, cv::Scalar(255, 255, 255)},  // straight on, through the gap
-      {"B", 590.0, g.cy_px, cv::Scalar(255, 90, 255)},      // far right: a_x > a_y
+      {"B", 590.0, g.cy_px, cv::Scalar(255, 90, 255)},     // far right: a_x > a_y
       {"C", 150.0, 330.0, cv::Scalar(255, 230, 80)},       // low left, on the wall
   };
   write_image(out_dir / "corridor_ellipses.png", draw_ellipses(depth, g, scale, pyramid, rays));

@@ -43,8 +43,8 @@ using depthavoid::YawHint;
 Eigen::Matrix3d R_world_body(double yaw) {
   const double c = std::cos(yaw), s = std::sin(yaw);
   Eigen::Matrix3d r;
-  r << c, s, 0,   //
-      s, -c, 0,   //
+  r << c, s, 0,  //
+      s, -c, 0,  //
       0, 0, -1;
   return r;
 }
@@ -53,7 +53,7 @@ Eigen::Matrix3d R_world_body(double yaw) {
 // last metres, and yaw toward it; hover: stop and yaw by the hint.
 struct Setpoint {
   Eigen::Vector3d v_frd = Eigen::Vector3d::Zero();  // m/s
-  double yaw_rate_frd = 0.0;                          // rad/s, positive to the right
+  double yaw_rate_frd = 0.0;                        // rad/s, positive to the right
 };
 
 Setpoint setpoint_of(const Decision& d, double max_speed, double max_yaw_rate) {
@@ -95,8 +95,8 @@ int main(int argc, char** argv) try {
   Eigen::Vector3d position(0.0, 0.0, 5.0), velocity = Eigen::Vector3d::Zero();
   double yaw = 0.0;
   const double dt = 0.02, frame_period = 0.2, transport_s = 0.08, max_yaw_rate = 0.8;
-  Decision newest;                 // the decision the loop flies
-  double newest_at = -1.0;         // loop time it arrived
+  Decision newest;          // the decision the loop flies
+  double newest_at = -1.0;  // loop time it arrived
   double min_clearance = scene.clearance(position);
   int frame_index = 0, hovers = 0, stale = 0, gaps = 0;
   bool reached = false, collided = false;
@@ -147,11 +147,12 @@ int main(int argc, char** argv) try {
       stale += newest.stale_frame;
       gaps += newest.frames_gap;
       const Setpoint sp = setpoint_of(newest, config.vehicle.max_speed_mps, max_yaw_rate);
-      std::printf("frame %3d  t %5.2f s  age %.2f s  %-8s%-6s%-4s setpoint FRD (%5.2f, %5.2f, %5.2f) m/s, yaw rate %+.2f rad/s"
-                  "  at (%.1f, %.1f) m\n",
-                  frame_index, pending->exposure, newest.frame_age_s, depthavoid::to_string(newest.source),
-                  newest.stale_frame ? " stale" : "", newest.frames_gap ? " gap" : "", sp.v_frd.x(), sp.v_frd.y(),
-                  sp.v_frd.z(), sp.yaw_rate_frd, position.x(), position.y());
+      std::printf(
+          "frame %3d  t %5.2f s  age %.2f s  %-8s%-6s%-4s setpoint FRD (%5.2f, %5.2f, %5.2f) m/s, yaw rate %+.2f rad/s"
+          "  at (%.1f, %.1f) m\n",
+          frame_index, pending->exposure, newest.frame_age_s, depthavoid::to_string(newest.source),
+          newest.stale_frame ? " stale" : "", newest.frames_gap ? " gap" : "", sp.v_frd.x(), sp.v_frd.y(), sp.v_frd.z(),
+          sp.yaw_rate_frd, position.x(), position.y());
       ++frame_index;
       pending.reset();
     }
@@ -176,8 +177,10 @@ int main(int argc, char** argv) try {
     }
   }
   std::printf("%s after %d frames: %d hovers (%d stale), %d gaps, smallest clearance to the tree %.2f m\n",
-              collided ? "COLLISION" : reached ? "goal reached" : "goal NOT reached", frame_index, hovers, stale, gaps,
-              min_clearance);
+              collided  ? "COLLISION"
+              : reached ? "goal reached"
+                        : "goal NOT reached",
+              frame_index, hovers, stale, gaps, min_clearance);
   return collided || !reached ? 1 : 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "07_flight_stack_loop: %s\n", e.what());

@@ -63,8 +63,8 @@ class Bytes {
     std::memcpy(&v, &u, 2);
     return v;
   }
-  double unit() { return u8() / 255.0; }                        // [0, 1]
-  double signed_unit() { return (u8() - 127.5) / 127.5; }       // [-1, 1]
+  double unit() { return u8() / 255.0; }                   // [0, 1]
+  double signed_unit() { return (u8() - 127.5) / 127.5; }  // [-1, 1]
 
  private:
   const std::uint8_t* p_;
@@ -75,8 +75,8 @@ std::string describe(const CorridorQuery& q) {
   std::ostringstream s;
   s.precision(17);
   s << "ray (" << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m << " model "
-    << to_string(q.model) << " z_near " << q.near_distance_m << " max_unseen " << q.max_unseen_fraction
-    << " outside " << q.allow_outside_image;
+    << to_string(q.model) << " z_near " << q.near_distance_m << " max_unseen " << q.max_unseen_fraction << " outside "
+    << q.allow_outside_image;
   return s.str();
 }
 
@@ -267,7 +267,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const CorridorQuery q = avoider->query_for(d.pixel.x(), d.pixel.y());
     if (affordable(g, q)) {
       const CorridorResult b = test_corridor_brute_force(filtered, g, q);
-      if (!b.free) die(std::string("decision ") + to_string(d.source) + ": " + describe(q) + " is not free by the brute force");
+      if (!b.free)
+        die(std::string("decision ") + to_string(d.source) + ": " + describe(q) + " is not free by the brute force");
       DEPTHAVOID_FUZZ_CHECK(close(d.free_distance_m, b.obstacle_distance_m), "decision: another free distance");
     }
     const double z = d.target_cam.z();

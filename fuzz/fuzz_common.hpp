@@ -27,8 +27,8 @@ namespace depthavoid_fuzz {
   std::abort();
 }
 
-#define DEPTHAVOID_FUZZ_CHECK(cond, message)                                                         \
-  do {                                                                                               \
+#define DEPTHAVOID_FUZZ_CHECK(cond, message)                                                   \
+  do {                                                                                         \
     if (!(cond)) ::depthavoid_fuzz::die(std::string("check failed: " #cond ": ") + (message)); \
   } while (0)
 
@@ -89,10 +89,11 @@ bool only_error_escapes(const char* reader, const std::string& path, F&& f) {
     if (m.rfind("depthavoid: ", 0) != 0) die(std::string(reader) + ": Error without the prefix: " + m);
     for (const char c : m) {
       const auto u = static_cast<unsigned char>(c);
-      if (u < 0x20 || u == 0x7f) die(std::string(reader) + ": Error message with a control character (" +
-                                     std::to_string(u) + "): " + m);
+      if (u < 0x20 || u == 0x7f)
+        die(std::string(reader) + ": Error message with a control character (" + std::to_string(u) + "): " + m);
     }
-    if (m.size() > 600) die(std::string(reader) + ": Error message of " + std::to_string(m.size()) + " characters: " + m);
+    if (m.size() > 600)
+      die(std::string(reader) + ": Error message of " + std::to_string(m.size()) + " characters: " + m);
     if (!path.empty() && m.find(path) == std::string::npos) {
       die(std::string(reader) + ": Error message does not name the file: " + m);
     }

@@ -46,10 +46,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       MetricDepthCounts counts;
       const DepthImage d = DepthImage::from_metric_depth(m, g, options, &counts);
       DEPTHAVOID_FUZZ_CHECK(d.width() == m.cols && d.height() == m.rows, "from_metric_depth: size");
-      DEPTHAVOID_FUZZ_CHECK(counts.invalid >= 0 && counts.infinitely_far >= 0 && counts.clamped_near >= 0 &&
-                                counts.invalid + counts.infinitely_far + counts.clamped_near <=
-                                    static_cast<long>(m.total()),
-                            "from_metric_depth: counts");
+      DEPTHAVOID_FUZZ_CHECK(
+          counts.invalid >= 0 && counts.infinitely_far >= 0 && counts.clamped_near >= 0 &&
+              counts.invalid + counts.infinitely_far + counts.clamped_near <= static_cast<long>(m.total()),
+          "from_metric_depth: counts");
       DEPTHAVOID_FUZZ_CHECK(counts.invalid == cv::countNonZero(m == 0), "from_metric_depth: invalid count");
     });
   }

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "depthavoid/core/depth_image.hpp"
@@ -69,23 +69,23 @@ std::string chain_input(const DepthImage& d, const cv::Mat& gray, std::uint8_t f
   std::string s;
   push_u8(s, d.width() - 1);
   push_u8(s, d.height() - 1);
-  push_u8(s, 60);    // hfov 0.3 + 2.5·60/255 = 0.89 rad
-  push_u8(s, 128);   // cx centred
-  push_u8(s, 128);   // cy centred
-  push_u8(s, 40);    // baseline 0.2 m
-  push_u8(s, 0);     // doffs 0
+  push_u8(s, 60);   // hfov 0.3 + 2.5·60/255 = 0.89 rad
+  push_u8(s, 128);  // cx centred
+  push_u8(s, 128);  // cy centred
+  push_u8(s, 40);   // baseline 0.2 m
+  push_u8(s, 0);    // doffs 0
   push_u8(s, flags);
   push_u8(s, radius);
   push_u8(s, tau);
-  push_u8(s, 200);   // target distance: 0.8 tau
-  push_u8(s, 40);    // z_near 3.6 m
-  push_u8(s, 26);    // max unseen 0.05
+  push_u8(s, 200);                      // target distance: 0.8 tau
+  push_u8(s, 40);                       // z_near 3.6 m
+  push_u8(s, 26);                       // max unseen 0.05
   push_u8(s, 5 | (5 << 3) | (2 << 5));  // pyramid 5, quadtree 5..2
-  push_u8(s, 0);     // no blind columns
-  push_u8(s, 10);    // speck segments < 10 px
-  push_u8(s, 150);   // sky brightness
-  push_u8(s, 85);    // latency 0.1 s
-  push_u8(s, 80);    // acceleration 2 m/s^2
+  push_u8(s, 0);                        // no blind columns
+  push_u8(s, 10);                       // speck segments < 10 px
+  push_u8(s, 150);                      // sky brightness
+  push_u8(s, 85);                       // latency 0.1 s
+  push_u8(s, 80);                       // acceleration 2 m/s^2
   push_u8(s, frames - 1);
   for (int k = 20; k < 24; ++k) push_u8(s, 0);
   for (int f = 0; f < 3; ++f) {
@@ -254,8 +254,10 @@ int main(int argc, char** argv) {
     const DepthImage a = DepthImage::from_disparity(aloe_crop);
     cv::Mat agray(14, 20, CV_8UC1, cv::Scalar(200));
     write_bytes(seed("chain", "motorcycle_safe"), chain_input(d, gray, 4 | 8 | 16, 60, 40, 3, {128, 128, 160}));
-    write_bytes(seed("chain", "motorcycle_paper"), chain_input(d, gray, 1 | 4 | 8 | 16 | 32, 60, 40, 2, {128, 128, 128}));
-    write_bytes(seed("chain", "motorcycle_pose_goal"), chain_input(d, gray, 4 | 16 | 64 | 128, 30, 20, 3, {140, 120, 170}));
+    write_bytes(seed("chain", "motorcycle_paper"),
+                chain_input(d, gray, 1 | 4 | 8 | 16 | 32, 60, 40, 2, {128, 128, 128}));
+    write_bytes(seed("chain", "motorcycle_pose_goal"),
+                chain_input(d, gray, 4 | 16 | 64 | 128, 30, 20, 3, {140, 120, 170}));
     write_bytes(seed("chain", "aloe_outside"), chain_input(a, agray, 2 | 8, 20, 10, 1, {128, 128, 128}));
   }
   std::cout << "seeds written to " << out_dir << "\n";

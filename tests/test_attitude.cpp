@@ -16,18 +16,18 @@
 #include <fstream>
 #include <limits>
 #include <random>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/sky_detector.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -180,16 +180,17 @@ TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
     // A wall at 8 m with a few windows onto far ground.
     DepthImage depth(160, 120, d_of(g, 8.0));
     for (int k = 0; k < 4; ++k) {
-      const int x0 = std::uniform_int_distribution<int>(0, 130)(rng), y0 = std::uniform_int_distribution<int>(0, 95)(rng);
+      const int x0 = std::uniform_int_distribution<int>(0, 130)(rng),
+                y0 = std::uniform_int_distribution<int>(0, 95)(rng);
       for (int y = y0; y < y0 + 25; ++y)
         for (int x = x0; x < x0 + 30; ++x) depth.at(x, y) = d_of(g, 120.0);
     }
     const double pitch = std::uniform_real_distribution<double>(-0.4, 0.4)(rng);
     const double roll = std::uniform_real_distribution<double>(-0.8, 0.8)(rng);
     // The level frame (x right, y down, z forward) to the camera: pitch about x, then roll about z.
-    const Eigen::Matrix3d R_cam_level = (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) *
-                                         Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()))
-                                            .toRotationMatrix();
+    const Eigen::Matrix3d R_cam_level =
+        (Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
     Frame f;
     f.left = texture(160, 120);
     f.depth = depth;
@@ -200,12 +201,14 @@ TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
     ++decided;
     auto angles = [&](double x, double y) {
       const Eigen::Vector3d level = R_cam_level.transpose() * g.point_from_pixel(x, y, 1.0);
-      return std::pair<double, double>(std::atan2(level.x(), level.z()), std::atan2(level.y(), std::hypot(level.x(), level.z())));
+      return std::pair<double, double>(std::atan2(level.x(), level.z()),
+                                       std::atan2(level.y(), std::hypot(level.x(), level.z())));
     };
     const auto ref = angles(g.cx_px, g.cy_px);  // at rest: the optical axis
     auto cost_of = [&](double x, double y) {
       const auto p = angles(x, y);
-      return c.cost.azimuth_per_rad * std::abs(p.first - ref.first) + c.cost.elevation_per_rad * std::abs(p.second - ref.second);
+      return c.cost.azimuth_per_rad * std::abs(p.first - ref.first) +
+             c.cost.elevation_per_rad * std::abs(p.second - ref.second);
     };
     double best = std::numeric_limits<double>::infinity();
     for (const auto& t : a.tested_corridors()) {
@@ -231,7 +234,7 @@ TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
 TEST(Attitude, GravityGivesTheSkyRuleItsHorizon) {
   const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
   const cv::Mat bright(120, 160, CV_8UC1, cv::Scalar(220));  // flat and bright everywhere
-  const DepthImage invalid(160, 120);                         // and unmatched: all of it sky to eq. 6-8
+  const DepthImage invalid(160, 120);                        // and unmatched: all of it sky to eq. 6-8
   AvoiderConfig c;
   c.tracking = false;
   c.sky.rule = depthavoid::SkyRule::kPaper;

@@ -87,13 +87,15 @@ enum class Reader { kDepthFile, kOpenCvCalibration, kGeometryYaml, kConfig, kCal
 
 // The corpus README's table: the name says which reader takes the file.
 Reader reader_of(const std::string& name) {
-  if (starts_with(name, "pfm-") || starts_with(name, "dimg-") || starts_with(name, "kitti_png-")) return Reader::kDepthFile;
+  if (starts_with(name, "pfm-") || starts_with(name, "dimg-") || starts_with(name, "kitti_png-"))
+    return Reader::kDepthFile;
   if (starts_with(name, "opencv_calib-") || (starts_with(name, "stereo_") && ends_with(name, ".yml")) ||
       (starts_with(name, "yaml_") && ends_with(name, ".yml"))) {
     return Reader::kOpenCvCalibration;
   }
   if (starts_with(name, "geometry_yaml-")) return Reader::kGeometryYaml;
-  if (starts_with(name, "config-") || (starts_with(name, "config_") && ends_with(name, ".yaml"))) return Reader::kConfig;
+  if (starts_with(name, "config-") || (starts_with(name, "config_") && ends_with(name, ".yaml")))
+    return Reader::kConfig;
   if (starts_with(name, "calib_") && ends_with(name, ".txt")) return Reader::kCalibration;
   // yaml_parser_hang_9_bytes.yaml: a config by its extension (the README's yaml_*.yml are
   // calibrations); it goes to both YAML readers below.
@@ -140,8 +142,8 @@ Outcome read_with_its_reader(const fs::path& file) {
 // How a child ended.
 struct ChildRun {
   Outcome outcome;
-  bool exited = false;    // _exit(0) after reporting
-  int signal = 0;         // the signal that ended it, if any (SIGALRM: the watchdog)
+  bool exited = false;  // _exit(0) after reporting
+  int signal = 0;       // the signal that ended it, if any (SIGALRM: the watchdog)
   bool killed_by_parent = false;
   double seconds = 0;
   std::string describe() const {
@@ -239,7 +241,8 @@ void expect_child_error(const std::string& path, const std::vector<std::string>&
   ASSERT_TRUE(run.exited) << run.describe();
   ASSERT_EQ(run.outcome.kind, Outcome::kError) << run.describe();
   EXPECT_NE(run.outcome.message.find(path), std::string::npos) << run.outcome.message;
-  for (const std::string& f : fragments) EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
+  for (const std::string& f : fragments)
+    EXPECT_NE(run.outcome.message.find(f), std::string::npos) << run.outcome.message;
 }
 
 // What the message of each file must name besides the file: the field (or the problem) and
@@ -270,7 +273,8 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"geometry_yaml-f4.yml", {"line 2"}},
     {"kitti_png-1.png", {"width", "32768", "16384"}},
     {"kitti_png-2.png", {"65535", "4096"}},
-    {"kitti_png-palette_1bit_decodes_1GiB.png", {"16384x16384", "colour type 3", "decodes to 1073741824 bytes", "512 MiB"}},
+    {"kitti_png-palette_1bit_decodes_1GiB.png",
+     {"16384x16384", "colour type 3", "decodes to 1073741824 bytes", "512 MiB"}},
     {"opencv_calib-1.yml", {"'image_width'", "1e+12"}},
     {"opencv_calib-2.yml", {"'image_width'", "32768", "16384"}},
     {"opencv_calib-f1.yml", {"not a map"}},
@@ -332,9 +336,10 @@ TEST(BadInputs, EachGivesAOneLineErrorFromItsReader) {
     EXPECT_EQ(m.find('\n'), std::string::npos) << "more than one line: " << m;
     // Text of the file is quoted with its control bytes escaped (fuzz/regressions: a tab, 0x03,
     // 0x1C and DEL once came through as they were).
-    EXPECT_TRUE(std::none_of(m.begin(), m.end(), [](char c) {
-      return static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) == 0x7f;
-    })) << "a control character in: " << m;
+    EXPECT_TRUE(std::none_of(
+        m.begin(), m.end(),
+        [](char c) { return static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) == 0x7f; }))
+        << "a control character in: " << m;
     EXPECT_LE(m.size(), 600u) << m;
     EXPECT_NE(m.find(file.string()), std::string::npos) << "the message does not name the file: " << m;
     const auto expected = kExpected.find(name);
@@ -352,7 +357,8 @@ TEST(BadInputs, EveryYamlFileGivesAnErrorFromEveryYamlReader) {
     SCOPED_TRACE(name);
     const std::string path = (kCorpus / name).string();
     const std::vector<std::pair<const char*, std::function<void()>>> readers = {
-        {"read_config", [&] {
+        {"read_config",
+         [&] {
            depthavoid::FileConfig c;
            depthavoid::read_config(path, c);
          }},
@@ -422,7 +428,8 @@ struct CliRun {
 CliRun run_cli(const TempDir& dir, const std::vector<std::string>& args) {
   static std::atomic<int> counter{0};
   const int k = counter.fetch_add(1);
-  const std::string out_path = dir.file("stdout_" + std::to_string(k)), err_path = dir.file("stderr_" + std::to_string(k));
+  const std::string out_path = dir.file("stdout_" + std::to_string(k)),
+                    err_path = dir.file("stderr_" + std::to_string(k));
   CliRun r;
   r.command = "timeout -s KILL 20 " + shell_quote(DEPTHAVOID_CLI_PATH);
   for (const std::string& a : args) r.command += " " + shell_quote(a);
@@ -447,7 +454,8 @@ bool empty_or_absent(const fs::path& dir) { return !fs::exists(dir) || fs::is_em
 // A valid depth file and left image of calib_ok.txt's size (40x21).
 struct GoodInputs {
   std::string depth, left, right;
-  explicit GoodInputs(const TempDir& dir) : depth(dir.file("good.dimg")), left(dir.file("left.png")), right(dir.file("right.png")) {
+  explicit GoodInputs(const TempDir& dir)
+      : depth(dir.file("good.dimg")), left(dir.file("left.png")), right(dir.file("right.png")) {
     DepthImage d(40, 21, 16 * 10);
     depthavoid::save_depth_image(depth, d);
     cv::Mat image(21, 40, CV_8UC1);
@@ -475,8 +483,8 @@ TEST(BadInputsCli, EachFailsWithOneLineNamingTheFileAndNoOutput) {
         break;
       case Reader::kConfig:
         commands.push_back({"depth", good.depth, "--calib", calib_ok, "--config", path});
-        commands.push_back({"pair", good.left, good.right, "--calib", calib_ok, "--config", path,
-                            "--skip-rectification-check"});
+        commands.push_back(
+            {"pair", good.left, good.right, "--calib", calib_ok, "--config", path, "--skip-rectification-check"});
         break;
       case Reader::kUnknown: ADD_FAILURE() << "no reader"; break;
     }
@@ -561,7 +569,8 @@ TEST(BadInputsLimits, HeadersWithinTheLimitButShortFilesAreRefusedBeforeAllocati
   png[18] = png[22] = 0x40;
   png[19] = png[23] = 0;
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
-      {write("short.pfm", std::string("Pf\n16384 16384\n-1\n") + std::string(64, '\0')), {"truncated", "16384x16384", "64 bytes"}},
+      {write("short.pfm", std::string("Pf\n16384 16384\n-1\n") + std::string(64, '\0')),
+       {"truncated", "16384x16384", "64 bytes"}},
       {write("short.dimg", std::string("DEPTHAVOID-DIMG 1 16384 16384\n") + std::string(64, '\0')),
        {"truncated", "16384x16384", "64 bytes"}},
       {write("short.png", png), {"truncated PNG", "16384x16384"}},
@@ -681,7 +690,7 @@ TEST(BadInputsLimits, PicturesOfTinyImagesAndInfiniteDepths) {
     int width, height;
     double doffs_px, baseline_m, focal_factor;
   };
-  const Case cases[] = {{40, 1, 0, 0.1, 1},   {40, 2, 0, 0.1, 1},     {3, 5, 0, 0.1, 1},      {40, 20, 0, 0.1, 1},
+  const Case cases[] = {{40, 1, 0, 0.1, 1},      {40, 2, 0, 0.1, 1},      {3, 5, 0, 0.1, 1},      {40, 20, 0, 0.1, 1},
                         {40, 21, -1000, 0.1, 1}, {40, 21, 0, 1000, 4000}, {64, 48, -30000, 1, 1}, {1, 1, 0, 0.1, 1}};
   for (const Case& c : cases) {
     SCOPED_TRACE(std::to_string(c.width) + "x" + std::to_string(c.height) + " doffs " + std::to_string(c.doffs_px));
@@ -759,8 +768,8 @@ TEST(BadInputsLimits, OpenCvJsonCalibrationAndBlockLists) {
   {
     cv::FileStorage fs(json, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_JSON);
     const cv::Mat M = (cv::Mat_<double>(3, 3) << 500, 0, 320, 0, 500, 240, 0, 0, 1);
-    fs << "M1" << M << "D1" << cv::Mat::zeros(1, 5, CV_64F) << "M2" << M << "D2" << cv::Mat::zeros(1, 5, CV_64F)
-       << "R" << cv::Mat::eye(3, 3, CV_64F) << "T" << (cv::Mat_<double>(3, 1) << -0.12, 0, 0) << "image_width" << 640
+    fs << "M1" << M << "D1" << cv::Mat::zeros(1, 5, CV_64F) << "M2" << M << "D2" << cv::Mat::zeros(1, 5, CV_64F) << "R"
+       << cv::Mat::eye(3, 3, CV_64F) << "T" << (cv::Mat_<double>(3, 1) << -0.12, 0, 0) << "image_width" << 640
        << "image_height" << 480;
   }
   const depthavoid::Calibration c = depthavoid::load_calibration(json);
@@ -800,13 +809,15 @@ TEST(BadInputsLimits, YamlReaderLimits) {
   }
   depthavoid::FileConfig fc;
   depthavoid::test::expect_error([&] { depthavoid::read_config(big_file, fc); }, {big_file, "larger than"});
-  for (const std::string& text : {std::string("a: &x 1\n"), std::string("a: |\n  x\n"), std::string("a: 1\n---\nb: 2\n"),
-                                  std::string("a: \"x\n"), std::string("a:\n\t- 1\n"), std::string("a: [1, 2\n"),
-                                  std::string("a: 1\na: 2\n"), std::string("{a: 1, a: 2}\n"), std::string("a: 1\n b: 2\n")}) {
+  for (const std::string& text :
+       {std::string("a: &x 1\n"), std::string("a: |\n  x\n"), std::string("a: 1\n---\nb: 2\n"), std::string("a: \"x\n"),
+        std::string("a:\n\t- 1\n"), std::string("a: [1, 2\n"), std::string("a: 1\na: 2\n"),
+        std::string("{a: 1, a: 2}\n"), std::string("a: 1\n b: 2\n")}) {
     SCOPED_TRACE(text);
     depthavoid::test::expect_error([&] { (void)depthavoid::yaml::parse(text); }, {"line "});
   }
-  const depthavoid::yaml::Node n = depthavoid::yaml::parse("%YAML:1.0\n---\na: 1\nb: [1., .5, -2e3, .inf]\nc: \"x # y\"\n");
+  const depthavoid::yaml::Node n =
+      depthavoid::yaml::parse("%YAML:1.0\n---\na: 1\nb: [1., .5, -2e3, .inf]\nc: \"x # y\"\n");
   ASSERT_TRUE(n.is_map());
   EXPECT_TRUE(n.find("a")->is_integer());
   double v = 0;
@@ -837,7 +848,8 @@ std::string write_file(TempDir& dir, const std::string& name, const std::string&
 // load_calibration (which takes a text naming M1 for an OpenCV calibration).
 const std::vector<std::pair<const char*, std::function<void(const std::string&)>>>& xml_readers() {
   static const std::vector<std::pair<const char*, std::function<void(const std::string&)>>> readers = {
-      {"read_opencv_stereo_calibration", [](const std::string& p) { (void)depthavoid::read_opencv_stereo_calibration(p); }},
+      {"read_opencv_stereo_calibration",
+       [](const std::string& p) { (void)depthavoid::read_opencv_stereo_calibration(p); }},
       {"read_geometry_yaml", [](const std::string& p) { (void)depthavoid::read_geometry_yaml(p); }},
       {"load_calibration", [](const std::string& p) { (void)depthavoid::load_calibration(p); }},
   };
@@ -867,8 +879,10 @@ TEST(BadInputsLimits, XmlNestingAndElementCountAreBoundedBeforeOpenCvParses) {
   // reader's limit; the root counts as one element.
   const std::string deep_ok = write_file(dir, "deep_ok.xml", xml_calibration(nested(depthavoid::kMaxYamlDepth)));
   const std::string deep = write_file(dir, "deep.xml", xml_calibration(nested(depthavoid::kMaxYamlDepth + 1)));
-  const std::string many_ok = write_file(dir, "many_ok.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 2)));
-  const std::string many = write_file(dir, "many.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 1)));
+  const std::string many_ok =
+      write_file(dir, "many_ok.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 2)));
+  const std::string many =
+      write_file(dir, "many.xml", xml_calibration("<M1>1</M1>" + keys(depthavoid::kMaxXmlElements - 1)));
   for (const auto& [reader, read] : xml_readers()) {
     SCOPED_TRACE(reader);
     for (const std::string& path : {deep_ok, many_ok}) {
@@ -887,7 +901,8 @@ TEST(BadInputsLimits, XmlNestingAndElementCountAreBoundedBeforeOpenCvParses) {
   std::string flat = "<!-- <a><b><c> -->";
   for (int i = 0; i < 100; ++i) flat += "<e" + std::to_string(i) + ">1</e" + std::to_string(i) + "><!-- <d> -->";
   const std::string flat_path = write_file(dir, "flat.xml", xml_calibration(flat));
-  const std::string m = depthavoid::test::error_message([&] { (void)depthavoid::read_opencv_stereo_calibration(flat_path); });
+  const std::string m =
+      depthavoid::test::error_message([&] { (void)depthavoid::read_opencv_stereo_calibration(flat_path); });
   EXPECT_EQ(m.find("nested deeper"), std::string::npos) << m;
   EXPECT_NE(m.find("'M1'"), std::string::npos) << m;
 }
@@ -898,7 +913,8 @@ TEST(BadInputsLimits, XmlNestingAndElementCountAreBoundedBeforeOpenCvParses) {
 TEST(BadInputsLimits, LargeXmlMapsAndSequencesAreReadInOnePass) {
   TempDir dir;
   std::string map_body;
-  for (long i = 0; i < depthavoid::kMaxXmlElements - 1; ++i) map_body += "<k" + std::to_string(i) + ">1</k" + std::to_string(i) + ">";
+  for (long i = 0; i < depthavoid::kMaxXmlElements - 1; ++i)
+    map_body += "<k" + std::to_string(i) + ">1</k" + std::to_string(i) + ">";
   std::string seq_body = "<a>";
   while (seq_body.size() < depthavoid::kMaxTextFileBytes - 200) seq_body += "1 ";
   seq_body += "</a>";
@@ -915,7 +931,8 @@ TEST(BadInputsLimits, LargeXmlMapsAndSequencesAreReadInOnePass) {
 // IDAT (CRCs correct; the reader refuses the header before any decoding).
 std::string png_with_header(std::uint32_t width, std::uint32_t height, int bit_depth, int colour_type, bool trns) {
   auto u32 = [](std::uint32_t v) {
-    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8), static_cast<char>(v)};
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+                       static_cast<char>(v)};
   };
   auto crc32 = [](const std::string& bytes) {
     std::uint32_t c = 0xFFFFFFFFu;
@@ -956,11 +973,16 @@ TEST(BadInputsLimits, PngsAreBoundedByTheSizeOpenCvDecodesThemTo) {
     long long decoded;  // bytes, or 0: within the bound
   };
   const std::vector<Case> cases = {
-      {"palette1_trns.png", 1, 3, true, 4LL * side * side},  {"palette1.png", 1, 3, false, 3LL * side * side},
-      {"palette8_trns.png", 8, 3, true, 4LL * side * side},  {"rgb8.png", 8, 2, false, 3LL * side * side},
-      {"rgb8_trns.png", 8, 2, true, 4LL * side * side},      {"grey_alpha8.png", 8, 4, false, 4LL * side * side},
-      {"rgba8.png", 8, 6, false, 4LL * side * side},         {"grey16.png", 16, 0, false, 0},
-      {"grey1.png", 1, 0, false, 0},                         {"grey8_trns.png", 8, 0, true, 0},
+      {"palette1_trns.png", 1, 3, true, 4LL * side * side},
+      {"palette1.png", 1, 3, false, 3LL * side * side},
+      {"palette8_trns.png", 8, 3, true, 4LL * side * side},
+      {"rgb8.png", 8, 2, false, 3LL * side * side},
+      {"rgb8_trns.png", 8, 2, true, 4LL * side * side},
+      {"grey_alpha8.png", 8, 4, false, 4LL * side * side},
+      {"rgba8.png", 8, 6, false, 4LL * side * side},
+      {"grey16.png", 16, 0, false, 0},
+      {"grey1.png", 1, 0, false, 0},
+      {"grey8_trns.png", 8, 0, true, 0},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
@@ -971,7 +993,8 @@ TEST(BadInputsLimits, PngsAreBoundedByTheSizeOpenCvDecodesThemTo) {
       expect_child_error(path, fragments, limit, [&] { (void)depthavoid::load_depth_image(path); });
       expect_child_error(path, fragments, limit, [&] { (void)depthavoid::read_image(path); });
     } else {
-      expect_child_error(path, {"truncated PNG", "16384x16384"}, limit, [&] { (void)depthavoid::load_depth_image(path); });
+      expect_child_error(path, {"truncated PNG", "16384x16384"}, limit,
+                         [&] { (void)depthavoid::load_depth_image(path); });
     }
   }
 }
@@ -1054,7 +1077,8 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
   for (int y = 40; y < 80; ++y) {
     for (int x = 60; x < 100; ++x) depth.at(x, y) = depthavoid::test::code_of_depth(g, 12.0);
   }
-  const std::vector<Eigen::Vector3d> too_fast = {{1e200, 0, 0}, {0, 0, 1e160}, {0, 0, 1e300}, {0, -1000.5, 0}, {600, 0, 900}};
+  const std::vector<Eigen::Vector3d> too_fast = {
+      {1e200, 0, 0}, {0, 0, 1e160}, {0, 0, 1e300}, {0, -1000.5, 0}, {600, 0, 900}};
   for (const Eigen::Vector3d& v : too_fast) {
     for (const bool in_vehicle_frame : {false, true}) {
       SCOPED_TRACE(::testing::Message() << v.transpose() << (in_vehicle_frame ? " v_vehicle" : " v_cam"));
@@ -1072,9 +1096,12 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
     }
   }
   const double s = depthavoid::kMaxVehicleSpeedMps / std::sqrt(3.0) * (1 - 1e-12);
-  const std::vector<Eigen::Vector3d> fastest = {
-      {depthavoid::kMaxVehicleSpeedMps, 0, 0}, {0, 0, depthavoid::kMaxVehicleSpeedMps}, {0, 0, -depthavoid::kMaxVehicleSpeedMps},
-      {s, -s, s}, {-s, s, -s}, {0, 0, 0}};
+  const std::vector<Eigen::Vector3d> fastest = {{depthavoid::kMaxVehicleSpeedMps, 0, 0},
+                                                {0, 0, depthavoid::kMaxVehicleSpeedMps},
+                                                {0, 0, -depthavoid::kMaxVehicleSpeedMps},
+                                                {s, -s, s},
+                                                {-s, s, -s},
+                                                {0, 0, 0}};
   using depthavoid::VehicleLimits;
   for (const double speed : {VehicleLimits::kMinSpeedMps, VehicleLimits::kMaxSpeedMps}) {
     for (const double acc : {VehicleLimits::kMinAccelerationMps2, VehicleLimits::kMaxAccelerationMps2}) {
@@ -1083,7 +1110,8 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
         c.vehicle = {speed, acc, latency};
         c.max_frame_age_s = 3600.0;
         for (const Eigen::Vector3d& v : fastest) {
-          SCOPED_TRACE(::testing::Message() << "v " << v.transpose() << " limits " << speed << " " << acc << " " << latency);
+          SCOPED_TRACE(::testing::Message()
+                       << "v " << v.transpose() << " limits " << speed << " " << acc << " " << latency);
           depthavoid::ObstacleAvoider avoider(g, c);
           depthavoid::Frame frame;
           frame.depth = depth;
@@ -1109,8 +1137,8 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
 // and said "free at infinity" where the search said 73.69 m; near DBL_MIN its squares underflowed).
 TEST(BadInputsLimits, TheBruteForceReferencesAreExactAtDegenerateRadii) {
   const StereoGeometry g = depthavoid::test::paper_rig(96, 72);
-  for (const double r : {0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(), 1e-300,
-                         1e-9}) {
+  for (const double r :
+       {0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(), 1e-300, 1e-9}) {
     for (const double z_obstacle : {73.69, 12.0}) {
       for (const bool on_axis : {true, false}) {
         for (const auto model : {depthavoid::CorridorModel::kSafe, depthavoid::CorridorModel::kPaper}) {
@@ -1133,7 +1161,8 @@ TEST(BadInputsLimits, TheBruteForceReferencesAreExactAtDegenerateRadii) {
           EXPECT_EQ(fast.free, !blocks);
           EXPECT_EQ(slow.free, !blocks);
           if (!blocks) {
-            const double expected = on_axis ? depthavoid::detail::depth_of(code, g) : std::numeric_limits<double>::infinity();
+            const double expected =
+                on_axis ? depthavoid::detail::depth_of(code, g) : std::numeric_limits<double>::infinity();
             EXPECT_EQ(fast.obstacle_distance_m, expected);
             EXPECT_EQ(slow.obstacle_distance_m, expected);
           }

@@ -27,7 +27,6 @@ namespace {
 
 using namespace depthavoid;
 
-
 StereoGeometry rig(int w, int h) { return depthavoid::test::paper_rig(w, h); }
 
 std::int16_t d_of(const StereoGeometry& g, double z_m) {
@@ -154,8 +153,7 @@ TEST(Budget, LimitedDecisionIsATestedFreeCorridorOrHoverAndAnUnreachedBudgetChan
     const Decision ref = reference.process(frame_of(left, depth, v));
     ASSERT_FALSE(ref.budget_exhausted);
     const int k = ref.counts.corridors_tested;
-    SCOPED_TRACE("case " + std::to_string(i) + ": " + std::to_string(k) + " tests unlimited, " +
-                 to_string(ref.source));
+    SCOPED_TRACE("case " + std::to_string(i) + ": " + std::to_string(k) + " tests unlimited, " + to_string(ref.source));
     for (const int budget : {1, 2, 3, k / 4, k / 2, k - 1, k, k + 1, 10 * k + 5}) {
       if (budget < 1) continue;
       AvoiderConfig c = base;
@@ -187,10 +185,9 @@ TEST(Budget, LimitedDecisionIsATestedFreeCorridorOrHoverAndAnUnreachedBudgetChan
       ++limited_found;
       // Never an untested target: the chosen ray is one of the corridors tested, found free,
       // and the brute force on the same depth and query agrees.
-      const auto tested = std::find_if(a.tested_corridors().begin(), a.tested_corridors().end(),
-                                       [&](const TestedCorridor& t) {
-                                         return t.x_px == d.pixel.x() && t.y_px == d.pixel.y() && t.free;
-                                       });
+      const auto tested = std::find_if(
+          a.tested_corridors().begin(), a.tested_corridors().end(),
+          [&](const TestedCorridor& t) { return t.x_px == d.pixel.x() && t.y_px == d.pixel.y() && t.free; });
       EXPECT_NE(tested, a.tested_corridors().end()) << "untested target (" << d.pixel.x() << ", " << d.pixel.y() << ")";
       const CorridorResult bf = brute(a, d.pixel.x(), d.pixel.y());
       EXPECT_TRUE(bf.free) << "(" << d.pixel.x() << ", " << d.pixel.y() << ") budget " << budget;

@@ -19,9 +19,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/io/calibration.hpp"
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/calibration.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -87,8 +87,11 @@ TEST(MiddleburyCalibrationFile, LoadCalibrationDetectsIt) {
 }
 
 TEST(MiddleburyCalibrationFile, ImageSizeMismatchIsAnError) {
-  expect_error([] { depthavoid::load_calibration(kMotorcycleCalib, {740, 497}); },
-               {"calibration", kMotorcycleCalib, "741x497", "740x497"});
+  expect_error(
+      [] {
+        depthavoid::load_calibration(kMotorcycleCalib, {740, 497});
+      },
+      {"calibration", kMotorcycleCalib, "741x497", "740x497"});
   expect_error([] { depthavoid::load_calibration(kMotorcycleCalib, {370, 248}); }, {"741x497", "370x248"});
 }
 
@@ -98,8 +101,9 @@ TEST(MiddleburyCalibrationFile, MissingAndBrokenFieldsAreErrors) {
   write_text(path, "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nwidth=741\nheight=497\n");
   expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {path, "'baseline'"});
   expect_error([&] { depthavoid::load_calibration(path); }, {"'baseline'"});
-  write_text(path, "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nbaseline=19x\n"
-                   "width=741\nheight=497\n");
+  write_text(path,
+             "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nbaseline=19x\n"
+             "width=741\nheight=497\n");
   expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {"'baseline'", "not a number"});
   write_text(path, "cam0=[999.421 0 294.182; 0 999.421]\ndoffs=32.778\nbaseline=193\nwidth=741\nheight=497\n");
   expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {"cam0"});
@@ -135,7 +139,7 @@ void write_rig(const std::string& path, const Rig& rig, SizeKeys keys = SizeKeys
   cv::FileStorage fs(path, cv::FileStorage::WRITE);
   ASSERT_TRUE(fs.isOpened()) << path;
   const std::pair<const char*, const cv::Mat*> fields[] = {{"M1", &rig.M1}, {"D1", &rig.D1}, {"M2", &rig.M2},
-                                                          {"D2", &rig.D2}, {"R", &rig.R},   {"T", &rig.T}};
+                                                           {"D2", &rig.D2}, {"R", &rig.R},   {"T", &rig.T}};
   for (const auto& [name, m] : fields) {
     if (omit != name) fs << name << *m;
   }
@@ -192,8 +196,8 @@ TEST(OpenCvStereoCalibration, GeometryAndMaps) {
   write_rig(xml, rig);
   for (const std::string& path : {yaml, xml}) {
     SCOPED_TRACE(path);
-    for (const Calibration& c : {depthavoid::read_opencv_stereo_calibration(path),
-                                 depthavoid::load_calibration(path), depthavoid::load_calibration(path, rig.size)}) {
+    for (const Calibration& c : {depthavoid::read_opencv_stereo_calibration(path), depthavoid::load_calibration(path),
+                                 depthavoid::load_calibration(path, rig.size)}) {
       EXPECT_EQ(c.format, "opencv-stereo");
       EXPECT_NEAR(c.geometry.baseline_m, cv::norm(rig.T), 1e-9);
       EXPECT_NEAR(c.geometry.doffs_px, 0.0, 1e-9) << "CALIB_ZERO_DISPARITY";
@@ -204,8 +208,8 @@ TEST(OpenCvStereoCalibration, GeometryAndMaps) {
       EXPECT_NEAR(c.geometry.cx_px, 320.0, 40.0);
       EXPECT_NEAR(c.geometry.cy_px, 240.0, 40.0);
       ASSERT_TRUE(c.rectifier.has_value());
-      for (const cv::Mat* m : {&c.rectifier->left_map_x, &c.rectifier->left_map_y, &c.rectifier->right_map_x,
-                               &c.rectifier->right_map_y}) {
+      for (const cv::Mat* m :
+           {&c.rectifier->left_map_x, &c.rectifier->left_map_y, &c.rectifier->right_map_x, &c.rectifier->right_map_y}) {
         EXPECT_EQ(m->size(), rig.size);
         EXPECT_EQ(m->type(), CV_32FC1);
       }
@@ -237,8 +241,11 @@ TEST(OpenCvStereoCalibration, ImageSizeMismatchIsAnError) {
   TempDir dir;
   const std::string path = dir.file("stereo.yaml");
   write_rig(path, make_rig(false));
-  expect_error([&] { depthavoid::read_opencv_stereo_calibration(path, {320, 240}); },
-               {"calibration", path, "640x480", "320x240"});
+  expect_error(
+      [&] {
+        depthavoid::read_opencv_stereo_calibration(path, {320, 240});
+      },
+      {"calibration", path, "640x480", "320x240"});
   expect_error([&] { depthavoid::load_calibration(path, {641, 480}); }, {"640x480", "641x480"});
 }
 
@@ -287,14 +294,14 @@ TEST(OpenCvStereoCalibration, RectifiedPointsAgreeWithTheirProjection) {
 
   // Independent of the maps: cv::stereoRectify as the reader documents it, and undistortPoints.
   cv::Mat R1, R2, P1, P2, Q;
-  cv::stereoRectify(rig.M1, rig.D1, rig.M2, rig.D2, rig.size, rig.R, rig.T, R1, R2, P1, P2, Q,
-                    cv::CALIB_ZERO_DISPARITY, 0.0, rig.size);
+  cv::stereoRectify(rig.M1, rig.D1, rig.M2, rig.D2, rig.size, rig.R, rig.T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY,
+                    0.0, rig.size);
   EXPECT_NEAR(g.focal_px, P1.at<double>(0, 0), 1e-9);
   EXPECT_NEAR(g.cx_px, P1.at<double>(0, 2), 1e-9);
   EXPECT_NEAR(g.cy_px, P1.at<double>(1, 2), 1e-9);
 
-  const std::vector<cv::Point3d> points = {{0.0, 0.0, 5.0},   {-1.0, 0.5, 4.0},  {1.2, -0.8, 8.0},
-                                           {0.3, 0.2, 2.5},   {-2.0, -1.0, 12.0}, {0.6, 1.1, 3.0}};
+  const std::vector<cv::Point3d> points = {{0.0, 0.0, 5.0}, {-1.0, 0.5, 4.0},   {1.2, -0.8, 8.0},
+                                           {0.3, 0.2, 2.5}, {-2.0, -1.0, 12.0}, {0.6, 1.1, 3.0}};
   cv::Vec3d rvec2;
   cv::Rodrigues(rig.R, rvec2);
   std::vector<cv::Point2d> raw1, raw2;
@@ -468,7 +475,8 @@ TEST(LoadCalibration, UnknownOrMissingFileIsAnError) {
 TEST(CalibrationPlausibility, UnitMistakesAreNamed) {
   TempDir dir;
   const std::string mb = dir.file("calib.txt");
-  const std::string camera = "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nwidth=741\nheight=497\n";
+  const std::string camera =
+      "cam0=[999.421 0 294.182; 0 999.421 252.932; 0 0 1]\ndoffs=32.778\nwidth=741\nheight=497\n";
   write_text(mb, camera + "baseline=0.193\n");  // metres where Middlebury uses mm
   expect_error([&] { depthavoid::read_middlebury_calibration(mb); }, {"baseline", "0.000193", "below 1 mm", "metres"});
   expect_error([&] { depthavoid::load_calibration(mb); }, {"baseline", "below 1 mm"});
@@ -506,7 +514,8 @@ TEST(CalibrationPlausibility, UnitMistakesAreNamed) {
   write_text(own, "%YAML:1.0\nfocal_px: 500\ncx_px: 320\ncy_px: 240\nbaseline_m: 120\nwidth: 640\nheight: 480\n");
   expect_error([&] { depthavoid::load_calibration(own); }, {"baseline 120 m", "baseline_m", "millimetres"});
   EXPECT_EQ(depthavoid::length_unit_from_string("mm", "unit"), depthavoid::LengthUnit::kMillimetre);
-  expect_error([] { (void)depthavoid::length_unit_from_string("cm", "--calib-unit"); }, {"--calib-unit", "'cm'", "m or mm"});
+  expect_error([] { (void)depthavoid::length_unit_from_string("cm", "--calib-unit"); },
+               {"--calib-unit", "'cm'", "m or mm"});
 }
 
 }  // namespace

@@ -89,8 +89,7 @@ TEST(StereoGeometry, PixelPointPixelRoundTrip) {
   const int n = depthavoid::test::case_count(2000);
   for (int i = 0; i < n; ++i) {
     const StereoGeometry g = random_geometry(gen, i % 2 == 1);
-    std::uniform_real_distribution<double> px(-0.5, g.width - 0.5), py(-0.5, g.height - 0.5),
-        z(0.1, 500.0);
+    std::uniform_real_distribution<double> px(-0.5, g.width - 0.5), py(-0.5, g.height - 0.5), z(0.1, 500.0);
     const double x = px(gen), y = py(gen), depth = z(gen);
     const Eigen::Vector3d p = g.point_from_pixel(x, y, depth);
     EXPECT_DOUBLE_EQ(p.z(), depth);
@@ -123,8 +122,7 @@ TEST(StereoGeometry, PointFromPixelIsEquation9) {
   const int n = depthavoid::test::case_count(500);
   for (int i = 0; i < n; ++i) {
     const StereoGeometry g = random_geometry(gen, true);
-    std::uniform_real_distribution<double> px(0.0, g.width - 1.0), py(0.0, g.height - 1.0),
-        z(0.1, 100.0);
+    std::uniform_real_distribution<double> px(0.0, g.width - 1.0), py(0.0, g.height - 1.0), z(0.1, 100.0);
     const double x = px(gen), y = py(gen), depth = z(gen);
     const Eigen::Vector3d p = g.point_from_pixel(x, y, depth);
     // X = Z (x - x0) / f, Y = Z (y - y0) / f (paper eq. 9).
@@ -239,8 +237,7 @@ TEST(StereoGeometry, ScaledKeepsEveryPixelsRay) {
         EXPECT_DOUBLE_EQ(h.cx_px, 0.5 * (h.width - 1));
         EXPECT_DOUBLE_EQ(h.cy_px, 0.5 * (h.height - 1));
       }
-      std::uniform_real_distribution<double> px(-0.5, g.width - 0.5), py(-0.5, g.height - 0.5),
-          disparity(1.0, 200.0);
+      std::uniform_real_distribution<double> px(-0.5, g.width - 0.5), py(-0.5, g.height - 0.5), disparity(1.0, 200.0);
       const int n = depthavoid::test::case_count(500);
       for (int i = 0; i < n; ++i) {
         const double x = px(gen), y = py(gen);
@@ -311,8 +308,8 @@ TEST(StereoGeometry, ValidateRejectsBadFieldsNamingThem) {
 // ---- Middlebury calibration --------------------------------------------------------------------
 
 TEST(MiddleburyCalibration, BundledMotorcycle) {
-  const StereoGeometry g = depthavoid::read_middlebury_calibration(
-      depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
+  const StereoGeometry g =
+      depthavoid::read_middlebury_calibration(depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
   EXPECT_DOUBLE_EQ(g.focal_px, 999.421);
   EXPECT_DOUBLE_EQ(g.cx_px, 294.182);
   EXPECT_DOUBLE_EQ(g.cy_px, 252.932);
@@ -335,8 +332,9 @@ TEST(MiddleburyCalibration, BundledMotorcycle) {
 TEST(MiddleburyCalibration, ReadsAWrittenFile) {
   TempDir dir;
   const std::string path = dir.file("calib.txt");
-  write_text(path, "cam0=[700.5 0 300.25; 0 700.5 200.75; 0 0 1]\ncam1=[700.5 0 310; 0 700.5 "
-                   "200.75; 0 0 1]\ndoffs=9.75\nbaseline=120\nwidth=640\nheight=400\n");
+  write_text(path,
+             "cam0=[700.5 0 300.25; 0 700.5 200.75; 0 0 1]\ncam1=[700.5 0 310; 0 700.5 "
+             "200.75; 0 0 1]\ndoffs=9.75\nbaseline=120\nwidth=640\nheight=400\n");
   const StereoGeometry g = depthavoid::read_middlebury_calibration(path);
   EXPECT_DOUBLE_EQ(g.focal_px, 700.5);
   EXPECT_DOUBLE_EQ(g.cx_px, 300.25);
@@ -374,8 +372,7 @@ TEST(MiddleburyCalibration, BadFilesThrowNamingTheProblem) {
   for (const char* field : {"cam0", "doffs", "baseline", "width", "height"}) {
     SCOPED_TRACE(field);
     write_text(path, replace_line(kMiddleburyCalib, field, ""));
-    expect_error([&] { depthavoid::read_middlebury_calibration(path); },
-                 {std::string("'") + field + "'", path});
+    expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {std::string("'") + field + "'", path});
   }
   // Each number field not a number.
   for (const char* field : {"doffs", "baseline", "width", "height"}) {
@@ -407,8 +404,7 @@ TEST(MiddleburyCalibration, BadFilesThrowNamingTheProblem) {
   write_text(path, replace_line(kMiddleburyCalib, "doffs", "doffs=32.778abc"));
   expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {"'doffs'", "not a number"});
   write_text(path, replace_line(kMiddleburyCalib, "baseline", "baseline=193.001 mm"));
-  expect_error([&] { depthavoid::read_middlebury_calibration(path); },
-               {"'baseline'", "not a number"});
+  expect_error([&] { depthavoid::read_middlebury_calibration(path); }, {"'baseline'", "not a number"});
   // Image sizes must be whole numbers in range (no undefined float -> int conversion).
   for (const char* bad : {"nan", "inf", "1e20", "640.5", "-3", "40000"}) {
     SCOPED_TRACE(bad);

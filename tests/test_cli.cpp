@@ -39,11 +39,11 @@
 namespace {
 
 namespace fs = std::filesystem;
-using nlohmann::json;
 using depthavoid::DepthImage;
 using depthavoid::load_depth_image;
 using depthavoid::save_depth_image;
 using depthavoid::StereoGeometry;
+using nlohmann::json;
 
 // ---- helpers -----------------------------------------------------------------------------------
 
@@ -88,7 +88,8 @@ CliRun run_cli(const std::vector<std::string>& args) {
   static TempDir captures;
   static std::atomic<int> counter{0};
   const int k = counter.fetch_add(1);
-  const std::string out_path = captures.file("out_" + std::to_string(k)), err_path = captures.file("err_" + std::to_string(k));
+  const std::string out_path = captures.file("out_" + std::to_string(k)),
+                    err_path = captures.file("err_" + std::to_string(k));
   CliRun r;
   r.command = shell_quote(DEPTHAVOID_CLI_PATH);
   for (const std::string& a : args) r.command += " " + shell_quote(a);
@@ -135,7 +136,8 @@ bool is_number_array(const json& j, size_t n) {
 // corridor is free to at least τ, or hover.
 void check_decision(const json& j, const StereoGeometry& g, double tau_m) {
   ASSERT_TRUE(j.is_object()) << j;
-  for (const char* key : {"source", "pixel", "target_camera", "target_vehicle", "free_distance_m", "timings_us", "counts"}) {
+  for (const char* key :
+       {"source", "pixel", "target_camera", "target_vehicle", "free_distance_m", "timings_us", "counts"}) {
     ASSERT_TRUE(j.contains(key)) << "no '" << key << "' in " << j;
   }
   ASSERT_TRUE(j["source"].is_string()) << j;
@@ -151,7 +153,8 @@ void check_decision(const json& j, const StereoGeometry& g, double tau_m) {
     EXPECT_GE(j["timings_us"][key].get<double>(), 0.0) << key;
   }
   ASSERT_TRUE(j["counts"].is_object()) << j;
-  for (const char* key : {"specks_removed", "sky_pixels", "dark_cells", "candidates", "corridors_tested", "cells_visited"}) {
+  for (const char* key :
+       {"specks_removed", "sky_pixels", "dark_cells", "candidates", "corridors_tested", "cells_visited"}) {
     ASSERT_TRUE(j["counts"].contains(key)) << "no counts." << key;
     EXPECT_TRUE(j["counts"][key].is_number_integer()) << j["counts"];
     EXPECT_GE(j["counts"][key].get<long>(), 0) << key;
@@ -182,7 +185,8 @@ void expect_same_decision(const json& j, const depthavoid::Decision& d) {
     ASSERT_TRUE(is_number_array(j["pixel"], 2));
     EXPECT_DOUBLE_EQ(j["pixel"][0].get<double>(), d.pixel.x());
     EXPECT_DOUBLE_EQ(j["pixel"][1].get<double>(), d.pixel.y());
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR(j["target_camera"][static_cast<size_t>(k)].get<double>(), d.target_cam[k], 1e-9);
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(j["target_camera"][static_cast<size_t>(k)].get<double>(), d.target_cam[k], 1e-9);
   }
   if (std::isfinite(d.free_distance_m)) {
     EXPECT_DOUBLE_EQ(j["free_distance_m"].get<double>(), d.free_distance_m);
@@ -287,8 +291,8 @@ TEST(CliPair, GoalDistanceStopsTheTargetAtTheGoal) {
   const CliRun without = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
                                   kMotorcycleConfig, "--goal", "0,0,1"});
   EXPECT_NE(single_json(without)["source"].get<std::string>(), "goal");
-  const CliRun bad = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib,
-                              "--goal-distance", "1.5"});
+  const CliRun bad =
+      run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--goal-distance", "1.5"});
   EXPECT_EQ(bad.code, 2) << describe(bad);
   EXPECT_NE(bad.err.find("--goal-distance needs --goal"), std::string::npos) << describe(bad);
 }
@@ -297,14 +301,15 @@ TEST(CliPair, OutFilesEqualTheLibrary) {
   TempDir dir;
   const fs::path out = dir.path() / "new" / "out";  // created by the command
   const CliRun r = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
-                         kMotorcycleConfig, "--out", out.string()});
+                            kMotorcycleConfig, "--out", out.string()});
   const json j = single_json(r);
   const LibraryRun lib(motorcycle_config());
   check_decision(j, lib.geometry, lib.config.avoider.decision_distance_m);
   EXPECT_NE(j["source"].get<std::string>(), "hover") << "motorcycle.yaml is meant to find a corridor";
   expect_same_decision(j, lib.decision);
 
-  EXPECT_EQ(files_in(out), (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
+  EXPECT_EQ(files_in(out),
+            (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
   EXPECT_EQ(json::parse(read_text(out / "decision.json")), j) << "decision.json differs from stdout";
 
   const DepthImage raw = load_depth_image((out / "depth_raw.pfm").string());
@@ -325,9 +330,10 @@ TEST(CliPair, OutFilesEqualTheLibrary) {
 
   // A second run into the same directory replaces the files (and leaves no temporaries).
   const CliRun again = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
-                             kMotorcycleConfig, "--out", out.string()});
+                                kMotorcycleConfig, "--out", out.string()});
   EXPECT_EQ(without_timings(single_json(again)), without_timings(j));
-  EXPECT_EQ(files_in(out), (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
+  EXPECT_EQ(files_in(out),
+            (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
 }
 
 TEST(CliPair, ConfigRoundTrip) {
@@ -359,7 +365,8 @@ TEST(CliPair, ConfigRoundTrip) {
       run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
   EXPECT_NE(original["source"], "hover");
   for (const std::string& path : {rewritten, hand_written}) {
-    const json j = single_json(run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", path}));
+    const json j = single_json(
+        run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", path}));
     EXPECT_EQ(without_timings(j), without_timings(original)) << path;
   }
 }
@@ -392,8 +399,8 @@ TEST(CliPair, OpenCvCalibrationRectifiesTheRawPair) {
     fs << "image_width" << g.width << "image_height" << g.height;
   }
   const fs::path out = dir.path() / "out";
-  const CliRun r = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib, "--config", kMotorcycleConfig,
-                         "--out", out.string()});
+  const CliRun r = run_cli(
+      {"pair", kMotorcycleLeft, shifted_path, "--calib", calib, "--config", kMotorcycleConfig, "--out", out.string()});
   const depthavoid::Calibration opencv = depthavoid::load_calibration(calib);
   check_decision(single_json(r), opencv.geometry, 3.0);
   // Rectified, the pair matches about as well as the original one.
@@ -414,15 +421,16 @@ TEST(CliPair, OpenCvCalibrationRectifiesTheRawPair) {
     fs << "T" << (cv::Mat_<double>(3, 1) << -1000.0 * g.baseline_m, 0, 0);
     fs << "image_width" << g.width << "image_height" << g.height;
   }
-  const CliRun refused = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--config",
-                                  kMotorcycleConfig});
+  const CliRun refused =
+      run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--config", kMotorcycleConfig});
   EXPECT_EQ(refused.code, 2) << describe(refused);
   EXPECT_NE(refused.err.find("above 5 m"), std::string::npos) << describe(refused);
   EXPECT_NE(refused.err.find("--calib-unit mm"), std::string::npos) << describe(refused);
   const CliRun mm = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--calib-unit", "mm",
                              "--config", kMotorcycleConfig});
   const json from_mm = single_json(mm), from_m = single_json(r);
-  for (const char* key : {"source", "pixel", "target_vehicle", "free_distance_m"}) EXPECT_EQ(from_mm[key], from_m[key]) << key;
+  for (const char* key : {"source", "pixel", "target_vehicle", "free_distance_m"})
+    EXPECT_EQ(from_mm[key], from_m[key]) << key;
   const CliRun unknown = run_cli({"pair", kMotorcycleLeft, shifted_path, "--calib", calib_mm, "--calib-unit", "cm",
                                   "--config", kMotorcycleConfig});
   EXPECT_EQ(unknown.code, 2) << describe(unknown);
@@ -443,7 +451,8 @@ TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
   check_decision(from_pfm, lib.geometry, 3.0);
   expect_same_decision(from_pfm, lib.decision);
   EXPECT_EQ(from_pfm["timings_us"]["matching"].get<double>(), 0.0);
-  EXPECT_EQ(files_in(out), (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
+  EXPECT_EQ(files_in(out),
+            (std::set<std::string>{"chain.png", "decision.json", "depth_filtered.pfm", "depth_raw.pfm"}));
   EXPECT_EQ(json::parse(read_text(out / "decision.json")), from_pfm);
   EXPECT_TRUE(same_depth(load_depth_image((out / "depth_raw.pfm").string()), lib.raw));
   EXPECT_TRUE(same_depth(load_depth_image((out / "depth_filtered.pfm").string()), lib.avoider.filtered_depth()));
@@ -458,7 +467,8 @@ TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
   EXPECT_EQ(without_timings(from_pair), without_timings(from_pfm));
 
   // Without --left: a flat image stands in (no sky, nothing to track); still a valid decision.
-  const json no_left = single_json(run_cli({"depth", dimg, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
+  const json no_left =
+      single_json(run_cli({"depth", dimg, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
   check_decision(no_left, lib.geometry, 3.0);
   depthavoid::ObstacleAvoider avoider(lib.geometry, lib.config.avoider);
   depthavoid::Frame frame;
@@ -539,7 +549,7 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
 
   const fs::path out = dir.path() / "out";
   const CliRun r = run_cli({"sequence", (dir.path() / "pairs").string(), "--calib", seq.calib, "--config",
-                         kMotorcycleConfig, "--out", out.string()});
+                            kMotorcycleConfig, "--out", out.string()});
   ASSERT_EQ(r.code, 0) << describe(r);
   const std::vector<json> frames = json_lines(r);
   ASSERT_EQ(frames.size(), static_cast<size_t>(Sequence::kFrames)) << describe(r);
@@ -580,7 +590,7 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
 
   // The same frames as depth files (.dimg and .pfm) with their left images: the same decisions.
   const CliRun d = run_cli({"sequence", (dir.path() / "depths").string(), "--calib", seq.calib, "--config",
-                         kMotorcycleConfig, "--fps", "5"});
+                            kMotorcycleConfig, "--fps", "5"});
   ASSERT_EQ(d.code, 0) << describe(d);
   const std::vector<json> depth_frames = json_lines(d);
   ASSERT_EQ(depth_frames.size(), frames.size()) << describe(d);
@@ -619,7 +629,8 @@ void expect_failures(const TempDir& dir, const std::vector<BadCase>& cases) {
   for (const BadCase& c : cases) {
     SCOPED_TRACE(c.name);
     for (const bool existing : {false, true}) {
-      const fs::path out = dir.path() / ("out_" + std::to_string(&c - cases.data()) + (existing ? "_existing" : "_new"));
+      const fs::path out =
+          dir.path() / ("out_" + std::to_string(&c - cases.data()) + (existing ? "_existing" : "_new"));
       if (existing) fs::create_directories(out);
       std::vector<std::string> args = c.args;
       args.push_back("--out");
@@ -630,7 +641,8 @@ void expect_failures(const TempDir& dir, const std::vector<BadCase>& cases) {
       const std::vector<std::string> lines = split_lines(r.err);
       ASSERT_EQ(lines.size(), 1u) << "stderr is not one line\n" << describe(r);
       EXPECT_EQ(lines[0].rfind("depthavoid: error: ", 0), 0u) << describe(r);
-      for (const std::string& n : c.needles) EXPECT_NE(lines[0].find(n), std::string::npos) << "'" << n << "' missing\n" << describe(r);
+      for (const std::string& n : c.needles)
+        EXPECT_NE(lines[0].find(n), std::string::npos) << "'" << n << "' missing\n" << describe(r);
       EXPECT_TRUE(!fs::exists(out) || fs::is_empty(out)) << "left behind in --out: " << out;
     }
   }
@@ -671,32 +683,50 @@ TEST(CliBadInput, Pair) {
   const std::string config_missing = dir.file("no_config.yaml");
 
   const std::string L = kMotorcycleLeft, R = kMotorcycleRight, C = kMotorcycleCalib;
-  expect_failures(dir, {
-      {"missing left image", {"pair", missing, R, "--calib", C}, {missing, "no such file"}},
-      {"missing right image", {"pair", L, missing, "--calib", C}, {missing, "no such file"}},
-      {"unreadable image", {"pair", L, garbage, "--calib", C}, {garbage, "not a readable image"}},
-      {"images of different sizes", {"pair", L, small_r, "--calib", C}, {"741x497", "370x248"}},
-      {"unrectified pair", {"pair", L, shifted_path, "--calib", C}, {"not rectified"}},
-      {"calibration for another size", {"pair", small_l, small_r, "--calib", C}, {"calibration", "741x497", "370x248"}},
-      {"calibration for another size (YAML)", {"pair", L, R, "--calib", calib_640}, {"calibration", "640x480", "741x497"}},
-      {"missing calibration", {"pair", L, R, "--calib", calib_missing}, {"calibration", calib_missing}},
-      {"unknown calibration format", {"pair", L, R, "--calib", calib_unknown}, {"calibration", "no known format"}},
-      {"config value out of range", {"pair", L, R, "--calib", C, "--config", range}, {range, "decision_distance_m", "-1"}},
-      {"nested config value out of range", {"pair", L, R, "--calib", C, "--config", nested}, {"speck.connectivity", "4 or 8"}},
-      {"matcher config value", {"pair", L, R, "--calib", C, "--config", matcher}, {"num_disparities", "16"}},
-      {"unknown config key", {"pair", L, R, "--calib", C, "--config", unknown}, {"unknown key 'decision_distanse_m'"}},
-      {"unknown nested config key", {"pair", L, R, "--calib", C, "--config", unknown_nested}, {"unknown key 'sky.brightness'"}},
-      {"malformed config", {"pair", L, R, "--calib", C, "--config", malformed}, {malformed, "not valid YAML", "line 2"}},
-      {"config value of the wrong kind", {"pair", L, R, "--calib", C, "--config", kind}, {"decision_distance_m", "number"}},
-      {"config that is not a map", {"pair", L, R, "--calib", C, "--config", not_map}, {not_map, "map"}},
-      {"missing config", {"pair", L, R, "--calib", C, "--config", config_missing}, {"config", config_missing}},
-      {"bad velocity", {"pair", L, R, "--calib", C, "--velocity", "1,2"}, {"--velocity", "1,2"}},
-      {"bad goal", {"pair", L, R, "--calib", C, "--goal", "1,x,3"}, {"--goal", "1,x,3"}},
-  });
+  expect_failures(
+      dir,
+      {
+          {"missing left image", {"pair", missing, R, "--calib", C}, {missing, "no such file"}},
+          {"missing right image", {"pair", L, missing, "--calib", C}, {missing, "no such file"}},
+          {"unreadable image", {"pair", L, garbage, "--calib", C}, {garbage, "not a readable image"}},
+          {"images of different sizes", {"pair", L, small_r, "--calib", C}, {"741x497", "370x248"}},
+          {"unrectified pair", {"pair", L, shifted_path, "--calib", C}, {"not rectified"}},
+          {"calibration for another size",
+           {"pair", small_l, small_r, "--calib", C},
+           {"calibration", "741x497", "370x248"}},
+          {"calibration for another size (YAML)",
+           {"pair", L, R, "--calib", calib_640},
+           {"calibration", "640x480", "741x497"}},
+          {"missing calibration", {"pair", L, R, "--calib", calib_missing}, {"calibration", calib_missing}},
+          {"unknown calibration format", {"pair", L, R, "--calib", calib_unknown}, {"calibration", "no known format"}},
+          {"config value out of range",
+           {"pair", L, R, "--calib", C, "--config", range},
+           {range, "decision_distance_m", "-1"}},
+          {"nested config value out of range",
+           {"pair", L, R, "--calib", C, "--config", nested},
+           {"speck.connectivity", "4 or 8"}},
+          {"matcher config value", {"pair", L, R, "--calib", C, "--config", matcher}, {"num_disparities", "16"}},
+          {"unknown config key",
+           {"pair", L, R, "--calib", C, "--config", unknown},
+           {"unknown key 'decision_distanse_m'"}},
+          {"unknown nested config key",
+           {"pair", L, R, "--calib", C, "--config", unknown_nested},
+           {"unknown key 'sky.brightness'"}},
+          {"malformed config",
+           {"pair", L, R, "--calib", C, "--config", malformed},
+           {malformed, "not valid YAML", "line 2"}},
+          {"config value of the wrong kind",
+           {"pair", L, R, "--calib", C, "--config", kind},
+           {"decision_distance_m", "number"}},
+          {"config that is not a map", {"pair", L, R, "--calib", C, "--config", not_map}, {not_map, "map"}},
+          {"missing config", {"pair", L, R, "--calib", C, "--config", config_missing}, {"config", config_missing}},
+          {"bad velocity", {"pair", L, R, "--calib", C, "--velocity", "1,2"}, {"--velocity", "1,2"}},
+          {"bad goal", {"pair", L, R, "--calib", C, "--goal", "1,x,3"}, {"--goal", "1,x,3"}},
+      });
 
   // Skipping the check runs the unrectified pair anyway.
-  const CliRun skipped = run_cli({"pair", L, shifted_path, "--calib", C, "--config", kMotorcycleConfig,
-                               "--skip-rectification-check"});
+  const CliRun skipped =
+      run_cli({"pair", L, shifted_path, "--calib", C, "--config", kMotorcycleConfig, "--skip-rectification-check"});
   EXPECT_EQ(skipped.code, 0) << describe(skipped);
 
   // --out names a file: an error, and the file is left as it was.
@@ -716,7 +746,7 @@ TEST(CliBadInput, UnwritableOutputLeavesNothing) {
   const fs::path out = dir.path() / "out";
   fs::create_directories(out / "chain.png" / "occupied");
   const CliRun r = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
-                         kMotorcycleConfig, "--out", out.string()});
+                            kMotorcycleConfig, "--out", out.string()});
   EXPECT_NE(r.code, 0) << describe(r);
   const std::vector<std::string> lines = split_lines(r.err);
   ASSERT_EQ(lines.size(), 1u) << describe(r);
@@ -742,20 +772,25 @@ TEST(CliBadInput, Depth) {
   depthavoid::write_geometry_yaml(calib_640, StereoGeometry::from_fov(640, 480, 1.0, 0.2));
   const std::string missing = dir.file("missing.pfm");
   const std::string C = kMotorcycleCalib;
-  expect_failures(dir, {
-      {"missing depth file", {"depth", missing, "--calib", C}, {missing}},
-      {"truncated PFM", {"depth", truncated, "--calib", C}, {truncated}},
-      {"unknown depth format", {"depth", unknown_ext, "--calib", C}, {unknown_ext}},
-      {"left image of another size", {"depth", good, "--left", small_left, "--calib", C}, {"370x248", "741x497"}},
-      {"missing left image", {"depth", good, "--left", dir.file("none.png"), "--calib", C}, {"none.png"}},
-      {"calibration for another size", {"depth", good, "--calib", calib_640}, {"calibration", "640x480", "741x497"}},
-  });
+  expect_failures(
+      dir,
+      {
+          {"missing depth file", {"depth", missing, "--calib", C}, {missing}},
+          {"truncated PFM", {"depth", truncated, "--calib", C}, {truncated}},
+          {"unknown depth format", {"depth", unknown_ext, "--calib", C}, {unknown_ext}},
+          {"left image of another size", {"depth", good, "--left", small_left, "--calib", C}, {"370x248", "741x497"}},
+          {"missing left image", {"depth", good, "--left", dir.file("none.png"), "--calib", C}, {"none.png"}},
+          {"calibration for another size",
+           {"depth", good, "--calib", calib_640},
+           {"calibration", "640x480", "741x497"}},
+      });
 }
 
 TEST(CliBadInput, Sequence) {
   TempDir dir;
   const cv::Mat image(480, 640, CV_8UC1, cv::Scalar(90));
-  const fs::path empty = dir.path() / "empty", no_frames = dir.path() / "no_frames", unmatched = dir.path() / "unmatched";
+  const fs::path empty = dir.path() / "empty", no_frames = dir.path() / "no_frames",
+                 unmatched = dir.path() / "unmatched";
   fs::create_directories(empty);
   fs::create_directories(no_frames / "left");
   fs::create_directories(no_frames / "right");
@@ -767,15 +802,22 @@ TEST(CliBadInput, Sequence) {
   depthavoid::write_geometry_yaml(calib_640, StereoGeometry::from_fov(640, 480, 1.0, 0.2));
   const std::string plain_file = dir.file("a_file");
   write_text(plain_file, "x");
-  expect_failures(dir, {
-      {"no such directory", {"sequence", dir.file("none"), "--calib", calib_640}, {dir.file("none"), "not a directory"}},
-      {"a file, not a directory", {"sequence", plain_file, "--calib", calib_640}, {plain_file, "not a directory"}},
-      {"no image or depth folders", {"sequence", empty.string(), "--calib", calib_640}, {"left/", "depth/"}},
-      {"no frames", {"sequence", no_frames.string(), "--calib", calib_640}, {"no frames"}},
-      {"left image without its right one", {"sequence", unmatched.string(), "--calib", calib_640}, {"0000.png", "right"}},
-      {"calibration for another size", {"sequence", unmatched.string(), "--calib", kMotorcycleCalib},
-       {"calibration", "741x497", "640x480"}},
-  });
+  expect_failures(
+      dir,
+      {
+          {"no such directory",
+           {"sequence", dir.file("none"), "--calib", calib_640},
+           {dir.file("none"), "not a directory"}},
+          {"a file, not a directory", {"sequence", plain_file, "--calib", calib_640}, {plain_file, "not a directory"}},
+          {"no image or depth folders", {"sequence", empty.string(), "--calib", calib_640}, {"left/", "depth/"}},
+          {"no frames", {"sequence", no_frames.string(), "--calib", calib_640}, {"no frames"}},
+          {"left image without its right one",
+           {"sequence", unmatched.string(), "--calib", calib_640},
+           {"0000.png", "right"}},
+          {"calibration for another size",
+           {"sequence", unmatched.string(), "--calib", kMotorcycleCalib},
+           {"calibration", "741x497", "640x480"}},
+      });
 }
 
 // A sequence whose third frame has another size fails there: the error ends the progress line,
@@ -791,13 +833,14 @@ TEST(CliBadInput, SequenceFailingMidway) {
   cv::resize(seq.right[2], smaller, {600, 450});
   write_image(root / "right" / Sequence::name(2, "png"), smaller);
   const fs::path out = dir.path() / "out";
-  const CliRun r = run_cli({"sequence", root.string(), "--calib", seq.calib, "--config", kMotorcycleConfig, "--out",
-                         out.string()});
+  const CliRun r =
+      run_cli({"sequence", root.string(), "--calib", seq.calib, "--config", kMotorcycleConfig, "--out", out.string()});
   EXPECT_NE(r.code, 0) << describe(r);
   EXPECT_EQ(json_lines(r).size(), 2u) << describe(r);
   const std::vector<std::string> lines = split_lines(r.err);
   ASSERT_FALSE(lines.empty()) << describe(r);
-  EXPECT_EQ(lines.back().rfind("depthavoid: error: ", 0), 0u) << "the error is not on a line of its own\n" << describe(r);
+  EXPECT_EQ(lines.back().rfind("depthavoid: error: ", 0), 0u) << "the error is not on a line of its own\n"
+                                                              << describe(r);
   EXPECT_NE(lines.back().find("600x450"), std::string::npos) << describe(r);
   EXPECT_NE(lines.back().find("640x480"), std::string::npos) << describe(r);
   EXPECT_TRUE(!fs::exists(out) || fs::is_empty(out)) << "left behind in --out: " << out;

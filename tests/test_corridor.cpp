@@ -39,9 +39,9 @@ namespace {
 using depthavoid::CorridorQuery;
 using depthavoid::CorridorResult;
 using depthavoid::DepthImage;
-using depthavoid::write_dimg;
 using depthavoid::DisparityPyramid;
 using depthavoid::StereoGeometry;
+using depthavoid::write_dimg;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.14159265358979323846;
@@ -54,8 +54,7 @@ double deg(double a) { return a * kPi / 180.0; }
 StereoGeometry paper_rig() { return StereoGeometry::from_fov(640, 480, deg(64.0), 0.30); }
 
 StereoGeometry motorcycle_calibration() {
-  return depthavoid::read_middlebury_calibration(
-      depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
+  return depthavoid::read_middlebury_calibration(depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
 }
 
 CorridorQuery query(double x, double y, double radius_m, double decision_distance_m) {
@@ -75,14 +74,12 @@ double depth_by_hand(const StereoGeometry& g, std::int16_t d) {
 
 /// Raw d of depth Z (m), rounded to the 1/16 px grid.
 std::int16_t d_of_depth(const StereoGeometry& g, double depth_m) {
-  return static_cast<std::int16_t>(
-      std::lround(16.0 * (g.baseline_m * g.focal_px / depth_m - g.doffs_px)));
+  return static_cast<std::int16_t>(std::lround(16.0 * (g.baseline_m * g.focal_px / depth_m - g.doffs_px)));
 }
 
 /// Eq. 11, left-hand side, in metres: the point of pixel (x, y) at depth Z against the ray of
 /// (xp, yp) at the same depth (eq. 9), semi-axes of eq. 10. Inside the corridor when ≤ 1.
-double eq11_value(const StereoGeometry& g, double xp, double yp, double radius_m, double x,
-                  double y, double z) {
+double eq11_value(const StereoGeometry& g, double xp, double yp, double radius_m, double x, double y, double z) {
   const double f = g.focal_px;
   const double ax = std::sqrt(f * f + (xp - g.cx_px) * (xp - g.cx_px)) * radius_m / f;
   const double ay = std::sqrt(f * f + (yp - g.cy_px) * (yp - g.cy_px)) * radius_m / f;
@@ -109,9 +106,8 @@ std::string describe(const CorridorQuery& q) {
 
 std::string describe(const StereoGeometry& g) {
   std::ostringstream s;
-  s << std::setprecision(17) << "{f=" << g.focal_px << " c=(" << g.cx_px << ", " << g.cy_px
-    << ") b=" << g.baseline_m << " doffs=" << g.doffs_px << " " << g.width << "x" << g.height
-    << "}";
+  s << std::setprecision(17) << "{f=" << g.focal_px << " c=(" << g.cx_px << ", " << g.cy_px << ") b=" << g.baseline_m
+    << " doffs=" << g.doffs_px << " " << g.width << "x" << g.height << "}";
   return s.str();
 }
 
@@ -123,9 +119,8 @@ std::string describe(const StereoGeometry& g) {
 /// τ below the obstacle (free either way) and above it (blocked when inside), through the pyramid
 /// at several top levels and both brute-force entry points.
 void expect_single_obstacle(const DepthImage& depth, const StereoGeometry& g,
-                            const std::vector<DisparityPyramid>& pyramids, double xp, double yp,
-                            double radius_m, double obstacle_depth_m, bool inside,
-                            const std::string& context) {
+                            const std::vector<DisparityPyramid>& pyramids, double xp, double yp, double radius_m,
+                            double obstacle_depth_m, bool inside, const std::string& context) {
   SCOPED_TRACE(context);
   const double expected_nearest = inside ? obstacle_depth_m : kInf;
   EXPECT_EQ(depthavoid::nearest_obstacle_brute_force(depth, g, xp, yp, radius_m), expected_nearest);
@@ -133,13 +128,12 @@ void expect_single_obstacle(const DepthImage& depth, const StereoGeometry& g,
     const CorridorQuery q = query(xp, yp, radius_m, tau);
     const bool expect_free = !inside || tau < obstacle_depth_m;
     std::vector<CorridorResult> results{depthavoid::test_corridor_brute_force(depth, g, q)};
-    for (const DisparityPyramid& p : pyramids)
-      results.push_back(depthavoid::test_corridor(p, g, q));
+    for (const DisparityPyramid& p : pyramids) results.push_back(depthavoid::test_corridor(p, g, q));
     for (size_t k = 0; k < results.size(); ++k) {
       const CorridorResult& r = results[k];
-      SCOPED_TRACE((k == 0 ? std::string("brute force")
-                           : "pyramid top level " + std::to_string(pyramids[k - 1].top_level())) +
-                   " " + describe(q) + " -> " + describe(r));
+      SCOPED_TRACE(
+          (k == 0 ? std::string("brute force") : "pyramid top level " + std::to_string(pyramids[k - 1].top_level())) +
+          " " + describe(q) + " -> " + describe(r));
       EXPECT_EQ(r.free, expect_free);
       EXPECT_TRUE(r.evidence);  // the ray pixel is sky: valid
       // The only obstacle is the single pixel, so even a blocked result names its exact depth.
@@ -159,8 +153,7 @@ TEST(CorridorGeometry, SinglePixelJustInsideAndOutsideTheEllipse) {
   // (500, 100): ax > ay; (330, 45): ay > ax; sub-pixel rays too. Every offset below stays inside
   // the image for each of them.
   const Ray rays[] = {{500.0, 100.0}, {500.3, 100.7}, {330.0, 45.0}, {60.25, 430.5}};
-  const std::array<std::array<int, 2>, 6> offsets = {
-      {{40, 0}, {-40, 0}, {0, 40}, {0, -40}, {30, 25}, {-28, 33}}};
+  const std::array<std::array<int, 2>, 6> offsets = {{{40, 0}, {-40, 0}, {0, 40}, {0, -40}, {30, 25}, {-28, 33}}};
   for (const Ray& ray : rays) {
     const double Ax = f * f + (ray.x - g.cx_px) * (ray.x - g.cx_px);  // eq. 10 squared, ·f²/r²
     const double Ay = f * f + (ray.y - g.cy_px) * (ray.y - g.cy_px);
@@ -186,9 +179,8 @@ TEST(CorridorGeometry, SinglePixelJustInsideAndOutsideTheEllipse) {
             // ... and eq. 11 in metres agrees with the pixel-space form.
             ASSERT_EQ(eq11_value(g, ray.x, ray.y, r, px, py, z) <= 1.0, inside);
             std::ostringstream ctx;
-            ctx << "ray (" << ray.x << ", " << ray.y << ") pixel (" << px << ", " << py
-                << ") d=" << d << " eps=" << eps << (inside ? " inside" : " outside")
-                << " sx=" << sx << " sy=" << sy;
+            ctx << "ray (" << ray.x << ", " << ray.y << ") pixel (" << px << ", " << py << ") d=" << d << " eps=" << eps
+                << (inside ? " inside" : " outside") << " sx=" << sx << " sy=" << sy;
             expect_single_obstacle(depth, g, pyramids, ray.x, ray.y, r, z, inside, ctx.str());
           }
         }
@@ -227,8 +219,7 @@ TEST(CorridorGeometry, SemiAxesDifferOffCentre) {
       std::vector<DisparityPyramid> pyramids;
       for (const int top : {0, 4, 7}) pyramids.emplace_back(depth, top);
       std::ostringstream ctx;
-      ctx << "ray (" << c.xp << ", " << c.yp << ") pixel (" << px << ", " << py << ") sx=" << sx
-          << " sy=" << sy;
+      ctx << "ray (" << c.xp << ", " << c.yp << ") pixel (" << px << ", " << py << ") sx=" << sx << " sy=" << sy;
       expect_single_obstacle(depth, g, pyramids, c.xp, c.yp, r, z, inside, ctx.str());
     }
   }
@@ -238,8 +229,7 @@ TEST(CorridorGeometry, SemiAxesDifferOffCentre) {
 // r = 0 is the ray alone: it meets the wall only when it passes exactly through a pixel centre.
 TEST(CorridorGeometry, WallAtTwentyMetres) {
   const StereoGeometry g = paper_rig();
-  const std::int16_t d =
-      static_cast<std::int16_t>(std::lround(16.0 * g.baseline_m * g.focal_px / 20.0));
+  const std::int16_t d = static_cast<std::int16_t>(std::lround(16.0 * g.baseline_m * g.focal_px / 20.0));
   const double z = depth_by_hand(g, d);
   ASSERT_NEAR(z, 20.0, 0.1);
   const DepthImage depth(g.width, g.height, d);
@@ -252,15 +242,14 @@ TEST(CorridorGeometry, WallAtTwentyMetres) {
       const CorridorQuery blocked_q = query(ray[0], ray[1], r, 30.0);
       const CorridorQuery free_q = query(ray[0], ray[1], r, 15.0);
       SCOPED_TRACE(describe(blocked_q));
-      for (const CorridorResult& res :
-           {depthavoid::test_corridor(pyramid, g, blocked_q),
-            depthavoid::test_corridor_brute_force(depth, g, blocked_q)}) {
+      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, blocked_q),
+                                        depthavoid::test_corridor_brute_force(depth, g, blocked_q)}) {
         EXPECT_EQ(res.free, !sees_wall) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_DOUBLE_EQ(res.obstacle_distance_m, sees_wall ? z : kInf);  // all at the wall
       }
-      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, free_q),
-                                        depthavoid::test_corridor_brute_force(depth, g, free_q)}) {
+      for (const CorridorResult& res :
+           {depthavoid::test_corridor(pyramid, g, free_q), depthavoid::test_corridor_brute_force(depth, g, free_q)}) {
         EXPECT_TRUE(res.free) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_DOUBLE_EQ(res.obstacle_distance_m, sees_wall ? z : kInf);
@@ -288,8 +277,7 @@ TEST(CorridorGeometry, HoleInAWall) {
           if (std::hypot(x - xc, y - yc) < hole_radius_px) depth.at(x, y) = behind;
       const DisparityPyramid pyramid(depth, 7);
       const bool wide = hole_radius_px > semi_at_wall;
-      SCOPED_TRACE("hole radius " + std::to_string(hole_radius_px) +
-                   " px, behind d=" + std::to_string(behind));
+      SCOPED_TRACE("hole radius " + std::to_string(hole_radius_px) + " px, behind d=" + std::to_string(behind));
       // Centre: the nearest wall pixel is hole_radius_px away.
       {
         const CorridorQuery q = query(xc, yc, r, 30.0);
@@ -310,10 +298,9 @@ TEST(CorridorGeometry, HoleInAWall) {
       if (wide) {
         for (const double angle : {0.0, 0.5 * kPi, 1.25 * kPi}) {
           const double rho = hole_radius_px - 0.5 * semi_at_wall;
-          const CorridorQuery q =
-              query(xc + rho * std::cos(angle), yc + rho * std::sin(angle), r, 30.0);
-          for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                            depthavoid::test_corridor_brute_force(depth, g, q)}) {
+          const CorridorQuery q = query(xc + rho * std::cos(angle), yc + rho * std::sin(angle), r, 30.0);
+          for (const CorridorResult& res :
+               {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
             EXPECT_FALSE(res.free) << describe(q) << describe(res);
             EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z_wall);
           }
@@ -331,8 +318,8 @@ TEST(CorridorGeometry, SkyNeverBlocksAndIsEvidence) {
   for (const double r : {0.0, 1.5, 1e4}) {
     for (const double tau : {1e-3, 30.0, 1e9}) {
       const CorridorQuery q = query(200.5, 300.25, r, tau);
-      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                        depthavoid::test_corridor_brute_force(sky, g, q)}) {
+      for (const CorridorResult& res :
+           {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(sky, g, q)}) {
         EXPECT_TRUE(res.free) << describe(q) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_EQ(res.obstacle_distance_m, kInf);
@@ -348,8 +335,8 @@ TEST(CorridorGeometry, SkyNeverBlocksAndIsEvidence) {
   mixed.at(320, 240) = kSky;
   const DisparityPyramid mixed_pyramid(mixed, 5);
   const CorridorQuery q = query(320, 240, 3.0, 1e9);
-  for (const CorridorResult& res : {depthavoid::test_corridor(mixed_pyramid, g, q),
-                                    depthavoid::test_corridor_brute_force(mixed, g, q)}) {
+  for (const CorridorResult& res :
+       {depthavoid::test_corridor(mixed_pyramid, g, q), depthavoid::test_corridor_brute_force(mixed, g, q)}) {
     EXPECT_TRUE(res.free) << describe(res);
     EXPECT_EQ(res.obstacle_distance_m, kInf);
   }
@@ -363,8 +350,8 @@ TEST(CorridorGeometry, AllInvalidIsNeverFree) {
   for (const double r : {0.0, 1.5, 1e4}) {
     for (const double tau : {1e-3, 30.0}) {
       const CorridorQuery q = query(319.5, 239.5, r, tau);
-      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                        depthavoid::test_corridor_brute_force(invalid, g, q)}) {
+      for (const CorridorResult& res :
+           {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(invalid, g, q)}) {
         EXPECT_FALSE(res.free) << describe(res);
         EXPECT_FALSE(res.evidence);
         EXPECT_EQ(res.obstacle_distance_m, kInf);
@@ -389,8 +376,8 @@ TEST(CorridorGeometry, EvidenceFromAnObstacleWhenTheRayPixelIsInvalid) {
     const bool inside = patch_offset < semi;
     const DisparityPyramid pyramid(depth, 7);
     const CorridorQuery q = query(xp, yp, r, 30.0);
-    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                      depthavoid::test_corridor_brute_force(depth, g, q)}) {
+    for (const CorridorResult& res :
+         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
       SCOPED_TRACE("patch offset " + std::to_string(patch_offset) + " " + describe(res));
       EXPECT_EQ(res.free, inside);
       EXPECT_EQ(res.evidence, inside);
@@ -409,13 +396,12 @@ TEST(CorridorGeometry, RayPixelOutsideTheImage) {
     double x, y;
     bool on_image;
   };
-  for (const Ray ray : {Ray{-0.5, -0.5, true}, Ray{639.49, 479.49, true}, Ray{-0.51, 10, false},
-                        Ray{639.5, 10, false}, Ray{10, 479.5, false}, Ray{300, 500, false},
-                        Ray{-3, -3, false}, Ray{700, 100, false}}) {
+  for (const Ray ray : {Ray{-0.5, -0.5, true}, Ray{639.49, 479.49, true}, Ray{-0.51, 10, false}, Ray{639.5, 10, false},
+                        Ray{10, 479.5, false}, Ray{300, 500, false}, Ray{-3, -3, false}, Ray{700, 100, false}}) {
     ASSERT_EQ(g.contains(ray.x, ray.y), ray.on_image);
     const CorridorQuery q = query(ray.x, ray.y, 1.5, 30.0);
-    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                      depthavoid::test_corridor_brute_force(sky, g, q)}) {
+    for (const CorridorResult& res :
+         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(sky, g, q)}) {
       SCOPED_TRACE(describe(q) + " " + describe(res));
       EXPECT_EQ(res.free, ray.on_image);
       EXPECT_EQ(res.evidence, ray.on_image);
@@ -450,8 +436,8 @@ TEST(CorridorGeometry, DisparityOffsetEntersTheDepth) {
   const DisparityPyramid pyramid(wall, 5);
   for (const double tau : {0.99 * z, 1.01 * z, 3.0}) {
     const CorridorQuery q = query(600, 80, 0.1, tau);
-    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, q),
-                                      depthavoid::test_corridor_brute_force(wall, g, q)}) {
+    for (const CorridorResult& res :
+         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(wall, g, q)}) {
       SCOPED_TRACE(describe(q) + " " + describe(res));
       EXPECT_EQ(res.free, tau < z);
       EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z);
@@ -473,8 +459,7 @@ TEST(CorridorGeometry, DisparityOffsetEntersTheDepth) {
   const double r_boundary = z1 * std::sqrt(dx * dx / Ax + dy * dy / Ay);
   for (const bool inside : {true, false}) {
     const double r = r_boundary * (inside ? 1.0 + 1e-4 : 1.0 - 1e-4);
-    expect_single_obstacle(depth, g, pyramids, xp, yp, r, z1, inside,
-                           inside ? "doffs, inside" : "doffs, outside");
+    expect_single_obstacle(depth, g, pyramids, xp, yp, r, z1, inside, inside ? "doffs, inside" : "doffs, outside");
   }
 }
 
@@ -489,9 +474,7 @@ class SceneGenerator {
   explicit SceneGenerator(std::mt19937_64& rng) : rng_(rng) {}
 
   int uniform_int(int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng_); }
-  double uniform(double lo, double hi) {
-    return std::uniform_real_distribution<double>(lo, hi)(rng_);
-  }
+  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
   double log_uniform(double lo, double hi) { return std::exp(uniform(std::log(lo), std::log(hi))); }
   bool chance(double p) { return uniform(0.0, 1.0) < p; }
 
@@ -507,9 +490,7 @@ class SceneGenerator {
     return {uniform_int(1, 120), uniform_int(1, 90)};
   }
 
-  std::int16_t random_d(int max_d) {
-    return static_cast<std::int16_t>(uniform_int(1, std::max(1, max_d)));
-  }
+  std::int16_t random_d(int max_d) { return static_cast<std::int16_t>(uniform_int(1, std::max(1, max_d))); }
 
   DepthImage random_image(cv::Size size) {
     const int w = size.width, h = size.height;
@@ -529,8 +510,7 @@ class SceneGenerator {
         fill_plane(img, x0, y0, uniform_int(x0 + 1, w), uniform_int(y0 + 1, h), max_d);
       }
     } else if (kind == 2) {  // few levels: many equal disparities (ties for speed-up 1)
-      const std::int16_t levels[] = {kInvalid, kSky, random_d(max_d), random_d(max_d),
-                                     random_d(max_d)};
+      const std::int16_t levels[] = {kInvalid, kSky, random_d(max_d), random_d(max_d), random_d(max_d)};
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) img.at(x, y) = levels[uniform_int(0, 4)];
     } else if (kind == 3) {  // discs of constant disparity on sky or invalid
@@ -593,8 +573,7 @@ class SceneGenerator {
         return corners[static_cast<size_t>(uniform_int(0, 7))];
       }
       case 1:
-        return {static_cast<double>(uniform_int(0, g.width - 1)),
-                static_cast<double>(uniform_int(0, g.height - 1))};
+        return {static_cast<double>(uniform_int(0, g.width - 1)), static_cast<double>(uniform_int(0, g.height - 1))};
       case 2: {  // a cell centre of some level
         const int side = 1 << uniform_int(0, 7);
         return {uniform_int(0, padded_w / side + 1) * side + 0.5 * (side - 1),
@@ -602,16 +581,14 @@ class SceneGenerator {
       }
       case 3:  // on the padding or slightly outside the image
         return {uniform(-3.0, padded_w + 3.0), uniform(h - 0.5, padded_h + 3.0)};
-      default:
-        return {uniform(-3.0, w + 2.0), uniform(-3.0, h + 2.0)};
+      default: return {uniform(-3.0, w + 2.0), uniform(-3.0, h + 2.0)};
     }
   }
 
  private:
   std::int16_t pixel_noise(double p_invalid, double p_sky, int max_d) {
     const double u = uniform(0.0, 1.0);
-    if (u < p_invalid)
-      return chance(0.8) ? kInvalid : static_cast<std::int16_t>(-uniform_int(1, 32768));
+    if (u < p_invalid) return chance(0.8) ? kInvalid : static_cast<std::int16_t>(-uniform_int(1, 32768));
     if (u < p_invalid + p_sky) return kSky;
     return random_d(max_d);
   }
@@ -619,8 +596,7 @@ class SceneGenerator {
   /// d = a + bx·x + by·y on [x0, x1) × [y0, y1); values ≤ 0 become sky or invalid.
   void fill_plane(DepthImage& img, int x0, int y0, int x1, int y1, int max_d) {
     const double a = uniform(-0.2 * max_d, max_d);
-    const double slope =
-        max_d / std::max(1.0, static_cast<double>(std::max(img.width(), img.height())));
+    const double slope = max_d / std::max(1.0, static_cast<double>(std::max(img.width(), img.height())));
     const double bx = uniform(-slope, slope), by = uniform(-slope, slope);
     const std::int16_t below = chance(0.5) ? kSky : kInvalid;
     for (int y = y0; y < y1; ++y) {
@@ -647,13 +623,11 @@ std::array<double, 2> depth_range(const DepthImage& img, const StereoGeometry& g
 }
 
 /// True when some obstacle pixel at exactly depth z is inside the corridor (eq. 11 literally).
-bool has_obstacle_at(const DepthImage& img, const StereoGeometry& g, const CorridorQuery& q,
-                     double z) {
+bool has_obstacle_at(const DepthImage& img, const StereoGeometry& g, const CorridorQuery& q, double z) {
   for (int y = 0; y < img.height(); ++y)
     for (int x = 0; x < img.width(); ++x) {
       const std::int16_t d = img.at(x, y);
-      if (d > 0 && depthavoid::detail::depth_of(d, g) == z &&
-          eq11_value(g, q.x_px, q.y_px, q.radius_m, x, y, z) <= 1.0)
+      if (d > 0 && depthavoid::detail::depth_of(d, g) == z && eq11_value(g, q.x_px, q.y_px, q.radius_m, x, y, z) <= 1.0)
         return true;
     }
   return false;
@@ -665,9 +639,8 @@ bool has_obstacle_at(const DepthImage& img, const StereoGeometry& g, const Corri
 /// is seen, this decides whether such a boundary tie explains it: the pyramid's answer must be
 /// the brute force's answer with some near-boundary pixels (|eq. 11 − 1| < 1e-12) counted in or
 /// out. Anything else is a genuine mismatch.
-bool explained_by_boundary_tie(const DepthImage& img, const StereoGeometry& g,
-                               const CorridorQuery& q, const CorridorResult& pyr,
-                               std::string& note) {
+bool explained_by_boundary_tie(const DepthImage& img, const StereoGeometry& g, const CorridorQuery& q,
+                               const CorridorResult& pyr, std::string& note) {
   const double window = 1e-12;
   double z_strict = kInf, z_loose = kInf;  // nearest with near-boundary pixels out / in
   int near_boundary = 0;
@@ -682,8 +655,7 @@ bool explained_by_boundary_tie(const DepthImage& img, const StereoGeometry& g,
       if (std::abs(v - 1.0) <= window) {
         ++near_boundary;
         std::ostringstream s;
-        s << std::setprecision(17) << " pixel (" << x << ", " << y << ") d=" << d
-          << " eq11-1=" << v - 1.0 << ";";
+        s << std::setprecision(17) << " pixel (" << x << ", " << y << ") d=" << d << " eq11-1=" << v - 1.0 << ";";
         note += s.str();
       }
     }
@@ -691,16 +663,15 @@ bool explained_by_boundary_tie(const DepthImage& img, const StereoGeometry& g,
   const bool ray_valid = depthavoid::detail::ray_pixel_valid(img, q.x_px, q.y_px);
   if (pyr.free) {
     return pyr.obstacle_distance_m >= z_loose && pyr.obstacle_distance_m <= z_strict &&
-           pyr.obstacle_distance_m > q.decision_distance_m &&
-           (ray_valid || std::isfinite(pyr.obstacle_distance_m));
+           pyr.obstacle_distance_m > q.decision_distance_m && (ray_valid || std::isfinite(pyr.obstacle_distance_m));
   }
   if (!pyr.evidence) return !ray_valid && z_strict == kInf;
   return z_loose <= q.decision_distance_m && pyr.obstacle_distance_m <= q.decision_distance_m;
 }
 
 /// Compares one query; returns "" when they agree, else what differs.
-std::string compare(const DepthImage& img, const StereoGeometry& g, const CorridorQuery& q,
-                    const CorridorResult& pyr, const CorridorResult& brute) {
+std::string compare(const DepthImage& img, const StereoGeometry& g, const CorridorQuery& q, const CorridorResult& pyr,
+                    const CorridorResult& brute) {
   std::ostringstream err;
   if (pyr.free != brute.free) err << "free differs; ";
   if (pyr.evidence != brute.evidence) err << "evidence differs; ";
@@ -711,8 +682,7 @@ std::string compare(const DepthImage& img, const StereoGeometry& g, const Corrid
     // Blocked: an obstacle at or nearer than τ, which is a real obstacle inside the corridor
     // (so no nearer than the nearest one).
     if (!(pyr.obstacle_distance_m <= q.decision_distance_m)) err << "blocked distance > tau; ";
-    if (!(pyr.obstacle_distance_m >= brute.obstacle_distance_m))
-      err << "blocked distance < nearest; ";
+    if (!(pyr.obstacle_distance_m >= brute.obstacle_distance_m)) err << "blocked distance < nearest; ";
     if (err.str().empty() && !has_obstacle_at(img, g, q, pyr.obstacle_distance_m))
       err << "blocked distance is no obstacle inside the corridor; ";
   }
@@ -726,9 +696,8 @@ struct EquivalenceStats {
   int cases = 0, free = 0, blocked = 0, no_evidence = 0, ties = 0, failures = 0;
 };
 
-void check_equivalence(const DepthImage& img, const StereoGeometry& g,
-                       const DisparityPyramid& pyramid, const CorridorQuery& q,
-                       EquivalenceStats& stats, const std::string& context) {
+void check_equivalence(const DepthImage& img, const StereoGeometry& g, const DisparityPyramid& pyramid,
+                       const CorridorQuery& q, EquivalenceStats& stats, const std::string& context) {
   const CorridorResult pyr = depthavoid::test_corridor(pyramid, g, q);
   const CorridorResult brute = depthavoid::test_corridor_brute_force(img, g, q);
   ++stats.cases;
@@ -743,19 +712,17 @@ void check_equivalence(const DepthImage& img, const StereoGeometry& g,
   std::string note;
   if (explained_by_boundary_tie(img, g, q, pyr, note)) {
     ++stats.ties;
-    std::cout << "[ boundary tie ] " << context << " " << describe(q) << " pyramid "
-              << describe(pyr) << " brute " << describe(brute) << " near-boundary:" << note << "\n";
+    std::cout << "[ boundary tie ] " << context << " " << describe(q) << " pyramid " << describe(pyr) << " brute "
+              << describe(brute) << " near-boundary:" << note << "\n";
     return;
   }
   ++stats.failures;
   if (stats.failures <= 10) {
-    std::string dump =
-        testing::TempDir() + "corridor_mismatch_" + std::to_string(stats.failures) + ".dimg";
+    std::string dump = testing::TempDir() + "corridor_mismatch_" + std::to_string(stats.failures) + ".dimg";
     write_dimg(dump, img);
-    ADD_FAILURE() << err << "\n  " << context << "\n  geometry " << describe(g) << "\n  query "
-                  << describe(q) << "\n  pyramid (top " << pyramid.top_level() << ") "
-                  << describe(pyr) << "\n  brute   " << describe(brute) << "\n  image written to "
-                  << dump;
+    ADD_FAILURE() << err << "\n  " << context << "\n  geometry " << describe(g) << "\n  query " << describe(q)
+                  << "\n  pyramid (top " << pyramid.top_level() << ") " << describe(pyr) << "\n  brute   "
+                  << describe(brute) << "\n  image written to " << dump;
   }
 }
 
@@ -783,22 +750,20 @@ TEST(CorridorEquivalence, RandomImagesGeometriesAndRays) {
       double tau = gen.log_uniform(0.5 * range[0], 2.0 * range[1]);
       if (gen.chance(0.1)) {
         // τ exactly at an obstacle's depth: "at or nearer than τ" blocks.
-        const std::int16_t d =
-            img.at(gen.uniform_int(0, size.width - 1), gen.uniform_int(0, size.height - 1));
+        const std::int16_t d = img.at(gen.uniform_int(0, size.width - 1), gen.uniform_int(0, size.height - 1));
         if (d > 0) tau = depthavoid::detail::depth_of(d, g);
       }
       const CorridorQuery q = query(ray[0], ray[1], r, tau);
-      const std::string context = "image " + std::to_string(image_index) + " (" +
-                                  std::to_string(size.width) + "x" + std::to_string(size.height) +
-                                  ") query " + std::to_string(k) + " seed " +
+      const std::string context = "image " + std::to_string(image_index) + " (" + std::to_string(size.width) + "x" +
+                                  std::to_string(size.height) + ") query " + std::to_string(k) + " seed " +
                                   std::to_string(depthavoid::test::base_seed());
       check_equivalence(img, g, k % 2 == 0 ? reused : fresh, q, stats, context);
     }
     ++image_index;
   }
-  std::cout << "[ corridor equivalence ] " << stats.cases << " cases on " << image_index
-            << " images: " << stats.free << " free, " << stats.blocked << " blocked, "
-            << stats.no_evidence << " without evidence, " << stats.ties << " boundary ties\n";
+  std::cout << "[ corridor equivalence ] " << stats.cases << " cases on " << image_index << " images: " << stats.free
+            << " free, " << stats.blocked << " blocked, " << stats.no_evidence << " without evidence, " << stats.ties
+            << " boundary ties\n";
   RecordProperty("cases", stats.cases);
   RecordProperty("boundary_ties", stats.ties);
   EXPECT_EQ(stats.failures, 0);
@@ -824,8 +789,7 @@ TEST(CorridorEquivalence, ExtremeRadiiAndRayPositions) {
         for (const double y : {-1e6, 0.0, 1e9}) {
           const std::array<double, 2> range = depth_range(img, g);
           for (const double tau : {0.5 * range[0], 2.0 * range[1]}) {
-            check_equivalence(img, g, pyramid, query(x, y, r, tau), stats,
-                              "extreme, image " + std::to_string(image));
+            check_equivalence(img, g, pyramid, query(x, y, r, tau), stats, "extreme, image " + std::to_string(image));
           }
         }
       }
@@ -851,9 +815,7 @@ TEST(CorridorEquivalence, MiddleburySgbm) {
           if (depth.at(x, y) > 0) depths.push_back(depthavoid::detail::depth_of(depth.at(x, y), g));
       ASSERT_GT(depths.size(), static_cast<size_t>(w * h / 4)) << folder;
       std::sort(depths.begin(), depths.end());
-      auto quantile = [&](double p) {
-        return depths[static_cast<size_t>(p * static_cast<double>(depths.size() - 1))];
-      };
+      auto quantile = [&](double p) { return depths[static_cast<size_t>(p * static_cast<double>(depths.size() - 1))]; };
       const double z_median = quantile(0.5);
       const int top = 6;
       const DisparityPyramid pyramid(depth, top);
@@ -867,17 +829,16 @@ TEST(CorridorEquivalence, MiddleburySgbm) {
           for (const double r_px : {4.0, 25.0}) {
             for (const double p : {0.1, 0.5, 0.9}) {
               const CorridorQuery q = query(x, y, r_px * z_median / g.focal_px, quantile(p));
-              check_equivalence(
-                  depth, g, pyramid, q, stats,
-                  std::string(folder) + " " + std::to_string(w) + "x" + std::to_string(h));
+              check_equivalence(depth, g, pyramid, q, stats,
+                                std::string(folder) + " " + std::to_string(w) + "x" + std::to_string(h));
             }
           }
         }
       }
       SCOPED_TRACE(std::string(folder) + " " + std::to_string(w) + "x" + std::to_string(h));
-      std::cout << "[ middlebury ] " << folder << " " << w << "x" << h << ": " << stats.cases
-                << " cases, " << stats.free << " free, " << stats.blocked << " blocked, "
-                << stats.no_evidence << " without evidence, " << stats.ties << " boundary ties\n";
+      std::cout << "[ middlebury ] " << folder << " " << w << "x" << h << ": " << stats.cases << " cases, "
+                << stats.free << " free, " << stats.blocked << " blocked, " << stats.no_evidence
+                << " without evidence, " << stats.ties << " boundary ties\n";
       EXPECT_EQ(stats.failures, 0);
       EXPECT_GT(stats.free, 0);
       EXPECT_GT(stats.blocked, 0);
@@ -926,8 +887,7 @@ TEST(CorridorSpeedUps, FewCellsOnAFarFieldScene) {
   const CorridorResult flat_result = depthavoid::test_corridor(flat, g, ahead);
   EXPECT_EQ(flat_result.obstacle_distance_m, free_result.obstacle_distance_m);
   EXPECT_LT(5 * free_result.cells_visited, flat_result.cells_visited)
-      << "top level 7: " << free_result.cells_visited
-      << ", level 0 only: " << flat_result.cells_visited;
+      << "top level 7: " << free_result.cells_visited << ", level 0 only: " << flat_result.cells_visited;
 
   // A blocked ray beside the pole: speed-up 2 stops at the first obstacle within τ.
   const CorridorQuery beside = query(140, 300, 1.5, 30.0);
@@ -952,8 +912,7 @@ DepthImage slanted_scene(const StereoGeometry& g) {
   DepthImage depth(g.width, g.height, kSky);
   const double d_top = d_of_depth(g, 12.0), d_bottom = d_of_depth(g, 6.0);
   for (int y = 0; y < g.height; ++y) {
-    const auto d =
-        static_cast<std::int16_t>(std::lround(d_top + (d_bottom - d_top) * y / (g.height - 1.0)));
+    const auto d = static_cast<std::int16_t>(std::lround(d_top + (d_bottom - d_top) * y / (g.height - 1.0)));
     for (int x = 0; x < g.width; ++x) depth.at(x, y) = d;
   }
   return depth;
@@ -980,10 +939,8 @@ TEST(CorridorSpeedUps, EarlyStopAtTheFirstObstacleWithinTau) {
   const CorridorResult full = depthavoid::test_corridor(pyramid, g, passing);
   ASSERT_FALSE(blocked.free);
   ASSERT_TRUE(full.free);
-  ASSERT_EQ(full.obstacle_distance_m,
-            depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
-  std::cout << "[ speed-up 2 ] blocked " << describe(blocked) << ", free " << describe(full)
-            << "\n";
+  ASSERT_EQ(full.obstacle_distance_m, depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
+  std::cout << "[ speed-up 2 ] blocked " << describe(blocked) << ", free " << describe(full) << "\n";
   EXPECT_LT(blocked.cells_visited, 40) << describe(blocked);
   EXPECT_LT(4 * blocked.cells_visited, full.cells_visited)
       << "blocked " << describe(blocked) << " free " << describe(full);
@@ -1001,8 +958,7 @@ TEST(CorridorSpeedUps, SkipsCellsThatCannotBeNearer) {
     const CorridorQuery passing = query(320, 240, 1.5, 5.0);
     const CorridorResult full = depthavoid::test_corridor(pyramid, g, passing);
     ASSERT_TRUE(full.free);
-    ASSERT_EQ(full.obstacle_distance_m,
-              depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
+    ASSERT_EQ(full.obstacle_distance_m, depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
     std::cout << "[ speed-up 1 ] top " << top << " free " << describe(full) << "\n";
     EXPECT_LT(full.cells_visited, 300) << describe(full);
   }
@@ -1023,12 +979,11 @@ TEST(CorridorThreads, TwoThreadsOnOneConstPyramid) {
   std::vector<CorridorQuery> queries;
   for (int k = 0; k < 4000; ++k) {
     const std::array<double, 2> ray = gen.random_ray(g, pyramid.width(0), pyramid.height(0));
-    queries.push_back(query(ray[0], ray[1], gen.log_uniform(0.01, 20.0),
-                            gen.log_uniform(0.5 * range[0], 2.0 * range[1])));
+    queries.push_back(
+        query(ray[0], ray[1], gen.log_uniform(0.01, 20.0), gen.log_uniform(0.5 * range[0], 2.0 * range[1])));
   }
   std::vector<CorridorResult> sequential;
-  for (const CorridorQuery& q : queries)
-    sequential.push_back(depthavoid::test_corridor(pyramid, g, q));
+  for (const CorridorQuery& q : queries) sequential.push_back(depthavoid::test_corridor(pyramid, g, q));
 
   const DisparityPyramid& shared = pyramid;
   std::vector<CorridorResult> a(queries.size()), b(queries.size());
@@ -1065,11 +1020,10 @@ TEST(CorridorBadInput, InvalidQueriesThrow) {
   const DepthImage depth(64, 48, 100);
   const DisparityPyramid pyramid(depth, 3);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const CorridorQuery bad[] = {
-      query(nan, 10, 1.5, 30),   query(10, nan, 1.5, 30), query(kInf, 10, 1.5, 30),
-      query(10, -kInf, 1.5, 30), query(10, 10, -1.0, 30), query(10, 10, -1e-300, 30),
-      query(10, 10, nan, 30),    query(10, 10, kInf, 30), query(10, 10, 1.5, 0.0),
-      query(10, 10, 1.5, -5.0),  query(10, 10, 1.5, nan), query(10, 10, 1.5, kInf)};
+  const CorridorQuery bad[] = {query(nan, 10, 1.5, 30),   query(10, nan, 1.5, 30), query(kInf, 10, 1.5, 30),
+                               query(10, -kInf, 1.5, 30), query(10, 10, -1.0, 30), query(10, 10, -1e-300, 30),
+                               query(10, 10, nan, 30),    query(10, 10, kInf, 30), query(10, 10, 1.5, 0.0),
+                               query(10, 10, 1.5, -5.0),  query(10, 10, 1.5, nan), query(10, 10, 1.5, kInf)};
   for (const CorridorQuery& q : bad) {
     SCOPED_TRACE(describe(q));
     EXPECT_THROW(q.validate(), depthavoid::Error);
@@ -1091,11 +1045,9 @@ TEST(CorridorBadInput, InvalidQueriesThrow) {
 TEST(CorridorBadInput, PyramidMustMatchTheGeometryAndBeBuilt) {
   const StereoGeometry g = StereoGeometry::from_fov(64, 48, deg(64.0), 0.3);
   const CorridorQuery q = query(10, 10, 1.5, 30);
-  for (const cv::Size other :
-       {cv::Size(48, 64), cv::Size(63, 48), cv::Size(64, 49), cv::Size(128, 96)}) {
+  for (const cv::Size other : {cv::Size(48, 64), cv::Size(63, 48), cv::Size(64, 49), cv::Size(128, 96)}) {
     const DisparityPyramid pyramid(DepthImage(other.width, other.height, 100), 3);
-    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, q), depthavoid::Error)
-        << other.width << "x" << other.height;
+    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, q), depthavoid::Error) << other.width << "x" << other.height;
   }
   // Same padded size (64×48 and 60×45 both pad to 64×48 at level 4) is still another image.
   const DisparityPyramid padded_same(DepthImage(60, 45, 100), 4);

@@ -78,14 +78,17 @@ TEST(CorridorRule, RuleAndRayDecideAsTheQuery) {
       q.max_unseen_fraction = uniform(rng, 0.0, 0.3);
       q.allow_outside_image = uniform(rng, 0, 1) < 0.3;
       std::vector<Visit> by_query, by_rule;
-      const CorridorResult a = depthavoid::test_corridor(pyramid, g, q, [&](int l, int i, int j, depthavoid::CellOutcome o) {
-        by_query.push_back({l, i, j, o});
-      });
+      const CorridorResult a =
+          depthavoid::test_corridor(pyramid, g, q, [&](int l, int i, int j, depthavoid::CellOutcome o) {
+            by_query.push_back({l, i, j, o});
+          });
       const CorridorConfig rule{q.model, 99.0, 999.0, q.near_distance_m, q.max_unseen_fraction, q.allow_outside_image};
       const CorridorRay ray{q.x_px, q.y_px, q.radius_m, q.decision_distance_m};
-      const CorridorResult b = depthavoid::test_corridor(
-          pyramid, g, rule, ray, CorridorSlices(q.near_distance_m, q.decision_distance_m),
-          [&](int l, int i, int j, depthavoid::CellOutcome o) { by_rule.push_back({l, i, j, o}); });
+      const CorridorResult b =
+          depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(q.near_distance_m, q.decision_distance_m),
+                                    [&](int l, int i, int j, depthavoid::CellOutcome o) {
+                                      by_rule.push_back({l, i, j, o});
+                                    });
       EXPECT_EQ(a.free, b.free);
       EXPECT_EQ(a.obstacle_distance_m, b.obstacle_distance_m);
       EXPECT_EQ(a.evidence, b.evidence);
@@ -111,10 +114,12 @@ TEST(CorridorRule, SlicesOfOtherDistancesAreRefused) {
   const CorridorRay ray{160, 120, 1.5, 30.0};
   const auto none = [](int, int, int, depthavoid::CellOutcome) {};
   EXPECT_NO_THROW(depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(5.0, 30.0), none));
-  depthavoid::test::expect_error([&] { depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(5.0, 31.0), none); },
-                                 {"slices", "tau = 31"});
-  depthavoid::test::expect_error([&] { depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(4.0, 30.0), none); },
-                                 {"slices", "z_near = 4"});
+  depthavoid::test::expect_error(
+      [&] { depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(5.0, 31.0), none); },
+      {"slices", "tau = 31"});
+  depthavoid::test::expect_error(
+      [&] { depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(4.0, 30.0), none); },
+      {"slices", "z_near = 4"});
   depthavoid::test::expect_error([&] { depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(), none); },
                                  {"slices"});
   // The paper model reads no slices.
@@ -123,12 +128,15 @@ TEST(CorridorRule, SlicesOfOtherDistancesAreRefused) {
   EXPECT_NO_THROW(depthavoid::test_corridor(pyramid, g, paper, ray, CorridorSlices(), none));
   // The ray and the rule are checked.
   depthavoid::test::expect_error(
-      [&] { depthavoid::test_corridor(pyramid, g, rule, CorridorRay{160, 120, -1.0, 30.0}, CorridorSlices(5.0, 30.0), none); },
+      [&] {
+        depthavoid::test_corridor(pyramid, g, rule, CorridorRay{160, 120, -1.0, 30.0}, CorridorSlices(5.0, 30.0), none);
+      },
       {"radius_m", "-1"});
   CorridorConfig bad = rule;
   bad.max_unseen_fraction = 2.0;
-  depthavoid::test::expect_error([&] { depthavoid::test_corridor(pyramid, g, bad, ray, CorridorSlices(5.0, 30.0), none); },
-                                 {"max_unseen_fraction", "2"});
+  depthavoid::test::expect_error(
+      [&] { depthavoid::test_corridor(pyramid, g, bad, ray, CorridorSlices(5.0, 30.0), none); },
+      {"max_unseen_fraction", "2"});
 }
 
 TEST(CorridorRule, OneSetOfDefaults) {

@@ -24,14 +24,14 @@
 
 namespace {
 
-using depthavoid::CostWeights;
-using depthavoid::DirectionAngles;
-using depthavoid::Error;
 using depthavoid::angle_difference;
 using depthavoid::cost;
+using depthavoid::CostWeights;
 using depthavoid::direction_angles;
 using depthavoid::direction_cost;
+using depthavoid::DirectionAngles;
 using depthavoid::distance_cost;
+using depthavoid::Error;
 using Eigen::Vector3d;
 
 constexpr double kPi = 3.14159265358979323846;
@@ -162,16 +162,24 @@ TEST(BoundedAtan2, WithinItsBoundOverWholeTurns) {
     }
   }
   for (const double v : {1e-310, 1e-5, 1.0, 2.5e7}) {
-    for (const auto& [y, x] : {std::pair{0.0, v}, {v, 0.0}, {-v, 0.0}, {0.0, -v}, {v, v}, {-v, v}, {v, -v},
-                               {-v, -v}, {v * 0.41421356237309503, v}, {v, v * 0.41421356237309503}}) {
+    for (const auto& [y, x] : {std::pair{0.0, v},
+                               {v, 0.0},
+                               {-v, 0.0},
+                               {0.0, -v},
+                               {v, v},
+                               {-v, v},
+                               {v, -v},
+                               {-v, -v},
+                               {v * 0.41421356237309503, v},
+                               {v, v * 0.41421356237309503}}) {
       worst = std::max(worst, std::abs(atan2_bounded(y, x) - std::atan2(y, x)));
     }
   }
   EXPECT_LE(worst, kAtan2BoundedError / 10) << "largest error " << worst;
   EXPECT_GT(worst, 0.0) << "an exact atan2 would not need the bound";
   // Where it falls back: the origin (with its signed zeros), infinities and NaN, as std::atan2.
-  for (const auto& [y, x] : {std::pair{0.0, 0.0}, {-0.0, 0.0}, {0.0, -0.0}, {-0.0, -0.0}, {1.0, kInf},
-                             {kInf, -kInf}, {-kInf, 2.0}}) {
+  for (const auto& [y, x] :
+       {std::pair{0.0, 0.0}, {-0.0, 0.0}, {0.0, -0.0}, {-0.0, -0.0}, {1.0, kInf}, {kInf, -kInf}, {-kInf, 2.0}}) {
     EXPECT_EQ(atan2_bounded(y, x), std::atan2(y, x)) << y << ", " << x;
   }
   EXPECT_TRUE(std::isnan(atan2_bounded(kNaN, 1.0)));

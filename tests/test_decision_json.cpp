@@ -105,9 +105,16 @@ TEST(DecisionJson, EveryFieldRoundTripsExactlyAndNonFiniteIsNull) {
   std::mt19937_64 rng = depthavoid::test::rng(22);
   std::uniform_real_distribution<double> any(-1e6, 1e6), tiny(-1e-300, 1e-300);
   std::uniform_int_distribution<int> count(0, 1 << 30), pick(0, 9);
-  const double specials[] = {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
-                             std::numeric_limits<double>::quiet_NaN(), 0.0, -0.0, 1.0, 1e-5, 30.0,
-                             std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::max()};
+  const double specials[] = {std::numeric_limits<double>::infinity(),
+                             -std::numeric_limits<double>::infinity(),
+                             std::numeric_limits<double>::quiet_NaN(),
+                             0.0,
+                             -0.0,
+                             1.0,
+                             1e-5,
+                             30.0,
+                             std::numeric_limits<double>::denorm_min(),
+                             std::numeric_limits<double>::max()};
   auto value = [&] {
     const int p = pick(rng);
     return p < 4 ? specials[static_cast<size_t>(pick(rng))] : p < 6 ? tiny(rng) : any(rng);

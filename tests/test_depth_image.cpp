@@ -33,12 +33,12 @@
 namespace {
 
 using depthavoid::DepthImage;
-using depthavoid::load_depth_image;
-using depthavoid::save_depth_image;
-using depthavoid::read_dimg;
-using depthavoid::write_dimg;
 using depthavoid::Error;
+using depthavoid::load_depth_image;
+using depthavoid::read_dimg;
+using depthavoid::save_depth_image;
 using depthavoid::StereoGeometry;
+using depthavoid::write_dimg;
 namespace fs = std::filesystem;
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -83,8 +83,7 @@ int count_differences(const cv::Mat& a, const cv::Mat& b) {
 
 /// Random raw d image: a mix of the library's invalid −16, other negatives, 0 (infinitely far) and
 /// positive disparities up to max_d.
-DepthImage random_depth(std::mt19937_64& gen, int width, int height, int max_d = 32767,
-                        bool other_negatives = true) {
+DepthImage random_depth(std::mt19937_64& gen, int width, int height, int max_d = 32767, bool other_negatives = true) {
   DepthImage out(width, height);
   std::uniform_int_distribution<int> kind(0, 9), positive(1, max_d), negative(-32768, -1);
   for (int y = 0; y < height; ++y) {
@@ -137,8 +136,8 @@ cv::Mat parse_pfm_bytes(const std::vector<unsigned char>& bytes) {
   for (int file_row = 0; file_row < h; ++file_row) {
     const int y = h - 1 - file_row;
     for (int x = 0; x < w; ++x) {
-      const std::size_t o = pos + (static_cast<std::size_t>(file_row) * static_cast<std::size_t>(w) +
-                                   static_cast<std::size_t>(x)) * 4u;
+      const std::size_t o =
+          pos + (static_cast<std::size_t>(file_row) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)) * 4u;
       if (o + 4 > bytes.size()) return out;
       std::uint32_t u = 0;
       for (int i = 0; i < 4; ++i) {
@@ -154,10 +153,9 @@ cv::Mat parse_pfm_bytes(const std::vector<unsigned char>& bytes) {
 }
 
 /// Bytes of a PFM written by the test itself, in either endianness.
-std::vector<unsigned char> make_pfm_bytes(const cv::Mat& image, bool little_endian,
-                                          const std::string& scale_text) {
-  std::string header = "Pf\n" + std::to_string(image.cols) + " " + std::to_string(image.rows) + "\n" +
-                       scale_text + "\n";
+std::vector<unsigned char> make_pfm_bytes(const cv::Mat& image, bool little_endian, const std::string& scale_text) {
+  std::string header =
+      "Pf\n" + std::to_string(image.cols) + " " + std::to_string(image.rows) + "\n" + scale_text + "\n";
   std::vector<unsigned char> bytes(header.begin(), header.end());
   for (int y = image.rows - 1; y >= 0; --y) {
     for (int x = 0; x < image.cols; ++x) {
@@ -189,8 +187,7 @@ double median_abs_difference(const cv::Mat& gt, const DepthImage& sgbm) {
 }
 
 StereoGeometry middlebury_geometry() {
-  return depthavoid::read_middlebury_calibration(
-      depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
+  return depthavoid::read_middlebury_calibration(depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
 }
 
 // ---- encoding ----------------------------------------------------------------------------------
@@ -254,18 +251,13 @@ TEST(DepthImageDisparity, SixteenthsRoundTripExactly) {
     disparity.convertTo(d64, CV_64F);
     EXPECT_EQ(count_differences(DepthImage::from_disparity(d64).mat(), original.mat()), 0);
     // A different invalid marker: NaN (also invalid) and −1 (negative: invalid).
-    EXPECT_EQ(count_differences(DepthImage::from_disparity(original.to_disparity(kNaN)).mat(),
-                                original.mat()),
-              0);
-    EXPECT_EQ(count_differences(DepthImage::from_disparity(original.to_disparity(-1.0f)).mat(),
-                                original.mat()),
-              0);
+    EXPECT_EQ(count_differences(DepthImage::from_disparity(original.to_disparity(kNaN)).mat(), original.mat()), 0);
+    EXPECT_EQ(count_differences(DepthImage::from_disparity(original.to_disparity(-1.0f)).mat(), original.mat()), 0);
   }
 }
 
 TEST(DepthImageDisparity, InvalidAndInfinitelyFarAreKeptApart) {
-  const DepthImage d = DepthImage::from_disparity(
-      (cv::Mat_<float>(1, 4) << 0.0f, kInf, 0.0625f, 2047.9375f));
+  const DepthImage d = DepthImage::from_disparity((cv::Mat_<float>(1, 4) << 0.0f, kInf, 0.0625f, 2047.9375f));
   EXPECT_EQ(d.at(0, 0), 0);
   EXPECT_EQ(d.at(1, 0), -16);
   EXPECT_EQ(d.at(2, 0), 1);
@@ -341,8 +333,7 @@ TEST(DepthImageDisparity, TooLargeForInt16Throws) {
     expect_error([&] { DepthImage::from_disparity(f); }, {"from_disparity", "(1, 2)"});
   }
   // The largest encodable value and what rounds down to it still work.
-  EXPECT_EQ(DepthImage::from_disparity((cv::Mat_<double>(1, 2) << 2047.9375, 2047.96)).at(1, 0),
-            32767);
+  EXPECT_EQ(DepthImage::from_disparity((cv::Mat_<double>(1, 2) << 2047.9375, 2047.96)).at(1, 0), 32767);
 }
 
 TEST(DepthImageDisparity, RoiInputIsConverted) {
@@ -459,8 +450,8 @@ TEST(DepthImagePfm, SaveLoadRoundTrip) {
     save_depth_image(path, original);
     // The file, parsed independently: invalid is +inf, 0 is 0, d > 0 is exactly d / 16.
     const std::vector<unsigned char> bytes = read_bytes(path);
-    const std::string expected_header = "Pf\n" + std::to_string(size.width) + " " +
-                                        std::to_string(size.height) + "\n-1\n";
+    const std::string expected_header =
+        "Pf\n" + std::to_string(size.width) + " " + std::to_string(size.height) + "\n-1\n";
     ASSERT_GE(bytes.size(), expected_header.size());
     EXPECT_EQ(std::string(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(expected_header.size())),
               expected_header);
@@ -542,8 +533,8 @@ TEST(DepthImagePfm, MiddleburyMotorcycleGroundTruthOrientation) {
   // Known pixels, from the bytes of the file parsed here.
   const cv::Mat parsed = parse_pfm_bytes(read_bytes(path));
   ASSERT_EQ(parsed.size(), gt.size());
-  for (const cv::Point p : {cv::Point(0, 0), cv::Point(10, 10), cv::Point(100, 20),
-                            cv::Point(370, 250), cv::Point(700, 480), cv::Point(5, 496)}) {
+  for (const cv::Point p : {cv::Point(0, 0), cv::Point(10, 10), cv::Point(100, 20), cv::Point(370, 250),
+                            cv::Point(700, 480), cv::Point(5, 496)}) {
     EXPECT_EQ(float_bits(gt.at<float>(p)), float_bits(parsed.at<float>(p))) << p;
   }
   // The whole image agrees bit for bit.
@@ -569,7 +560,7 @@ TEST(DepthImagePfm, MiddleburyMotorcycleGroundTruthOrientation) {
       }
     }
   }
-  EXPECT_GT(invalid, 0);  // the file does have unknown (+inf) pixels
+  EXPECT_GT(invalid, 0);       // the file does have unknown (+inf) pixels
   EXPECT_EQ(d.at(0, 0), 182);  // round(16 * 11.3639)
 
   // Structural check of the orientation: SGBM on the pair agrees with the ground truth as read,
@@ -896,8 +887,7 @@ TEST(DepthImageMetric, SizeMismatchWithGeometryThrows) {
   // An invalid geometry is rejected too.
   StereoGeometry bad = g;
   bad.focal_px = 0;
-  expect_error([&] { DepthImage::from_metric_depth(cv::Mat(48, 64, CV_32FC1, cv::Scalar(1.0f)), bad); },
-               {"focal_px"});
+  expect_error([&] { DepthImage::from_metric_depth(cv::Mat(48, 64, CV_32FC1, cv::Scalar(1.0f)), bad); }, {"focal_px"});
   expect_error([&] { (void)DepthImage(64, 48, 100).to_metric_depth(bad); }, {"focal_px"});
 }
 
@@ -910,7 +900,8 @@ TEST(DepthImageDimg, EveryInt16ValueSurvives) {
   std::iota(values.begin(), values.end(), -32768);
   std::shuffle(values.begin(), values.end(), gen);
   DepthImage all(256, 256);
-  for (int i = 0; i < 65536; ++i) all.at(i % 256, i / 256) = static_cast<std::int16_t>(values[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < 65536; ++i)
+    all.at(i % 256, i / 256) = static_cast<std::int16_t>(values[static_cast<std::size_t>(i)]);
   const std::string path = dir.file("all.dimg");
   save_depth_image(path, all);
   const DepthImage back = load_depth_image(path);
@@ -976,14 +967,12 @@ TEST(DepthImageErrors, WrongTypesAndChannels) {
   for (const cv::Mat& m : {s16c2, u16, f32, u8, u8c3, s32}) {
     SCOPED_TRACE(cv::typeToString(m.type()));
     expect_error([&] { DepthImage{m}; }, {"DepthImage", "CV_16SC1", cv::typeToString(m.type())});
-    expect_error([&] { DepthImage::from_matcher(m); },
-                 {"from_matcher", "CV_16SC1", cv::typeToString(m.type())});
+    expect_error([&] { DepthImage::from_matcher(m); }, {"from_matcher", "CV_16SC1", cv::typeToString(m.type())});
     expect_error([&] { DepthImage::from_matcher(m, 3); }, {"from_matcher", "CV_16SC1"});
   }
   for (const cv::Mat& m : {f32c2, u16, u8, s32, s16c2}) {
     SCOPED_TRACE(cv::typeToString(m.type()));
-    expect_error([&] { DepthImage::from_disparity(m); },
-                 {"from_disparity", "CV_32FC1", cv::typeToString(m.type())});
+    expect_error([&] { DepthImage::from_disparity(m); }, {"from_disparity", "CV_32FC1", cv::typeToString(m.type())});
   }
   const StereoGeometry g = StereoGeometry::from_fov(4, 4, 1.0, 0.3);
   for (const cv::Mat& m : {f64, f32c2, u16c3, u8, s16c2}) {
@@ -1045,18 +1034,17 @@ TEST(DepthImageErrors, BadPfmFiles) {
     expect_error([&] { load_depth_image(path); }, {path, "truncated"});
   }
   // Truncated inside the header.
-  for (const std::string& text : {std::string("Pf\n9"), std::string("Pf\n9 7"), std::string("Pf"),
-                                  std::string("")}) {
+  for (const std::string& text : {std::string("Pf\n9"), std::string("Pf\n9 7"), std::string("Pf"), std::string("")}) {
     SCOPED_TRACE(text);
     const std::string path = dir.file("header.pfm");
     write_text(path, text);
     expect_error([&] { depthavoid::read_pfm(path); }, {path});
   }
   // Malformed headers.
-  for (const std::string& header : {std::string("Pf\nabc 7\n-1\n"), std::string("Pf\n9 x\n-1\n"),
-                                    std::string("Pf\n9 7\nscale\n"), std::string("Pf\n-9 7\n-1\n"),
-                                    std::string("Pf\n9 0\n-1\n"), std::string("Pf\n9 7\n0\n"),
-                                    std::string("Pf\n99999 7\n-1\n")}) {
+  for (const std::string& header :
+       {std::string("Pf\nabc 7\n-1\n"), std::string("Pf\n9 x\n-1\n"), std::string("Pf\n9 7\nscale\n"),
+        std::string("Pf\n-9 7\n-1\n"), std::string("Pf\n9 0\n-1\n"), std::string("Pf\n9 7\n0\n"),
+        std::string("Pf\n99999 7\n-1\n")}) {
     SCOPED_TRACE(header);
     const std::string path = dir.file("bad.pfm");
     std::vector<unsigned char> b(header.begin(), header.end());

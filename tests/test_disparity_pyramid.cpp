@@ -49,8 +49,7 @@ int padded(int size, int top_level) {
 
 /// max_value() against the image maximum; kept apart from the level checks so that a mismatch
 /// there does not hide the level results. Returns "" when equal.
-std::string max_value_mismatch(const DisparityPyramid& p, const cv::Mat& depth,
-                               const std::string& what) {
+std::string max_value_mismatch(const DisparityPyramid& p, const cv::Mat& depth, const std::string& what) {
   double hi = 0;
   cv::minMaxLoc(depth, nullptr, &hi);
   if (static_cast<int>(p.max_value()) == static_cast<int>(hi)) return "";
@@ -71,14 +70,13 @@ struct MaxValueTally {
     if (mismatches++ == 0) first = m;
   }
   ~MaxValueTally() {
-    EXPECT_EQ(mismatches, 0) << "max_value() differs from the image max in " << mismatches << " of "
-                             << cases << " cases; first: " << first;
+    EXPECT_EQ(mismatches, 0) << "max_value() differs from the image max in " << mismatches << " of " << cases
+                             << " cases; first: " << first;
   }
 };
 
 /// Checks every level of `p` against the reference built from `depth` with `top_level`.
-void check_pyramid(const DisparityPyramid& p, const cv::Mat& depth, int top_level,
-                   const std::string& what) {
+void check_pyramid(const DisparityPyramid& p, const cv::Mat& depth, int top_level, const std::string& what) {
   ASSERT_FALSE(p.empty()) << what;
   ASSERT_EQ(p.top_level(), top_level) << what;
   ASSERT_EQ(p.image_width(), depth.cols) << what;
@@ -97,10 +95,8 @@ void check_pyramid(const DisparityPyramid& p, const cv::Mat& depth, int top_leve
     for (int j = 0; j < level.rows; ++j) {
       for (int i = 0; i < level.cols; ++i) {
         const std::int16_t want = reference_cell(depth, k, i, j);
-        ASSERT_EQ(p.at(k, i, j), want)
-            << what << " level " << k << " cell (" << i << ", " << j << ")";
-        ASSERT_EQ(level.at<std::int16_t>(j, i), want)
-            << what << " level " << k << " cell (" << i << ", " << j << ")";
+        ASSERT_EQ(p.at(k, i, j), want) << what << " level " << k << " cell (" << i << ", " << j << ")";
+        ASSERT_EQ(level.at<std::int16_t>(j, i), want) << what << " level " << k << " cell (" << i << ", " << j << ")";
       }
     }
   }
@@ -108,35 +104,24 @@ void check_pyramid(const DisparityPyramid& p, const cv::Mat& depth, int top_leve
   double top_hi = 0;
   cv::minMaxLoc(p.level(top_level), nullptr, &top_hi);
   const bool has_padding = pw != depth.cols || ph != depth.rows;
-  ASSERT_EQ(static_cast<int>(top_hi),
-            has_padding ? std::max(static_cast<int>(hi), -16) : static_cast<int>(hi))
-      << what;
+  ASSERT_EQ(static_cast<int>(top_hi), has_padding ? std::max(static_cast<int>(hi), -16) : static_cast<int>(hi)) << what;
 }
 
 cv::Size random_size(Rng& rng, int top_level) {
   const int unit = 1 << top_level;
   switch (uniform(rng, 0, 8)) {
-    case 0:
-      return {1, 1};
-    case 1:
-      return {uniform(rng, 1, 300), 1};
-    case 2:
-      return {1, uniform(rng, 1, 300)};
-    case 3:
-      return {unit * uniform(rng, 1, 4), unit * uniform(rng, 1, 3)};  // multiples of 2^n
-    case 4:
-      return {unit * uniform(rng, 1, 3) + 1,
-              std::max(1, unit * uniform(rng, 1, 3) - 1)};  // just off
-    case 5:
-      return {2 * uniform(rng, 0, 60) + 1, 2 * uniform(rng, 0, 40) + 1};  // odd sizes
-    default:
-      return {uniform(rng, 1, 200), uniform(rng, 1, 150)};
+    case 0: return {1, 1};
+    case 1: return {uniform(rng, 1, 300), 1};
+    case 2: return {1, uniform(rng, 1, 300)};
+    case 3: return {unit * uniform(rng, 1, 4), unit * uniform(rng, 1, 3)};                       // multiples of 2^n
+    case 4: return {unit * uniform(rng, 1, 3) + 1, std::max(1, unit * uniform(rng, 1, 3) - 1)};  // just off
+    case 5: return {2 * uniform(rng, 0, 60) + 1, 2 * uniform(rng, 0, 40) + 1};                   // odd sizes
+    default: return {uniform(rng, 1, 200), uniform(rng, 1, 150)};
   }
 }
 
 cv::Mat random_depth(Rng& rng, cv::Size size) {
-  static const int kSpecial[] = {-32768, -32767, -1000, -17, -16,  -16,   -15,  -1,
-                                 0,      0,      1,     16,  1000, 32766, 32767};
+  static const int kSpecial[] = {-32768, -32767, -1000, -17, -16, -16, -15, -1, 0, 0, 1, 16, 1000, 32766, 32767};
   cv::Mat d(size, CV_16SC1);
   const int kind = uniform(rng, 0, 5);
   if (kind == 0) {  // all very negative: padding (−16) wins wherever it exists
@@ -153,8 +138,7 @@ cv::Mat random_depth(Rng& rng, cv::Size size) {
       for (int x = 0; x < d.cols; ++x)
         d.at<std::int16_t>(y, x) = static_cast<std::int16_t>(uniform(rng, -32768, 32767));
   } else {  // mostly invalid / sky with sparse disparities, special values mixed in
-    const double p_valid =
-        std::vector<double>{0.01, 0.1, 0.5}[static_cast<size_t>(uniform(rng, 0, 2))];
+    const double p_valid = std::vector<double>{0.01, 0.1, 0.5}[static_cast<size_t>(uniform(rng, 0, 2))];
     for (int y = 0; y < d.rows; ++y) {
       for (int x = 0; x < d.cols; ++x) {
         int v;
@@ -231,8 +215,7 @@ TEST(DisparityPyramid, RoiViewIsRead) {
   MaxValueTally tally;
   for (int c = 0; c < 30; ++c) {
     const cv::Mat parent = random_depth(rng, {120, 90});
-    const cv::Rect roi(uniform(rng, 0, 50), uniform(rng, 0, 40), uniform(rng, 1, 70),
-                       uniform(rng, 1, 50));
+    const cv::Rect roi(uniform(rng, 0, 50), uniform(rng, 0, 40), uniform(rng, 1, 70), uniform(rng, 1, 50));
     const int top_level = uniform(rng, 0, 7);
     const DisparityPyramid p(DepthImage(parent(roi)), top_level);
     check_pyramid(p, parent(roi).clone(), top_level, "roi");
@@ -272,9 +255,8 @@ TEST(DisparityPyramid, RebuildForOtherSizesAndLevelCounts) {
     cv::Size size;
     int top_level;
   } steps[] = {
-      {{160, 120}, 5}, {{13, 9}, 2},  {{1, 1}, 0},     {{320, 240}, 7},
-      {{320, 240}, 7}, {{300, 1}, 3}, {{64, 64}, 6},   {{5, 200}, 1},
-      {{640, 480}, 4}, {{7, 7}, 7},   {{160, 120}, 5}, {{2, 3}, 9},
+      {{160, 120}, 5}, {{13, 9}, 2},  {{1, 1}, 0},     {{320, 240}, 7}, {{320, 240}, 7}, {{300, 1}, 3},
+      {{64, 64}, 6},   {{5, 200}, 1}, {{640, 480}, 4}, {{7, 7}, 7},     {{160, 120}, 5}, {{2, 3}, 9},
   };
   for (int round = 0; round < 3; ++round) {
     for (const auto& s : steps) {
@@ -301,8 +283,7 @@ TEST(DisparityPyramid, RebuildAtSameSizeKeepsBuffers) {
     p.build(DepthImage(d.clone()), 4);
     check_pyramid(p, d, 4, "same size");
     tally.add(p, d, "same size");
-    for (int k = 0; k <= 4; ++k)
-      EXPECT_EQ(static_cast<const void*>(p.level(k).data), buffers[static_cast<size_t>(k)]);
+    for (int k = 0; k <= 4; ++k) EXPECT_EQ(static_cast<const void*>(p.level(k).data), buffers[static_cast<size_t>(k)]);
   }
 }
 

@@ -25,13 +25,13 @@
 #include <string>
 #include <vector>
 
-#include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/core/corridor.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
 #include "test_support.hpp"
@@ -87,8 +87,7 @@ cv::Mat texture(int w, int h, std::uint64_t seed) {
   return m;
 }
 
-Frame frame_of(const DepthImage& depth, const Eigen::Vector3d& v,
-               std::optional<Eigen::Vector3d> goal = std::nullopt) {
+Frame frame_of(const DepthImage& depth, const Eigen::Vector3d& v, std::optional<Eigen::Vector3d> goal = std::nullopt) {
   Frame f;
   f.left = texture(depth.width(), depth.height(), 7);  // textured: sky detection never fires
   f.depth = depth;
@@ -109,8 +108,7 @@ TEST(CoverageTable, CountsTheValidPixelsOfEveryBlockRectangle) {
     const double p_invalid = uniform(rng, 0.0, 1.0);
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x)
-        depth.at(x, y) = chance(rng, p_invalid) ? kInvalid
-                                                : static_cast<std::int16_t>(uniform_int(rng, 0, 300));
+        depth.at(x, y) = chance(rng, p_invalid) ? kInvalid : static_cast<std::int16_t>(uniform_int(rng, 0, 300));
     const DisparityPyramid pyramid(depth, uniform_int(rng, 0, 5));
     ASSERT_EQ(pyramid.coverage_width(), (w + 1) / 2);
     ASSERT_EQ(pyramid.coverage_height(), (h + 1) / 2);
@@ -123,8 +121,8 @@ TEST(CoverageTable, CountsTheValidPixelsOfEveryBlockRectangle) {
       for (int y = 2 * by0; y <= std::min(2 * by1 + 1, h - 1); ++y)
         for (int x = 2 * bx0; x <= std::min(2 * bx1 + 1, w - 1); ++x) expected += depth.at(x, y) >= 0;
       ASSERT_EQ(pyramid.valid_in_blocks(bx0, by0, bx1, by1), expected)
-          << w << "x" << h << " top " << pyramid.top_level() << " blocks " << bx0 << ".." << bx1 << " x "
-          << by0 << ".." << by1;
+          << w << "x" << h << " top " << pyramid.top_level() << " blocks " << bx0 << ".." << bx1 << " x " << by0 << ".."
+          << by1;
     }
   }
 }
@@ -192,13 +190,13 @@ TEST(SafeCrossSection, CornerObstacleAt095RadiusBlocksOnlyTheSafeModel) {
   safe.max_unseen_fraction = 1.0;
   CorridorQuery paper = safe;
   paper.model = CorridorModel::kPaper;
-  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, safe),
-                                    depthavoid::test_corridor_brute_force(depth, g, safe)}) {
+  for (const CorridorResult& res :
+       {depthavoid::test_corridor(pyramid, g, safe), depthavoid::test_corridor_brute_force(depth, g, safe)}) {
     EXPECT_FALSE(res.free);
     EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z);
   }
-  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, paper),
-                                    depthavoid::test_corridor_brute_force(depth, g, paper)}) {
+  for (const CorridorResult& res :
+       {depthavoid::test_corridor(pyramid, g, paper), depthavoid::test_corridor_brute_force(depth, g, paper)}) {
     EXPECT_TRUE(res.free);
     EXPECT_EQ(res.obstacle_distance_m, kInf);
   }
@@ -265,8 +263,7 @@ bool boundary_tie(const DepthImage& depth, const StereoGeometry& g, const Corrid
 TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
   Rng rng = depthavoid::test::rng(93);
   const int total = depthavoid::test::case_count(10000);
-  int cases = 0, both_free = 0, brute_free = 0, refused_extra = 0, unseen = 0, blocked = 0, ties = 0,
-      failures = 0;
+  int cases = 0, both_free = 0, brute_free = 0, refused_extra = 0, unseen = 0, blocked = 0, ties = 0, failures = 0;
   double extra_share_sum = 0;
   while (cases < total && failures < 10) {
     const RandomCase c = random_case(rng);
@@ -289,11 +286,13 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
       if (ref.seen && !ref.free) ++blocked;
       std::ostringstream err;
       if (fast.seen && fast.unseen_fraction < ref.unseen_fraction - 1e-12) err << "unseen share below the reference; ";
-      if (!fast.seen && !(fast.unseen_fraction > q.max_unseen_fraction) && !(fast.leaves_image && !q.allow_outside_image))
+      if (!fast.seen && !(fast.unseen_fraction > q.max_unseen_fraction) &&
+          !(fast.leaves_image && !q.allow_outside_image))
         err << "not seen without a reason; ";
       if (ref.leaves_image && !fast.leaves_image) err << "leaves the image but the pyramid says not; ";
       if (fast.seen && !ref.seen) err << "seen where the reference is not; ";
-      if (fast.free && ref.free && fast.obstacle_distance_m != ref.obstacle_distance_m) err << "free distance differs; ";
+      if (fast.free && ref.free && fast.obstacle_distance_m != ref.obstacle_distance_m)
+        err << "free distance differs; ";
       if (fast.free && !ref.free && ref.seen) err << "free where the reference is blocked; ";
       if (fast.seen && !fast.free &&
           !(fast.obstacle_distance_m <= q.decision_distance_m && fast.obstacle_distance_m >= ref.obstacle_distance_m))
@@ -310,18 +309,18 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
       }
       ++failures;
       ADD_FAILURE() << err.str() << " case " << cases << ": " << w << "x" << h << " f " << c.g.focal_px << " ray ("
-                    << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m
-                    << " near " << q.near_distance_m << " max unseen " << q.max_unseen_fraction << " outside "
+                    << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m << " near "
+                    << q.near_distance_m << " max unseen " << q.max_unseen_fraction << " outside "
                     << q.allow_outside_image << " | fast free " << fast.free << " seen " << fast.seen << " unseen "
                     << fast.unseen_fraction << " obstacle " << fast.obstacle_distance_m << " | ref free " << ref.free
                     << " seen " << ref.seen << " unseen " << ref.unseen_fraction << " obstacle "
                     << ref.obstacle_distance_m;
     }
   }
-  std::cout << "[ safe equivalence ] " << cases << " cases: " << brute_free << " free by the reference ("
-            << both_free << " also by the pyramid, " << refused_extra << " refused by its conservative "
-            << "coverage bound, mean excess share " << (refused_extra ? extra_share_sum / refused_extra : 0.0)
-            << "), " << blocked << " blocked, " << unseen << " unseen, " << ties << " boundary ties\n";
+  std::cout << "[ safe equivalence ] " << cases << " cases: " << brute_free << " free by the reference (" << both_free
+            << " also by the pyramid, " << refused_extra << " refused by its conservative "
+            << "coverage bound, mean excess share " << (refused_extra ? extra_share_sum / refused_extra : 0.0) << "), "
+            << blocked << " blocked, " << unseen << " unseen, " << ties << " boundary ties\n";
   RecordProperty("cases", cases);
   RecordProperty("refused_extra", refused_extra);
   EXPECT_EQ(failures, 0);
@@ -367,15 +366,14 @@ TEST(SafeEquivalence, SlicesGivenOnceAreTheSlicesComputedPerTest) {
       const CorridorResult per_test = depthavoid::test_corridor(pyramid, c.g, q);
       for (const depthavoid::CorridorSlices* given : {&own, &other}) {
         const CorridorResult r = depthavoid::test_corridor(pyramid, c.g, q, *given, none);
-        const bool same = r.free == per_test.free && r.seen == per_test.seen &&
-                          r.evidence == per_test.evidence && r.leaves_image == per_test.leaves_image &&
-                          r.unseen_fraction == per_test.unseen_fraction &&
+        const bool same = r.free == per_test.free && r.seen == per_test.seen && r.evidence == per_test.evidence &&
+                          r.leaves_image == per_test.leaves_image && r.unseen_fraction == per_test.unseen_fraction &&
                           r.obstacle_distance_m == per_test.obstacle_distance_m &&
                           r.cells_visited == per_test.cells_visited;
         if (!same && ++differ <= 5) {
           ADD_FAILURE() << "case " << cases << (given == &own ? " (own slices)" : " (other slices)") << ": free "
-                        << r.free << "/" << per_test.free << " seen " << r.seen << "/" << per_test.seen
-                        << " unseen " << r.unseen_fraction << "/" << per_test.unseen_fraction;
+                        << r.free << "/" << per_test.free << " seen " << r.seen << "/" << per_test.seen << " unseen "
+                        << r.unseen_fraction << "/" << per_test.unseen_fraction;
         }
       }
     }
@@ -405,8 +403,8 @@ TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
     ASSERT_GE(fast.unseen_fraction, ref.unseen_fraction - 1e-12);
     worst_excess = std::max(worst_excess, fast.unseen_fraction - ref.unseen_fraction);
   }
-  std::cout << "[ coverage bound ] largest excess of the pyramid's unseen share over the reference: "
-            << worst_excess << "\n";
+  std::cout << "[ coverage bound ] largest excess of the pyramid's unseen share over the reference: " << worst_excess
+            << "\n";
   EXPECT_LT(worst_excess, 0.1);
 }
 
@@ -445,8 +443,9 @@ TEST(FlightPath, OffsetBoundsTheFlownPathAndIsTight) {
     lim.max_speed_mps = uniform(rng, 1.0, 8.0);
     lim.max_acceleration_mps2 = uniform(rng, 0.5, 5.0);
     lim.latency_s = chance(rng, 0.2) ? 0.0 : uniform(rng, 0.0, 0.4);
-    const Eigen::Vector3d v0 = Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -0.3, 0.3), uniform(rng, -0.3, 1))
-                                   .normalized() * uniform(rng, 0.0, lim.max_speed_mps);
+    const Eigen::Vector3d v0 =
+        Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -0.3, 0.3), uniform(rng, -0.3, 1)).normalized() *
+        uniform(rng, 0.0, lim.max_speed_mps);
     const Eigen::Vector3d u = Eigen::Vector3d(uniform(rng, -1, 1), uniform(rng, -0.5, 0.5), 1.0).normalized();
     const double bound = depthavoid::path_offset_m(lim, v0, u);
     const std::array<double, 2> flown = fly_path(lim, v0, u);
@@ -479,8 +478,8 @@ TEST(FreeMeansSeen, CorridorAtTheImageBorderIsNotFree) {
   const DepthImage depth(320, 240, d_of(g, 100.0));
   const DisparityPyramid pyramid(depth, 5);
   CorridorQuery q = safe_query(15.5, 239.5, 1.5, 30.0);
-  for (const CorridorResult& r : {depthavoid::test_corridor(pyramid, g, q),
-                                  depthavoid::test_corridor_brute_force(depth, g, q)}) {
+  for (const CorridorResult& r :
+       {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
     EXPECT_FALSE(r.free);
     EXPECT_FALSE(r.seen);
     EXPECT_TRUE(r.leaves_image);
@@ -670,9 +669,8 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
   EXPECT_FALSE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
   EXPECT_FALSE(depthavoid::test_corridor_brute_force(sa.filtered_depth(), g, q).free);
   std::cout << "[ curved path ] paper: " << depthavoid::to_string(dp.source) << " at "
-            << std::atan2(u_paper.x(), u_paper.z()) * 180 / kPi << " deg, pole " << pole_from_ray
-            << " m from its ray, " << pole_to_path(u_paper) << " m from its path; safe: "
-            << depthavoid::to_string(ds.source) << "\n";
+            << std::atan2(u_paper.x(), u_paper.z()) * 180 / kPi << " deg, pole " << pole_from_ray << " m from its ray, "
+            << pole_to_path(u_paper) << " m from its path; safe: " << depthavoid::to_string(ds.source) << "\n";
 }
 
 // The dead end is symmetric: without hysteresis the hint flips with every frame. While the
@@ -717,8 +715,8 @@ TEST(FreeMeansSeen, GoalOutOfViewIsClampedToAnObservableRay) {
   EXPECT_GT(d.pixel.x(), 159.5 + 40.0);  // toward the goal …
   EXPECT_NEAR(d.pixel.y(), 119.5, 1e-9);
   // … as far as the cross-section at z_near stays in the image.
-  const Eigen::Vector2d half = depthavoid::corridor_ellipse_px(g, d.pixel.x(), d.pixel.y(), c.corridor_radius_m,
-                                                               c.near_distance_m);
+  const Eigen::Vector2d half =
+      depthavoid::corridor_ellipse_px(g, d.pixel.x(), d.pixel.y(), c.corridor_radius_m, c.near_distance_m);
   EXPECT_LT(d.pixel.x() + half.x(), 320.0);  // no pixel position x ≥ 320 inside
   EXPECT_GT(d.pixel.x() + half.x(), 319.0);
   c.corridor_model = CorridorModel::kPaper;
@@ -743,7 +741,11 @@ TEST(FreeMeansSeen, NewFieldsAreValidated) {
   bad([](AvoiderConfig& c) { c.vehicle.max_acceleration_mps2 = -1; }, {"max_acceleration_mps2"});
   bad([](AvoiderConfig& c) { c.vehicle.latency_s = -0.1; }, {"latency_s"});
   bad([](AvoiderConfig& c) { c.unseen_left_columns = -1; }, {"unseen_left_columns"});
-  bad([](AvoiderConfig& c) { c.unseen_left_columns = 100; c.unseen_right_columns = 61; },
+  bad(
+      [](AvoiderConfig& c) {
+        c.unseen_left_columns = 100;
+        c.unseen_right_columns = 61;
+      },
       {"unseen_left_columns", "161", "160"});
   bad([](AvoiderConfig& c) { c.corridor_model = static_cast<CorridorModel>(7); }, {"corridor_model"});
   CorridorQuery q = safe_query(1, 1, 1, 10);

@@ -34,7 +34,9 @@ double deg(double a) { return a * kPi / 180.0; }
 
 StereoGeometry camera() { return StereoGeometry::from_fov(320, 240, deg(64.0), 0.30); }
 
-double uniform(std::mt19937_64& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
+double uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
 
 Eigen::Vector3d random_direction(std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);

@@ -18,10 +18,10 @@
 #include <optional>
 #include <string>
 
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -145,8 +145,8 @@ TEST(GoalDistance, ClampedTargetTurnsNoWiderThanTheArcThroughTheGoal) {
           const Eigen::Vector3d goal(side * std::sin(deg(bearing_deg)), 0.0, std::cos(deg(bearing_deg)));
           ObstacleAvoider a(g, c);
           const Decision d = a.process(frame_of(open, {0, 0, speed}, goal, distance));
-          SCOPED_TRACE("bearing " + std::to_string(bearing_deg) + " side " + std::to_string(side) +
-                       " distance " + std::to_string(distance) + " speed " + std::to_string(speed));
+          SCOPED_TRACE("bearing " + std::to_string(bearing_deg) + " side " + std::to_string(side) + " distance " +
+                       std::to_string(distance) + " speed " + std::to_string(speed));
           ASSERT_EQ(d.source, DecisionSource::kGoal);
           ASSERT_TRUE(d.goal_clamped);
           // The heading is the optical axis (at rest, or flying along it).
@@ -179,11 +179,14 @@ TEST(GoalDistance, NearGoalBehindIsTurnedToInPlace) {
   const StereoGeometry g = camera();
   const DepthImage open(320, 240, d_of(g, 100.0));
   const AvoiderConfig c = no_tracking();
-  struct Case { Eigen::Vector3d goal, v; YawHint side; };
+  struct Case {
+    Eigen::Vector3d goal, v;
+    YawHint side;
+  };
   const Case cases[] = {
-      {{-1, 0, -1}, {0, 0, 0}, YawHint::kLeft},     // behind left, at rest
-      {{1, 0, -0.2}, {0, 0, 0}, YawHint::kRight},   // behind right
-      {{1, 0, 0}, {0, 0, 0}, YawHint::kRight},      // abeam
+      {{-1, 0, -1}, {0, 0, 0}, YawHint::kLeft},       // behind left, at rest
+      {{1, 0, -0.2}, {0, 0, 0}, YawHint::kRight},     // behind right
+      {{1, 0, 0}, {0, 0, 0}, YawHint::kRight},        // abeam
       {{-1, 0, 0.5}, {0.6, 0, 0.3}, YawHint::kLeft},  // in front of the camera, behind the flight direction
   };
   for (const Case& k : cases) {
@@ -241,10 +244,13 @@ TEST(GoalDistance, BadValuesAreErrors) {
   const StereoGeometry g = camera();
   const DepthImage open(320, 240, d_of(g, 100.0));
   ObstacleAvoider a(g, no_tracking());
-  for (const double bad : {0.0, -3.0, std::numeric_limits<double>::quiet_NaN(),
-                           std::numeric_limits<double>::infinity()}) {
-    depthavoid::test::expect_error([&] { a.process(frame_of(open, {0, 0, 0}, {0, 0, 1}, bad)); },
-                                   {"goal_distance_m", "must be finite and > 0"});
+  for (const double bad :
+       {0.0, -3.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    depthavoid::test::expect_error(
+        [&] {
+          a.process(frame_of(open, {0, 0, 0}, {0, 0, 1}, bad));
+        },
+        {"goal_distance_m", "must be finite and > 0"});
   }
   Frame f = frame_of(open, {0, 0, 0}, {0, 0, 1}, 10.0);
   f.goal_direction_cam.reset();

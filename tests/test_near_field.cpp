@@ -18,13 +18,13 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/near_field.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -85,7 +85,8 @@ TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
       const double z0 = 1.0 + 11.0 * unit(rng), slope = flat ? 0.0 : (unit(rng) - 0.5) * 0.1;
       for (int y = y0; y < y1; ++y) {
         for (int x = x0; x < x1; ++x) {
-          depth.row(y)[x] = invalid ? DepthImage::kInvalid : raw_of(g, z0 + slope * (x - x0) + (flat ? 0.0 : 0.02 * (y % 7)));
+          depth.row(y)[x] =
+              invalid ? DepthImage::kInvalid : raw_of(g, z0 + slope * (x - x0) + (flat ? 0.0 : 0.02 * (y % 7)));
         }
       }
     }
@@ -97,8 +98,8 @@ TEST(NearFieldMemory, NeverClearsACylinderThatAPixelIsIn) {
                         Eigen::AngleAxisd(0.3 * (unit(rng) - 0.5), Eigen::Vector3d::UnitX()).toRotationMatrix();
     pose1.t_world_cam = Eigen::Vector3d(10 * unit(rng), unit(rng), 10 * unit(rng));
     CameraPose pose2 = pose1;
-    pose2.R_world_cam = pose1.R_world_cam *
-                        Eigen::AngleAxisd(kPi * (2 * unit(rng) - 1), Eigen::Vector3d::UnitY()).toRotationMatrix();
+    pose2.R_world_cam =
+        pose1.R_world_cam * Eigen::AngleAxisd(kPi * (2 * unit(rng) - 1), Eigen::Vector3d::UnitY()).toRotationMatrix();
     if (moved) pose2.t_world_cam += Eigen::Vector3d(unit(rng) - 0.5, 0.4 * (unit(rng) - 0.5), unit(rng) - 0.5) * 3.0;
     NearFieldMemory memory(nc);
     memory.update(pose1, 0.0, depth, pyramid, g, 0, 0);

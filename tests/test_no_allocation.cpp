@@ -32,9 +32,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "test_support.hpp"
 
 // ---- the counters -----------------------------------------------------------------------------
@@ -51,8 +51,7 @@ void trace(const char* what, std::size_t size) {
   if (in_hook || traces_left.fetch_sub(1, std::memory_order_relaxed) <= 0) return;
   in_hook = true;
   char line[96];
-  const int n =
-      std::snprintf(line, sizeof line, "[alloc in measured region] %s(%zu) at:\n", what, size);
+  const int n = std::snprintf(line, sizeof line, "[alloc in measured region] %s(%zu) at:\n", what, size);
   if (n > 0) {
     const ssize_t written = ::write(2, line, static_cast<size_t>(n));
     (void)written;
@@ -139,18 +138,10 @@ void* allocate_aligned(std::size_t size, std::align_val_t align) {
 
 void* operator new(std::size_t size) { return alloc_count::allocate(size); }
 void* operator new[](std::size_t size) { return alloc_count::allocate(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  return alloc_count::allocate_nothrow(size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  return alloc_count::allocate_nothrow(size);
-}
-void* operator new(std::size_t size, std::align_val_t a) {
-  return alloc_count::allocate_aligned(size, a);
-}
-void* operator new[](std::size_t size, std::align_val_t a) {
-  return alloc_count::allocate_aligned(size, a);
-}
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return alloc_count::allocate_nothrow(size); }
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return alloc_count::allocate_nothrow(size); }
+void* operator new(std::size_t size, std::align_val_t a) { return alloc_count::allocate_aligned(size, a); }
+void* operator new[](std::size_t size, std::align_val_t a) { return alloc_count::allocate_aligned(size, a); }
 void* operator new(std::size_t size, std::align_val_t a, const std::nothrow_t&) noexcept {
   return alloc_count::allocate_aligned_nothrow(size, a);
 }
@@ -231,7 +222,6 @@ using depthavoid::StereoGeometry;
   return ::backtrace(frames, 4) >= 0;
 }();
 
-
 StereoGeometry rig(int w, int h) { return depthavoid::test::paper_rig(w, h); }
 
 std::int16_t d_of(const StereoGeometry& g, double z_m) {
@@ -239,8 +229,7 @@ std::int16_t d_of(const StereoGeometry& g, double z_m) {
 }
 
 void fill_rect(DepthImage& depth, int x0, int y0, int x1, int y1, std::int16_t d) {
-  const cv::Rect r =
-      cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, depth.width(), depth.height());
+  const cv::Rect r = cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, depth.width(), depth.height());
   if (r.area() > 0) depth.mat()(r).setTo(d);
 }
 
@@ -359,9 +348,9 @@ std::vector<Frame> scenes(int w, int h, LeftKind kind, std::uint64_t seed) {
   DepthImage all_near = base(near);
   DepthImage strip = base(near);
   fill_rect(strip, 0, h / 6, w / 10, h, far);
-  out.push_back(frame(wall_left, {0, 0, 5}));  // 0 warm-up: quadtree
-  out.push_back(frame(base(far), {0, 0, 5}));  // velocity
-  out.push_back(frame(wall_left, {0, 0, 5}));  // ring around the velocity pixel fails → quadtree
+  out.push_back(frame(wall_left, {0, 0, 5}));    // 0 warm-up: quadtree
+  out.push_back(frame(base(far), {0, 0, 5}));    // velocity
+  out.push_back(frame(wall_left, {0, 0, 5}));    // ring around the velocity pixel fails → quadtree
   out.push_back(frame(wall_closer, {0, 0, 5}));  // ring around the quadtree target
   out.push_back(frame(all_near, {0, 0, 5}));     // hover
   out.push_back(frame(strip, {0.3, 0, 5}));      // hover with a far strip (yaw hint)
@@ -387,8 +376,7 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
   c.tracking = false;
   c.sky_detection = true;
   c.sky.require_top_connected = sky_top_connected;
-  std::vector<Frame> frames =
-      scenes(w, h, kind, static_cast<std::uint64_t>(w * 7 + static_cast<int>(kind)));
+  std::vector<Frame> frames = scenes(w, h, kind, static_cast<std::uint64_t>(w * 7 + static_cast<int>(kind)));
   if (model == depthavoid::CorridorModel::kSafe) {
     // A camera pose per frame, turning and moving: the near-field memory keeps, forgets and (the
     // scenes' near planes fill it) overflows, all inside the measured region.
@@ -423,11 +411,9 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
         decisions[i] = a.process(frames[i]);
         const alloc_count::Counts n = alloc_count::stop();
         EXPECT_EQ(n.new_calls, 0) << w << "x" << h << " frame " << i << " ("
-                                  << depthavoid::to_string(decisions[i].source)
-                                  << "): operator new";
-        EXPECT_EQ(n.malloc_calls, 0)
-            << w << "x" << h << " frame " << i << " (" << depthavoid::to_string(decisions[i].source)
-            << "): C allocator";
+                                  << depthavoid::to_string(decisions[i].source) << "): operator new";
+        EXPECT_EQ(n.malloc_calls, 0) << w << "x" << h << " frame " << i << " ("
+                                     << depthavoid::to_string(decisions[i].source) << "): C allocator";
         ++run.by_source[static_cast<int>(decisions[i].source)];
         ++run.frames;
       }
@@ -445,11 +431,9 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
 }
 
 void expect_paths_covered(const Coverage& run) {
-  for (const DecisionSource s :
-       {DecisionSource::kGoal, DecisionSource::kVelocity, DecisionSource::kRing,
-        DecisionSource::kQuadtree, DecisionSource::kHover}) {
-    EXPECT_GT(run.by_source[static_cast<int>(s)], 0)
-        << "no frame decided by " << depthavoid::to_string(s);
+  for (const DecisionSource s : {DecisionSource::kGoal, DecisionSource::kVelocity, DecisionSource::kRing,
+                                 DecisionSource::kQuadtree, DecisionSource::kHover}) {
+    EXPECT_GT(run.by_source[static_cast<int>(s)], 0) << "no frame decided by " << depthavoid::to_string(s);
   }
   EXPECT_EQ(run.by_source[static_cast<int>(DecisionSource::kTracked)], 0);  // tracking is off
 }
@@ -572,7 +556,8 @@ TEST(NoAllocation, ColourAndGrayGiveTheSameDecision) {
 // cold first frame costs what a warm one does (docs/performance.md, "The first frame").
 TEST(NoAllocation, FirstFrameOfANewAvoider) {
   for (const LeftKind kind : {LeftKind::kGray, LeftKind::kBgr}) {
-    for (const depthavoid::CorridorModel model : {depthavoid::CorridorModel::kPaper, depthavoid::CorridorModel::kSafe}) {
+    for (const depthavoid::CorridorModel model :
+         {depthavoid::CorridorModel::kPaper, depthavoid::CorridorModel::kSafe}) {
       AvoiderConfig c;
       c.corridor_model = model;
       c.tracking = true;

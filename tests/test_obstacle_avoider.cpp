@@ -21,7 +21,6 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/corridor.hpp"
 #include "depthavoid/core/cost.hpp"
 #include "depthavoid/core/depth_image.hpp"
@@ -31,6 +30,7 @@
 #include "depthavoid/core/selectors/quadtree.hpp"
 #include "depthavoid/core/selectors/ring.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -199,8 +199,7 @@ TEST(AvoiderSteps, BlockedGoalFallsBackToVelocity) {
 TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.R_vehicle_cam =
-      Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  c.R_vehicle_cam = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   c.t_vehicle_cam = Eigen::Vector3d(0.12, -0.05, 0.4);
   c.decision_distance_m = 50.0;
   c.target_distance_m = 50.0;
@@ -209,8 +208,8 @@ TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   // Background at ≈100 m; a slab at ≈60 m (beyond τ = 50 m) around the velocity's ray.
   DepthImage depth(kW, kH, d_of(g, 100.0));
   const std::int16_t d40 = d_of(g, 60.0);
-  fill_rect(depth, static_cast<int>(v_px.x()) - 20, static_cast<int>(v_px.y()) - 20,
-            static_cast<int>(v_px.x()) + 20, static_cast<int>(v_px.y()) + 20, d40);
+  fill_rect(depth, static_cast<int>(v_px.x()) - 20, static_cast<int>(v_px.y()) - 20, static_cast<int>(v_px.x()) + 20,
+            static_cast<int>(v_px.y()) + 20, d40);
   const double z40 = z_of(g, d40);
 
   ObstacleAvoider a(g, c);
@@ -231,7 +230,7 @@ TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   EXPECT_NEAR((d.target_vehicle - c.t_vehicle_cam).norm(), d.target_cam.norm(),
               1e-9);                                         // R is a rotation
   EXPECT_GT((d.target_vehicle - d.target_cam).norm(), 1.0);  // and not the identity
-  ASSERT_TRUE(a.target_pixel().has_value());  // no track yet: the target is the velocity pixel
+  ASSERT_TRUE(a.target_pixel().has_value());                 // no track yet: the target is the velocity pixel
   EXPECT_DOUBLE_EQ(a.target_pixel()->x(), v_px.x());
 
   // A shorter target distance puts the target at that depth.
@@ -256,8 +255,8 @@ TEST(AvoiderSteps, ZeroAndBackwardVelocityUseTheOpticalAxis) {
   const StereoGeometry g = rig(kW, kH);
   ObstacleAvoider a(g, paper_config());
   const DepthImage depth(kW, kH, d_of(g, 100.0));
-  for (const Eigen::Vector3d& v : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.5, -0.2, -3.0),
-                                   Eigen::Vector3d(2.0, 0.0, 0.0)}) {
+  for (const Eigen::Vector3d& v :
+       {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.5, -0.2, -3.0), Eigen::Vector3d(2.0, 0.0, 0.0)}) {
     a.reset();
     const Decision d = a.process(make_frame(texture(kW, kH, 4), depth, v));
     ASSERT_EQ(d.source, DecisionSource::kVelocity) << v.transpose();
@@ -450,16 +449,14 @@ TEST(AvoiderSteps, FreeVelocityStillUpdatesTheTrackedTarget) {
 /// Independent check of a ring decision around `centre`: the pixel is one of the step's offsets,
 /// and its cost against the centre's direction is the least among the step's free candidates
 /// (brute force), and no candidate of step 1 was free when step 2 decided.
-void expect_ring_choice(const ObstacleAvoider& a, const Decision& d,
-                        const Eigen::Vector2d& centre) {
+void expect_ring_choice(const ObstacleAvoider& a, const Decision& d, const Eigen::Vector2d& centre) {
   ASSERT_EQ(d.source, DecisionSource::kRing);
   expect_consistent_target(a, d);
   const StereoGeometry& g = a.geometry();
   const depthavoid::RingPattern pattern(a.config().ring);
   const Eigen::Vector3d reference = g.point_from_pixel(centre.x(), centre.y(), 1.0);
   const double r2 = (d.pixel - centre).squaredNorm();
-  const int step =
-      r2 <= a.config().ring.step1_radius_px * a.config().ring.step1_radius_px + 1e-9 ? 1 : 2;
+  const int step = r2 <= a.config().ring.step1_radius_px * a.config().ring.step1_radius_px + 1e-9 ? 1 : 2;
   for (int s = 1; s <= step; ++s) {
     std::vector<Candidate> cands;
     pattern.candidates(s, centre.x(), centre.y(), g.width, g.height, cands);
@@ -468,12 +465,10 @@ void expect_ring_choice(const ObstacleAvoider& a, const Decision& d,
     for (const Candidate& c : cands) {
       const CorridorResult bf = brute(a, c.x_px, c.y_px);
       if (s < step) {
-        EXPECT_FALSE(bf.free) << "step " << s << " candidate (" << c.x_px << ", " << c.y_px
-                              << ") is free";
+        EXPECT_FALSE(bf.free) << "step " << s << " candidate (" << c.x_px << ", " << c.y_px << ") is free";
         continue;
       }
-      if (std::abs(c.x_px - d.pixel.x()) < 1e-9 && std::abs(c.y_px - d.pixel.y()) < 1e-9)
-        member = true;
+      if (std::abs(c.x_px - d.pixel.x()) < 1e-9 && std::abs(c.y_px - d.pixel.y()) < 1e-9) member = true;
       if (bf.free) {
         best = std::min(best, depthavoid::cost(a.config().cost, bf.obstacle_distance_m,
                                                g.point_from_pixel(c.x_px, c.y_px, 1.0), reference));
@@ -481,9 +476,8 @@ void expect_ring_choice(const ObstacleAvoider& a, const Decision& d,
     }
     if (s == step) {
       EXPECT_TRUE(member) << "the ring decision is not a step-" << step << " candidate";
-      const double k =
-          depthavoid::cost(a.config().cost, d.free_distance_m,
-                           g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), reference);
+      const double k = depthavoid::cost(a.config().cost, d.free_distance_m,
+                                        g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), reference);
       EXPECT_NEAR(k, best, 1e-12);
     }
   }
@@ -536,8 +530,7 @@ TEST(AvoiderSteps, RingAroundThePreviousTargetWithoutTracking) {
   for (int edge = 39; edge >= 20 && !seen_step1; --edge) {
     ObstacleAvoider probe(g, c);
     probe.process(make_frame(texture(kW, kH, 9), wall_scene(g, 40), {0, 0, 5}));
-    const Decision e2 =
-        probe.process(make_frame(texture(kW, kH, 9), wall_scene(g, edge), {0, 0, 5}));
+    const Decision e2 = probe.process(make_frame(texture(kW, kH, 9), wall_scene(g, edge), {0, 0, 5}));
     if (brute(probe, e1.pixel.x(), e1.pixel.y()).free) {
       EXPECT_EQ(e2.source, DecisionSource::kRing);
       continue;
@@ -583,17 +576,15 @@ TEST(AvoiderSteps, OnlyAFarRegionElsewhereQuadtreeDecides) {
     const CorridorResult bf = brute(a, cands[i].x_px, cands[i].y_px);
     if (!bf.free) continue;
     ++free_count;
-    best =
-        std::min(best, depthavoid::cost(c.cost, bf.obstacle_distance_m,
-                                        g.point_from_pixel(cands[i].x_px, cands[i].y_px, 1.0), v));
+    best = std::min(best, depthavoid::cost(c.cost, bf.obstacle_distance_m,
+                                           g.point_from_pixel(cands[i].x_px, cands[i].y_px, 1.0), v));
   }
   EXPECT_TRUE(member);
   EXPECT_GE(free_count, 2);  // there was a choice to make
   EXPECT_LT(free_count,
             static_cast<int>(cands.size()));  // and the dark cells at the edge are blocked
-  EXPECT_NEAR(depthavoid::cost(c.cost, d.free_distance_m,
-                               g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), v),
-              best, 1e-12);
+  EXPECT_NEAR(depthavoid::cost(c.cost, d.free_distance_m, g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), v), best,
+              1e-12);
   // The ordered early stop tested fewer corridors than there are dark cells.
   EXPECT_LT(count_step(a, DecisionSource::kQuadtree), static_cast<int>(cands.size()));
 }
@@ -627,8 +618,7 @@ TEST(AvoiderSteps, NothingFreeHoversWithAYawHint) {
   c.t_vehicle_cam = Eigen::Vector3d(0.5, 0.0, 1.0);
   {
     ObstacleAvoider a(g, c);
-    const Decision d =
-        a.process(make_frame(texture(kW, kH, 12), near_wall_with_strip(g, 0, 16), {0, 0, 5}));
+    const Decision d = a.process(make_frame(texture(kW, kH, 12), near_wall_with_strip(g, 0, 16), {0, 0, 5}));
     expect_hover(a, d);
     EXPECT_EQ(d.yaw_hint, YawHint::kLeft);
     EXPECT_STREQ(depthavoid::to_string(d.yaw_hint), "left");
@@ -641,8 +631,7 @@ TEST(AvoiderSteps, NothingFreeHoversWithAYawHint) {
   }
   {
     ObstacleAvoider a(g, c);
-    const Decision d =
-        a.process(make_frame(texture(kW, kH, 13), near_wall_with_strip(g, kW - 16, kW), {0, 0, 5}));
+    const Decision d = a.process(make_frame(texture(kW, kH, 13), near_wall_with_strip(g, kW - 16, kW), {0, 0, 5}));
     expect_hover(a, d);
     EXPECT_EQ(d.yaw_hint, YawHint::kRight);
     EXPECT_STREQ(depthavoid::to_string(d.yaw_hint), "right");
@@ -651,8 +640,7 @@ TEST(AvoiderSteps, NothingFreeHoversWithAYawHint) {
     // Symmetric: a uniform near wall, and two equal strips on both sides. The code defines no
     // preference then (equal far area and equal depth sums): kNone.
     ObstacleAvoider a(g, c);
-    const Decision d =
-        a.process(make_frame(texture(kW, kH, 14), DepthImage(kW, kH, d_of(g, 5.0)), {0, 0, 5}));
+    const Decision d = a.process(make_frame(texture(kW, kH, 14), DepthImage(kW, kH, d_of(g, 5.0)), {0, 0, 5}));
     expect_hover(a, d);
     EXPECT_EQ(d.yaw_hint, YawHint::kNone);
     EXPECT_TRUE(a.dark_cells().empty());
@@ -676,8 +664,7 @@ TEST(AvoiderSteps, NothingFreeHoversWithAYawHint) {
     // After a hover the target is forgotten: the next frame with free space starts afresh.
     ObstacleAvoider a(g, c);
     const cv::Mat left = texture(kW, kH, 16);
-    ASSERT_EQ(a.process(make_frame(left, wall_scene(g, 40), {0, 0, 5})).source,
-              DecisionSource::kQuadtree);
+    ASSERT_EQ(a.process(make_frame(left, wall_scene(g, 40), {0, 0, 5})).source, DecisionSource::kQuadtree);
     expect_hover(a, a.process(make_frame(left, DepthImage(kW, kH, d_of(g, 5.0)), {0, 0, 5})));
     const Decision d = a.process(make_frame(left, wall_scene(g, 40), {0, 0, 5}));
     EXPECT_EQ(d.source, DecisionSource::kQuadtree);
@@ -764,9 +751,7 @@ TEST(AvoiderSequence, ReplayCameraFeedsTheAvoider) {
 // ---- the safety invariant on random scenes ----------------------------------------------------
 
 int uniform(Rng& rng, int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); }
-double uniform_real(Rng& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
-}
+double uniform_real(Rng& rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); }
 bool chance(Rng& rng, double p) { return std::bernoulli_distribution(p)(rng); }
 
 struct RandomScene {
@@ -776,18 +761,12 @@ struct RandomScene {
 
 std::int16_t random_d(Rng& rng, const StereoGeometry& g, double tau) {
   switch (uniform(rng, 0, 5)) {
-    case 0:
-      return d_of(g, uniform_real(rng, 1.5, tau));  // near
-    case 1:
-      return d_of(g, uniform_real(rng, 0.8 * tau, 1.3 * tau));  // around τ
-    case 2:
-      return std::max<std::int16_t>(1, d_of(g, uniform_real(rng, tau, 400.0)));  // far
-    case 3:
-      return DepthImage::kInfinity;  // sky
-    case 4:
-      return DepthImage::kInvalid;  // no information
-    default:
-      return static_cast<std::int16_t>(uniform(rng, 1, 400));  // anything
+    case 0: return d_of(g, uniform_real(rng, 1.5, tau));                               // near
+    case 1: return d_of(g, uniform_real(rng, 0.8 * tau, 1.3 * tau));                   // around τ
+    case 2: return std::max<std::int16_t>(1, d_of(g, uniform_real(rng, tau, 400.0)));  // far
+    case 3: return DepthImage::kInfinity;                                              // sky
+    case 4: return DepthImage::kInvalid;                                               // no information
+    default: return static_cast<std::int16_t>(uniform(rng, 1, 400));                   // anything
   }
 }
 
@@ -822,31 +801,26 @@ RandomScene random_scene(Rng& rng, const StereoGeometry& g, double tau) {
       fill_rect(s.depth, x0, y0, x0 + uniform(rng, 4, w), y0 + uniform(rng, 4, h), d);
     } else if (kind == 1) {  // pole
       const int x0 = uniform(rng, 0, w - 1);
-      fill_rect(s.depth, x0, uniform(rng, -h, h / 2), x0 + uniform(rng, 1, std::max(1, w / 8)), h,
-                d);
+      fill_rect(s.depth, x0, uniform(rng, -h, h / 2), x0 + uniform(rng, 1, std::max(1, w / 8)), h, d);
     } else if (kind == 2) {  // hole: far or sky through a wall
       const int x0 = uniform(rng, 0, w - 1), y0 = uniform(rng, 0, h - 1);
-      fill_rect(
-          s.depth, x0, y0, x0 + uniform(rng, 2, w / 2), y0 + uniform(rng, 2, h / 2),
-          chance(rng, 0.5) ? DepthImage::kInfinity : d_of(g, uniform_real(rng, tau * 1.05, 500.0)));
+      fill_rect(s.depth, x0, y0, x0 + uniform(rng, 2, w / 2), y0 + uniform(rng, 2, h / 2),
+                chance(rng, 0.5) ? DepthImage::kInfinity : d_of(g, uniform_real(rng, tau * 1.05, 500.0)));
     } else if (kind == 3) {  // sky: invalid depth under a bright, textureless left image
       const int x0 = uniform(rng, 0, w - 1), y0 = uniform(rng, -h / 2, h / 2);
-      const cv::Rect r =
-          cv::Rect(x0, y0, uniform(rng, 4, w), uniform(rng, 4, h)) & cv::Rect(0, 0, w, h);
+      const cv::Rect r = cv::Rect(x0, y0, uniform(rng, 4, w), uniform(rng, 4, h)) & cv::Rect(0, 0, w, h);
       if (r.area() > 0) {
         s.depth.mat()(r).setTo(DepthImage::kInvalid);
         s.left(r).setTo(uniform(rng, 140, 255));
       }
     } else if (kind == 4) {  // invalid region under texture
       const int x0 = uniform(rng, 0, w - 1), y0 = uniform(rng, 0, h - 1);
-      fill_rect(s.depth, x0, y0, x0 + uniform(rng, 2, w / 2), y0 + uniform(rng, 2, h / 2),
-                DepthImage::kInvalid);
+      fill_rect(s.depth, x0, y0, x0 + uniform(rng, 2, w / 2), y0 + uniform(rng, 2, h / 2), DepthImage::kInvalid);
     } else {  // specks: small patches of random values
       const int n = uniform(rng, 1, 30);
       for (int i = 0; i < n; ++i) {
         const int x0 = uniform(rng, 0, w - 1), y0 = uniform(rng, 0, h - 1);
-        fill_rect(s.depth, x0, y0, x0 + uniform(rng, 1, 5), y0 + uniform(rng, 1, 5),
-                  random_d(rng, g, tau));
+        fill_rect(s.depth, x0, y0, x0 + uniform(rng, 1, 5), y0 + uniform(rng, 1, 5), random_d(rng, g, tau));
       }
     }
   }
@@ -871,8 +845,7 @@ AvoiderConfig random_config(Rng& rng) {
   c.quadtree.max_level = uniform(rng, 1, c.pyramid_top_level);
   // Level 1 or 0 only now and then: a hover frame brute-forces every dark cell.
   const int finest = chance(rng, 0.1) ? 0 : std::min(2, c.quadtree.max_level);
-  c.quadtree.min_level =
-      uniform(rng, std::max(finest, c.quadtree.max_level - 3), c.quadtree.max_level);
+  c.quadtree.min_level = uniform(rng, std::max(finest, c.quadtree.max_level - 3), c.quadtree.max_level);
   c.ring.step1_spacing_px = uniform(rng, 1, 3);
   c.ring.step2_spacing_px = uniform(rng, 2, 5);
   c.ring.step1_radius_px = uniform_real(rng, 0.0, 6.0);
@@ -881,32 +854,24 @@ AvoiderConfig random_config(Rng& rng) {
   c.cost.azimuth_per_rad = uniform_real(rng, 0.0, 2.0);
   c.cost.elevation_per_rad = uniform_real(rng, 0.0, 2.0);
   const int cz = uniform(rng, 0, 3);
-  c.cost.distance_per_m = cz == 0   ? 0.0
-                          : cz == 1 ? -uniform_real(rng, 0.0, 0.05)
-                                    : uniform_real(rng, 0.0, 0.05);
+  c.cost.distance_per_m = cz == 0 ? 0.0 : cz == 1 ? -uniform_real(rng, 0.0, 0.05) : uniform_real(rng, 0.0, 0.05);
   c.cost.distance_cap_m = uniform_real(rng, 10.0, 200.0);
   Eigen::Vector4d q(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1),
                     uniform_real(rng, -1, 1));
   if (q.norm() < 1e-3) q = Eigen::Vector4d(1, 0, 0, 0);
   q.normalize();
   c.R_vehicle_cam = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix();
-  c.t_vehicle_cam =
-      Eigen::Vector3d(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1));
+  c.t_vehicle_cam = Eigen::Vector3d(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1));
   return c;
 }
 
 Eigen::Vector3d random_velocity(Rng& rng) {
   switch (uniform(rng, 0, 5)) {
-    case 0:
-      return Eigen::Vector3d::Zero();
-    case 1:
-      return {uniform_real(rng, -3, 3), uniform_real(rng, -3, 3),
-              -uniform_real(rng, 0.1, 5)};  // backward
+    case 0: return Eigen::Vector3d::Zero();
+    case 1: return {uniform_real(rng, -3, 3), uniform_real(rng, -3, 3), -uniform_real(rng, 0.1, 5)};  // backward
     case 2:
-      return {uniform_real(rng, -20, 20), uniform_real(rng, -20, 20),
-              uniform_real(rng, 0.1, 2)};  // mostly outside
-    default:
-      return {uniform_real(rng, -2, 2), uniform_real(rng, -1.5, 1.5), uniform_real(rng, 2, 6)};
+      return {uniform_real(rng, -20, 20), uniform_real(rng, -20, 20), uniform_real(rng, 0.1, 2)};  // mostly outside
+    default: return {uniform_real(rng, -2, 2), uniform_real(rng, -1.5, 1.5), uniform_real(rng, 2, 6)};
   }
 }
 
@@ -928,11 +893,9 @@ class BruteCache {
     double lo = 0, hi = 0;
     cv::minMaxLoc(depth.mat(), &lo, &hi);
     max_d_ = static_cast<std::int16_t>(hi);
-    depth_lut_.assign(static_cast<size_t>(std::max<int>(max_d_, 0)) + 1,
-                      std::numeric_limits<double>::infinity());
+    depth_lut_.assign(static_cast<size_t>(std::max<int>(max_d_, 0)) + 1, std::numeric_limits<double>::infinity());
     for (int d = 1; d <= max_d_; ++d) {
-      depth_lut_[static_cast<size_t>(d)] =
-          depthavoid::detail::depth_of(static_cast<std::int16_t>(d), g);
+      depth_lut_[static_cast<size_t>(d)] = depthavoid::detail::depth_of(static_cast<std::int16_t>(d), g);
     }
   }
   const CorridorResult& operator()(double x, double y) {
@@ -972,8 +935,7 @@ class BruteCache {
       const double hx = ax * f / z_min + 1.0, hy = ay * f / z_min + 1.0;
       const int x0 = static_cast<int>(std::max(0.0, std::floor(xp - hx)));
       const int x1 = static_cast<int>(std::min(depth.width() - 1.0, std::ceil(xp + hx)));
-      const int yc =
-          static_cast<int>(std::min(depth.height() - 1.0, std::max(0.0, std::floor(yp + 0.5))));
+      const int yc = static_cast<int>(std::min(depth.height() - 1.0, std::max(0.0, std::floor(yp + 0.5))));
       const int reach = static_cast<int>(std::ceil(hy)) + 1;
       for (int k = 0; k <= 2 * reach && !(nearest <= tau); ++k) {
         const int y = yc + (k % 2 == 0 ? k / 2 : -(k + 1) / 2);  // yc, yc − 1, yc + 1, …
@@ -1090,28 +1052,24 @@ TEST(AvoiderInvariant, NonHoverIsFreeHoverHasNothingFreeAndEarlyStopKeepsTheArgm
         if (chance(rng, 0.5)) {
           scene = random_scene(rng, g, ca.decision_distance_m);
         } else {  // the same scene, shifted by a few px
-          const cv::Mat m =
-              (cv::Mat_<double>(2, 3) << 1, 0, uniform(rng, -4, 4), 0, 1, uniform(rng, -3, 3));
+          const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, uniform(rng, -4, 4), 0, 1, uniform(rng, -3, 3));
           cv::Mat left, depth;
-          cv::warpAffine(scene.left, left, m, scene.left.size(), cv::INTER_NEAREST,
-                         cv::BORDER_REPLICATE);
-          cv::warpAffine(scene.depth.mat(), depth, m, scene.left.size(), cv::INTER_NEAREST,
-                         cv::BORDER_REPLICATE);
+          cv::warpAffine(scene.left, left, m, scene.left.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
+          cv::warpAffine(scene.depth.mat(), depth, m, scene.left.size(), cv::INTER_NEAREST, cv::BORDER_REPLICATE);
           scene.left = left;
           scene.depth = DepthImage(depth);
         }
       }
       Frame f = make_frame(scene.left, scene.depth, random_velocity(rng));
       if (chance(rng, 0.4)) {
-        f.goal_direction_cam = Eigen::Vector3d(
-            uniform_real(rng, -1, 1), uniform_real(rng, -0.8, 0.8), uniform_real(rng, -0.2, 1.5));
+        f.goal_direction_cam =
+            Eigen::Vector3d(uniform_real(rng, -1, 1), uniform_real(rng, -0.8, 0.8), uniform_real(rng, -0.2, 1.5));
       }
-      SCOPED_TRACE("case " + std::to_string(i) + " frame " + std::to_string(k) + " size " +
-                   std::to_string(w) + "x" + std::to_string(h));
+      SCOPED_TRACE("case " + std::to_string(i) + " frame " + std::to_string(k) + " size " + std::to_string(w) + "x" +
+                   std::to_string(h));
       const Decision da = a.process(f);
       const Decision db = b.process(f);
-      ASSERT_EQ(da.source, db.source)
-          << depthavoid::to_string(da.source) << " vs " << depthavoid::to_string(db.source);
+      ASSERT_EQ(da.source, db.source) << depthavoid::to_string(da.source) << " vs " << depthavoid::to_string(db.source);
       if (!da.hover()) {
         ASSERT_EQ(da.pixel, db.pixel);
         ASSERT_EQ(da.free_distance_m, db.free_distance_m);
@@ -1128,11 +1086,10 @@ TEST(AvoiderInvariant, NonHoverIsFreeHoverHasNothingFreeAndEarlyStopKeepsTheArgm
       "  %d frames: goal %d, velocity %d, tracked %d, ring %d, quadtree %d, hover %d; %ld "
       "corridors "
       "brute-forced, %ld of them also by test_corridor_brute_force\n",
-      frames_checked, by_source[0], by_source[1], by_source[2], by_source[3], by_source[4],
-      by_source[5], BruteCache::queries(), BruteCache::cross_checks());
+      frames_checked, by_source[0], by_source[1], by_source[2], by_source[3], by_source[4], by_source[5],
+      BruteCache::queries(), BruteCache::cross_checks());
   // Every step decided somewhere, so the invariant was exercised on all of them.
-  for (int s = 0; s < 6; ++s)
-    EXPECT_GT(by_source[s], 0) << depthavoid::to_string(static_cast<DecisionSource>(s));
+  for (int s = 0; s < 6; ++s) EXPECT_GT(by_source[s], 0) << depthavoid::to_string(static_cast<DecisionSource>(s));
 }
 
 // ---- validation -------------------------------------------------------------------------------
@@ -1173,10 +1130,8 @@ TEST(AvoiderValidation, EveryFieldOutOfRangeNamesTheField) {
       {"elevation_per_rad", [](AvoiderConfig& c) { c.cost.elevation_per_rad = -0.5; }},
       {"distance_per_m", [](AvoiderConfig& c) { c.cost.distance_per_m = std::nan(""); }},
       {"distance_cap_m", [](AvoiderConfig& c) { c.cost.distance_cap_m = 0; }},
-      {"R_vehicle_cam",
-       [](AvoiderConfig& c) { c.R_vehicle_cam = 2.0 * Eigen::Matrix3d::Identity(); }},
-      {"R_vehicle_cam",
-       [](AvoiderConfig& c) { c.R_vehicle_cam = Eigen::Vector3d(1, 1, -1).asDiagonal(); }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam = 2.0 * Eigen::Matrix3d::Identity(); }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam = Eigen::Vector3d(1, 1, -1).asDiagonal(); }},
       {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam(0, 1) = 0.01; }},
       {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam(2, 2) = std::nan(""); }},
       {"t_vehicle_cam", [](AvoiderConfig& c) { c.t_vehicle_cam.x() = HUGE_VAL; }},
@@ -1214,8 +1169,7 @@ TEST(AvoiderValidation, EveryFieldOutOfRangeNamesTheField) {
   ok.ring.step1_radius_px = 0;
   ok.ring.step2_radius_px = 0;
   ok.cost.distance_per_m = -1;
-  ok.R_vehicle_cam =
-      Eigen::AngleAxisd(3.0, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  ok.R_vehicle_cam = Eigen::AngleAxisd(3.0, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
   EXPECT_NO_THROW(ok.validate());
   EXPECT_NO_THROW(ObstacleAvoider(g, ok));
   // A bad geometry is refused as well.
@@ -1243,10 +1197,8 @@ TEST(AvoiderValidation, BadFramesThrow) {
                "depth of another resolution than the geometry");
   expect_error(make_frame(cv::Mat(), depth, {0, 0, 5}), "empty left image");
   expect_error(make_frame(left, DepthImage(), {0, 0, 5}), "empty depth image");
-  expect_error(make_frame(cv::Mat(kH, kW, CV_16UC1, cv::Scalar(100)), depth, {0, 0, 5}),
-               "16-bit left image");
-  expect_error(make_frame(cv::Mat(kH, kW, CV_8UC2, cv::Scalar(100, 100)), depth, {0, 0, 5}),
-               "two-channel left image");
+  expect_error(make_frame(cv::Mat(kH, kW, CV_16UC1, cv::Scalar(100)), depth, {0, 0, 5}), "16-bit left image");
+  expect_error(make_frame(cv::Mat(kH, kW, CV_8UC2, cv::Scalar(100, 100)), depth, {0, 0, 5}), "two-channel left image");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   expect_error(make_frame(left, depth, {nan, 0, 5}), "NaN velocity");
@@ -1357,10 +1309,10 @@ TEST(ReplayCamera, RejectsFramesOfTheWrongSize) {
     return depthavoid::StereoFrame{texture(lw, lh, 1), DepthImage(dw, dh, 6), 0.0};
   };
   const std::vector<std::vector<depthavoid::StereoFrame>> bad = {
-      {make(64, 48, 64, 48), make(64, 48, 32, 48)},  // depth of another size
-      {make(64, 48, 48, 64)},                        // transposed
-      {make(32, 48, 32, 48)},                        // both consistent, but not the geometry
-      {make(64, 48, 64, 48), make(64, 47, 64, 48)},  // left of another size
+      {make(64, 48, 64, 48), make(64, 48, 32, 48)},                      // depth of another size
+      {make(64, 48, 48, 64)},                                            // transposed
+      {make(32, 48, 32, 48)},                                            // both consistent, but not the geometry
+      {make(64, 48, 64, 48), make(64, 47, 64, 48)},                      // left of another size
       {depthavoid::StereoFrame{cv::Mat(), DepthImage(64, 48, 6), 0.0}},  // empty left
       {depthavoid::StereoFrame{texture(64, 48, 1), DepthImage(), 0.0}},  // empty depth
   };

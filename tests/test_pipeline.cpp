@@ -47,9 +47,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kFramePeriodS = 0.1;
 constexpr std::size_t kEndless = std::numeric_limits<std::size_t>::max();
 
-std::size_t index_of(double timestamp_s) {
-  return static_cast<std::size_t>(std::lround(timestamp_s / kFramePeriodS));
-}
+std::size_t index_of(double timestamp_s) { return static_cast<std::size_t>(std::lround(timestamp_s / kFramePeriodS)); }
 
 /// A counter that only grows, which threads wait on: "frame i has reached this point".
 class Progress {
@@ -79,9 +77,7 @@ class Progress {
   std::size_t value_ = 0;
 };
 
-StereoGeometry small_geometry() {
-  return StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
-}
+StereoGeometry small_geometry() { return StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3); }
 
 /// A camera whose frame i has timestamp 0.1·i, a wall 20 m away and a textured left image.
 /// `before(i)` runs at the start of next() for frame i, on the camera thread: it may wait (a
@@ -237,8 +233,7 @@ TEST(PipelinedRunner, WithCapacityOneTheAvoiderSkipsToTheNewestFrameEveryTime) {
   Progress entered, built;
   ScriptedCamera camera(kCount, [&](std::size_t i) {
     entered.reach(i + 1);
-    if (i > 0 && i % 3 != 2)
-      built.wait_for(i, "the avoider to take frame " + std::to_string(i - 1));
+    if (i > 0 && i % 3 != 2) built.wait_for(i, "the avoider to take frame " + std::to_string(i - 1));
   });
   ObstacleAvoider avoider(camera.geometry());
   PipelinedRunner runner(camera, avoider);
@@ -278,13 +273,11 @@ class RandomSpeeds : public ::testing::TestWithParam<SpeedCase> {};
 TEST_P(RandomSpeeds, DecisionsComeInOrderAndTheCountsAddUp) {
   const SpeedCase c = GetParam();
   constexpr std::size_t kCount = 60;
-  auto gen =
-      test::rng(static_cast<std::uint64_t>(1000 + 10 * c.capacity + static_cast<int>(c.policy)));
+  auto gen = test::rng(static_cast<std::uint64_t>(1000 + 10 * c.capacity + static_cast<int>(c.policy)));
   std::mt19937 camera_rng(static_cast<unsigned>(gen())), process_rng(static_cast<unsigned>(gen()));
   std::uniform_int_distribution<int> camera_us(0, 3000), process_us(0, 5000);
   ScriptedCamera camera(kCount, [&](std::size_t) {
-    std::this_thread::sleep_for(
-        std::chrono::microseconds(camera_us(camera_rng)));  // a slow matcher
+    std::this_thread::sleep_for(std::chrono::microseconds(camera_us(camera_rng)));  // a slow matcher
   });
   ObstacleAvoider avoider(camera.geometry());
   PipelineConfig config;
@@ -295,8 +288,7 @@ TEST_P(RandomSpeeds, DecisionsComeInOrderAndTheCountsAddUp) {
   const PipelineStats s = runner.run(
       [&](const StereoFrame&, Frame& frame) {
         frame.v_cam = Eigen::Vector3d(0, 0, 2);
-        std::this_thread::sleep_for(
-            std::chrono::microseconds(process_us(process_rng)));  // a slow process()
+        std::this_thread::sleep_for(std::chrono::microseconds(process_us(process_rng)));  // a slow process()
       },
       [&](const PipelineFrameInfo& info, const Decision& decision) {
         delivered.push_back({info, decision});
@@ -320,8 +312,7 @@ TEST_P(RandomSpeeds, DecisionsComeInOrderAndTheCountsAddUp) {
 INSTANTIATE_TEST_SUITE_P(Cases, RandomSpeeds,
                          ::testing::Values(SpeedCase{1, QueuePolicy::kDropOldest},
                                            SpeedCase{2, QueuePolicy::kDropOldest},
-                                           SpeedCase{4, QueuePolicy::kDropOldest},
-                                           SpeedCase{1, QueuePolicy::kWait},
+                                           SpeedCase{4, QueuePolicy::kDropOldest}, SpeedCase{1, QueuePolicy::kWait},
                                            SpeedCase{3, QueuePolicy::kWait}));
 
 // kWait with a fast camera and an avoider held on frame 0: the camera waits for room instead of
@@ -343,8 +334,7 @@ TEST(PipelinedRunner, WaitPolicyHoldsTheCameraInsteadOfDropping) {
         const std::size_t i = index_of(camera_frame.timestamp_s);
         // The camera fills the queue and then waits: next(i + kCapacity + 1) is entered (frames
         // i + 1 … i + kCapacity queued, frame i + kCapacity + 1 being made), no later one.
-        if (i + kCapacity + 1 < kCount)
-          entered.wait_for(i + kCapacity + 2, "the camera to fill the queue");
+        if (i + kCapacity + 1 < kCount) entered.wait_for(i + kCapacity + 2, "the camera to fill the queue");
         max_ahead = std::max(max_ahead, entered.value() - (i + 1));
       },
       [&](const PipelineFrameInfo& info, const Decision& decision) {
@@ -374,9 +364,8 @@ TEST(PipelinedRunner, ACameraErrorReachesRunsCallerAfterTheFramesBeforeIt) {
   PipelinedRunner runner(camera, avoider);
   std::vector<std::size_t> decided;
   const std::string message = test::error_message([&] {
-    runner.run(
-        [&](const StereoFrame& f, Frame&) { built.reach(index_of(f.timestamp_s) + 1); },
-        [&](const PipelineFrameInfo& info, const Decision&) { decided.push_back(info.index); });
+    runner.run([&](const StereoFrame& f, Frame&) { built.reach(index_of(f.timestamp_s) + 1); },
+               [&](const PipelineFrameInfo& info, const Decision&) { decided.push_back(info.index); });
   });
   EXPECT_EQ(message, "depthavoid: matcher failed on frame 3");
   EXPECT_EQ(decided, (std::vector<std::size_t>{0, 1, 2}));
@@ -404,8 +393,7 @@ TEST(PipelinedRunner, AnyCameraExceptionTypeIsCarried) {
 // process() refuses frame 2 (its size is not the geometry's): run() stops the endless camera,
 // joins it and rethrows the avoider's Error.
 TEST(PipelinedRunner, AProcessErrorStopsTheRunAndIsRethrown) {
-  ScriptedCamera camera(
-      kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(200)); });
+  ScriptedCamera camera(kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(200)); });
   ObstacleAvoider avoider(camera.geometry());
   PipelinedRunner runner(camera, avoider);
   std::vector<std::size_t> decided;
@@ -450,9 +438,7 @@ TEST(PipelinedRunner, ASecondRunWhileOneIsActiveIsAnError) {
   ObstacleAvoider avoider(camera.geometry());
   PipelinedRunner runner(camera, avoider);
   const std::string message = test::error_message([&] {
-    runner.run([&](const PipelineFrameInfo&, const Decision&) {
-      runner.run(PipelinedRunner::DecisionHandler());
-    });
+    runner.run([&](const PipelineFrameInfo&, const Decision&) { runner.run(PipelinedRunner::DecisionHandler()); });
   });
   test::expect_error_naming(message, "already active");
   expect_counts_add_up(runner.stats());
@@ -464,17 +450,15 @@ TEST(PipelinedRunner, ASecondRunWhileOneIsActiveIsAnError) {
 // An endless, free-running camera (it drops frames at will): stop() in the callback of the
 // fifth decision ends the run; that decision is the last one. A second run goes on from there.
 TEST(PipelinedRunner, StopFromTheDecisionCallbackEndsTheRun) {
-  ScriptedCamera camera(
-      kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(100)); });
+  ScriptedCamera camera(kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(100)); });
   ObstacleAvoider avoider(camera.geometry());
   PipelinedRunner runner(camera, avoider);
   for (int run = 0; run < 2; ++run) {
     std::vector<Delivered> delivered;
-    const PipelineStats s =
-        runner.run([&](const PipelineFrameInfo& info, const Decision& decision) {
-          delivered.push_back({info, decision});
-          if (delivered.size() == 5) runner.stop();
-        });
+    const PipelineStats s = runner.run([&](const PipelineFrameInfo& info, const Decision& decision) {
+      delivered.push_back({info, decision});
+      if (delivered.size() == 5) runner.stop();
+    });
     EXPECT_EQ(delivered.size(), 5u) << "run " << run;
     EXPECT_EQ(s.processed, 5u) << "run " << run;
     expect_counts_add_up(s);
@@ -503,8 +487,7 @@ TEST(PipelinedRunner, StopFromAnotherThreadWaitsForTheCamerasCurrentFrame) {
     runner.stop();
     stopped.reach(1);
   });
-  const PipelineStats s =
-      runner.run([&](const PipelineFrameInfo&, const Decision&) { decided.reach(1); });
+  const PipelineStats s = runner.run([&](const PipelineFrameInfo&, const Decision&) { decided.reach(1); });
   stopper.join();
   EXPECT_EQ(s.produced, 2u);
   EXPECT_EQ(s.processed, 1u);
@@ -535,8 +518,7 @@ TEST(PipelinedRunner, AStopBeforeRunEndsTheNextRunAtOnce) {
 
 // Destroying the runner while run() is active on another thread stops the run and waits for it.
 TEST(PipelinedRunner, TheDestructorStopsARunOnAnotherThread) {
-  ScriptedCamera camera(
-      kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(300)); });
+  ScriptedCamera camera(kEndless, [](std::size_t) { std::this_thread::sleep_for(std::chrono::microseconds(300)); });
   ObstacleAvoider avoider(camera.geometry());
   auto runner = std::make_unique<PipelinedRunner>(camera, avoider);
   PipelinedRunner* raw = runner.get();
@@ -544,8 +526,7 @@ TEST(PipelinedRunner, TheDestructorStopsARunOnAnotherThread) {
   std::atomic<bool> returned{false};
   PipelineStats s;
   std::thread t([&] {
-    s = raw->run(
-        [&](const PipelineFrameInfo& info, const Decision&) { decided.reach(info.index + 1); });
+    s = raw->run([&](const PipelineFrameInfo& info, const Decision&) { decided.reach(info.index + 1); });
     returned.store(true);
   });
   try {
@@ -580,21 +561,15 @@ TEST(PipelinedRunner, TheDestructorAfterARunIsQuiet) {
 class MotorcycleCamera : public StereoCamera {
  public:
   MotorcycleCamera(std::size_t count, std::function<void(std::size_t)> before = {})
-      : geometry_(geometry_of(count)),
-        matcher_(geometry_),
-        count_(count),
-        before_(std::move(before)) {
+      : geometry_(geometry_of(count)), matcher_(geometry_), count_(count), before_(std::move(before)) {
     const cv::Size size(full_width(count), 240);
-    cv::resize(test::read_image("middlebury2014-motorcycle/left.png"), left_, size, 0, 0,
-               cv::INTER_AREA);
-    cv::resize(test::read_image("middlebury2014-motorcycle/right.png"), right_, size, 0, 0,
-               cv::INTER_AREA);
+    cv::resize(test::read_image("middlebury2014-motorcycle/left.png"), left_, size, 0, 0, cv::INTER_AREA);
+    cv::resize(test::read_image("middlebury2014-motorcycle/right.png"), right_, size, 0, 0, cv::INTER_AREA);
   }
   static int full_width(std::size_t count) { return 320 + 2 * static_cast<int>(count); }
   static StereoGeometry geometry_of(std::size_t count) {
-    StereoGeometry g =
-        read_middlebury_calibration(test::data_path("middlebury2014-motorcycle/calib.txt"))
-            .scaled(full_width(count), 240);
+    StereoGeometry g = read_middlebury_calibration(test::data_path("middlebury2014-motorcycle/calib.txt"))
+                           .scaled(full_width(count), 240);
     g.width = 320;
     return g;
   }
@@ -638,8 +613,7 @@ void vehicle_state(const StereoFrame& camera_frame, Frame& frame) {
   frame.v_cam = kVelocities[(i / 3) % 4];
 }
 
-void expect_same_vector(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
-                        const std::string& what) {
+void expect_same_vector(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::string& what) {
   ASSERT_EQ(a.size(), b.size()) << what;
   for (Eigen::Index k = 0; k < a.size(); ++k) {
     if (std::isnan(a[k]) && std::isnan(b[k])) continue;

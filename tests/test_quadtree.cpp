@@ -29,9 +29,9 @@
 #include <tuple>
 #include <vector>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -168,7 +168,7 @@ DepthImage random_depth(std::mt19937_64& rng, int w, int h, int d_tau) {
       }
       case 2: return static_cast<std::int16_t>(std::max(1, d_tau - 1 - any(rng) % std::max(1, d_tau)));  // far
       case 3: return static_cast<std::int16_t>(std::min(32767, d_tau + any(rng) % 400));  // near (or at τ)
-      default: return static_cast<std::int16_t>(d_tau + any(rng) % 3 - 1);  // right at the threshold
+      default: return static_cast<std::int16_t>(d_tau + any(rng) % 3 - 1);                // right at the threshold
     }
   };
   DepthImage depth(w, h, value(kind_of(rng)));
@@ -213,8 +213,7 @@ TEST(Quadtree, RandomImagesEqualTheDirectDefinition) {
     std::vector<Candidate> raw;
     const std::set<Key> got = library_candidates(pyramid, g, tau, config, &raw);
     EXPECT_EQ(got, expected) << "case " << c << ": " << w << "x" << h << " top " << top << " levels "
-                             << config.min_level << ".." << config.max_level << " tau " << tau << " doffs "
-                             << doffs;
+                             << config.min_level << ".." << config.max_level << " tau " << tau << " doffs " << doffs;
     // Centres lie on the image, on the half-pixel grid of their level.
     for (const Candidate& cand : raw) {
       EXPECT_GE(cand.level, config.min_level);
@@ -343,20 +342,17 @@ TEST(Quadtree, HandCraftedScene) {
   config.min_level = 1;
   EXPECT_EQ(library_candidates(pyramid, g, 30.0, config), (std::set<Key>{{2, 1.5, 1.5}, {1, 6.5, 0.5}}));
   config.min_level = 0;
-  EXPECT_EQ(library_candidates(pyramid, g, 30.0, config),
-            (std::set<Key>{{2, 1.5, 1.5}, {1, 6.5, 0.5}, {0, 7.0, 7.0}}));
+  EXPECT_EQ(library_candidates(pyramid, g, 30.0, config), (std::set<Key>{{2, 1.5, 1.5}, {1, 6.5, 0.5}, {0, 7.0, 7.0}}));
   // Starting at level 3 (the whole image is one cell, not dark): the same cells.
   config.max_level = 3;
-  EXPECT_EQ(library_candidates(pyramid, g, 30.0, config),
-            (std::set<Key>{{2, 1.5, 1.5}, {1, 6.5, 0.5}, {0, 7.0, 7.0}}));
+  EXPECT_EQ(library_candidates(pyramid, g, 30.0, config), (std::set<Key>{{2, 1.5, 1.5}, {1, 6.5, 0.5}, {0, 7.0, 7.0}}));
   // min = max = 2: only the sky quadrant.
   config.max_level = 2;
   config.min_level = 2;
   EXPECT_EQ(library_candidates(pyramid, g, 30.0, config), (std::set<Key>{{2, 1.5, 1.5}}));
   // τ = 1 m: the 2 m wall is far now: every quadrant but the invalid one is dark at level 2.
   config.min_level = 0;
-  EXPECT_EQ(library_candidates(pyramid, g, 1.0, config),
-            (std::set<Key>{{2, 1.5, 1.5}, {2, 5.5, 1.5}, {2, 5.5, 5.5}}));
+  EXPECT_EQ(library_candidates(pyramid, g, 1.0, config), (std::set<Key>{{2, 1.5, 1.5}, {2, 5.5, 1.5}, {2, 5.5, 5.5}}));
   EXPECT_EQ(library_candidates(pyramid, g, 1.0, config), reference_candidates(depth, g, 1.0, 0, 2));
 }
 
@@ -409,7 +405,7 @@ TEST(Quadtree, ConfigValidationNamesTheField) {
     config.max_level = max_level;
     depthavoid::quadtree_candidates(pyramid, g, 30.0, config, out);
   };
-  expect_error([&] { run(3, 2); }, {"QuadtreeConfig.min_level", "3"});  // min > max
+  expect_error([&] { run(3, 2); }, {"QuadtreeConfig.min_level", "3"});       // min > max
   expect_error([&] { run(0, 4); }, {"QuadtreeConfig.max_level", "4", "3"});  // above the pyramid top
   expect_error([&] { run(-1, 2); }, {"QuadtreeConfig.min_level", "-1"});
   expect_error([&] { run(0, -1); }, {"QuadtreeConfig.max_level", "-1"});

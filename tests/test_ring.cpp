@@ -52,7 +52,8 @@ bool in_step(const RingConfig& config, int step, int dx, int dy) {
 /// Every integer offset in a box well beyond the outer radius that satisfies the step's equation.
 std::set<Offset> reference_offsets(const RingConfig& config, int step) {
   const double outer = step == 1 ? config.step1_radius_px : config.step2_radius_px;
-  const int box = static_cast<int>(std::ceil(outer)) + 2 * std::max(config.step1_spacing_px, config.step2_spacing_px) + 3;
+  const int box =
+      static_cast<int>(std::ceil(outer)) + 2 * std::max(config.step1_spacing_px, config.step2_spacing_px) + 3;
   std::set<Offset> out;
   for (int dy = -box; dy <= box; ++dy)
     for (int dx = -box; dx <= box; ++dx)
@@ -205,12 +206,12 @@ TEST(RingPattern, Fig11MatchesEquations16And17) {
   EXPECT_EQ(row_count(s2, 2), 0);
   // Individual pixels on and around the circles.
   EXPECT_EQ(s1.count({0, 0}), 1u);
-  EXPECT_EQ(s1.count({4, 0}), 1u);   // 16 ≤ 25
-  EXPECT_EQ(s1.count({4, 2}), 1u);   // 20 ≤ 25
-  EXPECT_EQ(s1.count({4, 4}), 0u);   // 32 > 25 ...
-  EXPECT_EQ(s2.count({4, 4}), 1u);   // ... so step 2
-  EXPECT_EQ(s2.count({4, 0}), 0u);   // already step 1
-  EXPECT_EQ(s1.count({3, 4}), 0u);   // on the r1 circle but odd
+  EXPECT_EQ(s1.count({4, 0}), 1u);  // 16 ≤ 25
+  EXPECT_EQ(s1.count({4, 2}), 1u);  // 20 ≤ 25
+  EXPECT_EQ(s1.count({4, 4}), 0u);  // 32 > 25 ...
+  EXPECT_EQ(s2.count({4, 4}), 1u);  // ... so step 2
+  EXPECT_EQ(s2.count({4, 0}), 0u);  // already step 1
+  EXPECT_EQ(s1.count({3, 4}), 0u);  // on the r1 circle but odd
   EXPECT_EQ(s1.count({1, 0}), 0u);
   EXPECT_EQ(s2.count({16, 8}), 1u);  // 320 ≤ 361
   EXPECT_EQ(s2.count({-16, -8}), 1u);
@@ -282,7 +283,7 @@ TEST(RingPattern, RandomCentresNearTheBordersDropOffImageCandidates) {
       auto coordinate = [&](int n) {
         double v = -0.5 + unit(rng) * n;  // [−0.5, n − 0.5)
         switch (coin(rng)) {
-          case 0: v = std::min(-0.5 + 3.0 * unit(rng), n - 0.5 - 1e-9); break;  // near 0
+          case 0: v = std::min(-0.5 + 3.0 * unit(rng), n - 0.5 - 1e-9); break;   // near 0
           case 1: v = std::max(n - 0.5 - 3.0 * (1.0 - unit(rng)), -0.5); break;  // near the far end
           default: break;
         }
@@ -435,12 +436,14 @@ TEST(RingConfig, ValidationNamesTheField) {
                {"RingConfig.step1_spacing_px", "-2"});
   expect_error([&] { RingPattern p(with([](RingConfig& c) { c.step2_radius_px = 4.0; })); },
                {"RingConfig.step2_radius_px", "4"});  // r2 < r1 = 5
-  expect_error([&] {
-    RingPattern p(with([](RingConfig& c) {
-      c.step1_radius_px = 10.0;
-      c.step2_radius_px = 9.5;
-    }));
-  }, {"RingConfig.step2_radius_px", "9.5", "10"});
+  expect_error(
+      [&] {
+        RingPattern p(with([](RingConfig& c) {
+          c.step1_radius_px = 10.0;
+          c.step2_radius_px = 9.5;
+        }));
+      },
+      {"RingConfig.step2_radius_px", "9.5", "10"});
   expect_error([&] { RingPattern p(with([](RingConfig& c) { c.step1_radius_px = -1.0; })); },
                {"RingConfig.step1_radius_px", "-1"});
   expect_error([&] { RingPattern p(with([](RingConfig& c) { c.step1_radius_px = nan; })); },
@@ -453,9 +456,9 @@ TEST(RingConfig, ValidationNamesTheField) {
   EXPECT_NO_THROW(with([](RingConfig& c) { c.step1_spacing_px = 1; }).validate());
   EXPECT_NO_THROW(with([](RingConfig& c) { c.step2_radius_px = 5.0; }).validate());  // r2 == r1
   EXPECT_NO_THROW(with([](RingConfig& c) {
-    c.step1_radius_px = 0.0;
-    c.step2_radius_px = 0.0;
-  }).validate());
+                    c.step1_radius_px = 0.0;
+                    c.step2_radius_px = 0.0;
+                  }).validate());
 }
 
 }  // namespace

@@ -43,8 +43,7 @@ using namespace depthavoid::sim;
 constexpr double kPi = 3.14159265358979323846;
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("depthavoid_test_sim_" + name + "_" + std::to_string(::getpid()));
+  const fs::path p = fs::temp_directory_path() / ("depthavoid_test_sim_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -63,8 +62,7 @@ TEST(Vehicle, StepNeverExceedsTheLimits) {
       s.velocity = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 3.0;
       s.yaw_rad = kPi * u(rng);
     }
-    const Eigen::Vector3d command =
-        Eigen::Vector3d(u(rng), u(rng), u(rng)) * 20.0;  // often far beyond the limit
+    const Eigen::Vector3d command = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 20.0;  // often far beyond the limit
     const double desired_yaw = kPi * u(rng);
     const VehicleState before = s;
     step_vehicle(s, command, desired_yaw, vc, dt);
@@ -111,8 +109,7 @@ TEST(Renderer, GroundPlaneDepthIsAnalytic) {
     for (int x = 0; x < g.width; ++x) {
       const double got = z.at<double>(y, x);
       if (y > g.cy_px) {
-        const double expected =
-            h * g.focal_px / (y - g.cy_px);  // a level camera: Z = h·f / (y − cy)
+        const double expected = h * g.focal_px / (y - g.cy_px);  // a level camera: Z = h·f / (y − cy)
         ASSERT_NEAR(got, expected, 1e-9 * expected) << x << "," << y;
         ++checked;
       } else {
@@ -126,8 +123,7 @@ TEST(Renderer, GroundPlaneDepthIsAnalytic) {
   for (int y = 0; y < g.height; ++y) {
     for (int x = 0; x < g.width; x += 7) {
       const double zz = z.at<double>(y, x);
-      const int expected =
-          std::isinf(zz) ? 0 : static_cast<int>(std::lround(16.0 * g.disparity_from_depth(zz)));
+      const int expected = std::isinf(zz) ? 0 : static_cast<int>(std::lround(16.0 * g.disparity_from_depth(zz)));
       ASSERT_EQ(d.row(y)[x], expected) << x << "," << y;
     }
   }
@@ -187,11 +183,9 @@ TEST(Renderer, CylinderDepthIsAnalytic) {
     const double a = (x - g.cx_px) / g.focal_px;  // camera x right = world −y, z forward = world +x
     // World ray: p = eye + t·(1, −a, 0) (t = depth Z). Solve |p_xy − c| = r.
     const double ox = eye.x() - c.centre_xy.x(), oy = eye.y() - c.centre_xy.y();
-    const double A = 1 + a * a, B = 2 * (ox - a * oy),
-                 C = ox * ox + oy * oy - c.radius_m * c.radius_m;
+    const double A = 1 + a * a, B = 2 * (ox - a * oy), C = ox * ox + oy * oy - c.radius_m * c.radius_m;
     const double disc = B * B - 4 * A * C;
-    const double got =
-        z.at<double>(cy + 10, x);  // a row below the centre, above the ground's reach
+    const double got = z.at<double>(cy + 10, x);            // a row below the centre, above the ground's reach
     const double ray_y = (cy + 10 - g.cy_px) / g.focal_px;  // down component per unit Z
     if (disc >= 0) {
       const double t = (-B - std::sqrt(disc)) / (2 * A);
@@ -219,8 +213,7 @@ TEST(Renderer, SgbmOnARenderedPairMatchesTheIdealDepth) {
   const DepthImage ideal = r.depth(pose);
   StereoMatcher matcher(g);
   const DepthImage sgbm = matcher.compute(left, right);
-  const int first_column =
-      matcher.config().resolved(g).num_disparities;  // no match to the left of it
+  const int first_column = matcher.config().resolved(g).num_disparities;  // no match to the left of it
   int surface = 0, valid = 0, close = 0, wall_pixels = 0, wall_close = 0;
   for (int y = 0; y < g.height; ++y) {
     for (int x = first_column; x < g.width; ++x) {
@@ -262,8 +255,7 @@ TEST(Renderer, RightImageIsTheLeftShiftedByTheDisparity) {
   const cv::Mat left = r.image(pose, false), right = r.image(pose, true);
   const int shift = static_cast<int>(std::lround(delta));
   if (std::abs(delta - shift) < 1e-6) {
-    for (int x = 100; x < 200; ++x)
-      EXPECT_EQ(left.at<std::uint8_t>(120, x), right.at<std::uint8_t>(120, x - shift));
+    for (int x = 100; x < 200; ++x) EXPECT_EQ(left.at<std::uint8_t>(120, x), right.at<std::uint8_t>(120, x - shift));
   } else {
     // Sub-pixel disparity: compare against interpolation, loosely.
     double err = 0;
@@ -271,8 +263,7 @@ TEST(Renderer, RightImageIsTheLeftShiftedByTheDisparity) {
       const double xr = x - delta;
       const int x0 = static_cast<int>(std::floor(xr));
       const double f = xr - x0;
-      const double v =
-          (1 - f) * right.at<std::uint8_t>(120, x0) + f * right.at<std::uint8_t>(120, x0 + 1);
+      const double v = (1 - f) * right.at<std::uint8_t>(120, x0) + f * right.at<std::uint8_t>(120, x0 + 1);
       err += std::abs(v - left.at<std::uint8_t>(120, x));
     }
     EXPECT_LT(err / 100.0, 6.0);
@@ -315,9 +306,7 @@ TEST_P(PaperTreeIdeal, PassedWithoutCollision) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Resolutions, PaperTreeIdeal, ::testing::Values(160, 320, 640),
-                         [](const ::testing::TestParamInfo<int>& i) {
-                           return "w" + std::to_string(i.param);
-                         });
+                         [](const ::testing::TestParamInfo<int>& i) { return "w" + std::to_string(i.param); });
 
 TEST(PaperTree, PassedWithSgbmAt320x240) {
   const FlightConfig fc;
@@ -366,8 +355,8 @@ TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
   FlightConfig fc;
   fc.max_time_s = 60.0;
   const FlightResult r = fly(dead_end(), paper_camera(160, 120), fc);
-  EXPECT_FALSE(r.collided) << "collision at t = " << r.collision_time_s << " s at ("
-                           << r.collision_position.x() << ", " << r.collision_position.y() << ")";
+  EXPECT_FALSE(r.collided) << "collision at t = " << r.collision_time_s << " s at (" << r.collision_position.x() << ", "
+                           << r.collision_position.y() << ")";
   EXPECT_GE(r.frames_by_source[static_cast<int>(DecisionSource::kHover)], 1);
   EXPECT_GT(r.hover_time_s, 0.0);
   EXPECT_LT(r.hover_time_s, 0.5 * r.time_s);  // not hovered in for ever
@@ -448,7 +437,7 @@ TEST(Flight, GoalBehindIsTurnedToThenFlownStraight) {
   const Scene open;  // ground and sky only
   const FlightResult turned = fly(open, paper_camera(160, 120), fc);
   EXPECT_TRUE(turned.reached_goal);
-  EXPECT_GT(turned.hover_time_s, 0.5);  // the turn
+  EXPECT_GT(turned.hover_time_s, 0.5);    // the turn
   EXPECT_LT(turned.path_length_m, 15.0);  // 12 m (15 m less the 3 m goal radius), nearly straight
   FlightConfig arc = fc;
   arc.avoider.turn_to_goal_behind = false;
@@ -515,7 +504,7 @@ TEST(Attitude, PitchedAndRolledBodyMakesTheSameWorldDecision) {
   };
   Scene open;  // one tree well off the goal's ray
   open.cylinders.push_back({Eigen::Vector2d(30, -14), 1.0, 20.0, 3});
-  Scene blocked = paper_tree_scene();  // the tree, 10 m across, a little south of the goal's ray:
+  Scene blocked = paper_tree_scene();         // the tree, 10 m across, a little south of the goal's ray:
   blocked.cylinders[0].centre_xy.y() = -1.5;  // the way round it north is the cheaper one
   const double pixel = 1.0 / g.focal_px;
   const Case cases[] = {
@@ -661,19 +650,16 @@ TEST(Flight, SameSeedSameFlight) {
   }
   spec.seed = 4;
   const Scene c = random_forest(spec);
-  EXPECT_TRUE(c.cylinders.size() != a.cylinders.size() ||
-              c.cylinders[0].centre_xy != a.cylinders[0].centre_xy);
+  EXPECT_TRUE(c.cylinders.size() != a.cylinders.size() || c.cylinders[0].centre_xy != a.cylinders[0].centre_xy);
 
   FlightConfig fc;
   fc.goal = {80, 0, 5};
   fc.camera_rate_hz = 5.0;
-  const FlightResult r1 = fly(a, paper_camera(160, 120), fc),
-                     r2 = fly(b, paper_camera(160, 120), fc);
+  const FlightResult r1 = fly(a, paper_camera(160, 120), fc), r2 = fly(b, paper_camera(160, 120), fc);
   ASSERT_EQ(r1.path.size(), r2.path.size());
   for (size_t i = 0; i < r1.path.size(); ++i) ASSERT_EQ(r1.path[i], r2.path[i]) << i;
   ASSERT_EQ(r1.samples.size(), r2.samples.size());
-  for (size_t i = 0; i < r1.samples.size(); ++i)
-    ASSERT_EQ(r1.samples[i].source, r2.samples[i].source) << i;
+  for (size_t i = 0; i < r1.samples.size(); ++i) ASSERT_EQ(r1.samples[i].source, r2.samples[i].source) << i;
   EXPECT_EQ(r1.collided, r2.collided);
   EXPECT_EQ(r1.min_clearance_m, r2.min_clearance_m);
 }
@@ -744,8 +730,7 @@ TEST(Scene, BuildersGiveWhatTheySay) {
   EXPECT_LT(wall.clearance({60.5, 0.0, 5.0}), 0.0);  // in the wall
   ForestSpec spec;
   spec.seed = 9;
-  for (const Cylinder& c : random_forest(spec).cylinders)
-    EXPECT_GE(c.centre_xy.norm(), spec.keep_clear_m);
+  for (const Cylinder& c : random_forest(spec).cylinders) EXPECT_GE(c.centre_xy.norm(), spec.keep_clear_m);
 }
 
 // ---- top view ----------------------------------------------------------------------------------
@@ -797,8 +782,7 @@ TEST(Plot, TopViewShowsTheSceneThePathsAndTheCollision) {
 
 #ifdef DEPTHAVOID_CLI_PATH
 int run(const std::string& args, const fs::path& out_file) {
-  const std::string cmd =
-      std::string("'") + DEPTHAVOID_CLI_PATH + "' " + args + " > '" + out_file.string() + "' 2>&1";
+  const std::string cmd = std::string("'") + DEPTHAVOID_CLI_PATH + "' " + args + " > '" + out_file.string() + "' 2>&1";
   const int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
@@ -811,8 +795,7 @@ std::string slurp(const fs::path& p) {
 TEST(SimulateCommand, WritesTheTopViewAndTheSummary) {
   const fs::path dir = temp_dir("cli");
   const int code =
-      run("simulate --scenario tree --resolution 160x120 --out '" + (dir / "out").string() + "'",
-          dir / "log.txt");
+      run("simulate --scenario tree --resolution 160x120 --out '" + (dir / "out").string() + "'", dir / "log.txt");
   ASSERT_EQ(code, 0) << slurp(dir / "log.txt");
   EXPECT_TRUE(fs::exists(dir / "out" / "top_view.png"));
   const std::string summary = slurp(dir / "out" / "summary.json");
@@ -849,8 +832,7 @@ TEST(SimulateCommand, WritesTheTopViewAndTheSummary) {
 
   // Bad input: one line on stderr, exit 2.
   EXPECT_EQ(run("simulate --resolution 320by240", dir / "log3.txt"), 2);
-  EXPECT_EQ(slurp(dir / "log3.txt").rfind("depthavoid: error: --resolution", 0), 0u)
-      << slurp(dir / "log3.txt");
+  EXPECT_EQ(slurp(dir / "log3.txt").rfind("depthavoid: error: --resolution", 0), 0u) << slurp(dir / "log3.txt");
   EXPECT_EQ(run("simulate --scenario nowhere", dir / "log4.txt"), 2);
   EXPECT_EQ(run("simulate --batch 2", dir / "log5.txt"), 2);  // a batch needs --out
   fs::remove_all(dir);

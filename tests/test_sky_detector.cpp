@@ -17,10 +17,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/sky_detector.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -75,8 +75,7 @@ cv::Mat top_connected(const cv::Mat& mask) {
   cv::Mat kept(mask.size(), CV_8UC1, cv::Scalar(0));
   for (int y = 0; y < mask.rows; ++y)
     for (int x = 0; x < mask.cols; ++x)
-      if (mask.at<std::uint8_t>(y, x) != 0 && touching.count(labels.at<int>(y, x)) > 0)
-        kept.at<std::uint8_t>(y, x) = 1;
+      if (mask.at<std::uint8_t>(y, x) != 0 && touching.count(labels.at<int>(y, x)) > 0) kept.at<std::uint8_t>(y, x) = 1;
   return kept;
 }
 
@@ -98,9 +97,8 @@ std::string first_difference(const cv::Mat& got, const cv::Mat& want) {
   for (int y = 0; y < got.rows; ++y)
     for (int x = 0; x < got.cols; ++x)
       if (got.at<std::int16_t>(y, x) != want.at<std::int16_t>(y, x)) {
-        out << "first difference at (x=" << x << ", y=" << y << "): got "
-            << got.at<std::int16_t>(y, x) << ", want " << want.at<std::int16_t>(y, x) << "; "
-            << count_changed(got, want) << " differ";
+        out << "first difference at (x=" << x << ", y=" << y << "): got " << got.at<std::int16_t>(y, x) << ", want "
+            << want.at<std::int16_t>(y, x) << "; " << count_changed(got, want) << " differ";
         return out.str();
       }
   return "equal";
@@ -110,18 +108,12 @@ std::string first_difference(const cv::Mat& got, const cv::Mat& want) {
 
 cv::Size random_size(Rng& rng) {
   switch (uniform(rng, 0, 7)) {
-    case 0:
-      return {1, 1};
-    case 1:
-      return {uniform(rng, 1, 200), 1};
-    case 2:
-      return {1, uniform(rng, 1, 200)};
-    case 3:
-      return {uniform(rng, 2, 5), uniform(rng, 2, 5)};
-    case 4:
-      return {uniform(rng, 100, 200), uniform(rng, 60, 150)};
-    default:
-      return {uniform(rng, 2, 80), uniform(rng, 2, 60)};
+    case 0: return {1, 1};
+    case 1: return {uniform(rng, 1, 200), 1};
+    case 2: return {1, uniform(rng, 1, 200)};
+    case 3: return {uniform(rng, 2, 5), uniform(rng, 2, 5)};
+    case 4: return {uniform(rng, 100, 200), uniform(rng, 60, 150)};
+    default: return {uniform(rng, 2, 80), uniform(rng, 2, 60)};
   }
 }
 
@@ -129,13 +121,12 @@ cv::Size random_size(Rng& rng) {
 cv::Mat random_depth(Rng& rng, cv::Size size) {
   static const int kValues[] = {-16, -16, -16, -1, -32768, -17, 0, 0, 1, 16, 200, 32767};
   cv::Mat d(size, CV_16SC1);
-  const double p_invalid =
-      std::vector<double>{0.2, 0.5, 0.8, 1.0}[static_cast<size_t>(uniform(rng, 0, 3))];
+  const double p_invalid = std::vector<double>{0.2, 0.5, 0.8, 1.0}[static_cast<size_t>(uniform(rng, 0, 3))];
   if (chance(rng, 0.5)) {  // per-pixel
     for (int y = 0; y < d.rows; ++y)
       for (int x = 0; x < d.cols; ++x)
-        d.at<std::int16_t>(y, x) = static_cast<std::int16_t>(
-            chance(rng, p_invalid) ? kValues[uniform(rng, 0, 5)] : kValues[uniform(rng, 6, 11)]);
+        d.at<std::int16_t>(y, x) = static_cast<std::int16_t>(chance(rng, p_invalid) ? kValues[uniform(rng, 0, 5)]
+                                                                                    : kValues[uniform(rng, 6, 11)]);
   } else {  // blocks
     d.setTo(static_cast<std::int16_t>(kValues[uniform(rng, 0, 11)]));
     const int blocks = uniform(rng, 1, 12);
@@ -161,8 +152,7 @@ cv::Mat random_left(Rng& rng, cv::Size size, int channels) {
   } else if (kind == 1) {  // small noise around a level
     const int level = uniform(rng, 0, 255);
     const int spread = uniform(rng, 0, 8);
-    for (int i = 0; i < n; ++i)
-      p[i] = cv::saturate_cast<std::uint8_t>(level + uniform(rng, -spread, spread));
+    for (int i = 0; i < n; ++i) p[i] = cv::saturate_cast<std::uint8_t>(level + uniform(rng, -spread, spread));
   } else {  // blocks of constant value plus a horizontal gradient
     g.setTo(cv::Scalar::all(uniform(rng, 0, 255)));
     const int blocks = uniform(rng, 1, 10);
@@ -190,17 +180,14 @@ cv::Mat random_left(Rng& rng, cv::Size size, int channels) {
 SkyDetectorConfig random_config(Rng& rng) {
   SkyDetectorConfig c;
   c.rule = depthavoid::SkyRule::kPaper;  // the edge-bounded rule where a test asks for it
-  c.texture_threshold = chance(rng, 0.1)
-                            ? std::vector<int>{0, 1, 256}[static_cast<size_t>(uniform(rng, 0, 2))]
-                            : uniform(rng, 0, 40);
-  c.brightness_threshold =
-      chance(rng, 0.1) ? std::vector<int>{-1, 0, 254, 255}[static_cast<size_t>(uniform(rng, 0, 3))]
-                       : uniform(rng, 0, 255);
+  c.texture_threshold =
+      chance(rng, 0.1) ? std::vector<int>{0, 1, 256}[static_cast<size_t>(uniform(rng, 0, 2))] : uniform(rng, 0, 40);
+  c.brightness_threshold = chance(rng, 0.1) ? std::vector<int>{-1, 0, 254, 255}[static_cast<size_t>(uniform(rng, 0, 3))]
+                                            : uniform(rng, 0, 255);
   return c;
 }
 
-void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bounded = false,
-                bool with_horizon = false) {
+void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bounded = false, bool with_horizon = false) {
   Rng rng = depthavoid::test::rng(salt);
   SkyDetectorWorkspace shared;
   long long total_set = 0;
@@ -225,14 +212,15 @@ void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bound
       if (chance(rng, 0.3)) {
         line = depthavoid::SkyHorizon::from_row(uniform(rng, -2, size.height + 2));
       } else {
-        line = {std::uniform_real_distribution<double>(-1, 1)(rng), std::uniform_real_distribution<double>(-1, 1)(rng), 0};
+        line = {std::uniform_real_distribution<double>(-1, 1)(rng), std::uniform_real_distribution<double>(-1, 1)(rng),
+                0};
         line.c = -(line.a * uniform(rng, 0, size.width) + line.b * uniform(rng, 0, size.height));
       }
     }
     const depthavoid::SkyHorizon* horizon = with_horizon ? &line : nullptr;
 
-    cv::Mat mask = rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold,
-                             edge_bounded, horizon);
+    cv::Mat mask =
+        rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold, edge_bounded, horizon);
     total_rule += cv::countNonZero(mask);
     if (require_top || edge_bounded) mask = top_connected(mask);
     const cv::Mat want = apply_mask(depth0, mask);
@@ -241,10 +229,9 @@ void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bound
     const int set = chance(rng, 0.5) ? depthavoid::detect_sky(depth, left, c, shared, horizon)
                                      : depthavoid::detect_sky(depth, left, c, horizon);
     std::ostringstream what;
-    what << "case " << i << ": " << size << " channels " << channels << " texture "
-         << c.texture_threshold << " brightness " << c.brightness_threshold;
-    ASSERT_EQ(count_changed(depth.mat(), want), 0)
-        << what.str() << ": " << first_difference(depth.mat(), want);
+    what << "case " << i << ": " << size << " channels " << channels << " texture " << c.texture_threshold
+         << " brightness " << c.brightness_threshold;
+    ASSERT_EQ(count_changed(depth.mat(), want), 0) << what.str() << ": " << first_difference(depth.mat(), want);
     ASSERT_EQ(set, cv::countNonZero(mask)) << what.str();
     ASSERT_EQ(set, count_changed(depth0, depth.mat())) << what.str();  // every pixel set was < 0
     total_set += set;
@@ -258,9 +245,7 @@ void run_random(std::uint64_t salt, int cases, bool require_top, bool edge_bound
 
 // ---- eq. 6-8 -----------------------------------------------------------------------------------
 
-TEST(SkyDetector, EqualsPixelRuleRandom) {
-  run_random(201, depthavoid::test::case_count(1000), false);
-}
+TEST(SkyDetector, EqualsPixelRuleRandom) { run_random(201, depthavoid::test::case_count(1000), false); }
 
 TEST(SkyDetector, TopConnectedEqualsComponentReferenceRandom) {
   run_random(202, depthavoid::test::case_count(1000), true);
@@ -297,10 +282,10 @@ TEST(SkyDetector, EdgeBoundedKeepsBrightSurfaces) {
     DepthImage t(w, h);
     depthavoid::detect_sky(t, wall_left, top);
     depthavoid::detect_sky(e, wall_left, edge);
-    EXPECT_EQ(d.at(60, 70), 0);  // the paper's rule: the wall is "infinitely far"
-    EXPECT_EQ(t.at(60, 70), 0);  // top-connected too: the flat wall joins the flat sky
+    EXPECT_EQ(d.at(60, 70), 0);                     // the paper's rule: the wall is "infinitely far"
+    EXPECT_EQ(t.at(60, 70), 0);                     // top-connected too: the flat wall joins the flat sky
     EXPECT_EQ(e.at(60, 70), DepthImage::kInvalid);  // the edge at row 40 bounds the sky
-    EXPECT_EQ(e.at(60, 20), 0);                      // the sky itself still is
+    EXPECT_EQ(e.at(60, 20), 0);                     // the sky itself still is
     for (int x = 1; x < w; ++x) ASSERT_LT(e.at(x, 40), 0) << x;
   }
   // (b) A white board (245) indoors: textured surroundings with valid depth, the board invalid.
@@ -352,7 +337,7 @@ TEST(SkyDetector, HorizonFromGravity) {
   EXPECT_FALSE(pitched.below(80, row - 0.5));
   EXPECT_TRUE(pitched.below(80, row + 0.5));
   const auto rolled = depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d(std::sin(0.3), std::cos(0.3), 0), g);
-  EXPECT_TRUE(rolled.below(150, g.cy_px));   // the right side dips below
+  EXPECT_TRUE(rolled.below(150, g.cy_px));  // the right side dips below
   EXPECT_FALSE(rolled.below(10, g.cy_px));
   depthavoid::test::expect_error([&] { (void)depthavoid::SkyHorizon::from_gravity(Eigen::Vector3d::Zero(), g); },
                                  {"gravity"});
@@ -410,8 +395,7 @@ TEST(SkyDetector, WorkspaceReuseAcrossSizesAndModes) {
           const cv::Mat left = random_left(rng, size, channels);
           SkyDetectorConfig c = random_config(rng);
           c.require_top_connected = top;
-          cv::Mat mask =
-              rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold);
+          cv::Mat mask = rule_mask(depth0, gray_reference(left), c.texture_threshold, c.brightness_threshold);
           if (top) mask = top_connected(mask);
           DepthImage depth(depth0.clone());
           ASSERT_EQ(depthavoid::detect_sky(depth, left, c, ws), cv::countNonZero(mask)) << size;
@@ -431,8 +415,7 @@ TEST(SkyDetector, TopConnectedKeepsOnlyRegionsTouchingRowZero) {
   Rng rng = depthavoid::test::rng(204);
   cv::Mat left(size, CV_8UC1);
   for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x)
-      left.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(uniform(rng, 0, 60));
+    for (int x = 0; x < size.width; ++x) left.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(uniform(rng, 0, 60));
   cv::Mat d(size, CV_16SC1, cv::Scalar(80));
   const cv::Rect a(5, 0, 12, 10);
   const cv::Rect b(30, 20, 12, 10);
@@ -557,8 +540,7 @@ TEST(SkyDetector, BadInputThrows) {
   SkyDetectorConfig bad;
   bad.texture_threshold = -1;
   EXPECT_THROW(depthavoid::detect_sky(depth, left, bad), depthavoid::Error);
-  EXPECT_THROW(depthavoid::detect_sky(depth, cv::Mat(5, 5, CV_8UC1, cv::Scalar(200)), ok),
-               depthavoid::Error);
+  EXPECT_THROW(depthavoid::detect_sky(depth, cv::Mat(5, 5, CV_8UC1, cv::Scalar(200)), ok), depthavoid::Error);
   EXPECT_EQ(count_changed(depth.mat(), d0), 0);
   // A depth image that is empty or not CV_16SC1.
   DepthImage empty;
@@ -575,7 +557,8 @@ TEST(SkyDetector, GrayConversionEqualsCvtColor) {
   cv::Mat all(256 * 256, 256, CV_8UC3);
   for (int r = 0; r < all.rows; ++r) {
     for (int c = 0; c < 256; ++c) {
-      all.at<cv::Vec3b>(r, c) = cv::Vec3b(static_cast<uchar>(c), static_cast<uchar>(r % 256), static_cast<uchar>(r / 256));
+      all.at<cv::Vec3b>(r, c) =
+          cv::Vec3b(static_cast<uchar>(c), static_cast<uchar>(r % 256), static_cast<uchar>(r / 256));
     }
   }
   for (const int code : {cv::COLOR_BGR2GRAY, cv::COLOR_BGRA2GRAY}) {

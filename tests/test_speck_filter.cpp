@@ -31,8 +31,7 @@ using depthavoid::SpeckFilterWorkspace;
 /// Segments the valid pixels (d >= 0) of `in`, 8- or 4-connected, joined when
 /// |d1 - d2| < max_difference; every segment with fewer than min_segment_size pixels becomes -16.
 /// Invalid pixels (any d < 0) are left as they are.
-cv::Mat reference_remove_specks(const cv::Mat& in, int max_difference, int min_segment_size,
-                                bool eight_connected) {
+cv::Mat reference_remove_specks(const cv::Mat& in, int max_difference, int min_segment_size, bool eight_connected) {
   cv::Mat out = in.clone();
   const int w = in.cols;
   const int h = in.rows;
@@ -62,8 +61,7 @@ cv::Mat reference_remove_specks(const cv::Mat& in, int max_difference, int min_s
             if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
             const int u = in.at<std::int16_t>(ny, nx);
             if (u < 0) continue;
-            const size_t j =
-                static_cast<size_t>(ny) * static_cast<size_t>(w) + static_cast<size_t>(nx);
+            const size_t j = static_cast<size_t>(ny) * static_cast<size_t>(w) + static_cast<size_t>(nx);
             if (segment[j] >= 0) continue;
             if (std::abs(v - u) >= max_difference) continue;
             segment[j] = id;
@@ -96,9 +94,8 @@ std::string first_difference(const cv::Mat& got, const cv::Mat& want) {
   for (int y = 0; y < got.rows; ++y) {
     for (int x = 0; x < got.cols; ++x) {
       if (got.at<std::int16_t>(y, x) != want.at<std::int16_t>(y, x)) {
-        out << "first difference at (x=" << x << ", y=" << y << "): got "
-            << got.at<std::int16_t>(y, x) << ", want " << want.at<std::int16_t>(y, x) << "; "
-            << count_changed(got, want) << " pixels differ";
+        out << "first difference at (x=" << x << ", y=" << y << "): got " << got.at<std::int16_t>(y, x) << ", want "
+            << want.at<std::int16_t>(y, x) << "; " << count_changed(got, want) << " pixels differ";
         return out.str();
       }
     }
@@ -124,18 +121,12 @@ std::int16_t random_invalid(Rng& rng, bool only_minus16) {
 
 cv::Size random_size(Rng& rng) {
   switch (uniform(rng, 0, 9)) {
-    case 0:
-      return {1, 1};
-    case 1:
-      return {uniform(rng, 1, 300), 1};
-    case 2:
-      return {1, uniform(rng, 1, 300)};
-    case 3:
-      return {uniform(rng, 1, 4), uniform(rng, 1, 4)};
-    case 4:
-      return {uniform(rng, 40, 160), uniform(rng, 30, 120)};
-    default:
-      return {uniform(rng, 2, 64), uniform(rng, 2, 64)};
+    case 0: return {1, 1};
+    case 1: return {uniform(rng, 1, 300), 1};
+    case 2: return {1, uniform(rng, 1, 300)};
+    case 3: return {uniform(rng, 1, 4), uniform(rng, 1, 4)};
+    case 4: return {uniform(rng, 40, 160), uniform(rng, 30, 120)};
+    default: return {uniform(rng, 2, 64), uniform(rng, 2, 64)};
   }
 }
 
@@ -153,8 +144,7 @@ cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
       m.setTo(random_invalid(rng, only_minus16));
     } else {
       for (int y = 0; y < m.rows; ++y)
-        for (int x = 0; x < m.cols; ++x)
-          m.at<std::int16_t>(y, x) = random_invalid(rng, only_minus16);
+        for (int x = 0; x < m.cols; ++x) m.at<std::int16_t>(y, x) = random_invalid(rng, only_minus16);
     }
   } else if (kind == 1) {  // all equal, valid
     static const int kValues[] = {0, 0, 1, 16, 500, 32767};
@@ -162,25 +152,21 @@ cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
     if (chance(rng, 0.3)) fill_invalid_sprinkle(0.05);
   } else if (kind <= 3) {  // random noise
     const int lo = chance(rng, 0.3) ? 0 : uniform(rng, 0, 1000);
-    const int span =
-        std::vector<int>{2, 8, 32, 100, 400, 32767}[static_cast<size_t>(uniform(rng, 0, 5))];
-    const double p_invalid =
-        std::vector<double>{0.0, 0.1, 0.3, 0.6}[static_cast<size_t>(uniform(rng, 0, 3))];
+    const int span = std::vector<int>{2, 8, 32, 100, 400, 32767}[static_cast<size_t>(uniform(rng, 0, 5))];
+    const double p_invalid = std::vector<double>{0.0, 0.1, 0.3, 0.6}[static_cast<size_t>(uniform(rng, 0, 3))];
     for (int y = 0; y < m.rows; ++y)
       for (int x = 0; x < m.cols; ++x)
-        m.at<std::int16_t>(y, x) = chance(rng, p_invalid) ? random_invalid(rng, only_minus16)
-                                                          : to_d(lo + uniform(rng, 0, span));
+        m.at<std::int16_t>(y, x) =
+            chance(rng, p_invalid) ? random_invalid(rng, only_minus16) : to_d(lo + uniform(rng, 0, span));
   } else {  // piecewise-constant blobs over a background
     const bool invalid_background = chance(rng, 0.3);
-    const std::int16_t background =
-        invalid_background ? random_invalid(rng, only_minus16) : to_d(uniform(rng, 0, 200));
+    const std::int16_t background = invalid_background ? random_invalid(rng, only_minus16) : to_d(uniform(rng, 0, 200));
     m.setTo(background);
     if (!invalid_background && chance(rng, 0.5)) {  // slowly varying background
       const int gx = uniform(rng, -3, 3);
       const int gy = uniform(rng, -3, 3);
       for (int y = 0; y < m.rows; ++y)
-        for (int x = 0; x < m.cols; ++x)
-          m.at<std::int16_t>(y, x) = to_d(std::max(0, background + gx * x + gy * y));
+        for (int x = 0; x < m.cols; ++x) m.at<std::int16_t>(y, x) = to_d(std::max(0, background + gx * x + gy * y));
     }
     const int blobs = uniform(rng, 1, 25);
     for (int b = 0; b < blobs; ++b) {
@@ -190,9 +176,8 @@ cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
       const int ry = uniform(rng, 0, std::max(1, m.rows / 3));
       const bool disc = chance(rng, 0.5);
       const bool blob_invalid = chance(rng, 0.2);
-      const std::int16_t value = blob_invalid
-                                     ? random_invalid(rng, only_minus16)
-                                     : to_d(uniform(rng, 0, 600) * (chance(rng, 0.1) ? 50 : 1));
+      const std::int16_t value =
+          blob_invalid ? random_invalid(rng, only_minus16) : to_d(uniform(rng, 0, 600) * (chance(rng, 0.1) ? 50 : 1));
       const int slope_x = chance(rng, 0.5) ? uniform(rng, -4, 4) : 0;
       const int slope_y = chance(rng, 0.5) ? uniform(rng, -4, 4) : 0;
       for (int y = std::max(0, cy - ry); y <= std::min(m.rows - 1, cy + ry); ++y) {
@@ -203,14 +188,12 @@ cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
             if (ex * ex + ey * ey > 1.0) continue;
           }
           m.at<std::int16_t>(y, x) =
-              blob_invalid ? value
-                           : to_d(std::max(0, value + slope_x * (x - cx) + slope_y * (y - cy)));
+              blob_invalid ? value : to_d(std::max(0, value + slope_x * (x - cx) + slope_y * (y - cy)));
         }
       }
     }
     if (chance(rng, 0.5)) {  // small specks of noise
-      const double p =
-          std::vector<double>{0.01, 0.05, 0.2}[static_cast<size_t>(uniform(rng, 0, 2))];
+      const double p = std::vector<double>{0.01, 0.05, 0.2}[static_cast<size_t>(uniform(rng, 0, 2))];
       for (int y = 0; y < m.rows; ++y)
         for (int x = 0; x < m.cols; ++x)
           if (chance(rng, p)) {
@@ -225,20 +208,17 @@ cv::Mat random_depth(Rng& rng, cv::Size size, bool only_minus16) {
 SpeckFilterConfig random_config(Rng& rng, Connectivity connectivity) {
   SpeckFilterConfig c;
   c.connectivity = connectivity;
-  c.max_difference = chance(rng, 0.1)
-                         ? std::vector<int>{0, 1, 32768}[static_cast<size_t>(uniform(rng, 0, 2))]
-                         : uniform(rng, 0, 100);
-  c.min_segment_size =
-      chance(rng, 0.1) ? std::vector<int>{0, 1, 2, 1 << 28}[static_cast<size_t>(uniform(rng, 0, 3))]
-                       : uniform(rng, 0, 200);
+  c.max_difference =
+      chance(rng, 0.1) ? std::vector<int>{0, 1, 32768}[static_cast<size_t>(uniform(rng, 0, 2))] : uniform(rng, 0, 100);
+  c.min_segment_size = chance(rng, 0.1) ? std::vector<int>{0, 1, 2, 1 << 28}[static_cast<size_t>(uniform(rng, 0, 3))]
+                                        : uniform(rng, 0, 200);
   return c;
 }
 
 std::string describe(const cv::Mat& m, const SpeckFilterConfig& c, int case_index) {
   std::ostringstream out;
-  out << "case " << case_index << ": " << m.cols << "x" << m.rows << ", max_difference "
-      << c.max_difference << ", min_segment_size " << c.min_segment_size << ", connectivity "
-      << static_cast<int>(c.connectivity);
+  out << "case " << case_index << ": " << m.cols << "x" << m.rows << ", max_difference " << c.max_difference
+      << ", min_segment_size " << c.min_segment_size << ", connectivity " << static_cast<int>(c.connectivity);
   return out.str();
 }
 
@@ -248,13 +228,11 @@ void check_against_reference(Connectivity connectivity, std::uint64_t salt, int 
   for (int i = 0; i < cases; ++i) {
     const cv::Mat input = random_depth(rng, random_size(rng), false);
     const SpeckFilterConfig config = random_config(rng, connectivity);
-    const cv::Mat want =
-        reference_remove_specks(input, config.max_difference, config.min_segment_size,
-                                connectivity == Connectivity::kEight);
+    const cv::Mat want = reference_remove_specks(input, config.max_difference, config.min_segment_size,
+                                                 connectivity == Connectivity::kEight);
     DepthImage depth(input.clone());
-    const int removed = chance(rng, 0.5)
-                            ? depthavoid::remove_specks(depth, config, shared_workspace)
-                            : depthavoid::remove_specks(depth, config);
+    const int removed = chance(rng, 0.5) ? depthavoid::remove_specks(depth, config, shared_workspace)
+                                         : depthavoid::remove_specks(depth, config);
     ASSERT_TRUE(mats_equal(depth.mat(), want))
         << describe(input, config, i) << ": " << first_difference(depth.mat(), want);
     ASSERT_EQ(removed, count_changed(input, depth.mat())) << describe(input, config, i);
@@ -393,10 +371,8 @@ class SgbmPairs : public ::testing::Test {
   static void SetUpTestSuite() {
     if (!images().empty()) return;
     for (const char* folder : depthavoid::test::kPairs) {
-      images().emplace_back(std::string(folder) + " full",
-                            depthavoid::test::sgbm_of_pair(folder).mat());
-      images().emplace_back(std::string(folder) + " 320x240",
-                            depthavoid::test::sgbm_of_pair(folder, {320, 240}).mat());
+      images().emplace_back(std::string(folder) + " full", depthavoid::test::sgbm_of_pair(folder).mat());
+      images().emplace_back(std::string(folder) + " 320x240", depthavoid::test::sgbm_of_pair(folder, {320, 240}).mat());
     }
   }
   static std::vector<std::pair<std::string, cv::Mat>>& images() {
@@ -438,8 +414,7 @@ TEST_F(SgbmPairs, EightConnectedEqualsFloodFill) {
       const cv::Mat want = reference_remove_specks(mat, max_difference, min_size, true);
       DepthImage depth(mat.clone());
       const int removed = depthavoid::remove_specks(depth, c, ws);
-      ASSERT_TRUE(mats_equal(depth.mat(), want))
-          << name << ": " << first_difference(depth.mat(), want);
+      ASSERT_TRUE(mats_equal(depth.mat(), want)) << name << ": " << first_difference(depth.mat(), want);
       ASSERT_EQ(removed, count_changed(mat, want)) << name;
       configs_that_remove += removed > 0;
     }
@@ -495,10 +470,8 @@ TEST(SpeckFilter, WorkspaceReuseLargeThenSmall) {
         const cv::Mat input = random_depth(rng, size, false);
         DepthImage depth(input.clone());
         const int removed = depthavoid::remove_specks(depth, c, ws);
-        const cv::Mat want =
-            reference_remove_specks(input, 24, 40, connectivity == Connectivity::kEight);
-        ASSERT_TRUE(mats_equal(depth.mat(), want))
-            << size << ": " << first_difference(depth.mat(), want);
+        const cv::Mat want = reference_remove_specks(input, 24, 40, connectivity == Connectivity::kEight);
+        ASSERT_TRUE(mats_equal(depth.mat(), want)) << size << ": " << first_difference(depth.mat(), want);
         ASSERT_EQ(removed, count_changed(input, want)) << size;
       }
     }
@@ -511,13 +484,11 @@ TEST(SpeckFilter, WorksOnRoiViews) {
   for (int i = 0; i < 20; ++i) {
     cv::Mat parent = random_depth(rng, {80, 60}, false);
     const cv::Mat original = parent.clone();
-    const cv::Rect roi(uniform(rng, 0, 30), uniform(rng, 0, 20), uniform(rng, 1, 50),
-                       uniform(rng, 1, 40));
+    const cv::Rect roi(uniform(rng, 0, 30), uniform(rng, 0, 20), uniform(rng, 1, 50), uniform(rng, 1, 40));
     SpeckFilterConfig c;
     c.max_difference = uniform(rng, 0, 60);
     c.min_segment_size = uniform(rng, 0, 80);
-    const cv::Mat want =
-        reference_remove_specks(original(roi), c.max_difference, c.min_segment_size, true);
+    const cv::Mat want = reference_remove_specks(original(roi), c.max_difference, c.min_segment_size, true);
     DepthImage view(parent(roi));
     depthavoid::remove_specks(view, c);
     ASSERT_TRUE(mats_equal(parent(roi), want)) << roi;
@@ -532,13 +503,12 @@ TEST(SpeckFilter, WorksOnRoiViews) {
 
 /// Runs remove_specks on a copy of `input` and checks it against the flood fill; returns the
 /// number of pixels it removed (-1 after a failure).
-int expect_equals_reference(const cv::Mat& input, const SpeckFilterConfig& c,
-                            const std::string& what, SpeckFilterWorkspace* ws = nullptr) {
-  const cv::Mat want = reference_remove_specks(input, c.max_difference, c.min_segment_size,
-                                               c.connectivity == Connectivity::kEight);
+int expect_equals_reference(const cv::Mat& input, const SpeckFilterConfig& c, const std::string& what,
+                            SpeckFilterWorkspace* ws = nullptr) {
+  const cv::Mat want =
+      reference_remove_specks(input, c.max_difference, c.min_segment_size, c.connectivity == Connectivity::kEight);
   DepthImage depth(input.clone());
-  const int removed = ws != nullptr ? depthavoid::remove_specks(depth, c, *ws)
-                                    : depthavoid::remove_specks(depth, c);
+  const int removed = ws != nullptr ? depthavoid::remove_specks(depth, c, *ws) : depthavoid::remove_specks(depth, c);
   EXPECT_TRUE(mats_equal(depth.mat(), want))
       << what << " (" << describe(input, c, 0) << "): " << first_difference(depth.mat(), want);
   EXPECT_EQ(removed, count_changed(input, want)) << what;
@@ -565,14 +535,11 @@ TEST(SpeckFilterRuns, RunsTouchingOnlyDiagonally) {
       const std::string what = "n=" + std::to_string(n) + (up_left ? " up-left" : " up-right");
       // 8-connected: one segment of 2n; 4-connected: two of n.
       EXPECT_EQ(expect_equals_reference(m, make_config(2, 2 * n, Connectivity::kEight), what), 0);
-      EXPECT_EQ(expect_equals_reference(m, make_config(2, 2 * n + 1, Connectivity::kEight), what),
-                2 * n);
-      EXPECT_EQ(expect_equals_reference(m, make_config(2, n + 1, Connectivity::kFour), what),
-                2 * n);
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, 2 * n + 1, Connectivity::kEight), what), 2 * n);
+      EXPECT_EQ(expect_equals_reference(m, make_config(2, n + 1, Connectivity::kFour), what), 2 * n);
       EXPECT_EQ(expect_equals_reference(m, make_config(2, n, Connectivity::kFour), what), 0);
       // Adjacent but not similar: |7 - 8| = 1 is not < 1.
-      EXPECT_EQ(expect_equals_reference(m, make_config(1, n + 1, Connectivity::kEight), what),
-                2 * n);
+      EXPECT_EQ(expect_equals_reference(m, make_config(1, n + 1, Connectivity::kEight), what), 2 * n);
     }
   }
 }
@@ -606,17 +573,14 @@ TEST(SpeckFilterRuns, LongOverlapWithASingleSimilarPair) {
           top = j + 2;
           bottom = j + 1;
         }
-        const std::string what =
-            "w=" + std::to_string(w) + " kind=" + std::to_string(kind) + " j=" + std::to_string(j);
+        const std::string what = "w=" + std::to_string(w) + " kind=" + std::to_string(kind) + " j=" + std::to_string(j);
         const int both = top + bottom;
         ASSERT_EQ(expect_equals_reference(m, make_config(10, both, Connectivity::kEight), what), 0);
-        ASSERT_EQ(
-            expect_equals_reference(m, make_config(10, both + 1, Connectivity::kEight), what),
-            both);
+        ASSERT_EQ(expect_equals_reference(m, make_config(10, both + 1, Connectivity::kEight), what), both);
         // With 4-connectivity only the vertical kind joins (a 105 in the middle of the bottom row
         // also joins its neighbours at |105 - 111| < 10).
-        const int four = expect_equals_reference(
-            m, make_config(10, std::max(top, bottom) + 1, Connectivity::kFour), what);
+        const int four =
+            expect_equals_reference(m, make_config(10, std::max(top, bottom) + 1, Connectivity::kFour), what);
         ASSERT_EQ(four, kind == 0 ? 0 : both) << what;
       }
     }
@@ -632,7 +596,7 @@ TEST(SpeckFilterRuns, ManyRunsAboveOneRunBelow) {
       for (int x = 0; x < w; ++x) {
         if (x % step == step - 1) m.at<std::int16_t>(0, x) = -16;
         if (x % (step + 1) == 0) m.at<std::int16_t>(0, x) = 500;  // dissimilar pixels
-        if (x % 7 == 3) m.at<std::int16_t>(1, x) = 300;            // breaks in the middle row
+        if (x % 7 == 3) m.at<std::int16_t>(1, x) = 300;           // breaks in the middle row
       }
       for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
         for (int s : {0, 2, w, 2 * w, 3 * w}) {
@@ -666,7 +630,7 @@ TEST(SpeckFilterRuns, ExtremeValuesAndDifferences) {
   // 0 next to 32767: |Δd| = 32767 is similar only for max_difference 32768; next to invalid
   // values (-32768, -1) nothing joins, whatever max_difference is.
   cv::Mat m = (cv::Mat_<std::int16_t>(3, 6) << 0, 32767, -32768, 32767, -1, 0,  //
-               32767, 0, 32767, -32768, 0, 32767,                                //
+               32767, 0, 32767, -32768, 0, 32767,                               //
                -1, 32767, 0, 0, -32768, 32767);
   for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
     for (int k : {0, 1, 32766, 32767, 32768}) {
@@ -695,9 +659,9 @@ TEST(SpeckFilterRuns, ThinImages) {
         for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
           for (int k : {0, 1, 20, 32768}) {
             for (int s : {0, 1, 2, 5, len, len + 1}) {
-              ASSERT_GE(expect_equals_reference(input, make_config(k, s, connectivity),
-                                                "len=" + std::to_string(len), &ws),
-                        0);
+              ASSERT_GE(
+                  expect_equals_reference(input, make_config(k, s, connectivity), "len=" + std::to_string(len), &ws),
+                  0);
             }
           }
         }
@@ -717,9 +681,7 @@ TEST(SpeckFilterRuns, ExhaustiveTinyImages) {
     std::vector<std::int16_t> values;
     std::vector<int> max_differences;
   };
-  const Shape shapes[] = {{2, 4, {-16, 0, 1, 2}, {2}},
-                          {4, 2, {-16, 0, 1, 2}, {2}},
-                          {3, 3, {-16, 0, 2}, {1, 3}}};
+  const Shape shapes[] = {{2, 4, {-16, 0, 1, 2}, {2}}, {4, 2, {-16, 0, 1, 2}, {2}}, {3, 3, {-16, 0, 2}, {1, 3}}};
   for (const Shape& shape : shapes) {
     const int cells = shape.rows * shape.cols;
     const int base = static_cast<int>(shape.values.size());
@@ -729,14 +691,12 @@ TEST(SpeckFilterRuns, ExhaustiveTinyImages) {
       cv::Mat m(shape.rows, shape.cols, CV_16SC1);
       long long c = code;
       for (int i = 0; i < cells; ++i, c /= base) {
-        m.at<std::int16_t>(i / shape.cols, i % shape.cols) =
-            shape.values[static_cast<size_t>(c % base)];
+        m.at<std::int16_t>(i / shape.cols, i % shape.cols) = shape.values[static_cast<size_t>(c % base)];
       }
       for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
         for (int k : shape.max_differences) {
           for (int s : {2, 3, 5}) {
-            ASSERT_GE(expect_equals_reference(m, make_config(k, s, connectivity),
-                                              "code " + std::to_string(code), &ws),
+            ASSERT_GE(expect_equals_reference(m, make_config(k, s, connectivity), "code " + std::to_string(code), &ws),
                       0);
           }
         }
@@ -751,9 +711,8 @@ TEST(SpeckFilterRuns, RandomImagesAllParameterCombinations) {
   // image, both connectivities, one workspace for all.
   Rng rng = depthavoid::test::rng(108);
   SpeckFilterWorkspace ws;
-  const cv::Size sizes[] = {{1, 1},  {2, 2},  {7, 5},   {8, 8},   {9, 3},    {15, 17},
-                            {16, 1}, {1, 16}, {17, 40}, {64, 48}, {65, 33},  {100, 75},
-                            {3, 90}, {160, 120}};
+  const cv::Size sizes[] = {{1, 1},  {2, 2},   {7, 5},   {8, 8},   {9, 3},    {15, 17}, {16, 1},
+                            {1, 16}, {17, 40}, {64, 48}, {65, 33}, {100, 75}, {3, 90},  {160, 120}};
   const int images_per_size = std::max(1, depthavoid::test::case_count(3));
   for (const cv::Size& size : sizes) {
     for (int i = 0; i < images_per_size; ++i) {
@@ -763,9 +722,7 @@ TEST(SpeckFilterRuns, RandomImagesAllParameterCombinations) {
           for (int s : {0, 1, 2, 3, 10, 100, size.area(), size.area() + 1, 1 << 28}) {
             std::ostringstream what;
             what << size << " image " << i;
-            ASSERT_GE(expect_equals_reference(input, make_config(k, s, connectivity), what.str(),
-                                              &ws),
-                      0);
+            ASSERT_GE(expect_equals_reference(input, make_config(k, s, connectivity), what.str(), &ws), 0);
           }
         }
       }
@@ -805,12 +762,9 @@ constexpr SpeckPath kAllPaths[] = {SpeckPath::kRuns, SpeckPath::kPixels, SpeckPa
 
 const char* path_name(SpeckPath path) {
   switch (path) {
-    case SpeckPath::kRuns:
-      return "runs";
-    case SpeckPath::kPixels:
-      return "pixels";
-    case SpeckPath::kAuto:
-      return "auto";
+    case SpeckPath::kRuns: return "runs";
+    case SpeckPath::kPixels: return "pixels";
+    case SpeckPath::kAuto: return "auto";
   }
   return "?";
 }
@@ -819,22 +773,19 @@ const char* path_name(SpeckPath path) {
 int expect_path_equals_reference(const cv::Mat& input, const SpeckFilterConfig& c, SpeckPath path,
                                  const std::string& what, SpeckFilterWorkspace& ws,
                                  const cv::Mat* reference = nullptr) {
-  const cv::Mat want = reference != nullptr
-                           ? *reference
-                           : reference_remove_specks(input, c.max_difference, c.min_segment_size,
-                                                     c.connectivity == Connectivity::kEight);
+  const cv::Mat want = reference != nullptr ? *reference
+                                            : reference_remove_specks(input, c.max_difference, c.min_segment_size,
+                                                                      c.connectivity == Connectivity::kEight);
   DepthImage depth(input.clone());
   const int removed = depthavoid::detail::remove_specks_with(depth, c, ws, path);
-  EXPECT_TRUE(mats_equal(depth.mat(), want))
-      << what << " on the " << path_name(path) << " path (" << describe(input, c, 0)
-      << "): " << first_difference(depth.mat(), want);
+  EXPECT_TRUE(mats_equal(depth.mat(), want)) << what << " on the " << path_name(path) << " path ("
+                                             << describe(input, c, 0) << "): " << first_difference(depth.mat(), want);
   EXPECT_EQ(removed, count_changed(input, want)) << what << " on the " << path_name(path) << " path";
   return ::testing::Test::HasFailure() ? -1 : removed;
 }
 
 /// check_against_reference on one path; one workspace for all cases and paths.
-void check_path_against_reference(Connectivity connectivity, SpeckPath path, std::uint64_t salt,
-                                  int cases) {
+void check_path_against_reference(Connectivity connectivity, SpeckPath path, std::uint64_t salt, int cases) {
   Rng rng = depthavoid::test::rng(salt);
   SpeckFilterWorkspace ws;
   for (int i = 0; i < cases; ++i) {
@@ -847,33 +798,27 @@ void check_path_against_reference(Connectivity connectivity, SpeckPath path, std
 }
 
 TEST(SpeckFilterPaths, EightConnectedRunsPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kEight, SpeckPath::kRuns, 201,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kRuns, 201, depthavoid::test::case_count(1000));
 }
 
 TEST(SpeckFilterPaths, EightConnectedPixelsPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kEight, SpeckPath::kPixels, 202,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kPixels, 202, depthavoid::test::case_count(1000));
 }
 
 TEST(SpeckFilterPaths, EightConnectedAutoPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kEight, SpeckPath::kAuto, 203,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kEight, SpeckPath::kAuto, 203, depthavoid::test::case_count(1000));
 }
 
 TEST(SpeckFilterPaths, FourConnectedRunsPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kFour, SpeckPath::kRuns, 204,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kRuns, 204, depthavoid::test::case_count(1000));
 }
 
 TEST(SpeckFilterPaths, FourConnectedPixelsPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kFour, SpeckPath::kPixels, 205,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kPixels, 205, depthavoid::test::case_count(1000));
 }
 
 TEST(SpeckFilterPaths, FourConnectedAutoPathEqualsFloodFill) {
-  check_path_against_reference(Connectivity::kFour, SpeckPath::kAuto, 206,
-                               depthavoid::test::case_count(1000));
+  check_path_against_reference(Connectivity::kFour, SpeckPath::kAuto, 206, depthavoid::test::case_count(1000));
 }
 
 /// d = 30 everywhere except 1-px vertical lines d = 245 at x = 0, period, 2·period, ….
@@ -898,19 +843,17 @@ TEST(SpeckFilterPaths, CombImages) {
   // The short-run worst case of the run labelling: lines of 1 px (a segment of `height` px
   // each) between runs of period − 1 px, at sizes around the default min_segment_size.
   SpeckFilterWorkspace ws;
-  for (const cv::Size& size : {cv::Size(640, 480), cv::Size(160, 120), cv::Size(33, 99),
-                               cv::Size(17, 100), cv::Size(9, 101)}) {
+  for (const cv::Size& size :
+       {cv::Size(640, 480), cv::Size(160, 120), cv::Size(33, 99), cv::Size(17, 100), cv::Size(9, 101)}) {
     for (int period : {2, 3, 8, 16, 64}) {
       const cv::Mat input = comb_image(size, period);
       for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
         for (const auto& [k, s] : {std::pair<int, int>{32, 100}, {216, 100}, {32, 1000}}) {
-          const cv::Mat want =
-              reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
+          const cv::Mat want = reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
           for (SpeckPath path : kAllPaths) {
             std::ostringstream what;
             what << size << " comb, period " << period;
-            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path,
-                                                   what.str(), ws, &want),
+            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path, what.str(), ws, &want),
                       0);
           }
         }
@@ -932,13 +875,11 @@ TEST(SpeckFilterPaths, NoiseImages) {
       const cv::Mat input = noise_image(rng, size, lo, hi);
       for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
         for (const auto& [k, s] : {std::pair<int, int>{32, 100}, {8, 10}, {100, 5000}}) {
-          const cv::Mat want =
-              reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
+          const cv::Mat want = reference_remove_specks(input, k, s, connectivity == Connectivity::kEight);
           for (SpeckPath path : kAllPaths) {
             std::ostringstream what;
             what << size << " noise " << lo << " … " << hi;
-            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path,
-                                                   what.str(), ws, &want),
+            ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path, what.str(), ws, &want),
                       0);
           }
         }
@@ -953,8 +894,8 @@ TEST(SpeckFilterPaths, RandomImagesAllParametersBothPaths) {
   // leftovers).
   Rng rng = depthavoid::test::rng(208);
   SpeckFilterWorkspace ws;
-  const cv::Size sizes[] = {{1, 1},  {2, 2},   {7, 5},   {8, 8},   {9, 3},  {15, 17},
-                            {16, 1}, {1, 16},  {17, 40}, {65, 33}, {3, 90}, {100, 75}};
+  const cv::Size sizes[] = {{1, 1},  {2, 2},  {7, 5},   {8, 8},   {9, 3},  {15, 17},
+                            {16, 1}, {1, 16}, {17, 40}, {65, 33}, {3, 90}, {100, 75}};
   const int images_per_size = std::max(1, depthavoid::test::case_count(2));
   for (const cv::Size& size : sizes) {
     for (int i = 0; i < images_per_size; ++i) {
@@ -965,9 +906,7 @@ TEST(SpeckFilterPaths, RandomImagesAllParametersBothPaths) {
             for (SpeckPath path : {SpeckPath::kPixels, SpeckPath::kRuns}) {
               std::ostringstream what;
               what << size << " image " << i;
-              ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity),
-                                                     path, what.str(), ws),
-                        0);
+              ASSERT_GE(expect_path_equals_reference(input, make_config(k, s, connectivity), path, what.str(), ws), 0);
             }
           }
         }
@@ -984,19 +923,14 @@ TEST(SpeckFilterPaths, ChoiceFollowsTheRuns) {
   EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 2)), 32), SpeckPath::kPixels);
   EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 8)), 32), SpeckPath::kPixels);
   EXPECT_EQ(choose_speck_path(DepthImage(comb_image({640, 480}, 64)), 32), SpeckPath::kRuns);
-  EXPECT_EQ(choose_speck_path(DepthImage(noise_image(rng, {640, 480}, -16, 2000)), 32),
-            SpeckPath::kPixels);
-  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(100))), 32),
-            SpeckPath::kRuns);
+  EXPECT_EQ(choose_speck_path(DepthImage(noise_image(rng, {640, 480}, -16, 2000)), 32), SpeckPath::kPixels);
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(100))), 32), SpeckPath::kRuns);
   // All invalid: nothing to label, runs (no run at all) are the cheaper path.
-  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(-16))), 32),
-            SpeckPath::kRuns);
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(480, 640, CV_16SC1, cv::Scalar(-16))), 32), SpeckPath::kRuns);
   // max_difference 0 (nothing similar): every valid pixel is a run of its own.
-  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(120, 160, CV_16SC1, cv::Scalar(100))), 0),
-            SpeckPath::kPixels);
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(120, 160, CV_16SC1, cv::Scalar(100))), 0), SpeckPath::kPixels);
   // Images lower than the 16 sampled rows sample every row.
-  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(3, 640, CV_16SC1, cv::Scalar(5))), 32),
-            SpeckPath::kRuns);
+  EXPECT_EQ(choose_speck_path(DepthImage(cv::Mat(3, 640, CV_16SC1, cv::Scalar(5))), 32), SpeckPath::kRuns);
 }
 
 TEST_F(SgbmPairs, BothPathsEqualFloodFill) {
@@ -1004,13 +938,10 @@ TEST_F(SgbmPairs, BothPathsEqualFloodFill) {
   for (const auto& [name, mat] : images()) {
     for (Connectivity connectivity : {Connectivity::kEight, Connectivity::kFour}) {
       for (SpeckPath path : {SpeckPath::kPixels, SpeckPath::kRuns}) {
-        ASSERT_GE(expect_path_equals_reference(mat, make_config(32, 300, connectivity), path,
-                                               name, ws),
-                  0);
+        ASSERT_GE(expect_path_equals_reference(mat, make_config(32, 300, connectivity), path, name, ws), 0);
       }
     }
-    EXPECT_EQ(depthavoid::detail::choose_speck_path(DepthImage(mat), 32), SpeckPath::kRuns)
-        << name;
+    EXPECT_EQ(depthavoid::detail::choose_speck_path(DepthImage(mat), 32), SpeckPath::kRuns) << name;
   }
 }
 

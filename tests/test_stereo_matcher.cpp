@@ -3,10 +3,10 @@
 
 #include <cmath>
 #include <cstdio>
-#include <string>
-#include <limits>
-#include <iostream>
 #include <filesystem>
+#include <iostream>
+#include <limits>
+#include <string>
 
 #include <unistd.h>
 
@@ -47,8 +47,10 @@ TEST(LeftRightCheck, InvalidatesWhatTheRightImageDisagreesWith) {
   DepthImage left(w, h), right(w, h);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
-      left.at(x, y) = rng.uniform(0, 5) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
-      right.at(x, y) = rng.uniform(0, 6) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
+      left.at(x, y) =
+          rng.uniform(0, 5) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
+      right.at(x, y) =
+          rng.uniform(0, 6) == 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(rng.uniform(0, 16 * 20));
     }
   // Make a third of the valid left pixels consistent on purpose.
   for (int y = 0; y < h; ++y)
@@ -104,7 +106,8 @@ cv::Mat truth_of(const std::string& folder) {
     return t;
   }
   cv::Mat t = read_pfm(test::data_path(folder + "/gt_disp.pfm"));
-  for (float& v : cv::Mat_<float>(t)) if (!std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
+  for (float& v : cv::Mat_<float>(t))
+    if (!std::isfinite(v)) v = std::numeric_limits<float>::quiet_NaN();
   return t;
 }
 
@@ -147,7 +150,9 @@ DepthImage cleaned(const DepthImage& raw, const cv::Mat& left, const SkyDetector
 // surface into sky than the paper's settings (the paper's rule). Prints the figures of
 // docs/performance.md.
 TEST(ConfidenceChecks, OnTheBundledPairsAgainstTheGroundTruth) {
-  std::printf("[ confidence ] pair: wrong share of kept (kept / with truth), matcher output | cleaned (sky on true surfaces)\n");
+  std::printf(
+      "[ confidence ] pair: wrong share of kept (kept / with truth), matcher output | cleaned (sky on true "
+      "surfaces)\n");
   for (const char* folder : test::kPairs) {
     const cv::Mat left = test::read_image(std::string(folder) + "/left.png");
     const cv::Mat right = test::read_image(std::string(folder) + "/right.png");
@@ -175,10 +180,12 @@ TEST(ConfidenceChecks, OnTheBundledPairsAgainstTheGroundTruth) {
     EXPECT_GT(p.bad - l.bad, p.good - l.good) << folder << ": the check removed more good matches than bad ones";
     EXPECT_LE(t.valid, p.valid) << folder;
 
-    std::printf("[ confidence ] %s: matcher %.2f %% (%ld / %ld) -> texture %.2f %% (%ld) | lr %.2f %% (%ld) | both %.2f %% (%ld); "
-                "good removed: texture %ld, lr %ld, both %ld\n",
-                folder, 100 * p.bad_share(), p.valid, p.with_truth, 100 * t.bad_share(), t.valid, 100 * l.bad_share(),
-                l.valid, 100 * b.bad_share(), b.valid, p.good - t.good, p.good - l.good, p.good - b.good);
+    std::printf(
+        "[ confidence ] %s: matcher %.2f %% (%ld / %ld) -> texture %.2f %% (%ld) | lr %.2f %% (%ld) | both %.2f %% "
+        "(%ld); "
+        "good removed: texture %ld, lr %ld, both %ld\n",
+        folder, 100 * p.bad_share(), p.valid, p.with_truth, 100 * t.bad_share(), t.valid, 100 * l.bad_share(), l.valid,
+        100 * b.bad_share(), b.valid, p.good - t.good, p.good - l.good, p.good - b.good);
 
     // Cleaned: the paper's settings (no check, the paper's sky rule), the defaults (no check,
     // the edge-bounded rule), the defaults with the LR check, and the outdoor start (texture
@@ -198,10 +205,12 @@ TEST(ConfidenceChecks, OnTheBundledPairsAgainstTheGroundTruth) {
     EXPECT_LT(sky_default, sky_paper) << folder;
     EXPECT_LE(cd.bad_share(), cp.bad_share()) << folder;
     EXPECT_LT(cl.bad_share(), cd.bad_share()) << folder;
-    std::printf("[ confidence ] %s: cleaned (kept; sky on true surfaces): paper settings %.2f %% (%ld; %ld) -> defaults %.2f %% "
-                "(%ld; %ld) -> defaults + lr %.2f %% (%ld; %ld); outdoor start (texture 1) %.2f %% (%ld; %ld)\n",
-                folder, 100 * cp.bad_share(), cp.valid, sky_paper, 100 * cd.bad_share(), cd.valid, sky_default,
-                100 * cl.bad_share(), cl.valid, sky_lr, 100 * co.bad_share(), co.valid, sky_outdoor);
+    std::printf(
+        "[ confidence ] %s: cleaned (kept; sky on true surfaces): paper settings %.2f %% (%ld; %ld) -> defaults %.2f "
+        "%% "
+        "(%ld; %ld) -> defaults + lr %.2f %% (%ld; %ld); outdoor start (texture 1) %.2f %% (%ld; %ld)\n",
+        folder, 100 * cp.bad_share(), cp.valid, sky_paper, 100 * cd.bad_share(), cd.valid, sky_default,
+        100 * cl.bad_share(), cl.valid, sky_lr, 100 * co.bad_share(), co.valid, sky_outdoor);
   }
 }
 
@@ -368,7 +377,7 @@ TEST(StereoMatcher, WeakTextureBecomesInvalid) {
     }
   const int count = invalidate_weak_texture(depth, left, window, min_texture);
   EXPECT_EQ(count, expected_count);
-  EXPECT_GT(count, 80 * 25);       // the flat half, less the rows next to the texture
+  EXPECT_GT(count, 80 * 25);  // the flat half, less the rows next to the texture
   EXPECT_LT(count, 80 * 30 + 1);
   for (int y = 0; y < 60; ++y)
     for (int x = 0; x < 80; ++x) ASSERT_EQ(depth.at(x, y), expected.at(x, y)) << x << ", " << y;

@@ -6,10 +6,10 @@
 
 #include <atomic>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
-#include <cstdlib>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -20,9 +20,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 // DEPTHAVOID_TEST_ASAN is defined (as 1) when this build runs under AddressSanitizer (GCC's
 // __SANITIZE_ADDRESS__, Clang's __has_feature(address_sanitizer)) and not defined otherwise.
@@ -108,9 +108,7 @@ class TempDir {
 inline std::mt19937_64 rng(std::uint64_t salt) { return std::mt19937_64(base_seed() ^ (salt * 0x9E3779B97F4A7C15ULL)); }
 
 /// Absolute path of a bundled data file, e.g. data_path("middlebury2014-motorcycle/left.png").
-inline std::string data_path(const std::string& relative) {
-  return std::string(DEPTHAVOID_DATA_DIR) + "/" + relative;
-}
+inline std::string data_path(const std::string& relative) { return std::string(DEPTHAVOID_DATA_DIR) + "/" + relative; }
 
 /// Reads a bundled image; fails the calling test loudly when it is missing.
 inline cv::Mat read_image(const std::string& relative, int flags = cv::IMREAD_GRAYSCALE) {
@@ -120,8 +118,7 @@ inline cv::Mat read_image(const std::string& relative, int flags = cv::IMREAD_GR
 }
 
 /// The bundled Middlebury pairs (folder names under examples/data).
-inline const char* const kPairs[] = {"middlebury2014-motorcycle", "middlebury2003-cones",
-                                      "middlebury2006-aloe"};
+inline const char* const kPairs[] = {"middlebury2014-motorcycle", "middlebury2003-cones", "middlebury2006-aloe"};
 
 /// cv::StereoSGBM output (raw d = 16·δ, invalid −16) of a bundled pair, optionally resized.
 inline DepthImage sgbm_of_pair(const std::string& folder, cv::Size size = {}, int num_disparities = 64) {
@@ -131,8 +128,8 @@ inline DepthImage sgbm_of_pair(const std::string& folder, cv::Size size = {}, in
     cv::resize(left, left, size, 0, 0, cv::INTER_AREA);
     cv::resize(right, right, size, 0, 0, cv::INTER_AREA);
   }
-  auto sgbm = cv::StereoSGBM::create(0, num_disparities, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2,
-                                     cv::StereoSGBM::MODE_SGBM);
+  auto sgbm =
+      cv::StereoSGBM::create(0, num_disparities, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM);
   cv::Mat disparity;
   sgbm->compute(left, right, disparity);
   return DepthImage::from_matcher(disparity);

@@ -174,17 +174,17 @@ TEST(TargetTracker, APointMovedOutOfViewIsLost) {
   };
   // Points 5–6 px inside a border, moved 12 px across it: their content is off the frame.
   const Case cases[] = {
-      {kW - 6.0, 120.0, 12.0, 0.0},  // out on the right
-      {5.0, 120.0, -12.0, 0.0},      // left
-      {160.0, 5.0, 0.0, -12.0},      // top
-      {160.0, kH - 6.0, 0.0, 12.0},  // bottom
+      {kW - 6.0, 120.0, 12.0, 0.0},     // out on the right
+      {5.0, 120.0, -12.0, 0.0},         // left
+      {160.0, 5.0, 0.0, -12.0},         // top
+      {160.0, kH - 6.0, 0.0, 12.0},     // bottom
       {kW - 6.0, kH - 6.0, 10.0, 9.0},  // bottom-right corner
   };
   for (const Case& c : cases) {
     const auto [a, b] = shifted_pair(big, kMargin, c.dx, c.dy);
     const TargetTracker t = tracker_of(a, b);
-    EXPECT_FALSE(t.track({c.x, c.y}).has_value()) << "(" << c.x << ", " << c.y << ") moved by (" << c.dx << ", "
-                                                  << c.dy << ") is still tracked";
+    EXPECT_FALSE(t.track({c.x, c.y}).has_value())
+        << "(" << c.x << ", " << c.y << ") moved by (" << c.dx << ", " << c.dy << ") is still tracked";
     // The frames themselves are fine: an interior point follows the same shift.
     const std::optional<Vector2d> q = t.track({160.0, 120.0});
     ASSERT_TRUE(q.has_value());
@@ -316,31 +316,29 @@ class OpenCvTracker {
     std::swap(previous_, current_);
     has_previous_ = has_current_;
     cv::buildOpticalFlowPyramid(gray, current_, window(), config_.pyramid_levels,
-                                /*withDerivatives=*/true, cv::BORDER_REFLECT_101,
-                                cv::BORDER_CONSTANT, /*tryReuseInputImage=*/false);
+                                /*withDerivatives=*/true, cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT,
+                                /*tryReuseInputImage=*/false);
     has_current_ = true;
   }
 
   std::optional<Vector2d> track(const Vector2d& previous_px) const {
     if (!has_previous_ || !has_current_) return std::nullopt;
     const cv::Size size = current_[0].size();
-    const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                                    config_.max_iterations, config_.epsilon_px);
+    const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, config_.max_iterations,
+                                    config_.epsilon_px);
     std::vector<cv::Point2f> from{
         cv::Point2f(static_cast<float>(previous_px.x()), static_cast<float>(previous_px.y()))};
     std::vector<cv::Point2f> to, back;
     std::vector<unsigned char> status;
     std::vector<float> error;
-    cv::calcOpticalFlowPyrLK(previous_, current_, from, to, status, error, window(),
-                             config_.pyramid_levels, criteria);
+    cv::calcOpticalFlowPyrLK(previous_, current_, from, to, status, error, window(), config_.pyramid_levels, criteria);
     auto inside = [&](const cv::Point2f& q) {
-      return q.x >= 0 && q.y >= 0 && double(q.x) <= size.width - 1 &&
-             double(q.y) <= size.height - 1;
+      return q.x >= 0 && q.y >= 0 && double(q.x) <= size.width - 1 && double(q.y) <= size.height - 1;
     };
     if (status.empty() || status[0] == 0 || !inside(to[0])) return std::nullopt;
     if (config_.max_forward_backward_error_px > 0) {
-      cv::calcOpticalFlowPyrLK(current_, previous_, to, back, status, error, window(),
-                               config_.pyramid_levels, criteria);
+      cv::calcOpticalFlowPyrLK(current_, previous_, to, back, status, error, window(), config_.pyramid_levels,
+                               criteria);
       if (status.empty() || status[0] == 0) return std::nullopt;
       const double dx = back[0].x - from[0].x, dy = back[0].y - from[0].y;
       const double limit = config_.max_forward_backward_error_px;
@@ -399,45 +397,38 @@ struct Comparison {
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
     return v[k];
   }
-  static double max(const std::vector<double>& v) {
-    return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
-  }
+  static double max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
 
   /// One line of figures (printed by the tests, for the record).
   void print(const std::string& what) const {
     std::printf(
         "  %-32s %5d points: both track %5d, only ours %2d, only OpenCV %2d, neither %4d | "
         "|ours-OpenCV| median %.4f p99 %.4f max %.4f px (%d > 0.2 px)",
-        what.c_str(), total(), both, only_ours, only_opencv, neither, quantile(apart, 0.5),
-        quantile(apart, 0.99), max(apart), far_apart());
+        what.c_str(), total(), both, only_ours, only_opencv, neither, quantile(apart, 0.5), quantile(apart, 0.99),
+        max(apart), far_apart());
     if (!ours_error.empty()) {
-      std::printf(" | error median ours %.4f OpenCV %.4f, p95 ours %.4f OpenCV %.4f",
-                  quantile(ours_error, 0.5), quantile(opencv_error, 0.5),
-                  quantile(ours_error, 0.95), quantile(opencv_error, 0.95));
+      std::printf(" | error median ours %.4f OpenCV %.4f, p95 ours %.4f OpenCV %.4f", quantile(ours_error, 0.5),
+                  quantile(opencv_error, 0.5), quantile(ours_error, 0.95), quantile(opencv_error, 0.95));
     }
     std::printf("\n");
   }
 
   /// Tracks farther than 0.2 px from OpenCV's.
   int far_apart() const {
-    return static_cast<int>(
-        std::count_if(apart.begin(), apart.end(), [](double d) { return d > 0.2; }));
+    return static_cast<int>(std::count_if(apart.begin(), apart.end(), [](double d) { return d > 0.2; }));
   }
 
   /// The agreement asked of the project's tracker: tracks a few thousandths of a pixel from
   /// OpenCV's (median ≤ 0.01 px, 99 % ≤ 0.05 px, none beyond 0.2 px but for a fraction
   /// `max_far` of them) and lost where OpenCV's is lost, but for a fraction `max_disagreement`
   /// of the points (windows at the edge of a threshold).
-  void expect_agreement(const std::string& what, double max_disagreement = 0.01,
-                        double max_far = 0.0) const {
+  void expect_agreement(const std::string& what, double max_disagreement = 0.01, double max_far = 0.0) const {
     EXPECT_LE(quantile(apart, 0.5), 0.01) << what;
     EXPECT_LE(quantile(apart, 0.99), 0.05) << what;
     EXPECT_LE(far_apart(), max_far * both)
-        << what << ": " << far_apart() << " of " << both
-        << " tracks farther than 0.2 px apart, max " << max(apart);
+        << what << ": " << far_apart() << " of " << both << " tracks farther than 0.2 px apart, max " << max(apart);
     EXPECT_LE(disagreements(), max_disagreement * total())
-        << what << ": only ours " << only_ours << ", only OpenCV " << only_opencv << " of "
-        << total();
+        << what << ": only ours " << only_ours << ", only OpenCV " << only_opencv << " of " << total();
   }
 };
 
@@ -445,15 +436,13 @@ struct Comparison {
 struct BothTrackers {
   TargetTracker ours;
   OpenCvTracker opencv;
-  BothTrackers(const cv::Mat& a, const cv::Mat& b, const TrackerConfig& config = {})
-      : ours(config), opencv(config) {
+  BothTrackers(const cv::Mat& a, const cv::Mat& b, const TrackerConfig& config = {}) : ours(config), opencv(config) {
     for (const cv::Mat* f : {&a, &b}) {
       ours.push_frame(*f);
       opencv.push_frame(*f);
     }
   }
-  void add(Comparison& c, const Vector2d& p,
-           const std::optional<Vector2d>& truth = std::nullopt) const {
+  void add(Comparison& c, const Vector2d& p, const std::optional<Vector2d>& truth = std::nullopt) const {
     c.add(ours.track(p), opencv.track(p), truth);
   }
 };
@@ -476,8 +465,7 @@ TEST(TargetTrackerAgainstOpenCV, KnownShiftsOfTheRubberWhaleImageAndRandomTextur
   // sub-pixel and multi-pixel shifts (cubic interpolation), tracked from every point of a grid
   // over the whole frame: textured and flat windows, and near the borders windows whose content
   // leaves the frame.
-  const cv::Mat whale =
-      depthavoid::test::read_image("middlebury-flow-rubberwhale/rubberwhale1.png");
+  const cv::Mat whale = depthavoid::test::read_image("middlebury-flow-rubberwhale/rubberwhale1.png");
   cv::Mat whale_f;
   whale.convertTo(whale_f, CV_32F);
   struct Source {
@@ -489,8 +477,8 @@ TEST(TargetTrackerAgainstOpenCV, KnownShiftsOfTheRubberWhaleImageAndRandomTextur
     const double sigma = 1.0 + 1.5 * k;
     char name[32];
     std::snprintf(name, sizeof name, "texture sigma %.1f", sigma);
-    sources.push_back({name, smooth_texture(0x7AD0 + static_cast<std::uint64_t>(k),
-                                            kW + 2 * kMargin, kH + 2 * kMargin, sigma)});
+    sources.push_back(
+        {name, smooth_texture(0x7AD0 + static_cast<std::uint64_t>(k), kW + 2 * kMargin, kH + 2 * kMargin, sigma)});
   }
   const std::pair<double, double> shifts[] = {{0.25, -0.4}, {0.5, 0.5}, {2.3, -1.7},
                                               {-5.6, 3.2},  {7.1, 6.4}, {-11.5, -9.75}};
@@ -514,12 +502,8 @@ TEST(TargetTrackerAgainstOpenCV, KnownShiftsOfTheRubberWhaleImageAndRandomTextur
       // Both recover the shift: as closely as each other, and most points within 0.1 px (the
       // rest are flat or repeating windows of the real image).
       EXPECT_LE(Comparison::quantile(c.ours_error, 0.5), 0.1) << what;
-      EXPECT_LE(Comparison::quantile(c.ours_error, 0.5),
-                Comparison::quantile(c.opencv_error, 0.5) + 0.005)
-          << what;
-      EXPECT_LE(Comparison::quantile(c.ours_error, 0.95),
-                Comparison::quantile(c.opencv_error, 0.95) + 0.01)
-          << what;
+      EXPECT_LE(Comparison::quantile(c.ours_error, 0.5), Comparison::quantile(c.opencv_error, 0.5) + 0.005) << what;
+      EXPECT_LE(Comparison::quantile(c.ours_error, 0.95), Comparison::quantile(c.opencv_error, 0.95) + 0.01) << what;
       all.add(c);
     }
   }
@@ -563,8 +547,7 @@ TEST(TargetTrackerAgainstOpenCV, TheRealRubberWhalePairUnderOtherSettings) {
     // converged after max_iterations (30): there the two stop at different points, up to 0.5 px
     // apart in a 7 px window (with 300 iterations they meet again). The forward-backward
     // threshold of 0.1 px cuts through many tracks that end near it: a few more points differ.
-    c.expect_agreement(setting.name, config.max_forward_backward_error_px == 0.1 ? 0.02 : 0.01,
-                       0.005);
+    c.expect_agreement(setting.name, config.max_forward_backward_error_px == 0.1 ? 0.02 : 0.01, 0.005);
     EXPECT_GE(c.both, c.total() / 2) << setting.name;
   }
 }
@@ -591,9 +574,8 @@ TEST(TargetTrackerAgainstOpenCV, LostWhereOpenCVIsLost) {
     for (double amplitude : {1.0, 3.0, 3.5, 4.0, 4.5, 5.0, 6.0}) {
       cv::Mat low;
       tex.convertTo(low, CV_8U, amplitude / 117.5, 128.0 - 127.5 * amplitude / 117.5);
-      const Comparison c =
-          compare_on_grid(BothTrackers(low, low), low.size(), 8,
-                          [](const Vector2d&) { return std::optional<Vector2d>(); });
+      const Comparison c = compare_on_grid(BothTrackers(low, low), low.size(), 8,
+                                           [](const Vector2d&) { return std::optional<Vector2d>(); });
       char what[48];
       std::snprintf(what, sizeof what, "contrast +-%.1f grey levels", amplitude);
       c.print(what);
@@ -609,16 +591,12 @@ TEST(TargetTrackerAgainstOpenCV, LostWhereOpenCVIsLost) {
   {
     const cv::Mat big = smooth_texture(0x7AE1, kW + 2 * kMargin, kH + 2 * kMargin);
     Comparison c;
-    for (const auto& [dx, dy] : {std::pair<double, double>{12.0, 0.0},
-                                 {-12.0, 0.0},
-                                 {0.0, 12.0},
-                                 {0.0, -12.0},
-                                 {9.5, -10.25},
-                                 {-3.0, 2.0}}) {
+    for (const auto& [dx, dy] :
+         {std::pair<double, double>{12.0, 0.0}, {-12.0, 0.0}, {0.0, 12.0}, {0.0, -12.0}, {9.5, -10.25}, {-3.0, 2.0}}) {
       const auto [a, b] = shifted_pair(big, kMargin, dx, dy);
       const BothTrackers t(a, b);
-      for (double d : {-40.0, -25.0, -12.0, -8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0,
-                       6.0, 8.0, 12.0, 16.0}) {
+      for (double d :
+           {-40.0, -25.0, -12.0, -8.0, -4.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0}) {
         for (double along = 10.5; along < kH; along += 23.0) {
           t.add(c, {d, along});
           t.add(c, {kW - 1 - d, along});
@@ -636,8 +614,7 @@ TEST(TargetTrackerAgainstOpenCV, LostWhereOpenCVIsLost) {
     EXPECT_GT(c.neither, 0);
     // Points more than a window off the frame are lost in both.
     for (const Vector2d& p : {Vector2d(-40, 100), Vector2d(kW + 39.0, 100), Vector2d(100, -40)}) {
-      const BothTrackers t(to_gray8(big(cv::Rect(0, 0, kW, kH))),
-                           to_gray8(big(cv::Rect(0, 0, kW, kH))));
+      const BothTrackers t(to_gray8(big(cv::Rect(0, 0, kW, kH))), to_gray8(big(cv::Rect(0, 0, kW, kH))));
       EXPECT_FALSE(t.ours.track(p).has_value()) << p.transpose();
       EXPECT_FALSE(t.opencv.track(p).has_value()) << p.transpose();
     }
@@ -674,8 +651,7 @@ TEST(TargetTracker, BadInputThrows) {
   t.push_frame(good);
   cv::Mat smaller;
   cv::resize(good, smaller, cv::Size(kW / 2, kH / 2));
-  expect_error([&] { t.push_frame(smaller); },
-               {"TargetTracker::push_frame", "320x240", "160x120", "reset()"});
+  expect_error([&] { t.push_frame(smaller); }, {"TargetTracker::push_frame", "320x240", "160x120", "reset()"});
   // The failed calls changed nothing: the next good frame pairs with the first.
   t.push_frame(good);
   ASSERT_TRUE(t.has_previous());
@@ -709,9 +685,8 @@ TEST(TrackerConfig, ValidationNamesTheField) {
                {"TrackerConfig.max_iterations"});
   expect_error([&] { TargetTracker t(with([](TrackerConfig& c) { c.epsilon_px = 0.0; })); },
                {"TrackerConfig.epsilon_px"});
-  expect_error([&] {
-    TargetTracker t(with([](TrackerConfig& c) { c.max_forward_backward_error_px = std::nan(""); }));
-  }, {"TrackerConfig.max_forward_backward_error_px"});
+  expect_error([&] { TargetTracker t(with([](TrackerConfig& c) { c.max_forward_backward_error_px = std::nan(""); })); },
+               {"TrackerConfig.max_forward_backward_error_px"});
   EXPECT_NO_THROW(TargetTracker t(with([](TrackerConfig& c) { c.pyramid_levels = 0; })));
 }
 

@@ -14,9 +14,9 @@
 
 namespace {
 
+using depthavoid::test::expect_error;
 using depthavoid::yaml::Node;
 using depthavoid::yaml::parse;
-using depthavoid::test::expect_error;
 
 TEST(Yaml, NodesAsBefore) {
   const Node n = parse("%YAML:1.0\n---\na: 1\nb:\nc: ~\nd: 'x''y'\ne: \"q\\\"\\n\"\nf: [1, {g: h}]\n");
@@ -125,7 +125,9 @@ TEST(Yaml, SceneFilesGoThroughTheReader) {
     std::ofstream out(path, std::ios::binary);
     out << text;
   };
-  write("%YAML:1.0\ncylinders:\n  - {x: 60, y: 0, radius: 5, height: 20}\nboxes:\n  - min: [40, 5, 0]\n    max: [41, 15, 8]\n");
+  write(
+      "%YAML:1.0\ncylinders:\n  - {x: 60, y: 0, radius: 5, height: 20}\nboxes:\n  - min: [40, 5, 0]\n    max: [41, 15, "
+      "8]\n");
   const depthavoid::sim::Scene s = depthavoid::sim::load_scene(path);
   ASSERT_EQ(s.cylinders.size(), 1u);
   ASSERT_EQ(s.boxes.size(), 1u);

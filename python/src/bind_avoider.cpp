@@ -100,7 +100,8 @@ void bind_avoider(py::module_& m) {
   kwargs_init<FileConfig>(file_config);
   file_config.def_readwrite("avoider", &FileConfig::avoider, "AvoiderConfig (the top level of the YAML)")
       .def_readwrite("matcher", &FileConfig::matcher, "StereoMatcherConfig (under matcher:)")
-      .def("to_yaml", [](const FileConfig& c) { return config_to_yaml(c); }, "config_to_yaml(self)");
+      .def(
+          "to_yaml", [](const FileConfig& c) { return config_to_yaml(c); }, "config_to_yaml(self)");
   value_type<FileConfig>(file_config);
 
   m.def(

@@ -12,8 +12,9 @@ void bind_depth(py::module_& m) {
 
   py::class_<MetricDepthOptions> options(m, "MetricDepthOptions", "How metric depth is read.");
   kwargs_init<MetricDepthOptions>(options);
-  options.def_readwrite("infinity_code", &MetricDepthOptions::infinity_code,
-                        "a raw value meaning 'beyond range' (uint16 count or float metres); NaN: none")
+  options
+      .def_readwrite("infinity_code", &MetricDepthOptions::infinity_code,
+                     "a raw value meaning 'beyond range' (uint16 count or float metres); NaN: none")
       .def_readwrite("metres_per_count", &MetricDepthOptions::metres_per_count, "metres per uint16 count")
       .def("validate", &MetricDepthOptions::validate);
   value_type<MetricDepthOptions>(options);
@@ -37,13 +38,14 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
       .def_readonly_static("kInfinity", &DepthImage::kInfinity)
       .def_readonly_static("kSubpixel", &DepthImage::kSubpixel)
       .def_static(
-          "from_raw", [](py::handle raw) { return DepthImage(mat_from_array(raw, "DepthImage.from_raw", Use::kWrite)); },
+          "from_raw",
+          [](py::handle raw) { return DepthImage(mat_from_array(raw, "DepthImage.from_raw", Use::kWrite)); },
           py::arg("raw"), "The same as DepthImage(raw).")
       .def_static(
           "from_matcher",
           [](py::handle output, int min_disparity, double doffs_px) {
-            return DepthImage::from_matcher(mat_from_array(output, "DepthImage.from_matcher", Use::kRead), min_disparity,
-                                            doffs_px);
+            return DepthImage::from_matcher(mat_from_array(output, "DepthImage.from_matcher", Use::kRead),
+                                            min_disparity, doffs_px);
           },
           py::arg("matcher_output"), py::arg("min_disparity") = 0, py::arg("doffs_px") = 0.0,
           "OpenCV matcher output (int16, 16*delta; e.g. cv2.StereoSGBM.compute). Shares the array when nothing "
@@ -64,7 +66,9 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
           "Metric depth: float32 metres or uint16 counts (options.metres_per_count).")
       .def_static(
           "from_kitti",
-          [](py::handle kitti) { return DepthImage::from_kitti(mat_from_array(kitti, "DepthImage.from_kitti", Use::kRead)); },
+          [](py::handle kitti) {
+            return DepthImage::from_kitti(mat_from_array(kitti, "DepthImage.from_kitti", Use::kRead));
+          },
           py::arg("kitti_u16"), "KITTI's 16-bit encoding (uint16, 256*delta, 0 invalid).")
       .def(
           "to_disparity",
@@ -72,7 +76,8 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
           py::arg("invalid_value") = std::numeric_limits<float>::infinity(),
           "Float32 disparity in px; invalid pixels become invalid_value, infinitely far 0.")
       .def(
-          "to_metric_depth", [](const DepthImage& d, const StereoGeometry& g) { return array_from_mat(d.to_metric_depth(g)); },
+          "to_metric_depth",
+          [](const DepthImage& d, const StereoGeometry& g) { return array_from_mat(d.to_metric_depth(g)); },
           py::arg("geometry"), "Float32 metres: invalid NaN, infinitely far inf.")
       .def(
           "to_kitti", [](const DepthImage& d) { return array_from_mat(d.to_kitti()); }, "KITTI's uint16 encoding.")
@@ -84,15 +89,16 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
       .def("empty", &DepthImage::empty)
       .def_property_readonly("width", &DepthImage::width)
       .def_property_readonly("height", &DepthImage::height)
-      .def_property_readonly("shape", [](const DepthImage& d) { return py::make_tuple(d.height(), d.width()); },
-                             "(height, width), as NumPy's")
+      .def_property_readonly(
+          "shape", [](const DepthImage& d) { return py::make_tuple(d.height(), d.width()); },
+          "(height, width), as NumPy's")
       .def(
           "at",
           [](const DepthImage& d, int x, int y) {
             if (x < 0 || y < 0 || x >= d.width() || y >= d.height()) {
               throw py::index_error("DepthImage.at: pixel (" + std::to_string(x) + ", " + std::to_string(y) +
-                                    ") is outside the " + std::to_string(d.width()) + "x" +
-                                    std::to_string(d.height()) + " image");
+                                    ") is outside the " + std::to_string(d.width()) + "x" + std::to_string(d.height()) +
+                                    " image");
             }
             return d.at(x, y);
           },
@@ -109,14 +115,18 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
             return a;
           },
           py::arg("dtype") = py::none(), py::arg("copy") = py::none())
-      .def("data_address", [](const DepthImage& d) { return reinterpret_cast<std::uintptr_t>(d.mat().data); },
-           "The address of pixel (0, 0), to check that no copy was made.")
+      .def(
+          "data_address", [](const DepthImage& d) { return reinterpret_cast<std::uintptr_t>(d.mat().data); },
+          "The address of pixel (0, 0), to check that no copy was made.")
       .def("clone", &DepthImage::clone, "A deep copy.")
       .def("__copy__", [](const DepthImage& d) { return DepthImage(d); })
-      .def("__deepcopy__", [](const DepthImage& d, py::handle) { return d.clone(); }, py::arg("memo"))
+      .def(
+          "__deepcopy__", [](const DepthImage& d, py::handle) { return d.clone(); }, py::arg("memo"))
       .def_static(
           "apply_matcher_rules",
-          [](DepthImage& d, int min_disparity, double doffs_px) { DepthImage::apply_matcher_rules(d, min_disparity, doffs_px); },
+          [](DepthImage& d, int min_disparity, double doffs_px) {
+            DepthImage::apply_matcher_rules(d, min_disparity, doffs_px);
+          },
           py::arg("depth"), py::arg("min_disparity"), py::arg("doffs_px"), "from_matcher's rules, in place.")
       .def_static("is_valid", &DepthImage::is_valid, py::arg("d"))
       .def_static("is_infinitely_far", &DepthImage::is_infinitely_far, py::arg("d"))
@@ -165,7 +175,9 @@ numpy.asarray(depth) view the pixels without a copy. Copies of a DepthImage shar
       "A grayscale PFM file as a float32 array, top row first.");
   m.def(
       "write_pfm",
-      [](const std::string& path, py::handle image) { write_pfm(path, mat_from_array(image, "write_pfm", Use::kRead)); },
+      [](const std::string& path, py::handle image) {
+        write_pfm(path, mat_from_array(image, "write_pfm", Use::kRead));
+      },
       py::arg("path"), py::arg("image"), "Writes a float32 array as a little-endian grayscale PFM.");
 }
 

@@ -68,8 +68,10 @@ void bind_geometry(py::module_& m) {
       .def(py::init<>())
       .def_property_readonly("left_map_x", [](const StereoRectifier& r) { return array_from_mat(r.left_map_x, false); })
       .def_property_readonly("left_map_y", [](const StereoRectifier& r) { return array_from_mat(r.left_map_y, false); })
-      .def_property_readonly("right_map_x", [](const StereoRectifier& r) { return array_from_mat(r.right_map_x, false); })
-      .def_property_readonly("right_map_y", [](const StereoRectifier& r) { return array_from_mat(r.right_map_y, false); })
+      .def_property_readonly("right_map_x",
+                             [](const StereoRectifier& r) { return array_from_mat(r.right_map_x, false); })
+      .def_property_readonly("right_map_y",
+                             [](const StereoRectifier& r) { return array_from_mat(r.right_map_y, false); })
       .def(
           "rectify",
           [](const StereoRectifier& r, py::handle left_raw, py::handle right_raw) {

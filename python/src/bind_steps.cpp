@@ -38,7 +38,7 @@ void bind_steps(py::module_& m) {
 
   // ---- sky detection (§3.3.2) ----------------------------------------------------------------
   py::class_<SkyHorizon> sky_horizon(m, "SkyHorizon",
-                                 "The horizon as the line a*x + b*y + c = 0; below it (> 0) nothing is sky.");
+                                     "The horizon as the line a*x + b*y + c = 0; below it (> 0) nothing is sky.");
   kwargs_init<SkyHorizon>(sky_horizon);
   sky_horizon.def_readwrite("a", &SkyHorizon::a)
       .def_readwrite("b", &SkyHorizon::b)
@@ -100,7 +100,8 @@ void bind_steps(py::module_& m) {
       .def(
           "level",
           [](const DisparityPyramid& p, int k) {
-            if (p.empty() || k < 0 || k > p.top_level()) throw py::index_error("DisparityPyramid.level: no level " + std::to_string(k));
+            if (p.empty() || k < 0 || k > p.top_level())
+              throw py::index_error("DisparityPyramid.level: no level " + std::to_string(k));
             return array_from_mat(p.level(k).clone());
           },
           py::arg("k"), "Level k as an int16 array (a copy; level 0 includes the padding).")
@@ -173,9 +174,8 @@ void bind_steps(py::module_& m) {
           py::gil_scoped_release release;
           return test_corridor(pyramid, g, q);
         }
-        return test_corridor(pyramid, g, q, [&](int level, int i, int j, CellOutcome outcome) {
-          on_cell(level, i, j, outcome);
-        });
+        return test_corridor(pyramid, g, q,
+                             [&](int level, int i, int j, CellOutcome outcome) { on_cell(level, i, j, outcome); });
       },
       py::arg("pyramid"), py::arg("geometry"), py::arg("query"), py::arg("on_cell") = py::none(),
       "The pyramid search (§4.2); on_cell(level, i, j, CellOutcome) is called for every visited cell.");
@@ -236,8 +236,8 @@ void bind_steps(py::module_& m) {
   m.def("angle_difference", &angle_difference, py::arg("a_rad"), py::arg("b_rad"));
   m.def("direction_cost", &direction_cost, py::arg("weights"), py::arg("candidate"), py::arg("reference"));
   m.def("distance_cost", &distance_cost, py::arg("weights"), py::arg("free_distance_m"));
-  m.def("cost", &cost, py::arg("weights"), py::arg("free_distance_m"), py::arg("candidate_cam"), py::arg("reference_cam"),
-        "Eq. 12.");
+  m.def("cost", &cost, py::arg("weights"), py::arg("free_distance_m"), py::arg("candidate_cam"),
+        py::arg("reference_cam"), "Eq. 12.");
 
   // ---- the vehicle's path ----------------------------------------------------------------------
   py::class_<VehicleLimits> limits(m, "VehicleLimits", "What the avoider assumes of the vehicle.");

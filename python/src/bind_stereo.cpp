@@ -115,8 +115,8 @@ void bind_stereo(py::module_& m) {
             return self.matcher.last_removed();
           },
           "What the last compute() removed.")
-      .def_property_readonly("config", [](const PyStereoMatcher& self) { return self.matcher.config(); },
-                             "The matcher's config (a copy).")
+      .def_property_readonly(
+          "config", [](const PyStereoMatcher& self) { return self.matcher.config(); }, "The matcher's config (a copy).")
       .def_property_readonly("geometry", [](const PyStereoMatcher& self) { return self.geometry; })
       .def(
           "unmatched_columns", [](const PyStereoMatcher& self) { return self.matcher.unmatched_columns(); },

@@ -58,10 +58,12 @@ std::string fields_repr(py::handle self);
 /// Adds __eq__, __repr__, __copy__ and __deepcopy__ (both plain C++ copies) to a value type.
 template <typename T, typename Class>
 void value_type(Class& c) {
-  c.def("__eq__", [](py::handle a, py::handle b) { return fields_equal(a, b); }, py::is_operator());
+  c.def(
+      "__eq__", [](py::handle a, py::handle b) { return fields_equal(a, b); }, py::is_operator());
   c.def("__repr__", [](py::handle self) { return fields_repr(self); });
   c.def("__copy__", [](const T& self) { return T(self); });
-  c.def("__deepcopy__", [](const T& self, py::handle) { return T(self); }, py::arg("memo"));
+  c.def(
+      "__deepcopy__", [](const T& self, py::handle) { return T(self); }, py::arg("memo"));
   c.attr("__hash__") = py::none();
 }
 

@@ -96,7 +96,7 @@ bool wrappable(const py::array& a, int cn, size_t& row_step) {
 cv::Mat mat_from_array(py::handle object, const char* what, Use use, bool* copied) {
   py::module_ np = py::module_::import("numpy");
   py::array a = py::isinstance<py::array>(object) ? py::reinterpret_borrow<py::array>(object)
-                                                   : py::array(np.attr("asarray")(object));
+                                                  : py::array(np.attr("asarray")(object));
   if (copied != nullptr) *copied = false;
   const int depth = cv_depth_of(a.dtype());
   if (depth < 0) {
@@ -117,8 +117,8 @@ cv::Mat mat_from_array(py::handle object, const char* what, Use use, bool* copie
   size_t step = 0;
   if (!wrappable(a, cn, step) || (use == Use::kWrite && !a.writeable())) {
     // A C-contiguous, native, writeable copy: always wrappable.
-    a = py::array(np.attr("array")(a, py::arg("dtype") = a.dtype().attr("newbyteorder")("="),
-                                   py::arg("order") = "C", py::arg("copy") = true));
+    a = py::array(np.attr("array")(a, py::arg("dtype") = a.dtype().attr("newbyteorder")("="), py::arg("order") = "C",
+                                   py::arg("copy") = true));
     if (copied != nullptr) *copied = true;
     if (!wrappable(a, cn, step)) fail(what, "could not lay the array out for OpenCV");
   }

@@ -17,9 +17,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "depthavoid/depthavoid.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/config_io.hpp"
-#include "depthavoid/depthavoid.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 #include "depthavoid/viz/visualize.hpp"
 
@@ -197,8 +197,8 @@ int run_depth(const std::string& depth_path, const std::string& left_path, const
   const FileConfig config = load_config(c);
   const DepthImage depth = load_depth_image(depth_path);
   const Calibration calib = load_calibration(c.calib, depth.size(), c.unit());
-  cv::Mat left = left_path.empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64))
-                                   : read_image(left_path);
+  cv::Mat left =
+      left_path.empty() ? cv::Mat(depth.height(), depth.width(), CV_8UC1, cv::Scalar(64)) : read_image(left_path);
   if (left.size() != depth.size()) {
     throw Error("the left image is " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
                 " but the depth image is " + std::to_string(depth.width()) + "x" + std::to_string(depth.height()));
@@ -240,9 +240,9 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
   const size_t total = pairs ? static_cast<ImagePairSequence*>(camera.get())->size()
                              : static_cast<DepthFileSequence*>(camera.get())->size();
   // Pairs are matched by the sequence's own StereoMatcher, whose blind columns are these.
-  ObstacleAvoider avoider(calib.geometry, pairs ? with_unmatched_columns(config.avoider,
-                                                                         StereoMatcher(calib.geometry, config.matcher))
-                                                : config.avoider);
+  ObstacleAvoider avoider(
+      calib.geometry,
+      pairs ? with_unmatched_columns(config.avoider, StereoMatcher(calib.geometry, config.matcher)) : config.avoider);
   prepare_out_dir(c.out);
   // --out gets decisions.jsonl and the pictures under temporary names, put in place together at
   // the end: a failure (or a kill) leaves no decisions.jsonl or chain_NNNN.png of a partial run.
@@ -285,7 +285,8 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
     }
     ++n;
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    std::fprintf(stderr, "\rframe %zu/%zu, %.1f frames/s", n, total, seconds > 0 ? static_cast<double>(n) / seconds : 0.0);
+    std::fprintf(stderr, "\rframe %zu/%zu, %.1f frames/s", n, total,
+                 seconds > 0 ? static_cast<double>(n) / seconds : 0.0);
     std::fflush(stderr);
   }
   if (lines.is_open()) {

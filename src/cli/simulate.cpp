@@ -25,8 +25,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/plot.hpp"
 #include "depthavoid/sim/scene.hpp"
@@ -49,8 +49,8 @@ struct SimulateOptions {
   int batch = 0;
   double rate_hz = 10.0;
   double max_time_s = 80.0;
-  double goal_distance_m = 0.0;  // 0: the scenario's own (120 m)
-  std::string yaw = "velocity";  // velocity | target
+  double goal_distance_m = 0.0;   // 0: the scenario's own (120 m)
+  std::string yaw = "velocity";   // velocity | target
   bool attitude = false;          // the body tilts with its acceleration; the avoider gets gravity
   bool no_goal_distance = false;  // give the avoider the goal's direction only (rounds 1-3)
   double camera_pitch_deg = 0.0;  // the camera mounted pitched up (negative: down) on the body
@@ -78,8 +78,8 @@ std::vector<Resolution> parse_resolutions(const std::string& text) {
     Resolution r;
     int used = 0;
     char x = 0;
-    if (std::sscanf(item.c_str(), "%d%c%d%n", &r.width, &x, &r.height, &used) != 3 ||
-        (x != 'x' && x != 'X') || used != static_cast<int>(item.size())) {
+    if (std::sscanf(item.c_str(), "%d%c%d%n", &r.width, &x, &r.height, &used) != 3 || (x != 'x' && x != 'X') ||
+        used != static_cast<int>(item.size())) {
       detail::fail("--resolution '", item, "' is not WIDTHxHEIGHT (e.g. 320x240)");
     }
     if (r.width < 32 || r.height < 24 || r.width > 4096 || r.height > 4096) {
@@ -135,8 +135,7 @@ Scenario make_scenario(const std::string& name, std::uint64_t seed, double goal_
   if (name == "tree") {
     sc.scene = sim::paper_tree_scene();
   } else if (name == "forest") {
-    if (d < 25.0)
-      detail::fail("--goal-distance ", d, " m is too short for the forest (at least 25 m)");
+    if (d < 25.0) detail::fail("--goal-distance ", d, " m is too short for the forest (at least 25 m)");
     sc.scene = sim::goal_forest(seed, d);
     sc.seeded = true;
   } else if (name == "poles") {
@@ -153,8 +152,7 @@ Scenario make_scenario(const std::string& name, std::uint64_t seed, double goal_
     if (sc.scene.goal) sc.goal = *sc.scene.goal;
     if (goal_distance_m > 0) sc.goal = sc.start + Eigen::Vector3d(goal_distance_m, 0.0, 0.0);
   } else {
-    detail::fail("--scenario '", name,
-                 "' is not tree, forest, poles, wall, deadend or a .yaml scene file");
+    detail::fail("--scenario '", name, "' is not tree, forest, poles, wall, deadend or a .yaml scene file");
   }
   return sc;
 }
@@ -183,9 +181,8 @@ json stats_json(const std::vector<double>& v) {
           {"max", *std::max_element(v.begin(), v.end())}};
 }
 
-constexpr DecisionSource kSources[] = {DecisionSource::kGoal,     DecisionSource::kVelocity,
-                                       DecisionSource::kTracked,  DecisionSource::kRing,
-                                       DecisionSource::kQuadtree, DecisionSource::kHover};
+constexpr DecisionSource kSources[] = {DecisionSource::kGoal, DecisionSource::kVelocity, DecisionSource::kTracked,
+                                       DecisionSource::kRing, DecisionSource::kQuadtree, DecisionSource::kHover};
 
 std::vector<double> process_times(const sim::FlightResult& r) {
   std::vector<double> v;
@@ -203,14 +200,11 @@ std::vector<double> matching_times(const sim::FlightResult& r, sim::DepthSource 
 // Path length (plus the few metres left to the goal when the flight ended inside the goal radius)
 // over the straight line, minus 1.
 double path_overhead(const sim::FlightResult& r) {
-  return r.straight_line_m > 0
-             ? (r.path_length_m + r.final_goal_distance_m) / r.straight_line_m - 1.0
-             : std::nan("");
+  return r.straight_line_m > 0 ? (r.path_length_m + r.final_goal_distance_m) / r.straight_line_m - 1.0 : std::nan("");
 }
 
-json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolution& res,
-                 sim::DepthSource source, const sim::FlightConfig& fc, std::uint64_t seed,
-                 double wall_s, bool frames) {
+json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolution& res, sim::DepthSource source,
+                 const sim::FlightConfig& fc, std::uint64_t seed, double wall_s, bool frames) {
   json j;
   j["scenario"] = sc.name;
   if (sc.seeded) j["seed"] = seed;
@@ -234,15 +228,13 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
   j["hover_time_s"] = r.hover_time_s;
   j["frames"] = r.samples.size();
   json by_source;
-  for (DecisionSource s : kSources)
-    by_source[to_string(s)] = r.frames_by_source[static_cast<int>(s)];
+  for (DecisionSource s : kSources) by_source[to_string(s)] = r.frames_by_source[static_cast<int>(s)];
   j["frames_by_source"] = by_source;
   j["max_speed_mps"] = r.max_speed_mps;
   j["max_acceleration_mps2"] = r.max_acceleration_mps2;
   j["max_corridors_tested"] = r.max_corridors_tested;
   j["budget_frames"] = r.budget_frames;
-  j["timings_us"] = {{"process", stats_json(process_times(r))},
-                     {"matching", stats_json(matching_times(r, source))}};
+  j["timings_us"] = {{"process", stats_json(process_times(r))}, {"matching", stats_json(matching_times(r, source))}};
   j["wall_time_s"] = wall_s;
   if (frames) {
     json list = json::array();
@@ -298,8 +290,8 @@ void write_png(const fs::path& path, const cv::Mat& image) {
 
 // ---- flights -----------------------------------------------------------------------------------
 
-sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o,
-                                const FileConfig& file, sim::DepthSource source) {
+sim::FlightConfig flight_config(const Scenario& sc, const SimulateOptions& o, const FileConfig& file,
+                                sim::DepthSource source) {
   sim::FlightConfig fc;
   fc.start = sc.start;
   fc.goal = sc.goal;
@@ -351,8 +343,7 @@ std::string track_label(const Resolution& res, sim::DepthSource source) {
 }
 
 cv::Mat top_view(const Scenario& sc, const std::vector<sim::FlightResult>& flights,
-                 const std::vector<sim::TrackStyle>& styles, const std::string& title,
-                 double vehicle_radius_m) {
+                 const std::vector<sim::TrackStyle>& styles, const std::string& title, double vehicle_radius_m) {
   sim::TopViewOptions opt;
   opt.start = sc.start;
   opt.goal = sc.goal;
@@ -382,18 +373,16 @@ int run_single(const SimulateOptions& o, const FileConfig& file) {
   for (const Resolution& res : resolutions) {
     for (sim::DepthSource source : depths) {
       const sim::FlightConfig fc = flight_config(sc, o, file, source);
-      std::fprintf(stderr, "flying %s at %s with %s depth ...\n", sc.name.c_str(),
-                   res.text().c_str(), sim::to_string(source));
+      std::fprintf(stderr, "flying %s at %s with %s depth ...\n", sc.name.c_str(), res.text().c_str(),
+                   sim::to_string(source));
       Timed t = timed_fly(sc.scene, res, fc);
       list.push_back(flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, false));
-      list_with_frames.push_back(
-          flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, true));
+      list_with_frames.push_back(flight_json(t.result, sc, res, source, fc, o.seed, t.wall_s, true));
       sim::TrackStyle style;
       style.label = track_label(res, source) + (t.result.collided ? " (collided)" : "");
       style.colour_bgr = sim::track_colour(static_cast<int>(flights.size()));
       // Earlier tracks thicker, so that identical paths stay visible under later ones.
-      style.thickness_px =
-          2 + 2 * static_cast<int>(resolutions.size() * depths.size() - 1 - flights.size());
+      style.thickness_px = 2 + 2 * static_cast<int>(resolutions.size() * depths.size() - 1 - flights.size());
       flights.push_back(std::move(t.result));
       styles.push_back(style);
       last = fc;
@@ -414,11 +403,9 @@ int run_single(const SimulateOptions& o, const FileConfig& file) {
   if (!o.out.empty()) {
     flights.push_back(ref);
     styles.push_back(reference_style());
-    const std::string title = "scenario " + sc.name +
-                              (sc.seeded ? " seed " + std::to_string(o.seed) : "") +
+    const std::string title = "scenario " + sc.name + (sc.seeded ? " seed " + std::to_string(o.seed) : "") +
                               ": flown paths with avoidance (solid) and without (dotted)";
-    write_png(fs::path(o.out) / "top_view.png",
-              top_view(sc, flights, styles, title, last.vehicle.radius_m));
+    write_png(fs::path(o.out) / "top_view.png", top_view(sc, flights, styles, title, last.vehicle.radius_m));
     write_text(fs::path(o.out) / "summary.json", summary_file.dump(2) + "\n");
   }
   std::cout << summary.dump() << std::endl;
@@ -452,16 +439,14 @@ const char* kCsvHeader =
 std::string csv_row(const BatchRow& b) {
   const sim::FlightResult& r = b.r;
   std::string s = std::to_string(b.seed) + "," + (r.collided ? "1" : "0") + "," +
-                  (r.collided ? fmt("%.2f", r.collision_time_s) : std::string()) + "," +
-                  (r.reached_goal ? "1" : "0") + "," + fmt("%.3f", r.min_clearance_m) + "," +
-                  fmt("%.2f", r.path_length_m) + "," + fmt("%.2f", r.straight_line_m) + "," +
-                  fmt("%.4f", path_overhead(r)) + "," + fmt("%.2f", r.time_s) + "," +
-                  fmt("%.2f", r.final_goal_distance_m) + "," + fmt("%.2f", r.hover_time_s) + "," +
+                  (r.collided ? fmt("%.2f", r.collision_time_s) : std::string()) + "," + (r.reached_goal ? "1" : "0") +
+                  "," + fmt("%.3f", r.min_clearance_m) + "," + fmt("%.2f", r.path_length_m) + "," +
+                  fmt("%.2f", r.straight_line_m) + "," + fmt("%.4f", path_overhead(r)) + "," + fmt("%.2f", r.time_s) +
+                  "," + fmt("%.2f", r.final_goal_distance_m) + "," + fmt("%.2f", r.hover_time_s) + "," +
                   std::to_string(r.samples.size());
-  for (DecisionSource src : kSources)
-    s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
-  s += "," + fmt("%.0f", b.median_process_us) + "," + fmt("%.0f", b.median_matching_us) + "," +
-       fmt("%.2f", b.wall_s) + "," + std::to_string(b.trees) + "," + std::to_string(r.max_corridors_tested) + "," +
+  for (DecisionSource src : kSources) s += "," + std::to_string(r.frames_by_source[static_cast<int>(src)]);
+  s += "," + fmt("%.0f", b.median_process_us) + "," + fmt("%.0f", b.median_matching_us) + "," + fmt("%.2f", b.wall_s) +
+       "," + std::to_string(b.trees) + "," + std::to_string(r.max_corridors_tested) + "," +
        std::to_string(r.budget_frames);
   return s;
 }
@@ -470,8 +455,7 @@ struct BatchTotals {
   int flights = 0, collisions = 0, reached = 0;
   int timed_out = 0;  // neither collided nor reached the goal
   double median_hover_s = std::nan(""), mean_hover_s = std::nan("");
-  double median_overhead = std::nan(""), median_process_us = std::nan(""),
-         median_matching_us = std::nan("");
+  double median_overhead = std::nan(""), median_process_us = std::nan(""), median_matching_us = std::nan("");
   double min_clearance = std::nan(""), median_wall_s = std::nan("");
 };
 
@@ -504,62 +488,56 @@ BatchTotals totals(const std::vector<BatchRow>& rows, const std::vector<double>&
   return t;
 }
 
-json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res,
-                sim::DepthSource source, const sim::FlightConfig& fc, const SimulateOptions& o,
-                int planned, double elapsed_s) {
+json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res, sim::DepthSource source,
+                const sim::FlightConfig& fc, const SimulateOptions& o, int planned, double elapsed_s) {
   const double n = std::max(1, t.flights);
-  return {
-      {"scenario", sc.name},
-      {"resolution", res.text()},
-      {"depth", sim::to_string(source)},
-      {"camera_rate_hz", fc.camera_rate_hz},
-      {"goal", vec(fc.goal)},
-      {"first_seed", o.seed},
-      {"flights_planned", planned},
-      {"flights", t.flights},
-      {"collisions", t.collisions},
-      {"collision_free_rate", t.flights > 0 ? json((t.flights - t.collisions) / n) : json(nullptr)},
-      {"goal_reached", t.reached},
-      {"goal_reached_rate", t.flights > 0 ? json(t.reached / n) : json(nullptr)},
-      {"timed_out", t.timed_out},
-      {"median_hover_s", number_or_null(t.median_hover_s)},
-      {"mean_hover_s", number_or_null(t.mean_hover_s)},
-      {"yaw_policy", sim::to_string(fc.yaw_policy)},
-      {"attitude", fc.vehicle.tilt_with_acceleration},
-      {"corridor_model", to_string(fc.avoider.corridor_model)},
-      {"median_path_overhead", number_or_null(t.median_overhead)},
-      {"min_clearance_m", number_or_null(t.min_clearance)},
-      {"median_process_us", number_or_null(t.median_process_us)},
-      {"median_matching_us", number_or_null(t.median_matching_us)},
-      {"median_wall_s_per_flight", number_or_null(t.median_wall_s)},
-      {"elapsed_s", elapsed_s}};
+  return {{"scenario", sc.name},
+          {"resolution", res.text()},
+          {"depth", sim::to_string(source)},
+          {"camera_rate_hz", fc.camera_rate_hz},
+          {"goal", vec(fc.goal)},
+          {"first_seed", o.seed},
+          {"flights_planned", planned},
+          {"flights", t.flights},
+          {"collisions", t.collisions},
+          {"collision_free_rate", t.flights > 0 ? json((t.flights - t.collisions) / n) : json(nullptr)},
+          {"goal_reached", t.reached},
+          {"goal_reached_rate", t.flights > 0 ? json(t.reached / n) : json(nullptr)},
+          {"timed_out", t.timed_out},
+          {"median_hover_s", number_or_null(t.median_hover_s)},
+          {"mean_hover_s", number_or_null(t.mean_hover_s)},
+          {"yaw_policy", sim::to_string(fc.yaw_policy)},
+          {"attitude", fc.vehicle.tilt_with_acceleration},
+          {"corridor_model", to_string(fc.avoider.corridor_model)},
+          {"median_path_overhead", number_or_null(t.median_overhead)},
+          {"min_clearance_m", number_or_null(t.min_clearance)},
+          {"median_process_us", number_or_null(t.median_process_us)},
+          {"median_matching_us", number_or_null(t.median_matching_us)},
+          {"median_wall_s_per_flight", number_or_null(t.median_wall_s)},
+          {"elapsed_s", elapsed_s}};
 }
 
-std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& rows,
-                           const Scenario& sc, const Resolution& res, sim::DepthSource source,
-                           const sim::FlightConfig& fc, int planned) {
+std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& rows, const Scenario& sc,
+                           const Resolution& res, sim::DepthSource source, const sim::FlightConfig& fc, int planned) {
   std::ostringstream md;
   const double n = std::max(1, t.flights);
   md << "# Batch: " << sc.name << ", " << res.text() << ", " << sim::to_string(source) << " depth, "
      << fc.camera_rate_hz << " Hz\n\n";
-  md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", "
-     << fc.start.y() << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y()
-     << ", " << fc.goal.z() << ").\n\n";
-  md << "Corridor model " << to_string(fc.avoider.corridor_model) << ", yaw policy "
-     << sim::to_string(fc.yaw_policy) << ".\n\n";
+  md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", " << fc.start.y()
+     << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y() << ", " << fc.goal.z() << ").\n\n";
+  md << "Corridor model " << to_string(fc.avoider.corridor_model) << ", yaw policy " << sim::to_string(fc.yaw_policy)
+     << ".\n\n";
   md << "| flights | collision-free | goal reached | timed out | mean hover (s) | median path overhead | "
         "min clearance (m) | median process() (ms) "
         "| median matching (ms) | median wall time per flight (s) |\n";
   md << "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   md << "| " << t.flights << " | " << (t.flights - t.collisions) << " ("
      << fmt("%.1f", 100.0 * (t.flights - t.collisions) / n) << " %) | " << t.reached << " ("
-     << fmt("%.1f", 100.0 * t.reached / n) << " %) | " << t.timed_out << " | " << fmt("%.1f", t.mean_hover_s)
-     << " | " << fmt("%.2f %%", 100.0 * t.median_overhead)
-     << " | " << fmt("%.2f", t.min_clearance) << " | " << fmt("%.2f", t.median_process_us / 1000.0)
-     << " | "
-     << (std::isfinite(t.median_matching_us) ? fmt("%.2f", t.median_matching_us / 1000.0)
-                                             : std::string("–"))
-     << " | " << fmt("%.1f", t.median_wall_s) << " |\n\n";
+     << fmt("%.1f", 100.0 * t.reached / n) << " %) | " << t.timed_out << " | " << fmt("%.1f", t.mean_hover_s) << " | "
+     << fmt("%.2f %%", 100.0 * t.median_overhead) << " | " << fmt("%.2f", t.min_clearance) << " | "
+     << fmt("%.2f", t.median_process_us / 1000.0) << " | "
+     << (std::isfinite(t.median_matching_us) ? fmt("%.2f", t.median_matching_us / 1000.0) : std::string("–")) << " | "
+     << fmt("%.1f", t.median_wall_s) << " |\n\n";
   md << "Path overhead = (path length + distance left to the goal) / straight line − 1, over the "
         "flights that reached the goal. Frame times are medians over every frame of every "
         "flight.\n\n";
@@ -570,10 +548,10 @@ std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& ro
   md << "|---:|:-:|:-:|---:|---:|---:|---:|---:|:-:|---:|\n";
   for (const BatchRow& b : rows) {
     const sim::FlightResult& r = b.r;
-    md << "| " << b.seed << " | " << (r.collided ? "**yes**" : "no") << " | "
-       << (r.reached_goal ? "yes" : "**no**") << " | " << fmt("%.2f", r.min_clearance_m) << " | "
-       << fmt("%.2f %%", 100.0 * path_overhead(r)) << " | " << fmt("%.1f", r.time_s) << " | "
-       << fmt("%.1f", r.final_goal_distance_m) << " | " << fmt("%.1f", r.hover_time_s) << " | ";
+    md << "| " << b.seed << " | " << (r.collided ? "**yes**" : "no") << " | " << (r.reached_goal ? "yes" : "**no**")
+       << " | " << fmt("%.2f", r.min_clearance_m) << " | " << fmt("%.2f %%", 100.0 * path_overhead(r)) << " | "
+       << fmt("%.1f", r.time_s) << " | " << fmt("%.1f", r.final_goal_distance_m) << " | " << fmt("%.1f", r.hover_time_s)
+       << " | ";
     for (size_t k = 0; k < 6; ++k) md << (k ? "/" : "") << r.frames_by_source[k];
     md << " | " << fmt("%.2f", b.median_process_us / 1000.0) << " |\n";
   }
@@ -586,15 +564,13 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
   if (resolutions.size() != 1 || depths.size() != 1) {
     detail::fail("--batch flies one configuration: give one --resolution and one --depth");
   }
-  if (o.out.empty())
-    detail::fail("--batch needs --out DIR for batch.csv, batch.md and the failures' top views");
+  if (o.out.empty()) detail::fail("--batch needs --out DIR for batch.csv, batch.md and the failures' top views");
   const Resolution res = resolutions[0];
   const sim::DepthSource source = depths[0];
   prepare_out_dir(o.out);
   const fs::path root(o.out);
   // Validate everything once before the first flight.
-  const sim::FlightConfig fc0 =
-      flight_config(make_scenario(o.scenario, o.seed, o.goal_distance_m), o, file, source);
+  const sim::FlightConfig fc0 = flight_config(make_scenario(o.scenario, o.seed, o.goal_distance_m), o, file, source);
 
   std::ofstream csv(root / "batch.csv");
   if (!csv) detail::fail("cannot write '", (root / "batch.csv").string(), "'");
@@ -623,12 +599,10 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
     if (failed) {
       const sim::FlightResult ref = reference_flight(sc, fc);
       sim::TrackStyle style;
-      style.label =
-          track_label(res, source) + (row.r.collided ? " (collided)" : " (goal not reached)");
+      style.label = track_label(res, source) + (row.r.collided ? " (collided)" : " (goal not reached)");
       style.colour_bgr = sim::track_colour(0);
       const std::string title = "scenario " + sc.name + " seed " + std::to_string(seed) + ", " +
-                                track_label(res, source) + ": " +
-                                (row.r.collided ? "collision" : "goal not reached");
+                                track_label(res, source) + ": " + (row.r.collided ? "collision" : "goal not reached");
       write_png(root / ("fail_seed_" + std::to_string(seed) + ".png"),
                 top_view(sc, {row.r, ref}, {style, reference_style()}, title, fc.vehicle.radius_m));
       write_text(root / ("fail_seed_" + std::to_string(seed) + ".json"),
@@ -638,24 +612,19 @@ int run_batch(const SimulateOptions& o, const FileConfig& file) {
     const BatchTotals tot = totals(rows, all_process, all_matching);
     const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
     write_text(root / "batch.md", batch_markdown(tot, rows, sc, res, source, fc0, o.batch));
-    write_text(root / "batch_summary.json",
-               batch_json(tot, sc, res, source, fc0, o, o.batch, elapsed).dump(2) + "\n");
+    write_text(root / "batch_summary.json", batch_json(tot, sc, res, source, fc0, o, o.batch, elapsed).dump(2) + "\n");
     const double eta = elapsed / (k + 1) * (o.batch - k - 1);
-    std::fprintf(
-        stderr,
-        "%sflight %d/%d, collisions %d, goal reached %d, seed %llu %s, %.1f s/flight, eta %.0f s%s",
-        tty ? "\r" : "", k + 1, o.batch, tot.collisions, tot.reached,
-        static_cast<unsigned long long>(seed),
-        rows.back().r.collided ? "COLLIDED"
-                               : (rows.back().r.reached_goal ? "ok" : "GOAL NOT REACHED"),
-        elapsed / (k + 1), eta, tty ? "   " : "\n");
+    std::fprintf(stderr, "%sflight %d/%d, collisions %d, goal reached %d, seed %llu %s, %.1f s/flight, eta %.0f s%s",
+                 tty ? "\r" : "", k + 1, o.batch, tot.collisions, tot.reached, static_cast<unsigned long long>(seed),
+                 rows.back().r.collided ? "COLLIDED" : (rows.back().r.reached_goal ? "ok" : "GOAL NOT REACHED"),
+                 elapsed / (k + 1), eta, tty ? "   " : "\n");
     std::fflush(stderr);
   }
   if (tty) std::fprintf(stderr, "\n");
   const BatchTotals tot = totals(rows, all_process, all_matching);
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-  std::cout << batch_json(tot, make_scenario(o.scenario, o.seed, o.goal_distance_m), res, source,
-                          fc0, o, o.batch, elapsed)
+  std::cout << batch_json(tot, make_scenario(o.scenario, o.seed, o.goal_distance_m), res, source, fc0, o, o.batch,
+                          elapsed)
                    .dump()
             << std::endl;
   return 0;
@@ -677,19 +646,16 @@ void add_simulate_command(CLI::App& app) {
                                      "13) and a JSON summary, or a batch");
   sim->add_option("--scenario", o->scenario, "tree | forest | poles | wall | deadend | SCENE.yaml")
       ->capture_default_str();
-  sim->add_option("--resolution", o->resolution,
-                  "image size WxH, or a comma-separated list (single mode)")
+  sim->add_option("--resolution", o->resolution, "image size WxH, or a comma-separated list (single mode)")
       ->capture_default_str();
   sim->add_option("--depth", o->depth, "ideal | sgbm | bm, or a comma-separated list (single mode)")
       ->capture_default_str();
-  sim->add_option("--seed", o->seed, "seed of the forest / pole field (batch: the first seed)")
-      ->capture_default_str();
+  sim->add_option("--seed", o->seed, "seed of the forest / pole field (batch: the first seed)")->capture_default_str();
   sim->add_option("--config", o->config, "YAML config (see `depthavoid config`)");
-  sim->add_option("--out", o->out,
-                  "directory for top_view.png and summary.json (batch: batch.csv, batch.md, ...)");
-  sim->add_option("--batch", o->batch, "fly N seeds from --seed and write a table")
-      ->check(CLI::NonNegativeNumber);
-  sim->add_option("--yaw", o->yaw, "yaw policy while flying: velocity (follow the flight direction) | target "
+  sim->add_option("--out", o->out, "directory for top_view.png and summary.json (batch: batch.csv, batch.md, ...)");
+  sim->add_option("--batch", o->batch, "fly N seeds from --seed and write a table")->check(CLI::NonNegativeNumber);
+  sim->add_option("--yaw", o->yaw,
+                  "yaw policy while flying: velocity (follow the flight direction) | target "
                   "(toward the target at the yaw-rate limit)");
   sim->add_flag("--attitude", o->attitude,
                 "the body tilts with its acceleration (camera with it) and the avoider gets the gravity direction");

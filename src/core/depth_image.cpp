@@ -246,8 +246,7 @@ DepthImage DepthImage::from_metric_depth(const cv::Mat& depth, const StereoGeome
 DepthImage DepthImage::from_kitti(const cv::Mat& kitti_u16) {
   require_non_empty(kitti_u16, "DepthImage::from_kitti");
   if (kitti_u16.type() != CV_16UC1) {
-    detail::fail("DepthImage::from_kitti: expected CV_16UC1 (v = 256 * disparity), got ",
-                 type_name(kitti_u16.type()));
+    detail::fail("DepthImage::from_kitti: expected CV_16UC1 (v = 256 * disparity), got ", type_name(kitti_u16.type()));
   }
   DepthImage out(kitti_u16.cols, kitti_u16.rows);
   for (int y = 0; y < kitti_u16.rows; ++y) {
@@ -278,8 +277,8 @@ cv::Mat DepthImage::to_metric_depth(const StereoGeometry& geometry) const {
   check_raw(mat_, "DepthImage::to_metric_depth");
   geometry.validate();
   if (mat_.cols != geometry.width || mat_.rows != geometry.height) {
-    detail::fail("DepthImage::to_metric_depth: depth image is ", mat_.cols, "x", mat_.rows,
-                 " but the geometry is ", geometry.width, "x", geometry.height);
+    detail::fail("DepthImage::to_metric_depth: depth image is ", mat_.cols, "x", mat_.rows, " but the geometry is ",
+                 geometry.width, "x", geometry.height);
   }
   cv::Mat out(mat_.rows, mat_.cols, CV_32FC1);
   for (int y = 0; y < mat_.rows; ++y) {

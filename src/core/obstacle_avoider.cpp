@@ -33,7 +33,8 @@ void require_finite_positive(const char* field, double v, const char* unit) {
 /// is a unit mistake or nonsense (a radius of 1e300 m), and the arithmetic would leave the range
 /// the tests cover.
 void require_at_most(const char* field, double v, double max, const char* unit) {
-  if (!(v <= max)) detail::fail("AvoiderConfig.", field, " = ", v, unit, " is above ", max, unit, ", the most it may be");
+  if (!(v <= max))
+    detail::fail("AvoiderConfig.", field, " = ", v, unit, " is above ", max, unit, ", the most it may be");
 }
 
 }  // namespace
@@ -66,8 +67,9 @@ void AvoiderConfig::validate() const {
   require_at_most("corridor_radius_m", corridor_radius_m, 100.0, " m");
   require_finite_positive("target_distance_m", target_distance_m, " m");
   if (target_distance_m > decision_distance_m) {
-    detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m, " m must be <= decision_distance_m = ",
-                 decision_distance_m, " m (a target beyond tau lies where no obstacle was looked for)");
+    detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m,
+                 " m must be <= decision_distance_m = ", decision_distance_m,
+                 " m (a target beyond tau lies where no obstacle was looked for)");
   }
   if (corridor_model != CorridorModel::kSafe && corridor_model != CorridorModel::kPaper) {
     detail::fail("AvoiderConfig.corridor_model = ", static_cast<int>(corridor_model), " is not a CorridorModel");
@@ -79,8 +81,7 @@ void AvoiderConfig::validate() const {
   detail::require_in_range("AvoiderConfig.unseen_right_columns", unseen_right_columns, 0, 1 << 15, " px");
   speck.validate();
   sky.validate();
-  detail::require_in_range("AvoiderConfig.pyramid_top_level", pyramid_top_level, 0,
-                           DisparityPyramid::kMaxTopLevel);
+  detail::require_in_range("AvoiderConfig.pyramid_top_level", pyramid_top_level, 0, DisparityPyramid::kMaxTopLevel);
   quadtree.validate(pyramid_top_level);
   ring.validate();
   tracker.validate();
@@ -219,7 +220,8 @@ bool ObstacleAvoider::budget_left(const FrameContext& ctx, Decision& decision) c
 CorridorResult ObstacleAvoider::test(const FrameContext& ctx, double x_px, double y_px, DecisionSource step,
                                      Decision& decision) {
   const CorridorRay ray{x_px, y_px, corridor_radius(ctx, x_px, y_px), ctx.tau()};
-  CorridorResult r = test_corridor(pyramid_, geometry_, ctx.corridor, ray, ctx.slices, [](int, int, int, CellOutcome) {});
+  CorridorResult r =
+      test_corridor(pyramid_, geometry_, ctx.corridor, ray, ctx.slices, [](int, int, int, CellOutcome) {});
   if (ctx.memory_active) {
     // Near-field memory: a point seen in an earlier frame, inside the cylinder before τ, blocks
     // it (its distance is the depth of the axis point beside it, like the pyramid's).
@@ -394,8 +396,8 @@ YawHint ObstacleAvoider::yaw_hint() const {
 void ObstacleAvoider::validate(const Frame& frame) const {
   DepthImage::check_raw(frame.depth.mat(), "ObstacleAvoider::process: frame.depth");
   if (frame.depth.width() != geometry_.width || frame.depth.height() != geometry_.height) {
-    detail::fail("ObstacleAvoider::process: the depth image is ", frame.depth.width(), "x",
-                 frame.depth.height(), " but the camera geometry is ", geometry_.width, "x", geometry_.height);
+    detail::fail("ObstacleAvoider::process: the depth image is ", frame.depth.width(), "x", frame.depth.height(),
+                 " but the camera geometry is ", geometry_.width, "x", geometry_.height);
   }
   if (!frame.v_cam.allFinite()) {
     detail::fail("ObstacleAvoider::process: frame.v_cam = (", frame.v_cam.x(), ", ", frame.v_cam.y(), ", ",
@@ -414,7 +416,8 @@ void ObstacleAvoider::validate(const Frame& frame) const {
   validate_vehicle_state(frame);
   // The velocity in the camera frame (prepare() turns it again): finite and plausible.
   const Eigen::Vector3d v_cam = velocity_cam(frame);
-  if (!v_cam.allFinite()) detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
+  if (!v_cam.allFinite())
+    detail::fail("ObstacleAvoider::process: frame.v_vehicle is too large to turn into the camera frame");
   if (!(v_cam.norm() <= kMaxVehicleSpeedMps)) {
     const Eigen::Vector3d& v = frame.v_vehicle ? *frame.v_vehicle : frame.v_cam;
     detail::fail("ObstacleAvoider::process: frame.", frame.v_vehicle ? "v_vehicle" : "v_cam", " = (", v.x(), ", ",
@@ -458,7 +461,7 @@ Eigen::Vector3d ObstacleAvoider::velocity_cam(const Frame& frame) const {
 // The frame's context (and `gray`: the left image in gray), or nullopt for a stale frame, whose
 // decision is then a hover. Everything the decision steps share is computed here, once.
 std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Frame& frame, const cv::Mat*& gray,
-                                                                       Decision& decision) {
+                                                                      Decision& decision) {
   FrameContext ctx;
   level_frame(frame, ctx);
   // Validates the left image's type and size against the depth image (throws Error).
@@ -549,7 +552,8 @@ double ObstacleAvoider::decision_distance(const FrameContext& ctx) const {
   const double stopping = stopping_distance_m(ctx.limits, ctx.v_cam.norm(), rule.radius_m);
   // A goal nearer than τ: no target lies beyond it, so a corridor must be free up to the goal
   // plus r, or the stopping distance when that is longer — not to τ past the goal.
-  return std::min(std::max(rule.decision_distance_m, stopping), std::max(stopping, ctx.goal_distance_m + rule.radius_m));
+  return std::min(std::max(rule.decision_distance_m, stopping),
+                  std::max(stopping, ctx.goal_distance_m + rule.radius_m));
 }
 
 void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision) {

@@ -13,10 +13,8 @@ namespace depthavoid {
 
 const char* to_string(QueuePolicy policy) {
   switch (policy) {
-    case QueuePolicy::kDropOldest:
-      return "drop_oldest";
-    case QueuePolicy::kWait:
-      return "wait";
+    case QueuePolicy::kDropOldest: return "drop_oldest";
+    case QueuePolicy::kWait: return "wait";
   }
   return "?";
 }
@@ -30,8 +28,7 @@ void PipelineConfig::validate() const {
   }
 }
 
-PipelinedRunner::PipelinedRunner(StereoCamera& camera, ObstacleAvoider& avoider,
-                                 const PipelineConfig& config)
+PipelinedRunner::PipelinedRunner(StereoCamera& camera, ObstacleAvoider& avoider, const PipelineConfig& config)
     : camera_(camera), avoider_(avoider), config_(config) {
   config_.validate();
 }
@@ -58,8 +55,7 @@ PipelineStats PipelinedRunner::stats() const {
   return stats_;
 }
 
-PipelineStats PipelinedRunner::run(const FrameBuilder& build_frame,
-                                   const DecisionHandler& on_decision) {
+PipelineStats PipelinedRunner::run(const FrameBuilder& build_frame, const DecisionHandler& on_decision) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (running_) detail::fail("PipelinedRunner::run: a run is already active (one at a time)");
@@ -159,8 +155,7 @@ void PipelinedRunner::camera_loop() {
   changed_.notify_all();
 }
 
-void PipelinedRunner::process_loop(const FrameBuilder& build_frame,
-                                   const DecisionHandler& on_decision) {
+void PipelinedRunner::process_loop(const FrameBuilder& build_frame, const DecisionHandler& on_decision) {
   for (;;) {
     Item item;
     {

@@ -54,15 +54,13 @@ inline int reflect101(int i, int n) {
 
 /// Level `dst` ((w+1)/2 × (h+1)/2) from `src` (w × h): [1 4 6 4 1]/16 in y then x, every second
 /// pixel, rounded to nearest. `sums` holds one row of vertical sums with two entries each side.
-void pyramid_down(const std::vector<std::uint8_t>& src, int w, int h,
-                  std::vector<std::uint8_t>& dst, int dw, int dh,
+void pyramid_down(const std::vector<std::uint8_t>& src, int w, int h, std::vector<std::uint8_t>& dst, int dw, int dh,
                   std::vector<std::uint16_t>& sums) {
   std::uint16_t* v = sums.data() + 2;  // v[-2] … v[w+1]
   for (int y = 0; y < dh; ++y) {
     const std::uint8_t* r[5];
     for (int j = 0; j < 5; ++j) {
-      r[j] = src.data() +
-             static_cast<std::size_t>(reflect101(2 * y - 2 + j, h)) * static_cast<std::size_t>(w);
+      r[j] = src.data() + static_cast<std::size_t>(reflect101(2 * y - 2 + j, h)) * static_cast<std::size_t>(w);
     }
     const std::uint8_t *r0 = r[0], *r1 = r[1], *r2 = r[2], *r3 = r[3], *r4 = r[4];
     for (int x = 0; x < w; ++x) {  // at most 16 · 255
@@ -104,16 +102,15 @@ inline bool window_at(double x, double y, int n, int w, int h, Window& out) {
 /// The nx × ny pixels of `level` (w × h, stride w) from (x0, y0) as floats into `out` (stride
 /// nx), the border reflected where they leave the level; `columns` holds nx indices. Each pixel
 /// is converted once here rather than at each of the four bilinear samples that read it.
-void load_block(const std::uint8_t* level, int w, int h, int x0, int y0, int nx, int ny,
-                float* __restrict out, int* columns) {
+void load_block(const std::uint8_t* level, int w, int h, int x0, int y0, int nx, int ny, float* __restrict out,
+                int* columns) {
   const bool inside_x = x0 >= 0 && x0 + nx <= w;
   if (!inside_x) {
     for (int i = 0; i < nx; ++i) columns[i] = reflect101(x0 + i, w);
   }
   for (int j = 0; j < ny; ++j) {
     const int y = y0 + j >= 0 && y0 + j < h ? y0 + j : reflect101(y0 + j, h);
-    const std::uint8_t* __restrict src =
-        level + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
+    const std::uint8_t* __restrict src = level + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
     float* __restrict dst = out + static_cast<std::size_t>(j) * static_cast<std::size_t>(nx);
     if (inside_x) {
       src += x0;
@@ -134,29 +131,25 @@ constexpr int kBlock = 8;
 inline int padded_width(int n) { return (n + kBlock - 1) / kBlock * kBlock; }
 
 /// One row of m bilinear samples between rows r0 and r1 (reads m + 1 values of each).
-inline void interpolate_row(const float* __restrict r0, const float* __restrict r1,
-                            const Window& win, int m, float* __restrict out) {
+inline void interpolate_row(const float* __restrict r0, const float* __restrict r1, const Window& win, int m,
+                            float* __restrict out) {
   const float w00 = win.w00, w01 = win.w01, w10 = win.w10, w11 = win.w11;
-  for (int i = 0; i < m; ++i)
-    out[i] = w00 * r0[i] + w01 * r0[i + 1] + w10 * r1[i] + w11 * r1[i + 1];
+  for (int i = 0; i < m; ++i) out[i] = w00 * r0[i] + w01 * r0[i + 1] + w10 * r1[i] + w11 * r1[i + 1];
 }
 
 /// Scharr's derivatives at the pixels c = 0 … count−1 of the middle row m (t above, b below; one
 /// more pixel read each side), in grey levels per pixel (exact: small integers).
-inline void scharr_row(const float* __restrict t, const float* __restrict m,
-                       const float* __restrict b, int count, float* __restrict gx,
-                       float* __restrict gy) {
+inline void scharr_row(const float* __restrict t, const float* __restrict m, const float* __restrict b, int count,
+                       float* __restrict gx, float* __restrict gy) {
   for (int c = 0; c < count; ++c) {
-    gx[c] =
-        (3.0f * (t[c + 2] - t[c] + b[c + 2] - b[c]) + 10.0f * (m[c + 2] - m[c])) * (1.0f / 32.0f);
-    gy[c] = (3.0f * (b[c] - t[c] + b[c + 2] - t[c + 2]) + 10.0f * (b[c + 1] - t[c + 1])) *
-            (1.0f / 32.0f);
+    gx[c] = (3.0f * (t[c + 2] - t[c] + b[c + 2] - b[c]) + 10.0f * (m[c + 2] - m[c])) * (1.0f / 32.0f);
+    gy[c] = (3.0f * (b[c] - t[c] + b[c + 2] - t[c + 2]) + 10.0f * (b[c + 1] - t[c + 1])) * (1.0f / 32.0f);
   }
 }
 
 /// G's terms Ix², IxIy, Iy² of one row, added to the column sums.
-inline void gradient_row(const float* __restrict ix, const float* __restrict iy, int m,
-                         float* __restrict sxx, float* __restrict sxy, float* __restrict syy) {
+inline void gradient_row(const float* __restrict ix, const float* __restrict iy, int m, float* __restrict sxx,
+                         float* __restrict sxy, float* __restrict syy) {
   for (int i = 0; i < m; ++i) {
     sxx[i] += ix[i] * ix[i];
     sxy[i] += ix[i] * iy[i];
@@ -167,9 +160,8 @@ inline void gradient_row(const float* __restrict ix, const float* __restrict iy,
 /// b's terms (I − J)·Ix and (I − J)·Iy of one row, added to the column sums; J is sampled
 /// between rows r0 and r1 by the expression of interpolate_row, so that J = I gives b = 0.
 inline void mismatch_row(const float* __restrict r0, const float* __restrict r1, const Window& win,
-                         const float* __restrict iv, const float* __restrict ix,
-                         const float* __restrict iy, int m, float* __restrict sx,
-                         float* __restrict sy) {
+                         const float* __restrict iv, const float* __restrict ix, const float* __restrict iy, int m,
+                         float* __restrict sx, float* __restrict sy) {
   const float w00 = win.w00, w01 = win.w01, w10 = win.w10, w11 = win.w11;
   for (int i = 0; i < m; ++i) {
     const float j = w00 * r0[i] + w01 * r0[i + 1] + w10 * r1[i] + w11 * r1[i + 1];
@@ -193,8 +185,7 @@ void TargetTracker::shape(Pyramid& pyramid, int width, int height, int levels) {
     Level& level = pyramid[static_cast<std::size_t>(l)];
     level.width = w;
     level.height = h;
-    level.pixels.resize(static_cast<std::size_t>(w) *
-                        static_cast<std::size_t>(h));  // no-op once sized
+    level.pixels.resize(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));  // no-op once sized
   }
 }
 
@@ -215,13 +206,11 @@ TargetTracker::TargetTracker(const TrackerConfig& config) : config_(config) {
 void TargetTracker::push_frame(const cv::Mat& gray) {
   if (gray.empty()) detail::fail("TargetTracker::push_frame: the image is empty");
   if (gray.type() != CV_8UC1) {
-    detail::fail("TargetTracker::push_frame: expected an 8-bit one-channel image, got type ",
-                 gray.type());
+    detail::fail("TargetTracker::push_frame: expected an 8-bit one-channel image, got type ", gray.type());
   }
-  if (has_current_ && !current_.empty() &&
-      (current_[0].width != gray.cols || current_[0].height != gray.rows)) {
-    detail::fail("TargetTracker::push_frame: image size changed from ", current_[0].width, "x",
-                 current_[0].height, " to ", gray.cols, "x", gray.rows, " (call reset() first)");
+  if (has_current_ && !current_.empty() && (current_[0].width != gray.cols || current_[0].height != gray.rows)) {
+    detail::fail("TargetTracker::push_frame: image size changed from ", current_[0].width, "x", current_[0].height,
+                 " to ", gray.cols, "x", gray.rows, " (call reset() first)");
   }
   std::swap(previous_, current_);
   std::swap(previous_built_, current_built_);
@@ -234,8 +223,7 @@ void TargetTracker::push_frame(const cv::Mat& gray) {
   // otherwise change the previous frame under the tracker).
   Level& base = current_[0];
   const auto row_bytes = static_cast<std::size_t>(gray.cols);
-  for (int y = 0; y < gray.rows; ++y)
-    std::memcpy(base.row(y), gray.ptr<std::uint8_t>(y), row_bytes);
+  for (int y = 0; y < gray.rows; ++y) std::memcpy(base.row(y), gray.ptr<std::uint8_t>(y), row_bytes);
   current_built_ = current_.size() <= 1;  // the levels above wait for a track() that needs them
   has_current_ = true;
 }
@@ -267,8 +255,7 @@ void TargetTracker::build_levels(Pyramid& pyramid, bool& built) const {
   for (std::size_t l = 1; l < pyramid.size(); ++l) {
     const Level& below = pyramid[l - 1];
     Level& level = pyramid[l];
-    pyramid_down(below.pixels, below.width, below.height, level.pixels, level.width, level.height,
-                 row_sums_);
+    pyramid_down(below.pixels, below.width, below.height, level.pixels, level.width, level.height, row_sums_);
   }
   built = true;
 }
@@ -301,8 +288,8 @@ std::optional<Eigen::Vector2d> TargetTracker::flow(const Pyramid& from, const Py
     }
     const int stride = m + kBlock;  // m + 3 needed; a multiple of kBlock converts faster
     const float* block = s.block.data();
-    load_block(I.pixels.data(), I.width, I.height, wi.x0 - 1, wi.y0 - 1, stride, n + 3,
-               s.block.data(), s.columns.data());
+    load_block(I.pixels.data(), I.width, I.height, wi.x0 - 1, wi.y0 - 1, stride, n + 3, s.block.data(),
+               s.columns.data());
     // The derivatives at the grid points (x0 + c, y0 + r), c ≤ m, r ≤ n; zero off the image.
     const int c_lo = std::clamp(-wi.x0, 0, m + 1), c_hi = std::clamp(I.width - wi.x0, 0, m + 1);
     for (int r = 0; r <= n; ++r) {
@@ -344,8 +331,7 @@ std::optional<Eigen::Vector2d> TargetTracker::flow(const Pyramid& from, const Py
     }
     const double gxx = total(sxx, m), gxy = total(sxy, m), gyy = total(syy, m);
     const double det = gxx * gyy - gxy * gxy;
-    const double lambda_min =
-        0.5 * (gxx + gyy - std::sqrt((gxx - gyy) * (gxx - gyy) + 4.0 * gxy * gxy));
+    const double lambda_min = 0.5 * (gxx + gyy - std::sqrt((gxx - gyy) * (gxx - gyy) + 4.0 * gxy * gxy));
     if (!(lambda_min >= min_eigenvalue) || !(det > 0)) {  // textureless
       if (l == 0) return std::nullopt;
       continue;
@@ -360,23 +346,20 @@ std::optional<Eigen::Vector2d> TargetTracker::flow(const Pyramid& from, const Py
         break;
       }
       const int jstride = m + kBlock;  // m + 1 needed
-      load_block(J.pixels.data(), J.width, J.height, wj.x0, wj.y0, jstride, n + 1, s.block.data(),
-                 s.columns.data());
+      load_block(J.pixels.data(), J.width, J.height, wj.x0, wj.y0, jstride, n + 1, s.block.data(), s.columns.data());
       float* sx = s.sums.data();
       float* sy = sx + m;
       std::fill(sx, sx + 2 * m, 0.0f);
       for (int j = 0; j < n; ++j) {
         const std::size_t o = static_cast<std::size_t>(j) * um;
         const float* r0 = s.block.data() + static_cast<std::ptrdiff_t>(j) * jstride;
-        mismatch_row(r0, r0 + jstride, wj, s.patch.data() + o, s.patch_x.data() + o,
-                     s.patch_y.data() + o, m, sx, sy);
+        mismatch_row(r0, r0 + jstride, wj, s.patch.data() + o, s.patch_x.data() + o, s.patch_y.data() + o, m, sx, sy);
       }
       const double bx = total(sx, m), by = total(sy, m);
       const Eigen::Vector2d step((gyy * bx - gxy * by) / det, (gxx * by - gxy * bx) / det);
       guess += step;
       if (step.squaredNorm() <= epsilon2) break;
-      if (k > 0 && std::abs(step.x() + previous_step.x()) < 0.01 &&
-          std::abs(step.y() + previous_step.y()) < 0.01) {
+      if (k > 0 && std::abs(step.x() + previous_step.x()) < 0.01 && std::abs(step.y() + previous_step.y()) < 0.01) {
         guess -= 0.5 * step;  // oscillating: stop half-way
         break;
       }
@@ -392,8 +375,7 @@ std::optional<Eigen::Vector2d> TargetTracker::track(const Eigen::Vector2d& previ
   build_levels(current_, current_built_);
   const int w = current_[0].width, h = current_[0].height;
   const std::optional<Eigen::Vector2d> to = flow(previous_, current_, previous_px);
-  if (!to || !(to->x() >= 0 && to->y() >= 0 && to->x() <= w - 1 && to->y() <= h - 1))
-    return std::nullopt;
+  if (!to || !(to->x() >= 0 && to->y() >= 0 && to->x() <= w - 1 && to->y() <= h - 1)) return std::nullopt;
   if (config_.max_forward_backward_error_px > 0) {
     const std::optional<Eigen::Vector2d> back = flow(current_, previous_, *to);
     if (!back) return std::nullopt;

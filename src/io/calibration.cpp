@@ -17,10 +17,10 @@
 
 #include <opencv2/core.hpp>
 
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/yaml.hpp"
 #include "text.hpp"
-#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 namespace {
@@ -34,8 +34,8 @@ void require_plausible_baseline(const StereoGeometry& g, const std::string& path
                  " mm: ", too_small_hint);
   }
   if (g.baseline_m > kMaxBaselineM) {
-    detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is above ", kMaxBaselineM, " m: ",
-                 too_large_hint);
+    detail::fail("calibration '", path, "': baseline ", g.baseline_m, " m is above ", kMaxBaselineM,
+                 " m: ", too_large_hint);
   }
 }
 
@@ -65,7 +65,8 @@ void require_plausible(const StereoGeometry& g, const std::string& path, const c
 /// named as the unit mistake it probably is first.
 void validate_in(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
                  const char* too_large_hint) {
-  if (std::isfinite(g.baseline_m) && g.baseline_m > 0) require_plausible_baseline(g, path, too_small_hint, too_large_hint);
+  if (std::isfinite(g.baseline_m) && g.baseline_m > 0)
+    require_plausible_baseline(g, path, too_small_hint, too_large_hint);
   try {
     g.validate();
   } catch (const Error& e) {
@@ -94,8 +95,8 @@ StereoGeometry read_middlebury_calibration_text(const std::string& path, const s
     const std::string key = line.substr(0, eq);
     const auto [it, fresh] = fields.emplace(key, std::make_pair(line.substr(eq + 1), number));
     if (!fresh) {
-      detail::fail("calibration '", path, "': field '", detail::printable(key), "' is given twice (lines ", it->second.second, " and ",
-                   number, ")");
+      detail::fail("calibration '", path, "': field '", detail::printable(key), "' is given twice (lines ",
+                   it->second.second, " and ", number, ")");
     }
   }
   auto field = [&](const char* name) -> const std::string& {
@@ -332,8 +333,8 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
     }
   }
   if (!root.is_map()) {
-    detail::fail("calibration '", path, "' is not a map of key: value pairs (line ", root.line, ": ",
-                 root.describe(), ")");
+    detail::fail("calibration '", path, "' is not a map of key: value pairs (line ", root.line, ": ", root.describe(),
+                 ")");
   }
   return root;
 }
@@ -391,8 +392,9 @@ cv::Mat matrix_field(const yaml::Node& root, const char* name, int rows, int col
   if (!data->is_sequence()) detail::fail(where, ": data = ", data->describe(), " is not a list of numbers");
   const std::int64_t declared = file_rows * file_cols * channels;  // <= 2^42: no overflow
   if (declared != static_cast<std::int64_t>(data->items.size())) {
-    detail::fail(where, " is declared ", file_rows, "x", file_cols, (channels > 1 ? "x" + std::to_string(channels) : ""),
-                 " (", declared, " values) but its data holds ", data->items.size());
+    detail::fail(where, " is declared ", file_rows, "x", file_cols,
+                 (channels > 1 ? "x" + std::to_string(channels) : ""), " (", declared, " values) but its data holds ",
+                 data->items.size());
   }
   const std::int64_t total = declared;
   const bool count_ok = counts.empty() ? total == static_cast<std::int64_t>(rows) * cols
@@ -564,7 +566,8 @@ Calibration load_calibration(const std::string& path, cv::Size image_size, Lengt
     c.geometry = read_geometry_text(path, text);
     c.format = "depthavoid";
   } else {
-    detail::fail("calibration '", path, "' is in no known format (Middlebury calib.txt, OpenCV stereo "
+    detail::fail("calibration '", path,
+                 "' is in no known format (Middlebury calib.txt, OpenCV stereo "
                  "M1/D1/M2/D2/R/T, or depthavoid focal_px/cx_px/cy_px/baseline_m)");
   }
   if (image_size.area() > 0 && (image_size.width != c.geometry.width || image_size.height != c.geometry.height)) {

@@ -142,8 +142,9 @@ class Reader {
     if (!n->is_integer()) fail(name, *n, "an integer");
     std::int64_t v = 0;
     if (!n->to_int64(v) || v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
-      fail(name, *n, "an integer in [" + std::to_string(std::numeric_limits<int>::min()) + ", " +
-                         std::to_string(std::numeric_limits<int>::max()) + "] (it would wrap)");
+      fail(name, *n,
+           "an integer in [" + std::to_string(std::numeric_limits<int>::min()) + ", " +
+               std::to_string(std::numeric_limits<int>::max()) + "] (it would wrap)");
     }
     value = static_cast<int>(v);
   }
@@ -230,7 +231,8 @@ class Reader {
       for (const std::string& key : keys) {
         const std::string full = section.empty() ? key : section + "." + key;
         if (collector.known.count(full) == 0) {
-          detail::fail("config '", path_, "': unknown key '", detail::printable(full, 60), "' (see `depthavoid config` for every key)");
+          detail::fail("config '", path_, "': unknown key '", detail::printable(full, 60),
+                       "' (see `depthavoid config` for every key)");
         }
       }
     }
@@ -251,19 +253,33 @@ class Reader {
     }
     void end() { prefix.pop_back(); }
     template <typename T>
-    void number(const char* name, T&, const char*) { known.insert(full(name)); }
+    void number(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void integer(const char* name, T&, const char*) { known.insert(full(name)); }
+    void integer(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void flag(const char* name, T&, const char*) { known.insert(full(name)); }
+    void flag(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void connectivity(const char* name, T&, const char*) { known.insert(full(name)); }
+    void connectivity(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void algorithm(const char* name, T&, const char*) { known.insert(full(name)); }
+    void algorithm(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void model(const char* name, T&, const char*) { known.insert(full(name)); }
+    void model(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     template <typename T>
-    void sky_rule(const char* name, T&, const char*) { known.insert(full(name)); }
+    void sky_rule(const char* name, T&, const char*) {
+      known.insert(full(name));
+    }
     void matrix(const char* name, double*, int, const char*) { known.insert(full(name)); }
   };
 
@@ -329,9 +345,7 @@ class Writer {
   void model(const char* name, CorridorModel& v, const char* c) {
     line(name, v == CorridorModel::kSafe ? "\"safe\"" : "\"paper\"", c);
   }
-  void sky_rule(const char* name, SkyRule& v, const char* c) {
-    line(name, std::string("\"") + to_string(v) + "\"", c);
-  }
+  void sky_rule(const char* name, SkyRule& v, const char* c) { line(name, std::string("\"") + to_string(v) + "\"", c); }
   void matrix(const char* name, double* data, int count, const char* c) {
     const int side = count == 9 ? 3 : 1;
     std::string s = "[";

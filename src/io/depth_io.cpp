@@ -12,9 +12,9 @@
 #include <fstream>
 #include <limits>
 #include <new>
-#include <system_error>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -58,8 +58,8 @@ bool host_is_little_endian() {
 // The pixels after a header that declares width × height values of `element_bytes` each (`what`:
 // "floats", "values"), read with read_bounded; a file that holds fewer is refused, with how many
 // rows it does hold when that is known.
-std::vector<char> read_payload(std::istream& in, const std::string& path, int width, int height,
-                               int element_bytes, const char* what) {
+std::vector<char> read_payload(std::istream& in, const std::string& path, int width, int height, int element_bytes,
+                               const char* what) {
   const std::int64_t row_bytes = static_cast<std::int64_t>(width) * element_bytes;
   const std::int64_t needed = row_bytes * height;
   const std::int64_t left = bytes_left(in);
@@ -114,12 +114,12 @@ cv::Mat read_pfm(const std::string& path) {
                     scale_text = header_token(in, path);
   int width = 0, height = 0;
   if (!parse_side(width_text, width)) {
-    detail::fail("'", path, "' has a malformed PFM header: width '", detail::printable(width_text), "' is not a whole number in [1, ",
-                 kMaxImageSide, "]");
+    detail::fail("'", path, "' has a malformed PFM header: width '", detail::printable(width_text),
+                 "' is not a whole number in [1, ", kMaxImageSide, "]");
   }
   if (!parse_side(height_text, height)) {
-    detail::fail("'", path, "' has a malformed PFM header: height '", detail::printable(height_text), "' is not a whole number in [1, ",
-                 kMaxImageSide, "]");
+    detail::fail("'", path, "' has a malformed PFM header: height '", detail::printable(height_text),
+                 "' is not a whole number in [1, ", kMaxImageSide, "]");
   }
   double scale = 0;
   {
@@ -158,11 +158,9 @@ void write_pfm(const std::string& path, const cv::Mat& image) {
     detail::fail("write_pfm: expected CV_32FC1, got ", type_name(image.type()));
   }
   std::ofstream out = open_for_writing(path);
-  out << "Pf\n" << image.cols << " " << image.rows << "\n"
-      << (host_is_little_endian() ? "-1" : "1") << "\n";
+  out << "Pf\n" << image.cols << " " << image.rows << "\n" << (host_is_little_endian() ? "-1" : "1") << "\n";
   for (int r = image.rows - 1; r >= 0; --r) {
-    out.write(reinterpret_cast<const char*>(image.ptr<float>(r)),
-              static_cast<std::streamsize>(image.cols) * 4);
+    out.write(reinterpret_cast<const char*>(image.ptr<float>(r)), static_cast<std::streamsize>(image.cols) * 4);
   }
   if (!out) detail::fail("write_pfm: writing '", path, "' failed");
 }
@@ -195,14 +193,15 @@ DepthImage read_dimg(const std::string& path) {
   header >> width_text >> height_text;
   int width = 0, height = 0;
   if (!parse_side(width_text, width) || !parse_side(height_text, height) || (header >> rest)) {
-    detail::fail("'", path, "' has a malformed .dimg header '", detail::printable(line, 64), "': width and height must be whole numbers in [1, ",
-                 kMaxImageSide, "]");
+    detail::fail("'", path, "' has a malformed .dimg header '", detail::printable(line, 64),
+                 "': width and height must be whole numbers in [1, ", kMaxImageSide, "]");
   }
   const std::int64_t row_bytes = static_cast<std::int64_t>(width) * 2;
   const std::vector<char> data = read_payload(in, path, width, height, 2, "values");
   DepthImage out(width, height);
   for (int y = 0; y < height; ++y) {
-    const auto* b = reinterpret_cast<const unsigned char*>(data.data()) + static_cast<size_t>(y) * static_cast<size_t>(row_bytes);
+    const auto* b =
+        reinterpret_cast<const unsigned char*>(data.data()) + static_cast<size_t>(y) * static_cast<size_t>(row_bytes);
     std::int16_t* o = out.row(y);
     for (int x = 0; x < width; ++x) {
       const auto u = static_cast<std::uint16_t>(b[2 * x] | (b[2 * x + 1] << 8));
@@ -271,8 +270,7 @@ DepthImage load_depth_image(const std::string& path) {
   } catch (const std::bad_alloc&) {
     detail::fail("'", path, "' could not be read: out of memory");
   }
-  detail::fail("load_depth_image: '", path, "' has extension '", ext,
-               "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
+  detail::fail("load_depth_image: '", path, "' has extension '", ext, "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
 }
 
 void save_depth_image(const std::string& path, const DepthImage& depth) {
@@ -291,8 +289,7 @@ void save_depth_image(const std::string& path, const DepthImage& depth) {
     if (!ok) detail::fail("save_depth_image: writing '", path, "' failed");
     return;
   }
-  detail::fail("save_depth_image: '", path, "' has extension '", ext,
-               "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
+  detail::fail("save_depth_image: '", path, "' has extension '", ext, "'; expected .pfm, .png (KITTI 16-bit) or .dimg");
 }
 
 }  // namespace depthavoid

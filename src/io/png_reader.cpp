@@ -38,7 +38,8 @@ cv::Mat read_png_bounded(const std::string& path) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
   const size_t n = bytes.size();
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  if (n < 8 || std::memcmp(b, kSignature, 8) != 0) detail::fail("'", path, "' is not a readable PNG (no PNG signature)");
+  if (n < 8 || std::memcmp(b, kSignature, 8) != 0)
+    detail::fail("'", path, "' is not a readable PNG (no PNG signature)");
   if (n < 33 || big_endian_u32(b + 8) != 13 || std::memcmp(b + 12, "IHDR", 4) != 0) {
     detail::fail("'", path, "' is not a readable PNG (truncated or malformed: no IHDR header)");
   }
@@ -50,8 +51,12 @@ cv::Mat read_png_bounded(const std::string& path) {
   if (height < 1 || height > static_cast<std::uint32_t>(kMaxImageSide)) {
     detail::fail("'", path, "': PNG IHDR height ", height, " is outside [1, ", kMaxImageSide, "] px");
   }
-  const int channels = colour_type == 0 ? 1 : colour_type == 2 ? 3 : colour_type == 3 ? 1 : colour_type == 4 ? 2
-                                           : colour_type == 6 ? 4 : 0;
+  const int channels = colour_type == 0   ? 1
+                       : colour_type == 2 ? 3
+                       : colour_type == 3 ? 1
+                       : colour_type == 4 ? 2
+                       : colour_type == 6 ? 4
+                                          : 0;
   if (channels == 0 || !(bit_depth == 1 || bit_depth == 2 || bit_depth == 4 || bit_depth == 8 || bit_depth == 16)) {
     detail::fail("'", path, "' is not a readable PNG (malformed IHDR: colour type ", colour_type, ", bit depth ",
                  bit_depth, ")");
@@ -62,7 +67,8 @@ cv::Mat read_png_bounded(const std::string& path) {
   bool transparency = false;
   for (size_t at = 8; at + 12 <= n;) {
     const std::uint32_t length = big_endian_u32(b + at);
-    if (std::memcmp(b + at + 4, "IDAT", 4) == 0) compressed += std::min<std::int64_t>(length, static_cast<std::int64_t>(n - (at + 8)));
+    if (std::memcmp(b + at + 4, "IDAT", 4) == 0)
+      compressed += std::min<std::int64_t>(length, static_cast<std::int64_t>(n - (at + 8)));
     if (std::memcmp(b + at + 4, "tRNS", 4) == 0 && length > 0) transparency = true;
     if (length > n) break;
     at += 12 + static_cast<size_t>(length);
@@ -71,14 +77,12 @@ cv::Mat read_png_bounded(const std::string& path) {
   // with tRNS, grey + alpha and RGBA decode to 4 channels, palette and RGB otherwise to 3, grey
   // to 1; bit depths below 8 are expanded to 8, 16 stays 16): a 1-bit palette image of
   // kMaxImageSide² px is 32 MiB of rows but 1 GiB decoded.
-  const int decoded_channels = colour_type == 0 ? 1
-                               : colour_type == 4 || colour_type == 6 ? 4
-                               : transparency ? 4 : 3;
+  const int decoded_channels = colour_type == 0 ? 1 : colour_type == 4 || colour_type == 6 ? 4 : transparency ? 4 : 3;
   const std::int64_t decoded = static_cast<std::int64_t>(width) * height * decoded_channels * (bit_depth == 16 ? 2 : 1);
   if (decoded > kMaxDecodedPngBytes) {
-    detail::fail("'", path, "': its PNG IHDR declares ", width, "x", height, " px of colour type ", colour_type, ", bit depth ",
-                 bit_depth, transparency ? " with transparency" : "", ", which decodes to ", decoded, " bytes (",
-                 decoded_channels, " channel(s) of ", bit_depth == 16 ? 16 : 8, " bits): more than the ",
+    detail::fail("'", path, "': its PNG IHDR declares ", width, "x", height, " px of colour type ", colour_type,
+                 ", bit depth ", bit_depth, transparency ? " with transparency" : "", ", which decodes to ", decoded,
+                 " bytes (", decoded_channels, " channel(s) of ", bit_depth == 16 ? 16 : 8, " bits): more than the ",
                  kMaxDecodedPngBytes >> 20, " MiB the reader decodes");
   }
   const std::int64_t row_bytes = 1 + (static_cast<std::int64_t>(width) * channels * bit_depth + 7) / 8;
@@ -87,8 +91,8 @@ cv::Mat read_png_bounded(const std::string& path) {
   const std::int64_t raw_bound = raw + (interlace != 0 ? 7 * static_cast<std::int64_t>(height) : 0);
   if (raw_bound > 1032 * compressed + 1024) {
     detail::fail("'", path, "' is a truncated PNG: its IHDR declares ", width, "x", height, " px (", raw,
-                 " bytes of pixel rows) but it holds ", compressed, " bytes of compressed data, which can expand to at most ",
-                 1032 * compressed);
+                 " bytes of pixel rows) but it holds ", compressed,
+                 " bytes of compressed data, which can expand to at most ", 1032 * compressed);
   }
   cv::Mat png;
   try {

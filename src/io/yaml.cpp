@@ -22,8 +22,8 @@
 
 #include <algorithm>
 #include <charconv>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -99,7 +99,7 @@ bool is_special_real(const std::string& t) {
 
 int line_of(const yaml_mark_t& m) {
   return m.line >= static_cast<size_t>(std::numeric_limits<int>::max()) ? std::numeric_limits<int>::max()
-                                                                         : static_cast<int>(m.line) + 1;
+                                                                        : static_cast<int>(m.line) + 1;
 }
 
 // A text with its lines and libyaml's positions (marks count characters, not bytes) as byte
@@ -151,7 +151,9 @@ class Text {
   }
   // The line (0-based) of byte `offset`.
   size_t line_at(size_t offset) const {
-    return static_cast<size_t>(std::upper_bound(line_starts_.begin(), line_starts_.end(), offset) - line_starts_.begin()) - 1;
+    return static_cast<size_t>(std::upper_bound(line_starts_.begin(), line_starts_.end(), offset) -
+                               line_starts_.begin()) -
+           1;
   }
 
  private:
@@ -197,7 +199,8 @@ std::string check_lines(const std::string& text) {
     }
     // NEL, LINE SEPARATOR and PARAGRAPH SEPARATOR: line breaks to libyaml, not to the messages.
     if ((c == 0xC2 && i + 1 < text.size() && static_cast<unsigned char>(text[i + 1]) == 0x85) ||
-        (c == 0xE2 && text.compare(i, 3, "\xE2\x80\xA8") == 0) || (c == 0xE2 && text.compare(i, 3, "\xE2\x80\xA9") == 0)) {
+        (c == 0xE2 && text.compare(i, 3, "\xE2\x80\xA8") == 0) ||
+        (c == 0xE2 && text.compare(i, 3, "\xE2\x80\xA9") == 0)) {
       error_at(number, "a Unicode line break (U+0085, U+2028 or U+2029): end lines with '\\n'");
     }
   }
@@ -219,7 +222,8 @@ std::string check_lines(const std::string& text) {
         error_at(number, "unsupported directive '" + printable(l) + "' (only %YAML is read)");
       }
       // libyaml takes "%YAML 1.1" but not OpenCV's "%YAML:1.0": blanked, either way.
-      std::fill(out.begin() + static_cast<std::ptrdiff_t>(begin), out.begin() + static_cast<std::ptrdiff_t>(begin + l.size()), ' ');
+      std::fill(out.begin() + static_cast<std::ptrdiff_t>(begin),
+                out.begin() + static_cast<std::ptrdiff_t>(begin + l.size()), ' ');
       begin = end + 1;
       continue;
     }
@@ -362,8 +366,8 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
         while (j < le && is_space(t[j])) ++j;
       }
       size_t value = j;  // where a value (or a flow collection, a string) may start
-      const bool plain_start = j < le && !one_of(t[j], "[]{},#&*!|>'\"%@`?:\r") &&
-                               !(t[j] == '-' && j + 1 < le && is_space(t[j + 1]));
+      const bool plain_start =
+          j < le && !one_of(t[j], "[]{},#&*!|>'\"%@`?:\r") && !(t[j] == '-' && j + 1 < le && is_space(t[j + 1]));
       const bool document_marker = j == line_begin && (t.compare(j, 3, "---") == 0 || t.compare(j, 3, "...") == 0) &&
                                    (j + 3 >= le || is_space(t[j + 3]) || t[j + 3] == '\r');
       if (plain_start && !document_marker) {
@@ -417,7 +421,8 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
         size_t m = after;
         while (m < le && is_space(t[m])) ++m;
         if (m < le && t[m] == ':') {
-          if (m + 1 < le && !is_space(t[m + 1]) && t[m + 1] != '\r') edits.push_back({m + 1, m + 1, " ", std::string::npos});
+          if (m + 1 < le && !is_space(t[m + 1]) && t[m + 1] != '\r')
+            edits.push_back({m + 1, m + 1, " ", std::string::npos});
           ++m;
           while (m < le && is_space(t[m])) ++m;
           if (m < le && (t[m] == '[' || t[m] == '{')) {
@@ -489,8 +494,7 @@ std::string rewrite_key_value(const std::string& t, std::vector<size_t>& unquote
     size_t k = i;
     while (k < le && !one_of(t[k], ",[]{}") && !comment_at(k, line_begin)) {
       if (t[k] == ':') {
-        const bool indicator = k + 1 >= le || is_space(t[k + 1]) || t[k + 1] == '\r' ||
-                               one_of(t[k + 1], ",[]{}");
+        const bool indicator = k + 1 >= le || is_space(t[k + 1]) || t[k + 1] == '\r' || one_of(t[k + 1], ",[]{}");
         // libyaml refuses "{a:}" (a ':' right before a flow indicator): given as "{a: }" too.
         if (indicator && !(flow_key && k + 1 < le && one_of(t[k + 1], ",]}"))) break;
         if (flow_key) {
@@ -525,9 +529,9 @@ struct Refusal {
 };
 
 struct Scanned {
-  std::string text;                  // rewritten: "key:value" as "key: value"
-  std::vector<size_t> unquoted;      // byte offsets of strings the rewrite quoted: plain values
-  bool transcoded = false;           // bytes as private-use characters (transcode)
+  std::string text;              // rewritten: "key:value" as "key: value"
+  std::vector<size_t> unquoted;  // byte offsets of strings the rewrite quoted: plain values
+  bool transcoded = false;       // bytes as private-use characters (transcode)
   Refusal refusal;
 };
 
@@ -566,9 +570,9 @@ Refusal scan(const std::string& checked) {
   };
 
   Parser parser(checked);
-  std::vector<char> flow;          // 'm' or 's' per open flow collection
-  bool map_entry = false;          // the next token starts an entry of the innermost flow map
-  bool have_content = false;       // a token that holds text came before, on line content_line
+  std::vector<char> flow;     // 'm' or 's' per open flow collection
+  bool map_entry = false;     // the next token starts an entry of the innermost flow map
+  bool have_content = false;  // a token that holds text came before, on line content_line
   size_t content_line = 0;
   yaml_token_type_t content_type = YAML_NO_TOKEN;
   while (out.line == 0) {
@@ -584,8 +588,8 @@ Refusal scan(const std::string& checked) {
       break;
     }
     map_entry = false;
-    const bool first_on_line = !have_content || content_line < line0 ||
-                               (content_type == YAML_BLOCK_ENTRY_TOKEN && content_line == line0);
+    const bool first_on_line =
+        !have_content || content_line < line0 || (content_type == YAML_BLOCK_ENTRY_TOKEN && content_line == line0);
     switch (type) {
       case YAML_ANCHOR_TOKEN:
       case YAML_ALIAS_TOKEN: refuse(line0, "anchors and aliases ('&', '*') are not supported"); break;
@@ -619,7 +623,8 @@ Refusal scan(const std::string& checked) {
       case YAML_FLOW_MAPPING_END_TOKEN:
         if (!flow.empty()) flow.pop_back();
         // libyaml takes a '#' right after a token as a comment; YAML (and the readers) do not.
-        if (text.at(e) == '#') refuse(line0, "unexpected text after the closing bracket: '" + printable(text.line_rest(line0, e)) + "'");
+        if (text.at(e) == '#')
+          refuse(line0, "unexpected text after the closing bracket: '" + printable(text.line_rest(line0, e)) + "'");
         break;
       case YAML_FLOW_ENTRY_TOKEN: map_entry = !flow.empty() && flow.back() == 'm'; break;
       case YAML_SCALAR_TOKEN: {
@@ -705,7 +710,8 @@ std::string tag_of(const yaml_char_t* t) {
   const std::string context = p.context != nullptr ? p.context : "";
   if (context == "while scanning a quoted scalar") {
     const char q = text.at(text.byte(p.context_mark.index)) == '\'' ? '\'' : '"';
-    error_at(line_of(p.context_mark), std::string("a string without its closing ") + q + " (strings end on their line)");
+    error_at(line_of(p.context_mark),
+             std::string("a string without its closing ") + q + " (strings end on their line)");
   }
   if (problem.find("tab") != std::string::npos) error_at(line, "a tab in the indentation (indent with spaces)");
   if (problem == "found character that cannot start any token") {
@@ -729,7 +735,8 @@ std::string tag_of(const yaml_char_t* t) {
     error_at(line, "an empty key (':' with nothing before it)");
   }
   if (problem == "did not find expected key" || problem == "did not find expected '-' indicator") {
-    error_at(line, "unexpected text '" + printable(text.trimmed_line(p.problem_mark.line)) + "' (check the indentation)");
+    error_at(line,
+             "unexpected text '" + printable(text.trimmed_line(p.problem_mark.line)) + "' (check the indentation)");
   }
   std::string what = problem;
   if (!context.empty()) what += " (" + context + " from line " + std::to_string(line_of(p.context_mark)) + ")";
@@ -841,7 +848,8 @@ class Builder {
 
   // The scanner's refusal, once the parser has got to its line.
   void pending(int line) const {
-    if (scanned_.refusal.line > 0 && scanned_.refusal.line <= line) error_at(scanned_.refusal.line, scanned_.refusal.what);
+    if (scanned_.refusal.line > 0 && scanned_.refusal.line <= line)
+      error_at(scanned_.refusal.line, scanned_.refusal.what);
   }
 
   bool unquoted(const yaml_mark_t& m) const {
@@ -867,7 +875,8 @@ class Builder {
       if (tagged) error_at(n.line, "a tag on a key ('!" + printable(n.tag) + "') is not supported");
       const auto [it, fresh] = f.seen.emplace(n.text, n.line);
       if (!fresh) {
-        error_at(n.line, "key '" + printable(n.text) + "' given twice (first on line " + std::to_string(it->second) + ")");
+        error_at(n.line,
+                 "key '" + printable(n.text) + "' given twice (first on line " + std::to_string(it->second) + ")");
       }
       f.key = std::move(n.text);
       f.key_line = n.line;

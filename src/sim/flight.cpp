@@ -90,7 +90,8 @@ void step_vehicle(VehicleState& s, const Eigen::Vector3d& commanded_velocity, do
   // The new velocity lies between the old one and the command, so the speed limit holds too.
   s.velocity += dv;
   s.position += s.velocity * dt;
-  const double turn = std::clamp(wrap(desired_yaw_rad - s.yaw_rad), -c.max_yaw_rate_radps * dt, c.max_yaw_rate_radps * dt);
+  const double turn =
+      std::clamp(wrap(desired_yaw_rad - s.yaw_rad), -c.max_yaw_rate_radps * dt, c.max_yaw_rate_radps * dt);
   s.yaw_rad = wrap(s.yaw_rad + turn);
 }
 
@@ -145,8 +146,8 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
     const double t = step * config.physics_dt_s;
     if (avoider && t + 1e-9 >= next_frame) {
       next_frame += frame_period;
-      const Eigen::Matrix3d R_wv = vc.tilt_with_acceleration ? R_world_vehicle(state.yaw_rad, acceleration)
-                                                             : R_world_vehicle(state.yaw_rad);
+      const Eigen::Matrix3d R_wv =
+          vc.tilt_with_acceleration ? R_world_vehicle(state.yaw_rad, acceleration) : R_world_vehicle(state.yaw_rad);
       CameraPose pose;
       pose.R_world_cam = R_wv * vc.R_vehicle_cam;
       pose.t_world_cam = state.position + R_wv * vc.t_vehicle_cam;

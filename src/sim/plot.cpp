@@ -18,8 +18,7 @@ namespace {
 constexpr int kShift = 4;  // sub-pixel bits for cv drawing
 constexpr double kOne = 1 << kShift;
 const cv::Scalar kBlack(0, 0, 0), kWhite(255, 255, 255), kGrid(232, 232, 232), kAxis(150, 150, 150);
-const cv::Scalar kTree(60, 130, 40), kTreeEdge(30, 80, 20), kBox(130, 130, 130),
-    kBoxEdge(70, 70, 70);
+const cv::Scalar kTree(60, 130, 40), kTreeEdge(30, 80, 20), kBox(130, 130, 130), kBoxEdge(70, 70, 70);
 const cv::Scalar kRed(30, 30, 220);
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 constexpr double kFontScale = 0.45;
@@ -47,9 +46,7 @@ std::string format_metres(double v) {
 struct Mapper {
   double x_min, y_max, ppm;
   int left, top;
-  cv::Point2d operator()(double x, double y) const {
-    return {left + (x - x_min) * ppm, top + (y_max - y) * ppm};
-  }
+  cv::Point2d operator()(double x, double y) const { return {left + (x - x_min) * ppm, top + (y_max - y) * ppm}; }
   static cv::Point fixed(const cv::Point2d& p) {
     return {static_cast<int>(std::lround(p.x * kOne)), static_cast<int>(std::lround(p.y * kOne))};
   }
@@ -65,17 +62,16 @@ cv::Size text_size(const std::string& s, double scale = kFontScale) {
   return cv::getTextSize(s, kFont, scale, 1, &baseline);
 }
 
-void draw_x(cv::Mat& img, const cv::Point2d& c, double half, const cv::Scalar& colour,
-            int thickness) {
-  cv::line(img, Mapper::fixed(c + cv::Point2d(-half, -half)),
-           Mapper::fixed(c + cv::Point2d(half, half)), colour, thickness, cv::LINE_AA, kShift);
-  cv::line(img, Mapper::fixed(c + cv::Point2d(-half, half)),
-           Mapper::fixed(c + cv::Point2d(half, -half)), colour, thickness, cv::LINE_AA, kShift);
+void draw_x(cv::Mat& img, const cv::Point2d& c, double half, const cv::Scalar& colour, int thickness) {
+  cv::line(img, Mapper::fixed(c + cv::Point2d(-half, -half)), Mapper::fixed(c + cv::Point2d(half, half)), colour,
+           thickness, cv::LINE_AA, kShift);
+  cv::line(img, Mapper::fixed(c + cv::Point2d(-half, half)), Mapper::fixed(c + cv::Point2d(half, -half)), colour,
+           thickness, cv::LINE_AA, kShift);
 }
 
 // A polyline, solid or as dots every `spacing` px along its length.
-void draw_polyline(cv::Mat& img, const std::vector<cv::Point2d>& pts, const cv::Scalar& colour,
-                   int thickness, bool dotted) {
+void draw_polyline(cv::Mat& img, const std::vector<cv::Point2d>& pts, const cv::Scalar& colour, int thickness,
+                   bool dotted) {
   if (pts.size() < 2) return;
   if (!dotted) {
     std::vector<cv::Point> fixed;
@@ -138,9 +134,8 @@ ViewBounds auto_bounds(const std::vector<FlightResult>& flights, const TopViewOp
 
 cv::Scalar track_colour(int index) {
   // Okabe–Ito: blue, vermillion, bluish green, reddish purple, orange, sky blue, yellow (BGR).
-  static const cv::Scalar palette[] = {cv::Scalar(178, 114, 0), cv::Scalar(0, 94, 213),
-                                       cv::Scalar(115, 158, 0), cv::Scalar(167, 121, 204),
-                                       cv::Scalar(0, 159, 230), cv::Scalar(233, 180, 86),
+  static const cv::Scalar palette[] = {cv::Scalar(178, 114, 0),   cv::Scalar(0, 94, 213),  cv::Scalar(115, 158, 0),
+                                       cv::Scalar(167, 121, 204), cv::Scalar(0, 159, 230), cv::Scalar(233, 180, 86),
                                        cv::Scalar(66, 228, 240)};
   const int n = static_cast<int>(sizeof palette / sizeof palette[0]);
   return palette[((index % n) + n) % n];
@@ -160,18 +155,15 @@ cv::Mat plot_top_view(const Scene& scene, const std::vector<FlightResult>& fligh
   const ViewBounds b = o.bounds ? *o.bounds : auto_bounds(flights, o);
   const double wm = b.x_max - b.x_min, hm = b.y_max - b.y_min;
   if (!(wm > 0) || !(hm > 0) || !std::isfinite(wm) || !std::isfinite(hm)) {
-    detail::fail("plot_top_view: the view [", b.x_min, ", ", b.x_max, "] x [", b.y_min, ", ",
-                 b.y_max, "] m is empty");
+    detail::fail("plot_top_view: the view [", b.x_min, ", ", b.x_max, "] x [", b.y_min, ", ", b.y_max, "] m is empty");
   }
   const int left = 56, right = 16, top = o.title.empty() ? 12 : 42, below_plot = 54;
   double ppm = o.pixels_per_metre;
   if (!(ppm > 0)) {
-    ppm = std::min((o.max_width_px - left - right) / wm,
-                   (o.max_height_px - top - below_plot - 60) / hm);
+    ppm = std::min((o.max_width_px - left - right) / wm, (o.max_height_px - top - below_plot - 60) / hm);
   }
   if (!(ppm > 0) || wm * ppm > 20000 || hm * ppm > 20000) {
-    detail::fail("plot_top_view: ", ppm, " px/m over ", wm, " x ", hm,
-                 " m gives no sensible picture");
+    detail::fail("plot_top_view: ", ppm, " px/m over ", wm, " x ", hm, " m gives no sensible picture");
   }
   const int pw = std::max(1, static_cast<int>(std::lround(wm * ppm)));
   const int ph = std::max(1, static_cast<int>(std::lround(hm * ppm)));
@@ -224,8 +216,7 @@ cv::Mat plot_top_view(const Scene& scene, const std::vector<FlightResult>& fligh
 
   // Obstacles, to scale.
   for (const Box& bx : scene.boxes) {
-    const cv::Point2d a = map(bx.min_corner.x(), bx.max_corner.y()),
-                      c = map(bx.max_corner.x(), bx.min_corner.y());
+    const cv::Point2d a = map(bx.min_corner.x(), bx.max_corner.y()), c = map(bx.max_corner.x(), bx.min_corner.y());
     const std::vector<std::vector<cv::Point>> poly{
         {Mapper::fixed(a), Mapper::fixed({c.x, a.y}), Mapper::fixed(c), Mapper::fixed({a.x, c.y})}};
     cv::fillPoly(img, poly, kBox, cv::LINE_AA, kShift);
@@ -246,21 +237,18 @@ cv::Mat plot_top_view(const Scene& scene, const std::vector<FlightResult>& fligh
       std::vector<cv::Point2d> pts;
       pts.reserve(flights[i].path.size());
       for (const Eigen::Vector3d& p : flights[i].path) pts.push_back(map(p.x(), p.y()));
-      draw_polyline(img, pts, styles[i].colour_bgr, std::max(1, styles[i].thickness_px),
-                    styles[i].dotted);
+      draw_polyline(img, pts, styles[i].colour_bgr, std::max(1, styles[i].thickness_px), styles[i].dotted);
     }
   }
 
   // Start and goal.
   auto draw_start = [&](cv::Mat& m, const cv::Point2d& c) {
-    cv::circle(m, Mapper::fixed(c), static_cast<int>(6 * kOne), kWhite, cv::FILLED, cv::LINE_AA,
-               kShift);
+    cv::circle(m, Mapper::fixed(c), static_cast<int>(6 * kOne), kWhite, cv::FILLED, cv::LINE_AA, kShift);
     cv::circle(m, Mapper::fixed(c), static_cast<int>(6 * kOne), kBlack, 2, cv::LINE_AA, kShift);
   };
   auto draw_goal = [&](cv::Mat& m, const cv::Point2d& c) {
     cv::circle(m, Mapper::fixed(c), static_cast<int>(7 * kOne), kBlack, 2, cv::LINE_AA, kShift);
-    cv::circle(m, Mapper::fixed(c), static_cast<int>(2.5 * kOne), kBlack, cv::FILLED, cv::LINE_AA,
-               kShift);
+    cv::circle(m, Mapper::fixed(c), static_cast<int>(2.5 * kOne), kBlack, cv::FILLED, cv::LINE_AA, kShift);
   };
   if (o.start) draw_start(img, map(o.start->x(), o.start->y()));
   if (o.goal) draw_goal(img, map(o.goal->x(), o.goal->y()));
@@ -271,8 +259,7 @@ cv::Mat plot_top_view(const Scene& scene, const std::vector<FlightResult>& fligh
     if (!f.collided) continue;
     const cv::Point2d c = map(f.collision_position.x(), f.collision_position.y());
     if (o.vehicle_radius_m > 0) {
-      cv::circle(img, Mapper::fixed(c),
-                 static_cast<int>(std::lround(o.vehicle_radius_m * ppm * kOne)), kRed, 1,
+      cv::circle(img, Mapper::fixed(c), static_cast<int>(std::lround(o.vehicle_radius_m * ppm * kOne)), kRed, 1,
                  cv::LINE_AA, kShift);
     }
     draw_x(img, c, 7.0, kWhite, 5);
@@ -333,23 +320,13 @@ cv::Mat plot_top_view(const Scene& scene, const std::vector<FlightResult>& fligh
         break;
       }
       case 1:
-        cv::circle(img, Mapper::fixed(mid), static_cast<int>(7 * kOne), kTree, cv::FILLED,
-                   cv::LINE_AA, kShift);
+        cv::circle(img, Mapper::fixed(mid), static_cast<int>(7 * kOne), kTree, cv::FILLED, cv::LINE_AA, kShift);
         break;
-      case 2:
-        cv::rectangle(img, cv::Rect(at.x + 4, cy - 6, swatch - 8, 12), kBox, cv::FILLED);
-        break;
-      case 3:
-        draw_x(img, mid, 6.0, kRed, 2);
-        break;
-      case 4:
-        draw_start(img, mid);
-        break;
-      case 5:
-        draw_goal(img, mid);
-        break;
-      default:
-        break;
+      case 2: cv::rectangle(img, cv::Rect(at.x + 4, cy - 6, swatch - 8, 12), kBox, cv::FILLED); break;
+      case 3: draw_x(img, mid, 6.0, kRed, 2); break;
+      case 4: draw_start(img, mid); break;
+      case 5: draw_goal(img, mid); break;
+      default: break;
     }
     text(img, e.label, {at.x + swatch + 6, at.y});
   }

@@ -191,8 +191,7 @@ double Renderer::shade(const Hit& hit) const {
       }
       return 40.0 + 140.0 * texture(u / 0.5, v / 0.5, b.texture_seed);
     }
-    default:
-      return scene_.sky_gray;
+    default: return scene_.sky_gray;
   }
 }
 
@@ -230,7 +229,8 @@ void Renderer::render(const CameraPose& pose, cv::Mat* metric, DepthImage* depth
             // Beyond the range: invalid, unless the encoding cannot tell it from infinitely far
             // (d rounds to 0), as a matcher sees it — the ground on the horizon's row of a
             // tilted camera lies beyond any range and must not become a band of holes.
-            o = z > config_.max_range_m && d > 0 ? DepthImage::kInvalid : static_cast<std::int16_t>(std::min(d, 32767.0));
+            o = z > config_.max_range_m && d > 0 ? DepthImage::kInvalid
+                                                 : static_cast<std::int16_t>(std::min(d, 32767.0));
           }
         }
         if (image != nullptr) {

@@ -77,7 +77,8 @@ Scene random_forest(const ForestSpec& spec) {
   if (!(spec.x1 > spec.x0) || !(spec.y1 > spec.y0)) detail::fail("ForestSpec: the rectangle is empty");
   detail::require_in_range("ForestSpec.density_per_100m2", spec.density_per_100m2, 0.0, 50.0);
   if (!(spec.radius_min_m > 0) || !(spec.radius_max_m >= spec.radius_min_m)) {
-    detail::fail("ForestSpec: trunk radii [", spec.radius_min_m, ", ", spec.radius_max_m, "] m must be > 0 and ordered");
+    detail::fail("ForestSpec: trunk radii [", spec.radius_min_m, ", ", spec.radius_max_m,
+                 "] m must be > 0 and ordered");
   }
   std::mt19937_64 rng(spec.seed);
   std::uniform_real_distribution<double> ux(spec.x0, spec.x1), uy(spec.y0, spec.y1),
@@ -179,18 +180,21 @@ Scene load_scene(const std::string& path) {
     detail::fail("scene '", path, "' is not a map of key: value pairs (line ", root.line, ": ", root.describe(), ")");
   }
   auto fail = [&](const yaml::Node& n, const std::string& key, const char* expected) {
-    detail::fail("scene '", path, "': line ", n.line, ": '", key, "' must be ", expected, " (found ", n.describe(), ")");
+    detail::fail("scene '", path, "': line ", n.line, ": '", key, "' must be ", expected, " (found ", n.describe(),
+                 ")");
   };
   auto number = [&](const yaml::Node& map, const std::string& where, const char* key) {
     const yaml::Node* v = map.find(key);
-    if (v == nullptr) detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a number)");
+    if (v == nullptr)
+      detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a number)");
     double out = 0;
     if (!v->to_double(out)) fail(*v, where + key, "a number");
     return out;
   };
   auto vector3 = [&](const yaml::Node& map, const std::string& where, const char* key) {
     const yaml::Node* v = map.find(key);
-    if (v == nullptr) detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a list of 3 numbers)");
+    if (v == nullptr)
+      detail::fail("scene '", path, "': line ", map.line, ": '", where + key, "' is missing (a list of 3 numbers)");
     Eigen::Vector3d out;
     bool ok = v->is_sequence() && v->items.size() == 3;
     for (int i = 0; ok && i < 3; ++i) ok = v->items[static_cast<size_t>(i)].to_double(out[i]);

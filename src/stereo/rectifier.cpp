@@ -14,10 +14,11 @@ void StereoRectifier::rectify(const cv::Mat& left_raw, const cv::Mat& right_raw,
   cv::remap(right_raw, right, right_map_x, right_map_y, cv::INTER_LINEAR);
 }
 
-RectifiedRig rectify_rig(const cv::Mat& M1, const cv::Mat& D1, const cv::Mat& M2, const cv::Mat& D2,
-                         const cv::Mat& R, const cv::Mat& T, cv::Size size, double alpha,
-                         double metres_per_t_unit, const std::string& what) {
-  if (size.width <= 0 || size.height <= 0) detail::fail(what, ": the image size ", size.width, "x", size.height, " is empty");
+RectifiedRig rectify_rig(const cv::Mat& M1, const cv::Mat& D1, const cv::Mat& M2, const cv::Mat& D2, const cv::Mat& R,
+                         const cv::Mat& T, cv::Size size, double alpha, double metres_per_t_unit,
+                         const std::string& what) {
+  if (size.width <= 0 || size.height <= 0)
+    detail::fail(what, ": the image size ", size.width, "x", size.height, " is empty");
   if (!(metres_per_t_unit > 0) || !std::isfinite(metres_per_t_unit)) {
     detail::fail(what, ": metres_per_t_unit = ", metres_per_t_unit, " must be finite and > 0");
   }

@@ -84,8 +84,8 @@ StereoMatcherConfig StereoMatcherConfig::resolved(const StereoGeometry& g) const
   if (c.p1 == 0) c.p1 = 8 * c.block_size * c.block_size;
   if (c.p2 == 0) c.p2 = 32 * c.block_size * c.block_size;
   if (c.num_disparities > 1024) {
-    detail::fail("StereoMatcherConfig: nearest_distance_m = ", nearest_distance_m,
-                 " m needs ", c.num_disparities, " disparities, more than the 1024 supported");
+    detail::fail("StereoMatcherConfig: nearest_distance_m = ", nearest_distance_m, " m needs ", c.num_disparities,
+                 " disparities, more than the 1024 supported");
   }
   return c;
 }
@@ -95,7 +95,8 @@ StereoMatcher::UnmatchedColumns StereoMatcher::unmatched_columns() const {
   // numDisparities + minDisparity, BM's half a block − 1 later; BM's last is half a block in.
   const int half_block = config_.algorithm == MatcherAlgorithm::kBM ? config_.block_size / 2 : 0;
   UnmatchedColumns c;
-  c.left = std::clamp(config_.num_disparities + config_.min_disparity + std::max(0, half_block - 1), 0, geometry_.width);
+  c.left =
+      std::clamp(config_.num_disparities + config_.min_disparity + std::max(0, half_block - 1), 0, geometry_.width);
   c.right = std::clamp(half_block, 0, geometry_.width - c.left);
   return c;
 }
@@ -110,10 +111,10 @@ StereoMatcher::StereoMatcher(const StereoGeometry& geometry, const StereoMatcher
     : geometry_(geometry), config_(config.resolved(geometry)), impl_(std::make_unique<Impl>()) {
   const StereoMatcherConfig& c = config_;
   if (c.algorithm == MatcherAlgorithm::kSGBM) {
-    impl_->matcher = cv::StereoSGBM::create(c.min_disparity, c.num_disparities, c.block_size, c.p1, c.p2,
-                                            c.disp12_max_diff, c.pre_filter_cap, c.uniqueness_ratio,
-                                            c.speckle_window_size, c.speckle_range,
-                                            c.sgbm_full_dp ? cv::StereoSGBM::MODE_HH : cv::StereoSGBM::MODE_SGBM);
+    impl_->matcher =
+        cv::StereoSGBM::create(c.min_disparity, c.num_disparities, c.block_size, c.p1, c.p2, c.disp12_max_diff,
+                               c.pre_filter_cap, c.uniqueness_ratio, c.speckle_window_size, c.speckle_range,
+                               c.sgbm_full_dp ? cv::StereoSGBM::MODE_HH : cv::StereoSGBM::MODE_SGBM);
   } else {
     auto bm = cv::StereoBM::create(c.num_disparities, c.block_size);
     bm->setMinDisparity(c.min_disparity);
@@ -134,12 +135,12 @@ StereoMatcher& StereoMatcher::operator=(StereoMatcher&&) noexcept = default;
 DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   if (left.empty() || right.empty()) detail::fail("StereoMatcher::compute: an image of the pair is empty");
   if (left.size() != right.size()) {
-    detail::fail("StereoMatcher::compute: the left image is ", left.cols, "x", left.rows,
-                 " but the right image is ", right.cols, "x", right.rows);
+    detail::fail("StereoMatcher::compute: the left image is ", left.cols, "x", left.rows, " but the right image is ",
+                 right.cols, "x", right.rows);
   }
   if (left.cols != geometry_.width || left.rows != geometry_.height) {
-    detail::fail("StereoMatcher::compute: the images are ", left.cols, "x", left.rows,
-                 " but the calibration is for ", geometry_.width, "x", geometry_.height);
+    detail::fail("StereoMatcher::compute: the images are ", left.cols, "x", left.rows, " but the calibration is for ",
+                 geometry_.width, "x", geometry_.height);
   }
   if (left.depth() != CV_8U || right.depth() != CV_8U) {
     detail::fail("StereoMatcher::compute: expected 8-bit images");
@@ -170,8 +171,8 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
     DepthImage right_depth(impl_->right_disparity);
     DepthImage::apply_matcher_rules(right_depth, config_.min_disparity, 0.0);
     // The right map's blind columns are at its right border (the mirror of the left's).
-    removed_.left_right = invalidate_left_right_inconsistent(depth, right_depth, config_.lr_max_difference_px,
-                                                             unmatched_columns().left);
+    removed_.left_right =
+        invalidate_left_right_inconsistent(depth, right_depth, config_.lr_max_difference_px, unmatched_columns().left);
   }
   if (config_.min_texture > 0) {
     removed_.weak_texture = invalidate_weak_texture(depth, *l, config_.block_size, config_.min_texture);
@@ -179,8 +180,8 @@ DepthImage StereoMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
   return depth;
 }
 
-int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth,
-                                       double max_difference_px, int right_blind_columns) {
+int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth, double max_difference_px,
+                                       int right_blind_columns) {
   DepthImage::check_raw(left_depth.mat(), "invalidate_left_right_inconsistent: left_depth");
   DepthImage::check_raw(right_depth.mat(), "invalidate_left_right_inconsistent: right_depth");
   if (left_depth.size() != right_depth.size()) {
@@ -214,7 +215,8 @@ int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage&
 }
 
 int invalidate_weak_texture(DepthImage& depth, const cv::Mat& left, int window, double min_texture) {
-  if (window < 1 || window % 2 == 0) detail::fail("invalidate_weak_texture: window = ", window, " must be odd and >= 1");
+  if (window < 1 || window % 2 == 0)
+    detail::fail("invalidate_weak_texture: window = ", window, " must be odd and >= 1");
   if (!(min_texture >= 0) || !std::isfinite(min_texture)) {
     detail::fail("invalidate_weak_texture: min_texture = ", min_texture, " must be finite and >= 0");
   }
@@ -269,13 +271,13 @@ double vertical_disparity_px(const cv::Mat& left, const cv::Mat& right) {
 void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_vertical_px) {
   if (left.empty() || right.empty()) detail::fail("stereo pair: an image is empty");
   if (left.size() != right.size()) {
-    detail::fail("stereo pair: the left image is ", left.cols, "x", left.rows, " but the right image is ",
-                 right.cols, "x", right.rows);
+    detail::fail("stereo pair: the left image is ", left.cols, "x", left.rows, " but the right image is ", right.cols,
+                 "x", right.rows);
   }
   const double dy = vertical_disparity_px(left, right);
   if (std::isfinite(dy) && std::abs(dy) > max_vertical_px) {
-    detail::fail("stereo pair is not rectified: features are ", dy, " px apart vertically (at most ",
-                 max_vertical_px, " px expected); rectify it with a stereo calibration first");
+    detail::fail("stereo pair is not rectified: features are ", dy, " px apart vertically (at most ", max_vertical_px,
+                 " px expected); rectify it with a stereo calibration first");
   }
 }
 

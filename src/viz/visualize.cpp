@@ -16,8 +16,7 @@
 namespace depthavoid {
 namespace {
 
-const cv::Scalar kWhite(255, 255, 255), kBlack(0, 0, 0), kGreen(60, 200, 60), kRed(40, 40, 230),
-    kYellow(0, 220, 255);
+const cv::Scalar kWhite(255, 255, 255), kBlack(0, 0, 0), kGreen(60, 200, 60), kRed(40, 40, 230), kYellow(0, 220, 255);
 
 cv::Mat to_bgr(const cv::Mat& image) {
   cv::Mat out;
@@ -72,7 +71,8 @@ cv::Mat color_bar(const DepthColorScale& scale, const StereoGeometry& g, int hei
   cv::Mat bar(height, width, CV_8UC3, kWhite);
   const double d_near = g.disparity_from_depth(s.near_m), d_far = g.disparity_from_depth(s.far_m);
   cv::Mat ramp(height - 2 * margin, 1, CV_8UC1);
-  for (int r = 0; r < ramp.rows; ++r) ramp.at<std::uint8_t>(r) = static_cast<std::uint8_t>(255 - r * 255 / std::max(1, ramp.rows - 1));
+  for (int r = 0; r < ramp.rows; ++r)
+    ramp.at<std::uint8_t>(r) = static_cast<std::uint8_t>(255 - r * 255 / std::max(1, ramp.rows - 1));
   cv::Mat coloured;
   cv::applyColorMap(ramp, coloured, cv::COLORMAP_TURBO);
   cv::resize(coloured, coloured, {bar_w, ramp.rows}, 0, 0, cv::INTER_NEAREST);
@@ -97,8 +97,12 @@ cv::Mat color_bar(const DepthColorScale& scale, const StereoGeometry& g, int hei
     const double t = scale_position(d, d_near, d_far);  // 1 near (top), 0 far
     const int y = margin + static_cast<int>(std::lround((1.0 - t) * (ramp.rows - 1)));
     cv::line(bar, {10 + bar_w, y}, {16 + bar_w, y}, kBlack, 1);
-    cv::putText(bar, fmt(step < 1 ? "%.2f m" : z < 1e5 ? "%.0f m" : "%.3g m", z), {20 + bar_w, y + 5},
-                cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
+    cv::putText(bar,
+                fmt(step < 1  ? "%.2f m"
+                    : z < 1e5 ? "%.0f m"
+                              : "%.3g m",
+                    z),
+                {20 + bar_w, y + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
   }
   cv::putText(bar, "depth", {6, margin - 6}, cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
   cv::putText(bar, "white: invalid", {4, height - 24}, cv::FONT_HERSHEY_SIMPLEX, 0.38, kBlack, 1, cv::LINE_AA);
@@ -230,7 +234,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     if (decision.yaw_hint != YawHint::kNone) {
       const int y = g.height / 2 + ts.height + 20 * thick;
       const int dir = decision.yaw_hint == YawHint::kLeft ? -1 : 1;
-      cv::arrowedLine(f, {g.width / 2, y}, {g.width / 2 + dir * g.width / 4, y}, kYellow, 2 * thick, cv::LINE_AA, 0, 0.2);
+      cv::arrowedLine(f, {g.width / 2, y}, {g.width / 2 + dir * g.width / 4, y}, kYellow, 2 * thick, cv::LINE_AA, 0,
+                      0.2);
     }
   } else {
     const double x = decision.pixel.x(), y = decision.pixel.y();
@@ -247,8 +252,9 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   label(c, "(c) filtered: " + std::to_string(decision.counts.specks_removed) + " speck px, " +
                std::to_string(decision.counts.sky_pixels) + " sky px");
   label(d, "(d) dark regions: " + std::to_string(dark.size()));
-  label(e, "(e) corridors: " + std::to_string(kept) + " free, " + std::to_string(rejected) + " blocked" +
-               (cfg.corridor_model == CorridorModel::kSafe ? ", " + std::to_string(unseen) + " unseen" : std::string()));
+  label(e,
+        "(e) corridors: " + std::to_string(kept) + " free, " + std::to_string(rejected) + " blocked" +
+            (cfg.corridor_model == CorridorModel::kSafe ? ", " + std::to_string(unseen) + " unseen" : std::string()));
   label(f, "(f) " + headline);
 
   cv::Mat top, bottom, grid;
@@ -269,8 +275,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     l1 += "  pixel (" + fmt("%.1f", decision.pixel.x()) + ", " + fmt("%.1f", decision.pixel.y()) + ")";
     l1 += "  target_camera (" + fmt("%.2f", decision.target_cam.x()) + ", " + fmt("%.2f", decision.target_cam.y()) +
           ", " + fmt("%.2f", decision.target_cam.z()) + ") m";
-    l1 += "  free distance " +
-          (std::isfinite(decision.free_distance_m) ? fmt("%.2f m", decision.free_distance_m) : std::string("unlimited"));
+    l1 += "  free distance " + (std::isfinite(decision.free_distance_m) ? fmt("%.2f m", decision.free_distance_m)
+                                                                        : std::string("unlimited"));
   } else {
     l1 += "  yaw hint " + std::string(to_string(decision.yaw_hint));
   }
@@ -278,7 +284,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   lines.push_back("decision distance " + fmt("%.2f m", cfg.decision_distance_m) + ", corridor radius " +
                   fmt("%.2f m", cfg.corridor_radius_m) + "; corridors tested " +
                   std::to_string(decision.counts.corridors_tested) + ", cells visited " +
-                  std::to_string(decision.counts.cells_visited) + "; time " + fmt("%.0f us", decision.timings.total_us));
+                  std::to_string(decision.counts.cells_visited) + "; time " +
+                  fmt("%.0f us", decision.timings.total_us));
   const int line_h = 34;
   cv::Mat text(line_h * static_cast<int>(lines.size()) + 12, picture.cols, CV_8UC3, kWhite);
   for (size_t i = 0; i < lines.size(); ++i) {

@@ -37,10 +37,10 @@
 
 #include <Eigen/Core>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -50,9 +50,7 @@ enum class CorridorModel {
   kPaper,  ///< eq. 10's ellipse and the paper's evidence rule, to reproduce the paper
 };
 
-inline const char* to_string(CorridorModel model) {
-  return model == CorridorModel::kPaper ? "paper" : "safe";
-}
+inline const char* to_string(CorridorModel model) { return model == CorridorModel::kPaper ? "paper" : "safe"; }
 
 /// The corridor rule: the parameters that every corridor test of a frame shares, one copy
 /// (ObstacleAvoider gathers them from its AvoiderConfig fields, AvoiderConfig::corridor()). A
@@ -101,8 +99,8 @@ struct CorridorConfig {
 
 /// One corridor test's own values: which ray, and the radius and τ the frame tests it with.
 struct CorridorRay {
-  double x_px = 0.0;  ///< ray pixel x (px), sub-pixel allowed (cell centres)
-  double y_px = 0.0;  ///< ray pixel y (px)
+  double x_px = 0.0;                            ///< ray pixel x (px), sub-pixel allowed (cell centres)
+  double y_px = 0.0;                            ///< ray pixel y (px)
   double radius_m = CorridorConfig{}.radius_m;  ///< r (m), in the safe model widened by the path offset
   double decision_distance_m = CorridorConfig{}.decision_distance_m;  ///< the frame's τ (m)
 
@@ -156,7 +154,7 @@ struct CorridorResult {
   /// there is none). When blocked by an obstacle: a distance ≤ τ. When not free for lack of
   /// evidence or of observation: +inf (the pyramid search does not look for obstacles then).
   double obstacle_distance_m = std::numeric_limits<double>::infinity();
-  bool evidence = false;   ///< the ray pixel is valid, or an obstacle was found inside
+  bool evidence = false;  ///< the ray pixel is valid, or an obstacle was found inside
   /// Safe model: the largest share of unseen pixel positions over the depth slices (the brute
   /// force exactly, the pyramid search an upper bound of it); 0 in the paper model. When the
   /// corridor is not seen the pyramid search stops at the first slice over max_unseen_fraction,
@@ -170,7 +168,7 @@ struct CorridorResult {
   /// Safe model: unseen_fraction ≤ max_unseen_fraction and (allow_outside_image or not
   /// leaves_image). Always true in the paper model.
   bool seen = true;
-  int cells_visited = 0;   ///< pyramid cells (or pixels, brute force) examined
+  int cells_visited = 0;  ///< pyramid cells (or pixels, brute force) examined
 };
 
 /// The most depth slices corridor_slices() returns.
@@ -283,8 +281,8 @@ inline CorridorQuadric corridor_quadric(const StereoGeometry& g, double xp, doub
 /// Semi-axes (px) of eq. 10's cross-section ellipse at depth Z, drawn in the image: the paper's
 /// set of pixels whose point at depth Z lies inside the cylinder. Also the half-width and
 /// half-height of the exact cross-section's bounding box.
-inline Eigen::Vector2d corridor_ellipse_px(const StereoGeometry& g, double xp, double yp,
-                                           double radius_m, double depth_m) {
+inline Eigen::Vector2d corridor_ellipse_px(const StereoGeometry& g, double xp, double yp, double radius_m,
+                                           double depth_m) {
   const double ax2 = g.focal_px * g.focal_px + (xp - g.cx_px) * (xp - g.cx_px);
   const double ay2 = g.focal_px * g.focal_px + (yp - g.cy_px) * (yp - g.cy_px);
   return {radius_m * std::sqrt(ax2) / depth_m, radius_m * std::sqrt(ay2) / depth_m};
@@ -292,8 +290,8 @@ inline Eigen::Vector2d corridor_ellipse_px(const StereoGeometry& g, double xp, d
 
 /// The reference of the paper model: eq. 9–11 literally, over every pixel. Returns the smallest
 /// depth Z (m) inside the corridor of radius r around the ray of (xp, yp); +inf when none.
-inline double nearest_obstacle_brute_force(const DepthImage& depth, const StereoGeometry& g,
-                                           double xp, double yp, double radius_m) {
+inline double nearest_obstacle_brute_force(const DepthImage& depth, const StereoGeometry& g, double xp, double yp,
+                                           double radius_m) {
   const double f = g.focal_px;
   const double ax = std::sqrt(f * f + (xp - g.cx_px) * (xp - g.cx_px)) * radius_m / f;  // eq. 10
   const double ay = std::sqrt(f * f + (yp - g.cy_px) * (yp - g.cy_px)) * radius_m / f;
@@ -311,7 +309,7 @@ inline double nearest_obstacle_brute_force(const DepthImage& depth, const Stereo
       if (row[x] <= 0) continue;  // invalid and sky are never obstacles
       const double z = detail::depth_of(row[x], g);
       if (!std::isfinite(z)) continue;
-      const double X = z * (x - g.cx_px) / f, Y = z * (y - g.cy_px) / f;       // eq. 9
+      const double X = z * (x - g.cx_px) / f, Y = z * (y - g.cy_px) / f;  // eq. 9
       const double Xp = z * (xp - g.cx_px) / f, Yp = z * (yp - g.cy_px) / f;
       if (term(X - Xp, ax) + term(Y - Yp, ay) <= 1.0 && z < nearest) nearest = z;  // eq. 11
     }
@@ -341,8 +339,8 @@ inline double pixel_distance_from_ray_line(const StereoGeometry& g, double xp, d
 
 /// The reference of the safe model's obstacles: the exact cylinder in 3-D over every pixel.
 /// Returns the smallest depth Z (m) of a pixel whose point lies within r of the ray's line.
-inline double nearest_obstacle_in_cylinder_brute_force(const DepthImage& depth, const StereoGeometry& g,
-                                                       double xp, double yp, double radius_m) {
+inline double nearest_obstacle_in_cylinder_brute_force(const DepthImage& depth, const StereoGeometry& g, double xp,
+                                                       double yp, double radius_m) {
   double nearest = std::numeric_limits<double>::infinity();
   for (int y = 0; y < depth.height(); ++y) {
     const std::int16_t* row = depth.row(y);
@@ -367,8 +365,8 @@ struct SliceCoverage {
 /// The reference of the safe model's observation at depth Z: every integer pixel position whose
 /// point at depth Z lies within r of the ray's line (3-D), inside the image or not. Throws Error
 /// when the cross-section spans more than 2^26 positions (too large to enumerate).
-inline SliceCoverage slice_coverage_brute_force(const DepthImage& depth, const StereoGeometry& g,
-                                                double xp, double yp, double radius_m, double depth_m) {
+inline SliceCoverage slice_coverage_brute_force(const DepthImage& depth, const StereoGeometry& g, double xp, double yp,
+                                                double radius_m, double depth_m) {
   const Eigen::Vector3d u = g.point_from_pixel(xp, yp, 1.0).normalized();
   // In the plane of depth Z the cross-section lies within r/u_z of the axis point, which is
   // (f/Z)·r/u_z px around the ray pixel in the image.
@@ -410,7 +408,8 @@ inline CorridorResult test_corridor_brute_force(const DepthImage& depth, const S
   std::array<double, kMaxCorridorSlices> slices{}, weights{};
   const int n = corridor_slices(q.near_distance_m, q.decision_distance_m, slices, weights);
   for (int k = 0; k < n; ++k) {
-    const SliceCoverage c = slice_coverage_brute_force(depth, g, q.x_px, q.y_px, q.radius_m, slices[static_cast<size_t>(k)]);
+    const SliceCoverage c =
+        slice_coverage_brute_force(depth, g, q.x_px, q.y_px, q.radius_m, slices[static_cast<size_t>(k)]);
     if (k == 0) r.leaves_image = c.outside > 0;
     r.unseen_fraction = std::max(r.unseen_fraction, c.unseen_fraction());
   }
@@ -543,8 +542,8 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
                                      CellVisitor&& on_cell) {
   if (pyramid.empty()) detail::fail("test_corridor: the pyramid has not been built");
   if (pyramid.image_width() != g.width || pyramid.image_height() != g.height) {
-    detail::fail("test_corridor: the pyramid is ", pyramid.image_width(), "x",
-                 pyramid.image_height(), " but the geometry is ", g.width, "x", g.height);
+    detail::fail("test_corridor: the pyramid is ", pyramid.image_width(), "x", pyramid.image_height(),
+                 " but the geometry is ", g.width, "x", g.height);
   }
   CorridorResult result;
   const double xp = q.x_px, yp = q.y_px;
@@ -588,23 +587,23 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
 
   {
     const int rx = detail::ray_pixel_index(xp), ry = detail::ray_pixel_index(yp);
-    result.evidence = rx >= 0 && ry >= 0 && rx < g.width && ry < g.height &&
-                      pyramid.at(0, rx, ry) >= 0;
+    result.evidence = rx >= 0 && ry >= 0 && rx < g.width && ry < g.height && pyramid.at(0, rx, ry) >= 0;
   }
 
   if (safe) {
     for (int s = 0; s < slices.count; ++s) {
       const double z = slices.depths[static_cast<size_t>(s)];
       const double r_over_z = q.radius_m / z;
-      const detail::SliceBound bound = detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z,
-                                                                   rule.allow_outside_image);
+      const detail::SliceBound bound =
+          detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z, rule.allow_outside_image);
       if (s == 0) result.leaves_image = bound.leaves;
       result.unseen_fraction = std::max(result.unseen_fraction, bound.unseen_fraction);
-      if (bound.clean) break;  // the farther slices lie inside this one
+      if (bound.clean) break;                                        // the farther slices lie inside this one
       if (result.unseen_fraction > rule.max_unseen_fraction) break;  // decided: not seen
       if (result.leaves_image && !rule.allow_outside_image) break;
     }
-    result.seen = result.unseen_fraction <= rule.max_unseen_fraction && (rule.allow_outside_image || !result.leaves_image);
+    result.seen =
+        result.unseen_fraction <= rule.max_unseen_fraction && (rule.allow_outside_image || !result.leaves_image);
     if (!result.seen) return result;  // not searched: free = false, obstacle distance +inf
   }
 
@@ -705,7 +704,8 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
     for (int ring = 0; ring <= rings && !blocked; ++ring) {
       for (int tj = std::max(j0, rj - ring); tj <= std::min(j1, rj + ring) && !blocked; ++tj) {
         if (tj == rj - ring || tj == rj + ring) {
-          for (int ti = std::max(i0, ri - ring); ti <= std::min(i1, ri + ring) && !blocked; ++ti) search_top_cell(ti, tj);
+          for (int ti = std::max(i0, ri - ring); ti <= std::min(i1, ri + ring) && !blocked; ++ti)
+            search_top_cell(ti, tj);
         } else {
           if (ri - ring >= i0) search_top_cell(ri - ring, tj);
           if (ri + ring <= i1 && !blocked) search_top_cell(ri + ring, tj);
@@ -748,9 +748,10 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   ray.validate();
   rule.validate_rule();
   if (rule.model == CorridorModel::kSafe && !slices.matches(rule.near_distance_m, ray.decision_distance_m)) {
-    detail::fail("test_corridor: the slices are those of z_near = ", slices.near_distance_m, " m, tau = ",
-                 slices.decision_distance_m, " m (", slices.count, " slices), not of the test's z_near = ",
-                 rule.near_distance_m, " m, tau = ", ray.decision_distance_m, " m");
+    detail::fail("test_corridor: the slices are those of z_near = ", slices.near_distance_m,
+                 " m, tau = ", slices.decision_distance_m, " m (", slices.count,
+                 " slices), not of the test's z_near = ", rule.near_distance_m, " m, tau = ", ray.decision_distance_m,
+                 " m");
   }
   return detail::test_corridor_checked(pyramid, g, rule, ray, slices, std::forward<CellVisitor>(on_cell));
 }
@@ -777,8 +778,7 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
 }
 
 /// The pyramid search without a cell visitor (see above).
-inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g,
-                                    const CorridorQuery& q) {
+inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q) {
   return test_corridor(pyramid, g, q, CorridorSlices(), [](int, int, int, CellOutcome) {});
 }
 

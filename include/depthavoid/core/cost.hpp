@@ -110,8 +110,7 @@ inline double angle_difference(double a_rad, double b_rad) {
 }
 
 /// The direction part of eq. 12: c_x·Δα_x + c_y·Δα_y.
-inline double direction_cost(const CostWeights& w, const DirectionAngles& candidate,
-                             const DirectionAngles& reference) {
+inline double direction_cost(const CostWeights& w, const DirectionAngles& candidate, const DirectionAngles& reference) {
   return w.azimuth_per_rad * angle_difference(candidate.azimuth_rad, reference.azimuth_rad) +
          w.elevation_per_rad * angle_difference(candidate.elevation_rad, reference.elevation_rad);
 }

@@ -186,13 +186,14 @@ class DisparityPyramid {
         counts[i] = static_cast<std::int16_t>((a[2 * i] >= 0) + (a[2 * i + 1] >= 0) +
                                               b_weight * ((b[2 * i] >= 0) + (b[2 * i + 1] >= 0)));
       }
-      for (int i = pairs; i < bw; ++i) counts[i] = static_cast<std::int16_t>((a[2 * i] >= 0) + b_weight * (b[2 * i] >= 0));
+      for (int i = pairs; i < bw; ++i)
+        counts[i] = static_cast<std::int16_t>((a[2 * i] >= 0) + b_weight * (b[2 * i] >= 0));
       accumulate_coverage_row(j);
     }
   }
 
   std::vector<cv::Mat> levels_;
-  cv::Mat coverage_;  // CV_32SC1, (blocks down + 1) × (blocks across + 1)
+  cv::Mat coverage_;                        // CV_32SC1, (blocks down + 1) × (blocks across + 1)
   std::vector<std::int16_t> block_counts_;  // one block row's counts (scratch)
   int top_level_ = 0;
   std::int16_t max_value_ = DepthImage::kInvalid;

@@ -32,8 +32,8 @@ namespace depthavoid {
 
 /// What the avoider assumes of the vehicle that flies its decisions.
 struct VehicleLimits {
-  double max_speed_mps = 5.0;         ///< m/s: the speed the flight stack flies toward a target
-  double max_acceleration_mps2 = 2.0; ///< m/s²: the largest change of velocity per second
+  double max_speed_mps = 5.0;          ///< m/s: the speed the flight stack flies toward a target
+  double max_acceleration_mps2 = 2.0;  ///< m/s²: the largest change of velocity per second
   /// s: from the image's exposure to the vehicle's reaction (processing, transport, the flight
   /// stack's control loop): the vehicle keeps its velocity for this long.
   double latency_s = 0.1;
@@ -75,8 +75,7 @@ inline double stopping_distance_m(const VehicleLimits& limits, double speed_mps,
 /// not zero; both in one frame) leaves that ray's line: |v0⊥|·(L + T/2), plus the backward
 /// excursion along the ray when v0 points away from it. Adding it to the corridor radius gives
 /// a corridor that contains the whole swept path (see the header comment).
-inline double path_offset_m(const VehicleLimits& limits, const Eigen::Vector3d& v0,
-                            const Eigen::Vector3d& direction) {
+inline double path_offset_m(const VehicleLimits& limits, const Eigen::Vector3d& v0, const Eigen::Vector3d& direction) {
   const double n = direction.norm();
   if (!(n > 0) || !std::isfinite(n) || !v0.allFinite()) {
     detail::fail("path_offset_m: the direction must be finite and non-zero and v0 finite");

@@ -34,10 +34,10 @@
 
 #include <Eigen/Core>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -59,7 +59,8 @@ struct NearFieldConfig {
   int capacity = 8192;
 
   void validate() const {
-    if (!(range_m > 0) || !std::isfinite(range_m)) detail::fail("NearFieldConfig.range_m = ", range_m, " must be finite and > 0 m");
+    if (!(range_m > 0) || !std::isfinite(range_m))
+      detail::fail("NearFieldConfig.range_m = ", range_m, " must be finite and > 0 m");
     if (!(max_age_s > 0)) detail::fail("NearFieldConfig.max_age_s = ", max_age_s, " must be > 0 s");
     if (!(cell_size_m > 0) || !std::isfinite(cell_size_m)) {
       detail::fail("NearFieldConfig.cell_size_m = ", cell_size_m, " must be finite and > 0 m");
@@ -70,9 +71,9 @@ struct NearFieldConfig {
 
 /// One remembered obstacle point.
 struct RememberedPoint {
-  Eigen::Vector3d p_world;   ///< m, in the pose's world frame
-  float widening_m = 0;      ///< m: how far the obstacle may reach beyond the point
-  double time_s = 0;         ///< timestamp of the frame that saw it
+  Eigen::Vector3d p_world;  ///< m, in the pose's world frame
+  float widening_m = 0;     ///< m: how far the obstacle may reach beyond the point
+  double time_s = 0;        ///< timestamp of the frame that saw it
 };
 
 /// The memory of one camera (ObstacleAvoider holds one). Not thread-safe: update() and reset()
@@ -105,8 +106,8 @@ class NearFieldMemory {
   /// Steps 1 and 2 for one frame. `filtered` is the frame's cleaned depth image (blind columns
   /// already invalid), `pyramid` built from it; `unseen_left/right` the blind columns. A
   /// timestamp earlier than the previous frame's forgets everything first.
-  void update(const CameraPose& pose, double timestamp_s, const DepthImage& filtered,
-              const DisparityPyramid& pyramid, const StereoGeometry& g, int unseen_left, int unseen_right) {
+  void update(const CameraPose& pose, double timestamp_s, const DepthImage& filtered, const DisparityPyramid& pyramid,
+              const StereoGeometry& g, int unseen_left, int unseen_right) {
     if (timestamp_s < last_time_s_) reset();
     last_time_s_ = timestamp_s;
     const Eigen::Matrix3d R_cam_world = pose.R_world_cam.transpose();

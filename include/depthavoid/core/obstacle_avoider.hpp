@@ -30,7 +30,6 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/corridor.hpp"
 #include "depthavoid/core/cost.hpp"
 #include "depthavoid/core/depth_image.hpp"
@@ -44,6 +43,7 @@
 #include "depthavoid/core/sky_detector.hpp"
 #include "depthavoid/core/speck_filter.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -97,7 +97,7 @@ struct AvoiderConfig {
   int pyramid_top_level = 5;  ///< n: the pyramid has levels 0..n, cells of 2^n px at the top
   QuadtreeConfig quadtree;    ///< levels of the dark-region search (≤ pyramid_top_level)
   RingConfig ring;
-  bool tracking = true;       ///< track the previous target by optical flow (§4.3.2)
+  bool tracking = true;  ///< track the previous target by optical flow (§4.3.2)
   TrackerConfig tracker;
   CostWeights cost;
 
@@ -143,8 +143,8 @@ struct AvoiderConfig {
   /// The corridor rule of these fields (the configured r and τ; a frame widens r per ray and
   /// may raise τ to the stopping distance).
   CorridorConfig corridor() const {
-    return {corridor_model, corridor_radius_m, decision_distance_m, near_distance_m, max_unseen_fraction,
-            allow_outside_image};
+    return {corridor_model,  corridor_radius_m,   decision_distance_m,
+            near_distance_m, max_unseen_fraction, allow_outside_image};
   }
 
   /// Throws Error naming the first field out of range, its value and the bound.
@@ -159,11 +159,10 @@ struct Frame {
   Frame() = default;
   /// The camera's part (left image, depth image, timestamp; shared, not copied); the vehicle's
   /// part stays unset.
-  explicit Frame(const StereoFrame& camera)
-      : left(camera.left), depth(camera.depth), timestamp_s(camera.timestamp_s) {}
+  explicit Frame(const StereoFrame& camera) : left(camera.left), depth(camera.depth), timestamp_s(camera.timestamp_s) {}
 
-  cv::Mat left;       ///< rectified left image g(x, y): 8-bit gray, BGR or BGRA
-  DepthImage depth;   ///< raw depth image d(x, y) of the left image (not modified)
+  cv::Mat left;                                     ///< rectified left image g(x, y): 8-bit gray, BGR or BGRA
+  DepthImage depth;                                 ///< raw depth image d(x, y) of the left image (not modified)
   Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();  ///< velocity in the camera frame (m/s)
   /// Optional velocity in the vehicle frame (m/s), as a flight stack's estimate gives it: the
   /// avoider turns it into the camera frame with the mounting (v_cam = R_vehicle_camᵀ·v). Leave
@@ -220,12 +219,12 @@ struct StageTimings {
 };
 
 struct DecisionCounts {
-  int specks_removed = 0;     ///< pixels set invalid by speck removal
-  int sky_pixels = 0;         ///< pixels set to infinitely far by sky detection
-  int dark_cells = 0;         ///< quadtree candidates (0 when the quadtree did not run)
-  int candidates = 0;         ///< candidate pixels proposed by all steps that ran
-  int corridors_tested = 0;   ///< corridor tests run
-  int corridors_unseen = 0;   ///< of those, refused because not observed (safe model)
+  int specks_removed = 0;    ///< pixels set invalid by speck removal
+  int sky_pixels = 0;        ///< pixels set to infinitely far by sky detection
+  int dark_cells = 0;        ///< quadtree candidates (0 when the quadtree did not run)
+  int candidates = 0;        ///< candidate pixels proposed by all steps that ran
+  int corridors_tested = 0;  ///< corridor tests run
+  int corridors_unseen = 0;  ///< of those, refused because not observed (safe model)
   /// Of those, free in this frame's depth but blocked by a remembered near obstacle.
   int corridors_remembered = 0;
   int remembered_points = 0;  ///< near obstacle points kept from earlier frames (0: no memory)
@@ -276,9 +275,9 @@ struct TestedCorridor {
   DecisionSource step = DecisionSource::kHover;
   bool free = false;
   double obstacle_distance_m = 0;
-  double radius_m = 0;          ///< r, widened by the path offset in the safe model
-  bool seen = true;             ///< observed enough (always true in the paper model)
-  double unseen_fraction = 0;   ///< CorridorResult::unseen_fraction
+  double radius_m = 0;         ///< r, widened by the path offset in the safe model
+  bool seen = true;            ///< observed enough (always true in the paper model)
+  double unseen_fraction = 0;  ///< CorridorResult::unseen_fraction
 };
 
 /// The obstacle avoider of one camera. It keeps state between frames (the tracked target and
@@ -328,19 +327,19 @@ class ObstacleAvoider {
   /// the decision steps, the corridor tests and the target. Values only (no heap memory), so
   /// that a frame allocates nothing.
   struct FrameContext {
-    CorridorConfig corridor;                              // the rule: config_.corridor()
-    Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();      // m/s, the frame's velocity
-    Eigen::Vector3d heading_cam = Eigen::Vector3d::UnitZ();  // v_cam, or the optical axis at rest or backward
-    std::optional<Eigen::Vector2d> heading_px;            // its pixel, when in view (step 1)
-    VehicleLimits limits;                                 // config_.vehicle, latency + the frame's age
-    CorridorSlices slices;                                // z_near to this frame's τ (tau())
+    CorridorConfig corridor;                                    // the rule: config_.corridor()
+    Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();            // m/s, the frame's velocity
+    Eigen::Vector3d heading_cam = Eigen::Vector3d::UnitZ();     // v_cam, or the optical axis at rest or backward
+    std::optional<Eigen::Vector2d> heading_px;                  // its pixel, when in view (step 1)
+    VehicleLimits limits;                                       // config_.vehicle, latency + the frame's age
+    CorridorSlices slices;                                      // z_near to this frame's τ (tau())
     Eigen::Matrix3d R_level_cam = Eigen::Matrix3d::Identity();  // the cost's frame (gravity-aligned, or camera axes)
-    std::optional<SkyHorizon> horizon;                    // the sky rule's: the frame's, or from gravity
-    std::optional<Eigen::Vector3d> goal_dir_cam;          // Frame::goal_direction_cam
+    std::optional<SkyHorizon> horizon;                          // the sky rule's: the frame's, or from gravity
+    std::optional<Eigen::Vector3d> goal_dir_cam;                // Frame::goal_direction_cam
     double goal_distance_m = std::numeric_limits<double>::infinity();  // m, safe model; +inf when unknown
-    bool turn_to_goal = false;                            // step 0 turns to a goal abeam or behind: hover
-    bool memory_active = false;                           // the corridor tests consult the near-field memory
-    Clock::time_point select_start;                       // the budget's clock (set when the steps begin)
+    bool turn_to_goal = false;                                         // step 0 turns to a goal abeam or behind: hover
+    bool memory_active = false;      // the corridor tests consult the near-field memory
+    Clock::time_point select_start;  // the budget's clock (set when the steps begin)
 
     double tau() const { return slices.decision_distance_m; }  ///< m, this frame's decision distance
   };
@@ -404,9 +403,9 @@ class ObstacleAvoider {
   /// The last frame's context, read only by query_for() (its rule follows set_config).
   FrameContext last_context_;
   NearFieldMemory memory_;
-  bool hovering_ = false;                            // the last frame hovered
-  std::optional<double> last_timestamp_s_;           // of the previous frame
-  YawHint held_hint_ = YawHint::kNone;               // its hint, kept while hovering
+  bool hovering_ = false;                   // the last frame hovered
+  std::optional<double> last_timestamp_s_;  // of the previous frame
+  YawHint held_hint_ = YawHint::kNone;      // its hint, kept while hovering
   std::vector<Candidate> quadtree_candidates_, ring_candidates_;
   struct Scored {
     double cost_lower_bound;  // exact: the direction cost + the distance floor; else below it

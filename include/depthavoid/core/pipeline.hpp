@@ -86,12 +86,10 @@ class PipelinedRunner {
   /// that are processed only.
   using FrameBuilder = std::function<void(const StereoFrame& camera_frame, Frame& frame)>;
   /// Receives each decision, on run()'s thread, right after process().
-  using DecisionHandler =
-      std::function<void(const PipelineFrameInfo& info, const Decision& decision)>;
+  using DecisionHandler = std::function<void(const PipelineFrameInfo& info, const Decision& decision)>;
 
   /// Throws Error for an invalid config.
-  PipelinedRunner(StereoCamera& camera, ObstacleAvoider& avoider,
-                  const PipelineConfig& config = {});
+  PipelinedRunner(StereoCamera& camera, ObstacleAvoider& avoider, const PipelineConfig& config = {});
   /// Stops a run in progress on another thread and waits until run() has returned (so not from
   /// run()'s own callbacks, which would wait for themselves).
   ~PipelinedRunner();

@@ -27,9 +27,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -58,18 +58,16 @@ struct SkyHorizon {
 
 struct SkyDetectorConfig {
   SkyRule rule = SkyRule::kEdgeBounded;  ///< see SkyRule; kPaper reproduces the paper
-  int texture_threshold = 4;        ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
-  int brightness_threshold = 150;   ///< gray levels; eq. 8: g(x,y) > this
-  bool require_top_connected = false;  ///< kPaper: keep only candidate regions touching row 0
+  int texture_threshold = 4;             ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
+  int brightness_threshold = 150;        ///< gray levels; eq. 8: g(x,y) > this
+  bool require_top_connected = false;    ///< kPaper: keep only candidate regions touching row 0
 
   void validate() const {
     if (rule != SkyRule::kPaper && rule != SkyRule::kEdgeBounded) {
       detail::fail("SkyDetectorConfig.rule = ", static_cast<int>(rule), " is not a SkyRule");
     }
-    detail::require_in_range("SkyDetectorConfig.texture_threshold", texture_threshold, 0, 256,
-                             " gray levels");
-    detail::require_in_range("SkyDetectorConfig.brightness_threshold", brightness_threshold, -1,
-                             255, " gray levels");
+    detail::require_in_range("SkyDetectorConfig.texture_threshold", texture_threshold, 0, 256, " gray levels");
+    detail::require_in_range("SkyDetectorConfig.brightness_threshold", brightness_threshold, -1, 255, " gray levels");
   }
 };
 
@@ -85,24 +83,23 @@ class SkyDetectorWorkspace {
     if (stack.capacity() < n) stack.reserve(n);
   }
 
-  cv::Mat gray;                      // 8-bit gray left image when the input is colour
-  cv::Mat mask;                      // CV_8UC1: 1 candidate, 2 kept
-  std::vector<std::int32_t> stack;   // flood-fill stack (top-connected option)
+  cv::Mat gray;                     // 8-bit gray left image when the input is colour
+  cv::Mat mask;                     // CV_8UC1: 1 candidate, 2 kept
+  std::vector<std::int32_t> stack;  // flood-fill stack (top-connected option)
 };
 
 namespace detail {
 
 /// The left image as 8-bit gray of the depth image's size; converts colour into ws.gray.
-inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat& converted,
-                              const char* what) {
+inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat& converted, const char* what) {
   if (left.empty()) fail(what, ": the left image is empty");
   if (left.depth() != CV_8U || (left.channels() != 1 && left.channels() != 3 && left.channels() != 4)) {
-    fail(what, ": expected an 8-bit gray, BGR or BGRA left image, got depth ", left.depth(),
-         " with ", left.channels(), " channels");
+    fail(what, ": expected an 8-bit gray, BGR or BGRA left image, got depth ", left.depth(), " with ", left.channels(),
+         " channels");
   }
   if (left.size() != size) {
-    fail(what, ": the left image is ", left.cols, "x", left.rows, " but the depth image is ",
-         size.width, "x", size.height);
+    fail(what, ": the left image is ", left.cols, "x", left.rows, " but the depth image is ", size.width, "x",
+         size.height);
   }
   if (left.channels() == 1) return left;
   // OpenCV's 8-bit BGR→gray formula (Y = (3735·B + 19235·G + 9798·R + 2^14) >> 15, bit for bit
@@ -152,8 +149,8 @@ inline SkyHorizon SkyHorizon::from_gravity(const Eigen::Vector3d& gravity_cam, c
 /// Sets sky pixels to 0 (infinitely far) in place; returns how many it set. Throws Error for a
 /// bad config, a depth image that is not CV_16SC1, or a left image of another size or type.
 /// `horizon`, when given, excludes every pixel below it (both rules).
-inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorConfig& config,
-                      SkyDetectorWorkspace& ws, const SkyHorizon* horizon = nullptr) {
+inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorConfig& config, SkyDetectorWorkspace& ws,
+                      const SkyHorizon* horizon = nullptr) {
   config.validate();
   DepthImage::check_raw(depth.mat(), "detect_sky: depth");
   const cv::Mat& g = detail::gray_of(left, depth.size(), ws.gray, "detect_sky");

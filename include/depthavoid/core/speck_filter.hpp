@@ -38,18 +38,15 @@ enum class Connectivity { kFour = 4, kEight = 8 };
 /// Parameters of remove_specks. The paper gives no values; the defaults suit SGBM output at
 /// 320×240 … 640×480 (docs/tuning.md).
 struct SpeckFilterConfig {
-  int max_difference = 32;      ///< raw d units (16 = 1 px of disparity); similar when |Δd| < this
-  int min_segment_size = 100;   ///< px; segments with fewer pixels become invalid
+  int max_difference = 32;     ///< raw d units (16 = 1 px of disparity); similar when |Δd| < this
+  int min_segment_size = 100;  ///< px; segments with fewer pixels become invalid
   Connectivity connectivity = Connectivity::kEight;
 
   void validate() const {
-    detail::require_in_range("SpeckFilterConfig.max_difference", max_difference, 0, 32768,
-                             " (raw d units)");
-    detail::require_in_range("SpeckFilterConfig.min_segment_size", min_segment_size, 0, 1 << 28,
-                             " px");
+    detail::require_in_range("SpeckFilterConfig.max_difference", max_difference, 0, 32768, " (raw d units)");
+    detail::require_in_range("SpeckFilterConfig.min_segment_size", min_segment_size, 0, 1 << 28, " px");
     if (connectivity != Connectivity::kFour && connectivity != Connectivity::kEight) {
-      detail::fail("SpeckFilterConfig.connectivity = ", static_cast<int>(connectivity),
-                   " must be 4 or 8");
+      detail::fail("SpeckFilterConfig.connectivity = ", static_cast<int>(connectivity), " must be 4 or 8");
     }
   }
 };
@@ -82,24 +79,22 @@ class SpeckFilterWorkspace {
 
  private:
   template <Connectivity C>
-  friend int detail::remove_specks_runs(DepthImage&, const SpeckFilterConfig&,
-                                        SpeckFilterWorkspace&);
+  friend int detail::remove_specks_runs(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
   template <Connectivity C>
-  friend int detail::remove_specks_pixels(DepthImage&, const SpeckFilterConfig&,
-                                          SpeckFilterWorkspace&);
+  friend int detail::remove_specks_pixels(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
   static constexpr size_t kPad = 8;  // state_ is read 8 bytes at a time, up to index width + 7
   // A run is a maximal horizontal sequence of valid pixels in which each pixel is similar to its
   // left neighbour; runs are numbered in raster order and are the elements of the union–find.
-  std::vector<std::uint8_t> state_;       // per pixel of the current row: 0 invalid, 1 starts a
-                                          // run, 2 continues the run of its left neighbour; + 4
-                                          // when it may join a run of the row above
-  std::vector<std::int32_t> row_first_;   // index of the first run of each row, then the total
-  std::vector<std::int32_t> first_;       // per run: first column (per-pixel path: the
-                                          // provisional label of each pixel, −1 invalid)
-  std::vector<std::int32_t> last_;        // per run: last column, inclusive (per-pixel path:
-                                          // pixels per label, then per label 1 = speck)
-  std::vector<std::int32_t> parent_;      // per run: parent (< run) or, at a root, −(pixels of
-                                          // the segment) (per-pixel path: parent ≤ label)
+  std::vector<std::uint8_t> state_;      // per pixel of the current row: 0 invalid, 1 starts a
+                                         // run, 2 continues the run of its left neighbour; + 4
+                                         // when it may join a run of the row above
+  std::vector<std::int32_t> row_first_;  // index of the first run of each row, then the total
+  std::vector<std::int32_t> first_;      // per run: first column (per-pixel path: the
+                                         // provisional label of each pixel, −1 invalid)
+  std::vector<std::int32_t> last_;       // per run: last column, inclusive (per-pixel path:
+                                         // pixels per label, then per label 1 = speck)
+  std::vector<std::int32_t> parent_;     // per run: parent (< run) or, at a root, −(pixels of
+                                         // the segment) (per-pixel path: parent ≤ label)
 };
 
 namespace detail {
@@ -163,8 +158,7 @@ inline int skip_run(const std::uint8_t* state, int from, std::uint8_t& seen) {
 /// Whether some pixel of row d in [a, b] and some pixel of row up in [c, e] are neighbours
 /// (columns equal, or for kEight within ±1) with |Δd| ≤ km1. Both ranges hold valid pixels only.
 template <Connectivity C>
-inline bool runs_touch(const std::int16_t* d, int a, int b, const std::int16_t* up, int c, int e,
-                       int km1) {
+inline bool runs_touch(const std::int16_t* d, int a, int b, const std::int16_t* up, int c, int e, int km1) {
   auto similar = [km1](int u, int v) { return std::abs(u - v) <= km1; };
   if (C == Connectivity::kFour) {
     const int hi = std::min(b, e);
@@ -310,8 +304,7 @@ int remove_specks_runs(DepthImage& depth, const SpeckFilterConfig& config, Speck
 /// The per-pixel labelling: every valid pixel takes the label of the first similar earlier
 /// neighbour and merges the labels of the others (Fig. 6). Fastest when runs are short.
 template <Connectivity C>
-int remove_specks_pixels(DepthImage& depth, const SpeckFilterConfig& config,
-                         SpeckFilterWorkspace& ws) {
+int remove_specks_pixels(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws) {
   const int w = depth.width();
   const int h = depth.height();
   ws.reserve(w, h);
@@ -368,8 +361,7 @@ int remove_specks_pixels(DepthImage& depth, const SpeckFilterConfig& config,
           join(lab_up[x - 1]);
         }
         if (lab_up[x] != l && similar(v, up[x])) join(lab_up[x]);
-        if (C == Connectivity::kEight && x + 1 < w && lab_up[x + 1] != l &&
-            similar(v, up[x + 1])) {
+        if (C == Connectivity::kEight && x + 1 < w && lab_up[x + 1] != l && similar(v, up[x + 1])) {
           join(lab_up[x + 1]);
         }
       }
@@ -459,8 +451,7 @@ inline SpeckPath choose_speck_path(const DepthImage& depth, int max_difference) 
 
 /// remove_specks on a chosen path, without validating (tests force each path through this).
 template <Connectivity C>
-int remove_specks_path(DepthImage& depth, const SpeckFilterConfig& config,
-                       SpeckFilterWorkspace& ws, SpeckPath path) {
+int remove_specks_path(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws, SpeckPath path) {
   if (path == SpeckPath::kAuto) path = choose_speck_path(depth, config.max_difference);
   return path == SpeckPath::kRuns ? remove_specks_runs<C>(depth, config, ws)
                                   : remove_specks_pixels<C>(depth, config, ws);
@@ -468,8 +459,8 @@ int remove_specks_path(DepthImage& depth, const SpeckFilterConfig& config,
 
 /// remove_specks with the labelling forced (kRuns, kPixels) or chosen (kAuto): for tests and
 /// benchmarks. The output is the same whichever path runs.
-inline int remove_specks_with(DepthImage& depth, const SpeckFilterConfig& config,
-                              SpeckFilterWorkspace& workspace, SpeckPath path) {
+inline int remove_specks_with(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& workspace,
+                              SpeckPath path) {
   config.validate();
   DepthImage::check_raw(depth.mat(), "remove_specks: depth");
   return config.connectivity == Connectivity::kEight

@@ -10,16 +10,16 @@
 
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
 /// One frame of a stereo source.
 struct StereoFrame {
-  cv::Mat left;        ///< rectified left image (8-bit gray or BGR)
-  DepthImage depth;    ///< depth image of the left image, raw d = 16·δ
+  cv::Mat left;              ///< rectified left image (8-bit gray or BGR)
+  DepthImage depth;          ///< depth image of the left image, raw d = 16·δ
   double timestamp_s = 0.0;  ///< s
 };
 
@@ -46,9 +46,8 @@ class ReplayCamera : public StereoCamera {
       DepthImage::check_raw(f.depth.mat(), "ReplayCamera: frame depth");
       if (f.depth.width() != geometry_.width || f.depth.height() != geometry_.height ||
           f.left.size() != f.depth.size()) {
-        detail::fail("ReplayCamera: frame ", i, " has depth ", f.depth.width(), "x", f.depth.height(),
-                     " and left ", f.left.cols, "x", f.left.rows, "; the geometry is ", geometry_.width,
-                     "x", geometry_.height);
+        detail::fail("ReplayCamera: frame ", i, " has depth ", f.depth.width(), "x", f.depth.height(), " and left ",
+                     f.left.cols, "x", f.left.rows, "; the geometry is ", geometry_.width, "x", geometry_.height);
       }
     }
   }

@@ -27,9 +27,9 @@ constexpr int kMaxImageSide = 1 << 14;
 /// most kGeometryMaxDoffsPx. The calibration readers check tighter, plausible ranges on top.
 constexpr double kGeometryFocalFactor = 4096.0;
 constexpr double kGeometryPrincipalPointSides = 4.0;
-constexpr double kGeometryMinBaselineM = 1e-6;   ///< 1 um
+constexpr double kGeometryMinBaselineM = 1e-6;    ///< 1 um
 constexpr double kGeometryMaxBaselineM = 1000.0;  ///< 1 km
-constexpr double kGeometryMaxDoffsPx = 32768.0;  ///< 16 x the largest disparity d/16 can hold
+constexpr double kGeometryMaxDoffsPx = 32768.0;   ///< 16 x the largest disparity d/16 can hold
 
 /// Intrinsics of the rectified left camera plus the stereo baseline.
 ///
@@ -149,7 +149,6 @@ struct StereoGeometry {
   }
 };
 
-
 /// Pose of the (left) camera in a fixed world frame, e.g. a flight stack's odometry frame:
 /// p_world = R_world_cam · p_cam + t_world_cam (camera axes x right, y down, z forward).
 struct CameraPose {
@@ -173,8 +172,8 @@ struct CameraMount {
   static CameraMount forward_looking_frd(double pitch_deg = 0.0,
                                          const Eigen::Vector3d& t_vehicle_cam = Eigen::Vector3d::Zero()) {
     Eigen::Matrix3d axes;  // columns: the camera's x (right), y (down), z (forward) in FRD
-    axes << 0, 0, 1,  //
-        1, 0, 0,      //
+    axes << 0, 0, 1,       //
+        1, 0, 0,           //
         0, 1, 0;
     // Pitch up: about FRD's y (right) by +pitch turns forward (1, 0, 0) toward up (−z).
     return {rotation_about_y(pitch_deg) * axes, t_vehicle_cam};
@@ -182,8 +181,8 @@ struct CameraMount {
   static CameraMount forward_looking_flu(double pitch_deg = 0.0,
                                          const Eigen::Vector3d& t_vehicle_cam = Eigen::Vector3d::Zero()) {
     Eigen::Matrix3d axes;  // columns: the camera's x (right), y (down), z (forward) in FLU
-    axes << 0, 0, 1,  //
-        -1, 0, 0,     //
+    axes << 0, 0, 1,       //
+        -1, 0, 0,          //
         0, -1, 0;
     // Pitch up: about FLU's y (left) by −pitch turns forward toward up (+z).
     return {rotation_about_y(-pitch_deg) * axes, t_vehicle_cam};

@@ -22,9 +22,8 @@ namespace depthavoid {
 /// calibration), matched by a StereoMatcher. Timestamps: index / fps.
 class ImagePairSequence : public StereoCamera {
  public:
-  ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
-                    const StereoMatcherConfig& matcher = {}, double fps = 10.0,
-                    std::optional<StereoRectifier> rectifier = std::nullopt);
+  ImagePairSequence(const std::string& dir, const StereoGeometry& geometry, const StereoMatcherConfig& matcher = {},
+                    double fps = 10.0, std::optional<StereoRectifier> rectifier = std::nullopt);
   const StereoGeometry& geometry() const override { return geometry_; }
   bool next(StereoFrame& frame) override;
   size_t size() const { return left_.size(); }

@@ -42,11 +42,11 @@ namespace yaml {
 struct Node {
   enum class Kind { kNull, kScalar, kSequence, kMap };
   Kind kind = Kind::kNull;
-  std::string text;   ///< kScalar: the value (unescaped when quoted)
+  std::string text;  ///< kScalar: the value (unescaped when quoted)
   bool quoted = false;
-  std::string tag;    ///< "!!opencv-matrix" is kept as "opencv-matrix"; empty without a tag
-  int line = 0;       ///< 1-based line of the file where the node starts
-  std::vector<Node> items;                            ///< kSequence
+  std::string tag;          ///< "!!opencv-matrix" is kept as "opencv-matrix"; empty without a tag
+  int line = 0;             ///< 1-based line of the file where the node starts
+  std::vector<Node> items;  ///< kSequence
   std::vector<std::pair<std::string, Node>> entries;  ///< kMap, in file order, keys unique
 
   bool is_null() const { return kind == Kind::kNull; }

@@ -22,8 +22,8 @@ namespace depthavoid::sim {
 struct VehicleConfig {
   double max_speed_mps = 5.0;
   double max_acceleration_mps2 = 2.0;
-  double max_yaw_rate_radps = 0.8;   ///< rad/s
-  double radius_m = 1.0;             ///< collision radius
+  double max_yaw_rate_radps = 0.8;  ///< rad/s
+  double radius_m = 1.0;            ///< collision radius
   /// m/s: above this speed the yaw follows the velocity (the flight direction, so the camera sees
   /// the path ahead); below it, the commanded direction. +inf: always the command.
   double yaw_from_velocity_above_mps = 1.0;
@@ -47,7 +47,7 @@ struct VehicleConfig {
 struct VehicleState {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s
-  double yaw_rad = 0.0;  ///< heading: 0 east, counter-clockwise
+  double yaw_rad = 0.0;                                ///< heading: 0 east, counter-clockwise
 };
 
 /// Rotation from the vehicle frame (x right, y down, z forward) to the world (x east, y north,
@@ -84,7 +84,7 @@ struct FlightConfig {
   double camera_rate_hz = 10.0;
   double physics_dt_s = 0.02;
   double max_time_s = 80.0;
-  double goal_radius_m = 3.0;        ///< the flight ends when this close to the goal
+  double goal_radius_m = 3.0;  ///< the flight ends when this close to the goal
   /// Give the avoider the direction to the goal (a global planner's), in view or not.
   bool use_goal_direction = true;
   /// With it, the goal's distance (Frame::goal_distance_m), as a planner knows it.
@@ -93,7 +93,7 @@ struct FlightConfig {
   /// velocity in the vehicle frame (Frame::v_vehicle), exact here. Off: the velocity in the
   /// camera frame only (a level body, as in the paper's simulation).
   bool use_attitude = false;
-  bool avoidance = true;             ///< false: fly straight to the goal (the reference path)
+  bool avoidance = true;  ///< false: fly straight to the goal (the reference path)
   YawPolicy yaw_policy = YawPolicy::kFollowVelocity;
   DepthSource depth_source = DepthSource::kIdeal;
   /// The simulated scenes are outdoors under a flat, textureless sky: the outdoor start.
@@ -115,30 +115,30 @@ struct FlightSample {
   double speed_mps = 0;
   double clearance_m = 0;  ///< to the nearest obstacle (cylinders, boxes)
   DecisionSource source = DecisionSource::kHover;
-  double process_us = 0;   ///< ObstacleAvoider::process
-  double matching_us = 0;  ///< stereo matching (0 with ideal depth)
+  double process_us = 0;          ///< ObstacleAvoider::process
+  double matching_us = 0;         ///< stereo matching (0 with ideal depth)
   int corridors_tested = 0;       ///< Decision::counts.corridors_tested
   bool budget_exhausted = false;  ///< Decision::budget_exhausted
 };
 
 struct FlightResult {
-  std::vector<FlightSample> samples;        ///< per camera frame
-  std::vector<Eigen::Vector3d> path;        ///< per physics step
+  std::vector<FlightSample> samples;  ///< per camera frame
+  std::vector<Eigen::Vector3d> path;  ///< per physics step
   bool collided = false;
   double collision_time_s = -1;
   Eigen::Vector3d collision_position = Eigen::Vector3d::Zero();  ///< where the first collision was (m)
   bool reached_goal = false;
-  double min_clearance_m = 0;               ///< to cylinders and boxes over the whole flight
+  double min_clearance_m = 0;  ///< to cylinders and boxes over the whole flight
   double path_length_m = 0;
   double straight_line_m = 0;
   double time_s = 0;
   double final_goal_distance_m = 0;
-  double hover_time_s = 0;                  ///< time in hover decisions (braking, then yawing)
+  double hover_time_s = 0;                       ///< time in hover decisions (braking, then yawing)
   int frames_by_source[6] = {0, 0, 0, 0, 0, 0};  ///< indexed by DecisionSource
-  int max_corridors_tested = 0;             ///< the most corridor tests of one frame
-  int budget_frames = 0;                    ///< frames whose budget was spent (Decision::budget_exhausted)
-  double max_speed_mps = 0;                 ///< largest speed seen (≤ the limit)
-  double max_acceleration_mps2 = 0;         ///< largest acceleration seen (≤ the limit)
+  int max_corridors_tested = 0;                  ///< the most corridor tests of one frame
+  int budget_frames = 0;                         ///< frames whose budget was spent (Decision::budget_exhausted)
+  double max_speed_mps = 0;                      ///< largest speed seen (≤ the limit)
+  double max_acceleration_mps2 = 0;              ///< largest acceleration seen (≤ the limit)
 };
 
 /// Flies one flight. Deterministic: the same scene and config give the same flight. Every

@@ -8,8 +8,8 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/sim/scene.hpp"
 
 namespace depthavoid::sim {
@@ -26,7 +26,7 @@ struct RenderConfig {
   /// horizon is "infinitely far", as a real matcher sees it, rather than a band of invalid
   /// pixels on the horizon's row (which a tilted camera can put on a pixel row).
   double max_range_m = 10000.0;
-  int supersampling = 1;       ///< samples per pixel side for the textured images (2: less aliasing)
+  int supersampling = 1;  ///< samples per pixel side for the textured images (2: less aliasing)
 };
 
 /// Renders one scene through one StereoGeometry, rows in parallel (cv::parallel_for_, OpenCV's
@@ -56,10 +56,10 @@ class Renderer {
 
  private:
   struct Hit {
-    double t = 0;            // distance along the ray (ray direction with z_cam = 1)
-    int kind = 0;            // 0 sky, 1 ground, 2 cylinder, 3 box
+    double t = 0;  // distance along the ray (ray direction with z_cam = 1)
+    int kind = 0;  // 0 sky, 1 ground, 2 cylinder, 3 box
     int index = 0;
-    Eigen::Vector3d point;   // world point
+    Eigen::Vector3d point;  // world point
   };
   Hit cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir_world, double min_u, double max_u,
            const std::vector<int>& candidates) const;

@@ -36,7 +36,7 @@ struct Box {
 struct Scene {
   std::vector<Cylinder> cylinders;
   std::vector<Box> boxes;
-  double sky_gray = 225.0;     ///< gray level of the (textureless) sky
+  double sky_gray = 225.0;  ///< gray level of the (textureless) sky
   std::uint32_t ground_seed = 7;
   /// Optional start and goal of a flight in this scene (m, world), e.g. from a scene file.
   std::optional<Eigen::Vector3d> start, goal;

@@ -29,8 +29,8 @@ struct RectifiedRig {
 /// `metres_per_t_unit` turns T's unit into metres (1e-3 for millimetres). Throws Error for a
 /// vertical rig (`what` names the source, e.g. the file). The geometry is validated, not
 /// checked for plausibility (the calibration readers do that).
-RectifiedRig rectify_rig(const cv::Mat& M1, const cv::Mat& D1, const cv::Mat& M2, const cv::Mat& D2,
-                         const cv::Mat& R, const cv::Mat& T, cv::Size size, double alpha,
-                         double metres_per_t_unit, const std::string& what);
+RectifiedRig rectify_rig(const cv::Mat& M1, const cv::Mat& D1, const cv::Mat& M2, const cv::Mat& D2, const cv::Mat& R,
+                         const cv::Mat& T, cv::Size size, double alpha, double metres_per_t_unit,
+                         const std::string& what);
 
 }  // namespace depthavoid

@@ -10,10 +10,10 @@
 
 #include <opencv2/core.hpp>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -25,18 +25,18 @@ struct StereoMatcherConfig {
   /// m; the nearest distance that must be seen. numDisparities = b·f / Z_min − doffs, rounded up
   /// to a multiple of 16. 0: numDisparities = width / 8 rounded up to 16 (80 at 640 px).
   double nearest_distance_m = 0.0;
-  int num_disparities = 0;   ///< px, multiple of 16; 0: derived as above
-  int min_disparity = 0;     ///< px
-  int block_size = 0;        ///< px, odd; 0: SGBM 3/5/7, BM 7/11/15 by width (≤200, ≤800, more)
-  int p1 = 0;                ///< SGBM smoothness penalty; 0: 8·block²
-  int p2 = 0;                ///< SGBM smoothness penalty; 0: 32·block²
-  int disp12_max_diff = 1;   ///< px; left–right check (−1: off)
+  int num_disparities = 0;  ///< px, multiple of 16; 0: derived as above
+  int min_disparity = 0;    ///< px
+  int block_size = 0;       ///< px, odd; 0: SGBM 3/5/7, BM 7/11/15 by width (≤200, ≤800, more)
+  int p1 = 0;               ///< SGBM smoothness penalty; 0: 8·block²
+  int p2 = 0;               ///< SGBM smoothness penalty; 0: 32·block²
+  int disp12_max_diff = 1;  ///< px; left–right check (−1: off)
   int pre_filter_cap = 31;
-  int uniqueness_ratio = 10; ///< %
+  int uniqueness_ratio = 10;  ///< %
   /// OpenCV's own speckle filter is off by default: the library's remove_specks (§3.3.1) cleans.
   int speckle_window_size = 0;
   int speckle_range = 2;
-  bool sgbm_full_dp = false;  ///< SGBM MODE_HH (full two-pass); more memory
+  bool sgbm_full_dp = false;      ///< SGBM MODE_HH (full two-pass); more memory
   int bm_texture_threshold = 10;  ///< BM only
   /// Gray levels; 0: off (the default: the matcher's output as it is). After matching, a pixel
   /// whose left-image texture is weaker than this becomes invalid: the mean of
@@ -117,8 +117,8 @@ AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& 
 /// pixel x_R = x − δ) is invalid or differs by more than `max_difference_px`; right pixels at
 /// x_R ≥ width − `right_blind_columns` cannot check and leave the left pixel as it is. Returns
 /// how many it invalidated. Throws Error for mismatched sizes or types.
-int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth,
-                                       double max_difference_px, int right_blind_columns);
+int invalidate_left_right_inconsistent(DepthImage& left_depth, const DepthImage& right_depth, double max_difference_px,
+                                       int right_blind_columns);
 
 /// Sets invalid every pixel of `depth` whose left-image texture is weaker than `min_texture`
 /// gray levels: the mean over a window × window block of |g(x+1, y) − g(x−1, y)| / 2 (the

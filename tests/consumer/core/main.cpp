@@ -24,6 +24,7 @@ int main() {
   const Decision d = avoider.process(frame);
   std::printf("depthavoid %s (core only): %s at (%.1f, %.1f) px\n", kVersion, to_string(d.source), d.pixel.x(),
               d.pixel.y());
-  const bool through_window = !d.hover() && d.pixel.x() > 90 && d.pixel.x() < 150 && d.pixel.y() > 20 && d.pixel.y() < 80;
+  const bool through_window =
+      !d.hover() && d.pixel.x() > 90 && d.pixel.x() < 150 && d.pixel.y() > 20 && d.pixel.y() < 80;
   return through_window ? 0 : 1;
 }

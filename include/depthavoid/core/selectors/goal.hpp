@@ -25,9 +25,9 @@ namespace depthavoid {
 /// What the goal search needs of the corridor rule and the stereo matcher.
 struct GoalSearchConfig {
   CorridorModel model = CorridorModel::kSafe;  ///< kPaper: the goal's own ray only, no clamping
-  double near_distance_m = 5.0;  ///< z_near (m): the footprint is the corridor's cross-section there
-  int unseen_left_columns = 0;   ///< px: columns at the left border the matcher never matches
-  int unseen_right_columns = 0;  ///< px: likewise at the right border
+  double near_distance_m = 5.0;                ///< z_near (m): the footprint is the corridor's cross-section there
+  int unseen_left_columns = 0;                 ///< px: columns at the left border the matcher never matches
+  int unseen_right_columns = 0;                ///< px: likewise at the right border
 };
 
 /// Bisection steps of goal_pixel: the segment's parameter to 2⁻²⁰ (a millionth of its length).

@@ -7,14 +7,14 @@
 // A dark cell's descendants are not visited; a non-dark cell is split down to min_level. Every
 // dark cell gives one candidate, the centre of the square it covers (clamped into the image).
 
-#include <cstdint>
 #include <algorithm>
+#include <cstdint>
 #include <vector>
 
-#include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/selectors/candidate.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
@@ -52,15 +52,13 @@ inline std::int16_t dark_limit(const StereoGeometry& g, double decision_distance
 /// The most candidates quadtree_candidates can give for this pyramid and config (every cell of
 /// min_level): reserve this much once to search without allocating.
 inline size_t max_quadtree_candidates(const DisparityPyramid& pyramid, const QuadtreeConfig& config) {
-  return static_cast<size_t>(pyramid.width(config.min_level)) *
-         static_cast<size_t>(pyramid.height(config.min_level));
+  return static_cast<size_t>(pyramid.width(config.min_level)) * static_cast<size_t>(pyramid.height(config.min_level));
 }
 
 /// Appends the dark cells' centres to `out` (cleared first). Allocates only when `out` has less
 /// capacity than max_quadtree_candidates().
-inline void quadtree_candidates(const DisparityPyramid& pyramid, const StereoGeometry& g,
-                                double decision_distance_m, const QuadtreeConfig& config,
-                                std::vector<Candidate>& out) {
+inline void quadtree_candidates(const DisparityPyramid& pyramid, const StereoGeometry& g, double decision_distance_m,
+                                const QuadtreeConfig& config, std::vector<Candidate>& out) {
   config.validate(pyramid.top_level());
   out.clear();
   const double max_x = pyramid.image_width() - 1, max_y = pyramid.image_height() - 1;
@@ -78,7 +76,7 @@ inline void quadtree_candidates(const DisparityPyramid& pyramid, const StereoGeo
         const Cell c = stack[--size];
         const std::int16_t d = pyramid.at(c.level, c.i, c.j);
         if (d < 0) continue;  // only invalid (or padding) below: no candidate, nothing to find
-        if (d <= dark) {  // is_dark(d, g, decision_distance_m)
+        if (d <= dark) {      // is_dark(d, g, decision_distance_m)
           const double side = static_cast<double>(1 << c.level);
           const double cx = std::min(c.i * side + 0.5 * (side - 1.0), max_x);
           const double cy = std::min(c.j * side + 0.5 * (side - 1.0), max_y);

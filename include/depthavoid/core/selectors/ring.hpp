@@ -14,8 +14,8 @@
 namespace depthavoid {
 
 struct RingConfig {
-  int step1_spacing_px = 2;   ///< d1 (px)
-  int step2_spacing_px = 4;   ///< d2 (px)
+  int step1_spacing_px = 2;       ///< d1 (px)
+  int step2_spacing_px = 4;       ///< d2 (px)
   double step1_radius_px = 5.0;   ///< r1 (px)
   double step2_radius_px = 19.0;  ///< r2 (px)
 

@@ -104,9 +104,7 @@ class TargetTracker {
     const std::uint8_t* row(int y) const {
       return pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
     }
-    std::uint8_t* row(int y) {
-      return pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-    }
+    std::uint8_t* row(int y) { return pixels.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width); }
   };
   using Pyramid = std::vector<Level>;
 
@@ -127,8 +125,7 @@ class TargetTracker {
   /// Fills the levels above 0 of `pyramid` from its level 0, unless `built` says they are.
   void build_levels(Pyramid& pyramid, bool& built) const;
   /// Pyramidal LK from `from` to `to` of the point `p` (level-0 pixels); nullopt when lost.
-  std::optional<Eigen::Vector2d> flow(const Pyramid& from, const Pyramid& to,
-                                      const Eigen::Vector2d& p) const;
+  std::optional<Eigen::Vector2d> flow(const Pyramid& from, const Pyramid& to, const Eigen::Vector2d& p) const;
 
   TrackerConfig config_;
   // The levels above 0 are a cache of level 0 (build_levels), filled by the const track().
