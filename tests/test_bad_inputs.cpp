@@ -56,6 +56,13 @@ using depthavoid::test::TempDir;
 const fs::path kCorpus = fs::path(DEPTHAVOID_SOURCE_DIR) / "tests" / "data" / "bad-inputs";
 constexpr const char* kControl = "calib_ok.txt";
 constexpr int kWatchdogSeconds = 5;
+// The address space a child may use for a reader: 1 GiB, or no limit under AddressSanitizer, which
+// reserves terabytes of address space (RLIMIT_AS cannot apply there).
+#ifdef DEPTHAVOID_TEST_ASAN
+constexpr rlim_t kAddressSpaceLimit = 0;
+#else
+constexpr rlim_t kAddressSpaceLimit = rlim_t{1} << 30;
+#endif
 
 // OpenCV's worker threads are not started in this process, so that a forked child never waits
 // for threads it does not have.
@@ -575,11 +582,7 @@ TEST(BadInputsLimits, HeadersWithinTheLimitButShortFilesAreRefusedBeforeAllocati
        {"truncated", "16384x16384", "64 bytes"}},
       {write("short.png", png), {"truncated PNG", "16384x16384"}},
   };
-#ifdef DEPTHAVOID_TEST_ASAN
-  const rlim_t limit = 0;
-#else
-  const rlim_t limit = rlim_t{1} << 30;
-#endif
+  const rlim_t limit = kAddressSpaceLimit;
   for (const auto& [path, fragments] : cases) {
     SCOPED_TRACE(path);
     expect_child_error(path, fragments, limit, [&] { (void)depthavoid::load_depth_image(path); });
@@ -590,11 +593,7 @@ TEST(BadInputsLimits, HeadersWithinTheLimitButShortFilesAreRefusedBeforeAllocati
 // KITTI reader's bounded decoder: cv::imread allocated what kitti_png-1.png's IHDR declares
 // (32768 x 32768 16-bit, 2 GiB) before looking at its 50 bytes (found by fuzz/fuzz_metric_png).
 TEST(BadInputsLimits, ReadImageBoundsPngsBeforeDecoding) {
-#ifdef DEPTHAVOID_TEST_ASAN
-  const rlim_t limit = 0;
-#else
-  const rlim_t limit = rlim_t{1} << 30;
-#endif
+  const rlim_t limit = kAddressSpaceLimit;
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
       {"kitti_png-1.png", {"IHDR width 32768", "16384"}},
       {"kitti_png-2.png", {"not 8-bit"}},
@@ -959,11 +958,7 @@ std::string png_with_header(std::uint32_t width, std::uint32_t height, int bit_d
 // everything above one 16-bit channel (512 MiB) is refused before decoding — also by read_image —
 // under a 1 GiB address-space limit; a header within it goes on to the compressed-size check.
 TEST(BadInputsLimits, PngsAreBoundedByTheSizeOpenCvDecodesThemTo) {
-#ifdef DEPTHAVOID_TEST_ASAN
-  const rlim_t limit = 0;
-#else
-  const rlim_t limit = rlim_t{1} << 30;
-#endif
+  const rlim_t limit = kAddressSpaceLimit;
   TempDir dir;
   const std::uint32_t side = 16384;
   struct Case {

@@ -74,6 +74,14 @@ void validate_in(const StereoGeometry& g, const std::string& path, const char* t
   }
 }
 
+/// `g` after validate_in and require_plausible: what every reader returns.
+StereoGeometry checked(const StereoGeometry& g, const std::string& path, const char* too_small_hint,
+                       const char* too_large_hint) {
+  validate_in(g, path, too_small_hint, too_large_hint);
+  require_plausible(g, path, too_small_hint, too_large_hint);
+  return g;
+}
+
 /// A whole number of pixels in [1, kMaxImageSide] for an image side.
 int image_side(double v, const std::string& path, const char* field) {
   if (!(v >= 1 && v <= kMaxImageSide && v == std::floor(v))) {
@@ -150,9 +158,7 @@ StereoGeometry read_middlebury_calibration_text(const std::string& path, const s
   g.height = size("height");
   const char* small = "Middlebury's baseline is in millimetres; is the value in metres?";
   const char* large = "Middlebury's baseline is in millimetres; is the value in micrometres?";
-  validate_in(g, path, small, large);
-  require_plausible(g, path, small, large);
-  return g;
+  return checked(g, path, small, large);
 }
 
 }  // namespace
@@ -512,9 +518,7 @@ StereoGeometry read_geometry_text(const std::string& path, const std::string& te
   g.height = image_side(number_field(root, "height", path), path, "height");
   const char* small = "baseline_m is in metres; is the value in kilometres?";
   const char* large = "baseline_m is in metres; is the value in millimetres?";
-  validate_in(g, path, small, large);
-  require_plausible(g, path, small, large);
-  return g;
+  return checked(g, path, small, large);
 }
 
 }  // namespace
