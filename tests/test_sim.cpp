@@ -375,12 +375,12 @@ TEST(DeadEnd, HoversThenTurnsOutWithoutCollision) {
 }
 
 // The near-field memory on a flight that collides without it: forest seed 57 at 320×240 with
-// SGBM and the camera at 10 Hz, flown as in Monte-Carlo round 2 (no goal distance, the paper's sky
-// rule, no texture check). Without the memory the vehicle, after hovering beside the trunks, yaws
+// SGBM and the camera at 10 Hz, flown with the earlier defaults (no goal distance, the paper's sky
+// rule, no texture check; CHANGELOG.md, History). Without the memory the vehicle, after hovering beside the trunks, yaws
 // one out of the image (or into SGBM's blind band) and then flies into it at walking speed
 // (32.6 s into the flight); with the camera pose in each frame the avoider remembers the trunk
-// and the flight keeps its clearance (it hovers long with these round-2 settings and times out
-// short of the goal). Round 2's own collision, seed 23 at 5 Hz, no longer collides since the
+// and the flight keeps its clearance (it hovers long with these settings and times out short of
+// the goal). The first such collision, seed 23 at 5 Hz, no longer collides since the
 // project's tracker replaced OpenCV's (the paths differ slightly); this seed was found by flying
 // seeds 1–57 of the same configuration without the memory.
 TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
@@ -554,7 +554,7 @@ TEST(Attitude, PitchedAndRolledBodyMakesTheSameWorldDecision) {
   }
 }
 
-// Why a tilting body reaches its goal less often (docs/simulation.md, round 4 with attitude):
+// Why a tilting body reaches its goal less often (docs/simulation.md, "Why the tilting body hovers more"):
 // accelerating at 2 m/s² pitches the nose down by 11.5°, and the level ray to the goal then
 // needs the cross-section of its corridor at z_near (r / z_near = 1.5 / 5: ±16.7°) up to
 // 28° above the optical axis, beyond the 4:3 image's ±25°. Unseen is not free: the goal's ray is

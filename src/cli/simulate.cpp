@@ -52,7 +52,7 @@ struct SimulateOptions {
   double goal_distance_m = 0.0;   // 0: the scenario's own (120 m)
   std::string yaw = "velocity";   // velocity | target
   bool attitude = false;          // the body tilts with its acceleration; the avoider gets gravity
-  bool no_goal_distance = false;  // give the avoider the goal's direction only (rounds 1-3)
+  bool no_goal_distance = false;  // give the avoider the goal's direction only (the earlier defaults)
   double camera_pitch_deg = 0.0;  // the camera mounted pitched up (negative: down) on the body
 };
 
@@ -660,7 +660,7 @@ void add_simulate_command(CLI::App& app) {
   sim->add_flag("--attitude", o->attitude,
                 "the body tilts with its acceleration (camera with it) and the avoider gets the gravity direction");
   sim->add_flag("--no-goal-distance", o->no_goal_distance,
-                "give the avoider the goal's direction only, not its distance (as rounds 1-3 flew)");
+                "give the avoider the goal's direction only, not its distance (as the earlier Monte-Carlo flew)");
   sim->add_option("--camera-pitch", o->camera_pitch_deg, "deg: the camera mounted pitched up (negative: down)")
       ->check(CLI::Range(-60.0, 60.0));
   sim->add_option("--rate", o->rate_hz, "camera rate (frames/s)")
