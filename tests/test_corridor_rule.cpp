@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -155,6 +156,23 @@ TEST(CorridorRule, OneSetOfDefaults) {
   EXPECT_EQ(q.near_distance_m, c.near_distance_m);
   EXPECT_EQ(q.max_unseen_fraction, c.max_unseen_fraction);
   EXPECT_EQ(q.allow_outside_image, c.allow_outside_image);
+}
+
+// CorridorConfig::validate names the struct and the first field out of range; the defaults pass.
+TEST(CorridorRule, TheRuleIsValidated) {
+  EXPECT_NO_THROW(CorridorConfig{}.validate());
+  CorridorConfig c;
+  c.radius_m = -1.0;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"CorridorConfig.radius_m", "-1", ">= 0 m"});
+  c = CorridorConfig{};
+  c.decision_distance_m = 0.0;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"CorridorConfig.decision_distance_m", "> 0 m"});
+  c = CorridorConfig{};
+  c.near_distance_m = std::numeric_limits<double>::infinity();
+  depthavoid::test::expect_error([&] { c.validate("AvoiderConfig"); }, {"AvoiderConfig.near_distance_m"});
+  c = CorridorConfig{};
+  c.max_unseen_fraction = 1.5;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"CorridorConfig.max_unseen_fraction", "out of range"});
 }
 
 TEST(CorridorRule, AvoiderGathersItsFieldsAndTestsWithQueryFor) {

@@ -32,7 +32,7 @@ using depthavoid::StereoGeometry;
 constexpr double kPi = 3.14159265358979323846;
 double deg(double a) { return a * kPi / 180.0; }
 
-StereoGeometry camera() { return StereoGeometry::from_fov(320, 240, deg(64.0), 0.30); }
+StereoGeometry camera() { return depthavoid::test::paper_rig(320, 240); }
 
 double uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);

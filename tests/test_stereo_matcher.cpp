@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/sky_detector.hpp"
 #include "depthavoid/core/speck_filter.hpp"
 #include "depthavoid/io/calibration.hpp"
@@ -315,6 +316,28 @@ TEST(ImagePairSequence, RectifiesRawPairsWithTheCalibration) {
 // The blind columns the matcher reports (for AvoiderConfig::unseen_left/right_columns) hold no
 // match in its output, and the first column after them does hold matches: SGBM and BM on a
 // real pair at two sizes.
+// with_unmatched_columns: each side the larger of the config's blind columns and the matcher's;
+// nothing else of the config changes.
+TEST(StereoMatcher, WithUnmatchedColumnsKeepsTheLargerBandPerSide) {
+  const StereoGeometry g = StereoGeometry::from_fov(320, 240, 1.0, 0.16);
+  for (const MatcherAlgorithm algorithm : {MatcherAlgorithm::kSGBM, MatcherAlgorithm::kBM}) {
+    StereoMatcherConfig mc;
+    mc.algorithm = algorithm;
+    const StereoMatcher m(g, mc);
+    const StereoMatcher::UnmatchedColumns band = m.unmatched_columns();
+    ASSERT_GT(band.left, 1);
+    depthavoid::AvoiderConfig c;
+    c.unseen_left_columns = band.left - 1;    // narrower than the matcher's: widened
+    c.unseen_right_columns = band.right + 7;  // wider: kept
+    c.decision_distance_m = 17.0;
+    const depthavoid::AvoiderConfig out = depthavoid::with_unmatched_columns(c, m);
+    EXPECT_EQ(out.unseen_left_columns, band.left);
+    EXPECT_EQ(out.unseen_right_columns, band.right + 7);
+    EXPECT_EQ(out.decision_distance_m, 17.0);
+    EXPECT_EQ(c.unseen_left_columns, band.left - 1);  // the argument is a copy
+  }
+}
+
 TEST(StereoMatcher, UnmatchedColumnsAreTheColumnsWithoutMatches) {
   const cv::Mat left_full = test::read_image("middlebury2003-cones/left.png");
   const cv::Mat right_full = test::read_image("middlebury2003-cones/right.png");

@@ -72,15 +72,7 @@ struct CorridorConfig {
   bool allow_outside_image = false;
 
   /// Throws Error naming the first field out of range (`what` names the struct in the message).
-  void validate(const char* what = "CorridorConfig") const {
-    if (!(radius_m >= 0) || !std::isfinite(radius_m)) {
-      detail::fail(what, ".radius_m = ", radius_m, " must be finite and >= 0 m");
-    }
-    if (!(decision_distance_m > 0) || !std::isfinite(decision_distance_m)) {
-      detail::fail(what, ".decision_distance_m = ", decision_distance_m, " must be finite and > 0 m");
-    }
-    validate_rule(what);
-  }
+  void validate(const char* what = "CorridorConfig") const;
 
   /// The checks of the fields a corridor test reads from the rule (all but r and τ, which the
   /// test takes from its CorridorRay).
@@ -117,6 +109,12 @@ struct CorridorRay {
     }
   }
 };
+
+// r and τ are checked as a ray's are; the rest as the rule a test reads.
+inline void CorridorConfig::validate(const char* what) const {
+  CorridorRay{0.0, 0.0, radius_m, decision_distance_m}.validate(what);
+  validate_rule(what);
+}
 
 /// One corridor to test, rule and ray in one: for a single test (tests, tools, the Python
 /// module). The avoider passes the frame's CorridorConfig and each test's CorridorRay instead, so
