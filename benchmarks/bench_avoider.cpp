@@ -118,11 +118,11 @@ CorridorResult corridor_along(const AvoiderScene& s, const Eigen::Vector3d& v_ca
 AvoiderConfig motorcycle_config() {
   // examples/config/motorcycle.yaml: an indoor scene 2–5 m deep.
   AvoiderConfig c;
-  c.corridor_model = CorridorModel::kPaper;
-  c.decision_distance_m = kIndoorDecisionM;
-  c.corridor_radius_m = kIndoorRadiusM;
-  c.target_distance_m = kIndoorDecisionM;
-  c.sky_detection = false;
+  c.corridor.model = CorridorModel::kPaper;
+  c.corridor.decision_distance_m = kIndoorDecisionM;
+  c.corridor.radius_m = kIndoorRadiusM;
+  c.selection.target_distance_m = kIndoorDecisionM;
+  c.stages.sky.enabled = false;
   return c;
 }
 
@@ -154,7 +154,7 @@ AvoiderScene render_scene(const std::string& name, const sim::Scene& world, cons
   s.name = name;
   s.geometry = sim::paper_camera(w, h);
   s.config = AvoiderConfig{};  // τ = 30 m, r = 1.5 m
-  s.config.corridor_model = CorridorModel::kPaper;
+  s.config.corridor.model = CorridorModel::kPaper;
   sim::Renderer renderer(world, s.geometry);
   DepthImage ideal;
   renderer.render_left(pose, ideal, s.left);
@@ -162,8 +162,8 @@ AvoiderScene render_scene(const std::string& name, const sim::Scene& world, cons
   if (sgbm_depth) {
     StereoMatcher matcher(s.geometry);
     s.depth = matcher.compute(renderer.image(pose, false), s.right);
-    s.config.unseen_left_columns = matcher.unmatched_columns().left;  // used by the safe model
-    s.config.unseen_right_columns = matcher.unmatched_columns().right;
+    s.config.unseen_columns.left = matcher.unmatched_columns().left;  // used by the safe model
+    s.config.unseen_columns.right = matcher.unmatched_columns().right;
   } else {
     s.depth = ideal;
   }
@@ -203,7 +203,7 @@ const AvoiderScene& forest(int w, int h, bool sgbm_depth) {
   auto it = cache.find({w, h, sgbm_depth});
   if (it != cache.end()) return it->second;
   const sim::Scene world = forest_world();
-  const sim::CameraPose pose = forest_pose(world, AvoiderConfig{}.corridor_radius_m);
+  const sim::CameraPose pose = forest_pose(world, AvoiderConfig{}.corridor.radius_m);
   AvoiderScene s = render_scene(sgbm_depth ? "forest_sgbm" : "forest", world, pose, w, h, sgbm_depth);
   s.v_blocked_cam = kSpeedMps * Eigen::Vector3d::UnitZ();
   // v_free: the ray the quadtree chooses on the first frame (on this scene's own depth image:
@@ -263,9 +263,10 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
                    CorridorModel model) {
   const AvoiderScene& s = scene_of(scene_name, w, h);
   AvoiderConfig config = s.config;
-  config.tracking = tracking;
-  config.corridor_model = model;
-  if (model == CorridorModel::kSafe && scene_name == "middlebury") config.near_distance_m = 1.5;  // motorcycle.yaml
+  config.stages.tracker.enabled = tracking;
+  config.corridor.model = model;
+  if (model == CorridorModel::kSafe && scene_name == "middlebury")
+    config.corridor.near_distance_m = 1.5;  // motorcycle.yaml
   ObstacleAvoider avoider(s.geometry, config);
   Frame frame;
   frame.left = s.left;
@@ -330,9 +331,10 @@ void bench_process(benchmark::State& state, std::string scene_name, int w, int h
 void bench_first_frame(benchmark::State& state, std::string scene_name, int w, int h, CorridorModel model) {
   const AvoiderScene& s = scene_of(scene_name, w, h);
   AvoiderConfig config = s.config;
-  config.tracking = true;
-  config.corridor_model = model;
-  if (model == CorridorModel::kSafe && scene_name == "middlebury") config.near_distance_m = 1.5;  // motorcycle.yaml
+  config.stages.tracker.enabled = true;
+  config.corridor.model = model;
+  if (model == CorridorModel::kSafe && scene_name == "middlebury")
+    config.corridor.near_distance_m = 1.5;  // motorcycle.yaml
   Frame frame;
   frame.left = s.left;
   frame.depth = s.depth;
@@ -380,8 +382,8 @@ DepthImage worst_depth(const StereoGeometry& g, bool points) {
 void bench_worst(benchmark::State& state, int w, int h, bool points, bool budget) {
   const StereoGeometry g = sim::paper_camera(w, h);
   AvoiderConfig config;
-  config.speck_removal = !points;
-  if (!budget) config.max_corridor_tests = 0;
+  config.stages.speck.enabled = !points;
+  if (!budget) config.selection.budget.max_corridor_tests = 0;
   ObstacleAvoider avoider(g, config);
   cv::Mat left(h, w, CV_8UC1);
   cv::RNG rng(17);
@@ -439,8 +441,8 @@ const TrunkFrames& trunk_frames(int w, int h, bool sgbm_depth) {
   std::optional<StereoMatcher> matcher;
   if (sgbm_depth) {
     matcher.emplace(t.geometry);
-    t.config.unseen_left_columns = matcher->unmatched_columns().left;
-    t.config.unseen_right_columns = matcher->unmatched_columns().right;
+    t.config.unseen_columns.left = matcher->unmatched_columns().left;
+    t.config.unseen_columns.right = matcher->unmatched_columns().right;
   }
   for (int k = 0; k < 2; ++k) {
     const sim::CameraPose pose = sim::level_camera(position, k == 0 ? 0.0 : 1.0);

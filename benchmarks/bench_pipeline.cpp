@@ -83,8 +83,8 @@ Chain chain(int w, int h, MatcherAlgorithm algorithm) {
   c.matcher.algorithm = algorithm;
   c.avoider = file.avoider;
   const StereoMatcher::UnmatchedColumns blind = StereoMatcher(c.geometry, c.matcher).unmatched_columns();
-  c.avoider.unseen_left_columns = blind.left;
-  c.avoider.unseen_right_columns = blind.right;
+  c.avoider.unseen_columns.left = blind.left;
+  c.avoider.unseen_columns.right = blind.right;
   return c;
 }
 

@@ -66,7 +66,8 @@ int main(int argc, char** argv) try {
   std::printf("  matcher       %s, %d disparities, block %d px\n",
               m.algorithm == depthavoid::MatcherAlgorithm::kSGBM ? "SGBM" : "BM", m.num_disparities, m.block_size);
   std::printf("  config        %s: tau %.2f m, r %.2f m, target %.2f m\n", config_path.c_str(),
-              config.avoider.decision_distance_m, config.avoider.corridor_radius_m, config.avoider.target_distance_m);
+              config.avoider.corridor.decision_distance_m, config.avoider.corridor.radius_m,
+              config.avoider.selection.target_distance_m);
   std::printf("  decision      %s\n", depthavoid::to_string(d.source));
   if (d.hover()) {
     std::printf("  hover         no free corridor; yaw %s\n", depthavoid::to_string(d.yaw_hint));

@@ -84,11 +84,11 @@ int main(int argc, char** argv) try {
   const depthavoid::CameraMount mount = depthavoid::CameraMount::forward_looking_frd(0.0, {0.2, 0.0, 0.0});
   depthavoid::StereoMatcher matcher(camera, depthavoid::StereoMatcherConfig::outdoor_sky());
   depthavoid::AvoiderConfig config;
-  config.set_mount(mount);
+  config.mount = mount;
   config.vehicle.max_speed_mps = 5.0;
   config.vehicle.max_acceleration_mps2 = 2.0;
-  config.unseen_left_columns = matcher.unmatched_columns().left;
-  config.unseen_right_columns = matcher.unmatched_columns().right;
+  config.unseen_columns.left = matcher.unmatched_columns().left;
+  config.unseen_columns.right = matcher.unmatched_columns().right;
   depthavoid::ObstacleAvoider avoider(camera, config);
 
   // The vehicle: a point mass with an acceleration limit, yaw rate limited (the flight controller).

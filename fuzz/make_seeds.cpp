@@ -241,9 +241,10 @@ int main(int argc, char** argv) {
     FileConfig defaults;
     write_bytes(seed("config", "defaults.yaml"), config_to_yaml(defaults));
     write_bytes(seed("config", "short.yaml"),
-                "decision_distance_m: 20\ncorridor_radius_m: 1.0\ncorridor_model: paper\n"
-                "speck:\n  min_segment_size: 50\n  connectivity: 4\nring: {step1_spacing_px: 3, step2_radius_px: 24}\n"
-                "matcher:\n  algorithm: \"bm\"\nR_vehicle_cam: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n");
+                "corridor:\n  decision_distance_m: 20\n  radius_m: 1.0\n  model: paper\n"
+                "stages:\n  speck:\n    min_segment_size: 50\n    connectivity: 4\n"
+                "selection:\n  target_distance_m: 20\n  ring: {step1_spacing_px: 3, step2_radius_px: 24}\n"
+                "matcher:\n  algorithm: \"bm\"\nmount:\n  R_vehicle_cam: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n");
   }
 
   // ---- chain: Motorcycle downscaled to 32x22, Aloe's crop; safe and paper model ----

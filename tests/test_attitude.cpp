@@ -53,8 +53,8 @@ TEST(Attitude, VehicleVelocityIsTurnedIntoTheCameraFrame) {
   const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
   const DepthImage depth(160, 120, d_of(g, 100.0));  // open: the velocity's ray decides
   AvoiderConfig c;
-  c.tracking = false;
-  c.set_mount(CameraMount::forward_looking_frd(10.0));
+  c.stages.tracker.enabled = false;
+  c.mount = CameraMount::forward_looking_frd(10.0);
   const Eigen::Vector3d v_frd(4.0, 0.8, -0.3);  // forward, right, a little up
   Frame by_vehicle;
   by_vehicle.left = texture(160, 120);
@@ -62,7 +62,7 @@ TEST(Attitude, VehicleVelocityIsTurnedIntoTheCameraFrame) {
   by_vehicle.v_vehicle = v_frd;
   Frame by_camera = by_vehicle;
   by_camera.v_vehicle.reset();
-  by_camera.v_cam = c.R_vehicle_cam.transpose() * v_frd;  // by hand
+  by_camera.v_cam = c.mount.R_vehicle_cam.transpose() * v_frd;  // by hand
   ObstacleAvoider a(g, c), b(g, c);
   const Decision da = a.process(by_vehicle), db = b.process(by_camera);
   ASSERT_EQ(da.source, DecisionSource::kVelocity);
@@ -104,10 +104,10 @@ TEST(Attitude, CostIsAboutGravityWhenTheCameraIsRolled) {
   ASSERT_EQ(g.cx_px, 63.5);
   ASSERT_EQ(g.cy_px, 63.5);
   AvoiderConfig c;
-  c.tracking = false;
-  c.corridor_radius_m = 0.5;
-  c.cost.elevation_per_rad = 5.0;
-  c.sky_detection = false;
+  c.stages.tracker.enabled = false;
+  c.corridor.radius_m = 0.5;
+  c.selection.cost.elevation_per_rad = 5.0;
+  c.stages.sky.enabled = false;
   const DepthImage level_depth = two_windows(g);
   const cv::Mat level_left = texture(128, 128);
   // Level: the window to the left (heading change) wins.
@@ -168,15 +168,15 @@ TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
   Rng rng = depthavoid::test::rng(0xA771);
   const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
   AvoiderConfig c;
-  c.tracking = false;
-  c.sky_detection = false;
-  c.corridor_radius_m = 0.5;
-  c.test_all_candidates = true;  // every quadtree candidate is tested and listed
+  c.stages.tracker.enabled = false;
+  c.stages.sky.enabled = false;
+  c.corridor.radius_m = 0.5;
+  c.selection.test_all_candidates = true;  // every quadtree candidate is tested and listed
   int decided = 0, differs_from_camera_axes = 0;
   const int cases = depthavoid::test::case_count(60);
   for (int i = 0; i < cases; ++i) {
-    c.cost.azimuth_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
-    c.cost.elevation_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
+    c.selection.cost.azimuth_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
+    c.selection.cost.elevation_per_rad = std::uniform_real_distribution<double>(0.2, 5)(rng);
     // A wall at 8 m with a few windows onto far ground.
     DepthImage depth(160, 120, d_of(g, 8.0));
     for (int k = 0; k < 4; ++k) {
@@ -207,8 +207,8 @@ TEST(Attitude, PitchedAndRolledChoiceIsTheArgminAboutGravity) {
     const auto ref = angles(g.cx_px, g.cy_px);  // at rest: the optical axis
     auto cost_of = [&](double x, double y) {
       const auto p = angles(x, y);
-      return c.cost.azimuth_per_rad * std::abs(p.first - ref.first) +
-             c.cost.elevation_per_rad * std::abs(p.second - ref.second);
+      return c.selection.cost.azimuth_per_rad * std::abs(p.first - ref.first) +
+             c.selection.cost.elevation_per_rad * std::abs(p.second - ref.second);
     };
     double best = std::numeric_limits<double>::infinity();
     for (const auto& t : a.tested_corridors()) {
@@ -236,9 +236,9 @@ TEST(Attitude, GravityGivesTheSkyRuleItsHorizon) {
   const cv::Mat bright(120, 160, CV_8UC1, cv::Scalar(220));  // flat and bright everywhere
   const DepthImage invalid(160, 120);                        // and unmatched: all of it sky to eq. 6-8
   AvoiderConfig c;
-  c.tracking = false;
-  c.sky.rule = depthavoid::SkyRule::kPaper;
-  c.set_mount(CameraMount::forward_looking_frd(-12.0));  // pitched down
+  c.stages.tracker.enabled = false;
+  c.stages.sky.rule = depthavoid::SkyRule::kPaper;
+  c.mount = CameraMount::forward_looking_frd(-12.0);  // pitched down
   Frame f;
   f.left = bright;
   f.depth = invalid;
@@ -249,7 +249,7 @@ TEST(Attitude, GravityGivesTheSkyRuleItsHorizon) {
   f.gravity_vehicle = Eigen::Vector3d(0, 0, 9.81);
   const int above = a.process(f).counts.sky_pixels;
   const depthavoid::SkyHorizon expected =
-      depthavoid::SkyHorizon::from_gravity(c.R_vehicle_cam.transpose() * Eigen::Vector3d(0, 0, 1), g);
+      depthavoid::SkyHorizon::from_gravity(c.mount.R_vehicle_cam.transpose() * Eigen::Vector3d(0, 0, 1), g);
   int count = 0;
   for (int y = 0; y < 120; ++y)
     for (int x = 1; x < 160; ++x) count += !expected.below(x, y);
@@ -295,7 +295,7 @@ TEST(Attitude, StaleFrameIsAHoverAndResetsTracking) {
   EXPECT_EQ(unknown.frame_age_s, 0.0);
   // The age limit is a config field; a clock before the image time is an error.
   AvoiderConfig lenient = c;
-  lenient.max_frame_age_s = 1.0;
+  lenient.frames.max_age_s = 1.0;
   ObstacleAvoider b(g, lenient);
   f.timestamp_s = 10.0;
   f.now_s = 10.6;
@@ -304,8 +304,8 @@ TEST(Attitude, StaleFrameIsAHoverAndResetsTracking) {
   f.now_s = 10.9;
   depthavoid::test::expect_error([&] { b.process(f); }, {"now_s", "timestamp_s"});
   AvoiderConfig bad = c;
-  bad.max_frame_age_s = 0;
-  depthavoid::test::expect_error([&] { ObstacleAvoider x(g, bad); }, {"max_frame_age_s"});
+  bad.frames.max_age_s = 0;
+  depthavoid::test::expect_error([&] { ObstacleAvoider x(g, bad); }, {"frames.max_age_s"});
 }
 
 // The vehicle flew on while the frame waited: the frame's age adds to the reaction latency in
@@ -314,10 +314,10 @@ TEST(Attitude, StaleFrameIsAHoverAndResetsTracking) {
 TEST(Attitude, FrameAgeAddsToTheLatency) {
   const StereoGeometry g = StereoGeometry::from_fov(160, 120, 64.0 * kPi / 180.0, 0.3);
   AvoiderConfig c;
-  c.tracking = false;
-  c.decision_distance_m = 5.0;  // the stopping distance decides τ
-  c.target_distance_m = 5.0;
-  c.test_all_candidates = true;
+  c.stages.tracker.enabled = false;
+  c.corridor.decision_distance_m = 5.0;  // the stopping distance decides τ
+  c.selection.target_distance_m = 5.0;
+  c.selection.test_all_candidates = true;
   DepthImage depth(160, 120, d_of(g, 100.0));
   for (int y = 0; y < 120; ++y)
     for (int x = 60; x < 100; ++x) depth.at(x, y) = d_of(g, 12.0);  // a wall ahead: off-axis candidates
@@ -328,7 +328,7 @@ TEST(Attitude, FrameAgeAddsToTheLatency) {
   f.v_cam = Eigen::Vector3d(0, 0, v);
   f.timestamp_s = 3.0;
   auto expected_tau = [&](double age) {
-    return v * v / (2 * c.vehicle.max_acceleration_mps2) + v * (c.vehicle.latency_s + age) + c.corridor_radius_m;
+    return v * v / (2 * c.vehicle.max_acceleration_mps2) + v * (c.vehicle.latency_s + age) + c.corridor.radius_m;
   };
   ObstacleAvoider a(g, c);
   const Decision now = a.process(f);  // no clock: age 0
@@ -349,7 +349,7 @@ TEST(Attitude, FrameAgeAddsToTheLatency) {
   }
   EXPECT_GT(wider, 0);
   // set_config() keeps the configured latency: the next fresh frame is as the first.
-  c.decision_distance_m = c.target_distance_m = 6.0;
+  c.corridor.decision_distance_m = c.selection.target_distance_m = 6.0;
   a.set_config(c);
   f.timestamp_s = 3.6;
   f.now_s = 3.6;
@@ -361,11 +361,11 @@ TEST(Attitude, ConfigFileReadsTheFrameAge) {
   const std::string path = dir.file("age.yaml");
   {
     std::ofstream out(path);
-    out << "max_frame_age_s: 0.25\n";
+    out << "frames:\n  max_age_s: 0.25\n";
   }
   depthavoid::FileConfig config;
   depthavoid::read_config(path, config);
-  EXPECT_EQ(config.avoider.max_frame_age_s, 0.25);
+  EXPECT_EQ(config.avoider.frames.max_age_s, 0.25);
 }
 
 }  // namespace

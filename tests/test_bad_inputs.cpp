@@ -264,11 +264,11 @@ const std::map<std::string, std::vector<std::string>> kExpected = {
     {"config-2.yaml", {"line 1", "%YAMcL"}},
     {"config-3.yaml", {"step2_radius_px", "4096", "spacing"}},
     {"config_acceleration_subnormal.yaml", {"max_acceleration_mps2", "4.94066e-324", "out of range [0.01"}},
-    {"config_minus_inf.yaml", {"line 2", "tracker.max_forward_backward_error_px", "-.inf", "a finite number"}},
-    {"config_duplicate_key.yaml", {"decision_distance_m", "twice", "line 1"}},
+    {"config_minus_inf.yaml", {"line 3", "stages.tracker.max_forward_backward_error_px", "-.inf", "a finite number"}},
+    {"config_duplicate_key.yaml", {"decision_distance_m", "twice", "line 2"}},
     {"config_int_wraps.yaml", {"speck.min_segment_size", "4294967396", "wrap"}},
     {"config_tab_in_unknown_key.yaml", {"unknown key", "decision_ds\\x09"}},
-    {"config_radius_1e300.yaml", {"corridor_radius_m", "1e+300"}},
+    {"config_radius_1e300.yaml", {"corridor.radius_m", "1e+300"}},
     {"config_ring_4096_spacing_1.yaml", {"step2_radius_px", "4096", "spacing"}},
     {"dimg-1.dimg", {"32768", "16384"}},
     {"dimg-2.dimg", {"malformed .dimg header", "\\x03"}},
@@ -704,12 +704,12 @@ TEST(BadInputsLimits, PicturesOfTinyImagesAndInfiniteDepths) {
         g.baseline_m = c.baseline_m;
         g.doffs_px = c.doffs_px;
         depthavoid::AvoiderConfig config;
-        config.decision_distance_m = config.target_distance_m = 5.0;
-        config.corridor_radius_m = 0.2;
-        config.near_distance_m = 1.0;
-        config.pyramid_top_level = 2;
-        config.quadtree.max_level = 2;
-        config.quadtree.min_level = 0;
+        config.corridor.decision_distance_m = config.selection.target_distance_m = 5.0;
+        config.corridor.radius_m = 0.2;
+        config.corridor.near_distance_m = 1.0;
+        config.selection.pyramid_top_level = 2;
+        config.selection.quadtree.max_level = 2;
+        config.selection.quadtree.min_level = 0;
         depthavoid::ObstacleAvoider avoider(g, config);
         DepthImage depth(c.width, c.height, 16 * 3);
         if (c.width > 2) depth.at(1, 0) = 0;
@@ -738,9 +738,9 @@ TEST(BadInputsLimits, PicturesOfTinyImagesAndInfiniteDepths) {
     try {
       const StereoGeometry g = StereoGeometry::from_fov(64, 48, 1.1, 0.3);
       depthavoid::AvoiderConfig config;
-      config.corridor_model = depthavoid::CorridorModel::kPaper;
-      config.decision_distance_m = config.target_distance_m = config.near_distance_m = 1e-3;
-      config.corridor_radius_m = 50.0;
+      config.corridor.model = depthavoid::CorridorModel::kPaper;
+      config.corridor.decision_distance_m = config.selection.target_distance_m = config.corridor.near_distance_m = 1e-3;
+      config.corridor.radius_m = 50.0;
       depthavoid::ObstacleAvoider avoider(g, config);
       const DepthImage sky(64, 48, DepthImage::kInfinity);
       const cv::Mat left(48, 64, CV_8UC1, cv::Scalar(200));
@@ -779,13 +779,14 @@ TEST(BadInputsLimits, OpenCvJsonCalibrationAndBlockLists) {
   const std::string config = dir.file("block.yaml");
   {
     std::ofstream out(config);
-    out << "# by hand\nt_vehicle_cam:\n  - 0.1\n  - 0\n  - -0.05\nvehicle: {max_speed_mps: 2.5, latency_s: 0.2}\n"
+    out << "# by hand\nmount:\n  t_vehicle_cam:\n    - 0.1\n    - 0\n    - -0.05\nvehicle: {max_speed_mps: 2.5, "
+           "latency_s: 0.2}\n"
            "matcher:\n  algorithm: 'bm'   # quoted\n";
   }
   depthavoid::FileConfig fc;
   depthavoid::read_config(config, fc);
-  EXPECT_DOUBLE_EQ(fc.avoider.t_vehicle_cam.x(), 0.1);
-  EXPECT_DOUBLE_EQ(fc.avoider.t_vehicle_cam.z(), -0.05);
+  EXPECT_DOUBLE_EQ(fc.avoider.mount.t_vehicle_cam.x(), 0.1);
+  EXPECT_DOUBLE_EQ(fc.avoider.mount.t_vehicle_cam.z(), -0.05);
   EXPECT_DOUBLE_EQ(fc.avoider.vehicle.max_speed_mps, 2.5);
   EXPECT_EQ(fc.matcher.algorithm, depthavoid::MatcherAlgorithm::kBM);
 }
@@ -1000,9 +1001,10 @@ TEST(BadInputsLimits, PngsAreBoundedByTheSizeOpenCvDecodesThemTo) {
 TEST(BadInputsLimits, ConfigNumbersMustBeFinite) {
   TempDir dir;
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"decision_distance_m: .inf\n", "'decision_distance_m' = .inf"},
-      {"tracker:\n  max_forward_backward_error_px: -.inf\n", "'tracker.max_forward_backward_error_px' = -.inf"},
-      {"cost:\n  distance_per_m: .nan\n", "'cost.distance_per_m' = .nan"},
+      {"corridor:\n  decision_distance_m: .inf\n", "'corridor.decision_distance_m' = .inf"},
+      {"stages:\n  tracker:\n    max_forward_backward_error_px: -.inf\n",
+       "'stages.tracker.max_forward_backward_error_px' = -.inf"},
+      {"selection:\n  cost:\n    distance_per_m: .nan\n", "'selection.cost.distance_per_m' = .nan"},
       {"vehicle:\n  latency_s: -.Inf\n", "'vehicle.latency_s' = -.Inf"},
   };
   for (const auto& [text, named] : cases) {
@@ -1012,8 +1014,8 @@ TEST(BadInputsLimits, ConfigNumbersMustBeFinite) {
     depthavoid::test::expect_error([&] { depthavoid::read_config(path, fc); }, {path, named, "a finite number"});
   }
   depthavoid::FileConfig fc;
-  fc.avoider.tracker.max_forward_backward_error_px = -std::numeric_limits<double>::infinity();
-  fc.avoider.cost.distance_per_m = std::numeric_limits<double>::quiet_NaN();
+  fc.avoider.stages.tracker.max_forward_backward_error_px = -std::numeric_limits<double>::infinity();
+  fc.avoider.selection.cost.distance_per_m = std::numeric_limits<double>::quiet_NaN();
   const std::string yaml = depthavoid::config_to_yaml(fc);
   EXPECT_NE(yaml.find("max_forward_backward_error_px: -.inf"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("distance_per_m: .nan"), std::string::npos) << yaml;
@@ -1103,7 +1105,7 @@ TEST(BadInputsLimits, ExtremeVelocitiesGiveAnErrorNamingThemOrADecision) {
       for (const double latency : {0.0, VehicleLimits::kMaxLatencyS}) {
         depthavoid::AvoiderConfig c;
         c.vehicle = {speed, acc, latency};
-        c.max_frame_age_s = 3600.0;
+        c.frames.max_age_s = 3600.0;
         for (const Eigen::Vector3d& v : fastest) {
           SCOPED_TRACE(::testing::Message()
                        << "v " << v.transpose() << " limits " << speed << " " << acc << " " << latency);

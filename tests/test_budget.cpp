@@ -67,7 +67,7 @@ TEST(Budget, WorstCaseStopsAtTheBudgetAndHovers) {
   const cv::Mat left = texture(640, 480, 7);
   const DepthImage depth = comb(g);
   AvoiderConfig unlimited;
-  unlimited.max_corridor_tests = 0;
+  unlimited.selection.budget.max_corridor_tests = 0;
   ObstacleAvoider all(g, unlimited);
   const Decision u = all.process(frame_of(left, depth, {0, 0, 5}));
   ASSERT_TRUE(u.hover());
@@ -82,17 +82,17 @@ TEST(Budget, WorstCaseStopsAtTheBudgetAndHovers) {
   }
 
   const AvoiderConfig defaults;
-  ASSERT_GT(defaults.max_corridor_tests, 0);
-  ASSERT_LT(defaults.max_corridor_tests, u.counts.corridors_tested);
+  ASSERT_GT(defaults.selection.budget.max_corridor_tests, 0);
+  ASSERT_LT(defaults.selection.budget.max_corridor_tests, u.counts.corridors_tested);
   ObstacleAvoider limited(g, defaults);
   const Decision d = limited.process(frame_of(left, depth, {0, 0, 5}));
   EXPECT_TRUE(d.hover());
   EXPECT_TRUE(d.budget_exhausted);
-  EXPECT_EQ(d.counts.corridors_tested, defaults.max_corridor_tests);
+  EXPECT_EQ(d.counts.corridors_tested, defaults.selection.budget.max_corridor_tests);
   EXPECT_EQ(d.counts.dark_cells, u.counts.dark_cells);
   EXPECT_EQ(d.target_vehicle, Eigen::Vector3d::Zero());
   // The same corridors as the unlimited search, in the same order, up to the budget.
-  ASSERT_EQ(limited.tested_corridors().size(), static_cast<size_t>(defaults.max_corridor_tests));
+  ASSERT_EQ(limited.tested_corridors().size(), static_cast<size_t>(defaults.selection.budget.max_corridor_tests));
   for (size_t i = 0; i < limited.tested_corridors().size(); ++i) {
     ASSERT_EQ(limited.tested_corridors()[i].x_px, all.tested_corridors()[i].x_px) << i;
     ASSERT_EQ(limited.tested_corridors()[i].y_px, all.tested_corridors()[i].y_px) << i;
@@ -103,13 +103,13 @@ TEST(Budget, WorstCaseStopsAtTheBudgetAndHovers) {
     for (int x = 0; x < g.width; x += 8) points.row(y)[x] = d_of(g, 10.0);
   }
   AvoiderConfig no_specks = defaults;
-  no_specks.speck_removal = false;
+  no_specks.stages.speck.enabled = false;
   ObstacleAvoider p(g, no_specks);
   const Decision dp = p.process(frame_of(left, points, {0, 0, 5}));
   EXPECT_EQ(dp.counts.dark_cells, 80 * 60 * 3);
   EXPECT_TRUE(dp.hover());
   EXPECT_TRUE(dp.budget_exhausted);
-  EXPECT_EQ(dp.counts.corridors_tested, defaults.max_corridor_tests);
+  EXPECT_EQ(dp.counts.corridors_tested, defaults.selection.budget.max_corridor_tests);
 }
 
 /// A random scene: a background beyond τ, near boxes over most of it, sometimes a hole.
@@ -134,17 +134,17 @@ TEST(Budget, LimitedDecisionIsATestedFreeCorridorOrHoverAndAnUnreachedBudgetChan
     const int w = 96 + 16 * static_cast<int>(rng() % 5), h = 72 + 12 * static_cast<int>(rng() % 5);
     const StereoGeometry g = rig(w, h);
     AvoiderConfig base;
-    base.corridor_model = rng() % 3 == 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
-    base.decision_distance_m = 20.0 + static_cast<double>(rng() % 20);
-    base.target_distance_m = base.decision_distance_m;
-    base.corridor_radius_m = 0.5 + 0.1 * static_cast<double>(rng() % 10);
-    base.max_corridor_tests = 0;
+    base.corridor.model = rng() % 3 == 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
+    base.corridor.decision_distance_m = 20.0 + static_cast<double>(rng() % 20);
+    base.selection.target_distance_m = base.corridor.decision_distance_m;
+    base.corridor.radius_m = 0.5 + 0.1 * static_cast<double>(rng() % 10);
+    base.selection.budget.max_corridor_tests = 0;
     // With c_z < 0 (far corridors preferred) the lower bound of a candidate's cost is below its
     // cost, so the search goes on after the first free corridor: a budget can stop it there,
     // with a corridor found and better ones untested.
     if (rng() % 3 != 0) {
-      base.cost.distance_per_m = -0.02 - 0.01 * static_cast<double>(rng() % 5);
-      base.cost.distance_cap_m = 100.0;
+      base.selection.cost.distance_per_m = -0.02 - 0.01 * static_cast<double>(rng() % 5);
+      base.selection.cost.distance_cap_m = 100.0;
     }
     const cv::Mat left = texture(w, h, rng());
     const DepthImage depth = random_scene(rng, g);
@@ -157,7 +157,7 @@ TEST(Budget, LimitedDecisionIsATestedFreeCorridorOrHoverAndAnUnreachedBudgetChan
     for (const int budget : {1, 2, 3, k / 4, k / 2, k - 1, k, k + 1, 10 * k + 5}) {
       if (budget < 1) continue;
       AvoiderConfig c = base;
-      c.max_corridor_tests = budget;
+      c.selection.budget.max_corridor_tests = budget;
       ObstacleAvoider a(g, c);
       const Decision d = a.process(frame_of(left, depth, v));
       if (budget >= k) {
@@ -206,15 +206,15 @@ TEST(Budget, LimitedDecisionIsATestedFreeCorridorOrHoverAndAnUnreachedBudgetChan
 TEST(Budget, TimeBudgetStopsTheSearchToo) {
   const StereoGeometry g = rig(320, 240);
   AvoiderConfig c;
-  c.max_corridor_tests = 0;
-  c.max_selection_us = 1e-3;  // 1 ns: spent before the first test
+  c.selection.budget.max_corridor_tests = 0;
+  c.selection.budget.max_selection_us = 1e-3;  // 1 ns: spent before the first test
   ObstacleAvoider a(g, c);
   const Decision d = a.process(frame_of(texture(320, 240, 3), comb(g), {0, 0, 5}));
   EXPECT_TRUE(d.hover());
   EXPECT_TRUE(d.budget_exhausted);
   EXPECT_EQ(d.counts.corridors_tested, 0);
   // A generous one is not reached on a free frame.
-  c.max_selection_us = 1e6;
+  c.selection.budget.max_selection_us = 1e6;
   ObstacleAvoider b(g, c);
   const DepthImage open(320, 240, d_of(g, 80.0));
   const Decision e = b.process(frame_of(texture(320, 240, 3), open, {0, 0, 5}));
@@ -233,12 +233,12 @@ TEST(Budget, AppliesWithTestAllCandidates) {
   }
   const cv::Mat left = texture(640, 480, 11);
   AvoiderConfig c;
-  c.corridor_radius_m = 0.5;  // most corridors beside the box are seen and free
-  c.max_corridor_tests = 0;
-  c.test_all_candidates = true;
+  c.corridor.radius_m = 0.5;  // most corridors beside the box are seen and free
+  c.selection.budget.max_corridor_tests = 0;
+  c.selection.test_all_candidates = true;
   ObstacleAvoider all(g, c);
   const Decision d_all = all.process(frame_of(left, depth, {0, 0, 1}));
-  c.test_all_candidates = false;
+  c.selection.test_all_candidates = false;
   ObstacleAvoider early(g, c);
   const Decision d_early = early.process(frame_of(left, depth, {0, 0, 1}));
   ASSERT_EQ(d_all.source, DecisionSource::kQuadtree);
@@ -249,8 +249,8 @@ TEST(Budget, AppliesWithTestAllCandidates) {
   ASSERT_EQ(d_all.counts.corridors_tested, 1 + d_all.counts.dark_cells);  // velocity + every cell
   ASSERT_LT(k + 5, d_all.counts.corridors_tested);
 
-  c.test_all_candidates = true;
-  c.max_corridor_tests = k + 5;
+  c.selection.test_all_candidates = true;
+  c.selection.budget.max_corridor_tests = k + 5;
   ObstacleAvoider limited(g, c);
   const Decision d = limited.process(frame_of(left, depth, {0, 0, 1}));
   EXPECT_TRUE(d.budget_exhausted);
@@ -262,16 +262,16 @@ TEST(Budget, AppliesWithTestAllCandidates) {
 
 TEST(Budget, ValidationNamesTheField) {
   AvoiderConfig c;
-  c.max_corridor_tests = -1;
+  c.selection.budget.max_corridor_tests = -1;
   test::expect_error([&] { c.validate(); }, {"max_corridor_tests", "-1"});
-  c.max_corridor_tests = (1 << 24) + 1;
+  c.selection.budget.max_corridor_tests = (1 << 24) + 1;
   test::expect_error([&] { c.validate(); }, {"max_corridor_tests"});
   c = AvoiderConfig{};
-  c.max_selection_us = -1;
+  c.selection.budget.max_selection_us = -1;
   test::expect_error([&] { c.validate(); }, {"max_selection_us"});
-  c.max_selection_us = std::nan("");
+  c.selection.budget.max_selection_us = std::nan("");
   test::expect_error([&] { c.validate(); }, {"max_selection_us"});
-  c.max_selection_us = 2e7;
+  c.selection.budget.max_selection_us = 2e7;
   test::expect_error([&] { c.validate(); }, {"max_selection_us"});
 }
 

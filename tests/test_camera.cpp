@@ -441,9 +441,10 @@ TEST(CameraMount, FrdAndFluAxes) {
     EXPECT_NEAR(m.R_vehicle_cam.determinant(), 1.0, 1e-12);
   }
   depthavoid::AvoiderConfig config;
-  config.set_mount(CameraMount::forward_looking_frd(0.0, Eigen::Vector3d(0.2, 0, 0.05)));
+  config.mount = CameraMount::forward_looking_frd(0.0, Eigen::Vector3d(0.2, 0, 0.05));
   EXPECT_NO_THROW(config.validate());
-  EXPECT_LT((config.R_vehicle_cam * ahead + config.t_vehicle_cam - Eigen::Vector3d(30.2, 0, 0.05)).norm(), 1e-12);
+  EXPECT_LT((config.mount.R_vehicle_cam * ahead + config.mount.t_vehicle_cam - Eigen::Vector3d(30.2, 0, 0.05)).norm(),
+            1e-12);
 }
 
 }  // namespace

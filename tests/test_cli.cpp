@@ -251,7 +251,7 @@ struct LibraryRun {
 
 TEST(CliPair, BundledPairsGiveValidDecisions) {
   TempDir dir;
-  const double tau = motorcycle_config().avoider.decision_distance_m;
+  const double tau = motorcycle_config().avoider.corridor.decision_distance_m;
   for (const std::string folder : depthavoid::test::kPairs) {
     SCOPED_TRACE(folder);
     const std::string left = depthavoid::test::data_path(folder + "/left.png");
@@ -286,7 +286,7 @@ TEST(CliPair, GoalDistanceStopsTheTargetAtTheGoal) {
   ASSERT_EQ(j["source"].get<std::string>(), "goal") << describe(r);
   const std::vector<double> t = j["target_camera"].get<std::vector<double>>();
   EXPECT_NEAR(std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), 1.5, 1e-9);
-  const double r_m = motorcycle_config().avoider.corridor_radius_m;
+  const double r_m = motorcycle_config().avoider.corridor.radius_m;
   EXPECT_NEAR(j["decision_distance_m"].get<double>(), 1.5 + r_m, 1e-9);
   const CliRun without = run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config",
                                   kMotorcycleConfig, "--goal", "0,0,1"});
@@ -304,7 +304,7 @@ TEST(CliPair, OutFilesEqualTheLibrary) {
                             kMotorcycleConfig, "--out", out.string()});
   const json j = single_json(r);
   const LibraryRun lib(motorcycle_config());
-  check_decision(j, lib.geometry, lib.config.avoider.decision_distance_m);
+  check_decision(j, lib.geometry, lib.config.avoider.corridor.decision_distance_m);
   EXPECT_NE(j["source"].get<std::string>(), "hover") << "motorcycle.yaml is meant to find a corridor";
   expect_same_decision(j, lib.decision);
 
@@ -344,7 +344,7 @@ TEST(CliPair, ConfigRoundTrip) {
   const std::string defaults = dir.file("defaults.yaml");
   write_text(defaults, printed.out);
   depthavoid::FileConfig read_back;
-  read_back.avoider.decision_distance_m = 1.0;  // overwritten by the file
+  read_back.avoider.corridor.decision_distance_m = 1.0;  // overwritten by the file
   depthavoid::read_config(defaults, read_back);
   EXPECT_EQ(depthavoid::config_to_yaml(read_back), depthavoid::config_to_yaml(depthavoid::FileConfig{}));
 
@@ -359,8 +359,9 @@ TEST(CliPair, ConfigRoundTrip) {
   write_text(rewritten, depthavoid::config_to_yaml(motorcycle_config()));
   const std::string hand_written = dir.file("hand.yaml");
   write_text(hand_written,
-             "decision_distance_m: 3.0\ncorridor_radius_m: 0.1\ntarget_distance_m: 3\nsky_detection: 0\n"
-             "near_distance_m: 1.5\nvehicle:\n  max_speed_mps: 1\n  max_acceleration_mps2: 1\n  latency_s: 0.1\n");
+             "corridor:\n  decision_distance_m: 3.0\n  radius_m: 0.1\n  near_distance_m: 1.5\n"
+             "selection: {target_distance_m: 3}\nstages:\n  sky: {enabled: 0}\n"
+             "vehicle:\n  max_speed_mps: 1\n  max_acceleration_mps2: 1\n  latency_s: 0.1\n");
   const json original = single_json(
       run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
   EXPECT_NE(original["source"], "hover");
@@ -563,7 +564,7 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
   for (int k = 0; k < Sequence::kFrames; ++k) {
     SCOPED_TRACE("frame " + std::to_string(k));
     const json& j = frames[static_cast<size_t>(k)];
-    check_decision(j, seq.geometry, config.avoider.decision_distance_m);
+    check_decision(j, seq.geometry, config.avoider.corridor.decision_distance_m);
     EXPECT_EQ(j["frame"].get<int>(), k);
     EXPECT_DOUBLE_EQ(j["timestamp_s"].get<double>(), k / 10.0);  // --fps defaults to 10
     depthavoid::Frame frame;
@@ -672,13 +673,15 @@ TEST(CliBadInput, Pair) {
     write_text(path, text);
     return path;
   };
-  const std::string range = config("range.yaml", "%YAML:1.0\n---\ndecision_distance_m: -1.0\n");
-  const std::string nested = config("nested.yaml", "speck:\n  connectivity: 6\n");
+  const std::string range = config("range.yaml", "%YAML:1.0\n---\ncorridor:\n  decision_distance_m: -1.0\n");
+  const std::string nested = config("nested.yaml", "stages:\n  speck:\n    connectivity: 6\n");
   const std::string matcher = config("matcher.yaml", "matcher:\n  num_disparities: 17\n");
   const std::string unknown = config("unknown.yaml", "decision_distanse_m: 3.0\n");
-  const std::string unknown_nested = config("unknown_nested.yaml", "%YAML:1.0\n---\nsky:\n  brightness: 3\n");
-  const std::string malformed = config("malformed.yaml", "decision_distance_m: 3.0\ncorridor_radius_m: [0.1, 0.2\n");
-  const std::string kind = config("kind.yaml", "decision_distance_m: three\n");
+  const std::string unknown_nested =
+      config("unknown_nested.yaml", "%YAML:1.0\n---\nstages:\n  sky:\n    brightness: 3\n");
+  const std::string old_key = config("old_key.yaml", "# the ungrouped layout\ncorridor_radius_m: 0.5\n");
+  const std::string malformed = config("malformed.yaml", "corridor:\n  radius_m: [0.1, 0.2\n");
+  const std::string kind = config("kind.yaml", "corridor:\n  decision_distance_m: three\n");
   const std::string not_map = config("list.yaml", "- 1\n- 2\n");
   const std::string config_missing = dir.file("no_config.yaml");
 
@@ -711,7 +714,10 @@ TEST(CliBadInput, Pair) {
            {"unknown key 'decision_distanse_m'"}},
           {"unknown nested config key",
            {"pair", L, R, "--calib", C, "--config", unknown_nested},
-           {"unknown key 'sky.brightness'"}},
+           {"unknown key 'stages.sky.brightness'"}},
+          {"config key of the ungrouped layout",
+           {"pair", L, R, "--calib", C, "--config", old_key},
+           {old_key, "line 2", "'corridor_radius_m' is now 'corridor.radius_m'"}},
           {"malformed config",
            {"pair", L, R, "--calib", C, "--config", malformed},
            {malformed, "not valid YAML", "line 2"}},

@@ -144,12 +144,12 @@ TEST(CorridorRule, OneSetOfDefaults) {
   const AvoiderConfig a;
   const CorridorConfig c;
   const CorridorQuery q;
-  EXPECT_EQ(a.corridor_model, c.model);
-  EXPECT_EQ(a.corridor_radius_m, c.radius_m);
-  EXPECT_EQ(a.decision_distance_m, c.decision_distance_m);
-  EXPECT_EQ(a.near_distance_m, c.near_distance_m);
-  EXPECT_EQ(a.max_unseen_fraction, c.max_unseen_fraction);
-  EXPECT_EQ(a.allow_outside_image, c.allow_outside_image);
+  EXPECT_EQ(a.corridor.model, c.model);
+  EXPECT_EQ(a.corridor.radius_m, c.radius_m);
+  EXPECT_EQ(a.corridor.decision_distance_m, c.decision_distance_m);
+  EXPECT_EQ(a.corridor.near_distance_m, c.near_distance_m);
+  EXPECT_EQ(a.corridor.max_unseen_fraction, c.max_unseen_fraction);
+  EXPECT_EQ(a.corridor.allow_outside_image, c.allow_outside_image);
   EXPECT_EQ(q.model, c.model);
   EXPECT_EQ(q.radius_m, c.radius_m);
   EXPECT_EQ(q.decision_distance_m, c.decision_distance_m);
@@ -175,27 +175,20 @@ TEST(CorridorRule, TheRuleIsValidated) {
   depthavoid::test::expect_error([&] { c.validate(); }, {"CorridorConfig.max_unseen_fraction", "out of range"});
 }
 
-TEST(CorridorRule, AvoiderGathersItsFieldsAndTestsWithQueryFor) {
+TEST(CorridorRule, AvoiderTestsWithItsRuleAndQueryFor) {
   AvoiderConfig a;
-  a.corridor_model = CorridorModel::kSafe;
-  a.corridor_radius_m = 1.25;
-  a.decision_distance_m = 25.0;
-  a.target_distance_m = 20.0;
-  a.near_distance_m = 6.0;
-  a.max_unseen_fraction = 0.1;
-  a.allow_outside_image = true;
-  const CorridorConfig c = a.corridor();
-  EXPECT_EQ(c.model, a.corridor_model);
-  EXPECT_EQ(c.radius_m, 1.25);
-  EXPECT_EQ(c.decision_distance_m, 25.0);
-  EXPECT_EQ(c.near_distance_m, 6.0);
-  EXPECT_EQ(c.max_unseen_fraction, 0.1);
-  EXPECT_TRUE(c.allow_outside_image);
+  a.corridor.model = CorridorModel::kSafe;
+  a.corridor.radius_m = 1.25;
+  a.corridor.decision_distance_m = 25.0;
+  a.selection.target_distance_m = 20.0;
+  a.corridor.near_distance_m = 6.0;
+  a.corridor.max_unseen_fraction = 0.1;
+  a.corridor.allow_outside_image = true;
 
   // Every corridor the avoider tested had query_for's radius, τ, and verdict.
   const StereoGeometry g = camera();
   Rng rng = depthavoid::test::rng(13);
-  a.tracking = false;
+  a.stages.tracker.enabled = false;
   depthavoid::ObstacleAvoider avoider(g, a);
   depthavoid::Frame f;
   f.depth = scene(g, rng);
@@ -203,11 +196,11 @@ TEST(CorridorRule, AvoiderGathersItsFieldsAndTestsWithQueryFor) {
   f.v_cam = Eigen::Vector3d(1.0, 0.0, 3.0);
   const depthavoid::Decision d = avoider.process(f);
   ASSERT_FALSE(avoider.tested_corridors().empty());
-  EXPECT_GT(d.decision_distance_m, a.decision_distance_m - 1e-12);
+  EXPECT_GT(d.decision_distance_m, a.corridor.decision_distance_m - 1e-12);
   for (const depthavoid::TestedCorridor& t : avoider.tested_corridors()) {
     const CorridorQuery q = avoider.query_for(t.x_px, t.y_px);
     EXPECT_EQ(q.radius_m, t.radius_m);
-    EXPECT_GE(q.radius_m, a.corridor_radius_m);  // widened by the path offset (about 0 on the velocity's ray)
+    EXPECT_GE(q.radius_m, a.corridor.radius_m);  // widened by the path offset (about 0 on the velocity's ray)
     EXPECT_EQ(q.decision_distance_m, d.decision_distance_m);
     EXPECT_EQ(q.near_distance_m, 6.0);
     const CorridorResult r = depthavoid::test_corridor(avoider.pyramid(), g, q);

@@ -514,7 +514,7 @@ TEST(FreeMeansSeen, MatcherBlindBandIsUnseen) {
   const StereoGeometry g = paper_camera(320, 240);
   const DepthImage depth(320, 240, d_of(g, 100.0));
   AvoiderConfig c;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   // The velocity's ray 80 px left of the centre: its z_near cross-section (77 px half-width)
   // reaches into the first 48 columns.
   const Eigen::Vector3d v = g.point_from_pixel(80.0, 119.5, 5.0);
@@ -523,14 +523,14 @@ TEST(FreeMeansSeen, MatcherBlindBandIsUnseen) {
     const Decision d = a.process(frame_of(depth, v));
     EXPECT_EQ(d.source, DecisionSource::kVelocity);
   }
-  c.unseen_left_columns = 48;
+  c.unseen_columns.left = 48;
   ObstacleAvoider a(g, c);
   const Decision d = a.process(frame_of(depth, v));
   EXPECT_NE(d.source, DecisionSource::kVelocity);
   ASSERT_FALSE(a.tested_corridors().empty());
   EXPECT_EQ(a.tested_corridors().front().step, DecisionSource::kVelocity);
   EXPECT_FALSE(a.tested_corridors().front().seen);
-  EXPECT_GT(a.tested_corridors().front().unseen_fraction, c.max_unseen_fraction);
+  EXPECT_GT(a.tested_corridors().front().unseen_fraction, c.corridor.max_unseen_fraction);
   for (int y = 0; y < 240; ++y) {
     ASSERT_LT(a.filtered_depth().at(0, y), 0);
     ASSERT_LT(a.filtered_depth().at(47, y), 0);
@@ -552,13 +552,13 @@ TEST(FreeMeansSeen, TargetStopsTheRadiusShortOfTheWall) {
   const Decision d = a.process(frame_of(depth, {0, 0, 1}));
   ASSERT_EQ(d.source, DecisionSource::kVelocity);
   EXPECT_DOUBLE_EQ(d.free_distance_m, z_wall);
-  EXPECT_NEAR(d.target_cam.z(), z_wall - c.corridor_radius_m, 1e-9);
-  EXPECT_LT(d.target_cam.norm(), z_wall - c.corridor_radius_m + 1e-6);
-  c.corridor_model = CorridorModel::kPaper;
+  EXPECT_NEAR(d.target_cam.z(), z_wall - c.corridor.radius_m, 1e-9);
+  EXPECT_LT(d.target_cam.norm(), z_wall - c.corridor.radius_m + 1e-6);
+  c.corridor.model = CorridorModel::kPaper;
   ObstacleAvoider p(g, c);
   EXPECT_NEAR(p.process(frame_of(depth, {0, 0, 1})).target_cam.z(), 30.0, 1e-9);
   // A target beyond τ is refused: no obstacle was looked for there.
-  c.target_distance_m = 31.0;
+  c.selection.target_distance_m = 31.0;
   depthavoid::test::expect_error([&] { c.validate(); }, {"target_distance_m", "31", "30"});
 }
 
@@ -571,7 +571,7 @@ TEST(FreeMeansSeen, DecisionDistanceCoversTheStoppingDistance) {
   c.vehicle.max_speed_mps = 10.0;
   c.vehicle.max_acceleration_mps2 = 1.0;
   c.vehicle.latency_s = 0.5;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   ObstacleAvoider a(g, c);
   const Decision slow = a.process(frame_of(depth, {0, 0, 2}));
   EXPECT_EQ(slow.source, DecisionSource::kVelocity);
@@ -580,7 +580,7 @@ TEST(FreeMeansSeen, DecisionDistanceCoversTheStoppingDistance) {
   EXPECT_DOUBLE_EQ(fast.decision_distance_m, 56.5);
   EXPECT_TRUE(fast.hover());
   // The paper model keeps τ = 30 m.
-  c.corridor_model = CorridorModel::kPaper;
+  c.corridor.model = CorridorModel::kPaper;
   ObstacleAvoider p(g, c);
   EXPECT_EQ(p.process(frame_of(depth, {0, 0, 10})).source, DecisionSource::kVelocity);
 }
@@ -616,8 +616,8 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
   const Eigen::Vector3d pole_cam = R_cam_world * (Eigen::Vector3d(10.0, -2.45, 5.0) - pose.t_world_cam);
 
   AvoiderConfig paper;
-  paper.corridor_model = CorridorModel::kPaper;
-  paper.tracking = false;
+  paper.corridor.model = CorridorModel::kPaper;
+  paper.stages.tracker.enabled = false;
   ObstacleAvoider pa(g, paper);
   Frame f;
   f.left = left;
@@ -629,7 +629,7 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
   const Eigen::Vector3d u_paper = dp.target_cam.normalized();
   // The pole is outside the paper's straight corridor but inside the swept path.
   const double pole_from_ray = (pole_cam - pole_cam.dot(u_paper) * u_paper).norm();
-  EXPECT_GT(pole_from_ray, paper.corridor_radius_m);
+  EXPECT_GT(pole_from_ray, paper.corridor.radius_m);
   // Distance from the pole to the flown path, sampled.
   auto pole_to_path = [&](const Eigen::Vector3d& u) {
     const VehicleLimits& lim = paper.vehicle;
@@ -647,20 +647,20 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
     }
     return best;
   };
-  EXPECT_LT(pole_to_path(u_paper), paper.corridor_radius_m);
+  EXPECT_LT(pole_to_path(u_paper), paper.corridor.radius_m);
 
   AvoiderConfig safe;
-  safe.tracking = false;
+  safe.stages.tracker.enabled = false;
   ObstacleAvoider sa(g, safe);
   const Decision ds = sa.process(f);
   if (!ds.hover()) {
     const Eigen::Vector3d u = ds.target_cam.normalized();
-    EXPECT_GT(pole_to_path(u), safe.corridor_radius_m);
+    EXPECT_GT(pole_to_path(u), safe.corridor.radius_m);
   }
   // The paper's ray is refused by the safe model because of the swept path: its straight
   // corridor of radius r is free, the one widened by the path offset is not.
-  CorridorQuery q = safe_query(dp.pixel.x(), dp.pixel.y(), safe.corridor_radius_m, ds.decision_distance_m);
-  q.near_distance_m = safe.near_distance_m;
+  CorridorQuery q = safe_query(dp.pixel.x(), dp.pixel.y(), safe.corridor.radius_m, ds.decision_distance_m);
+  q.near_distance_m = safe.corridor.near_distance_m;
   q.max_unseen_fraction = 1.0;  // the geometry alone
   q.allow_outside_image = true;
   EXPECT_TRUE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
@@ -678,7 +678,7 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
 TEST(FreeMeansSeen, HoverHintIsStickyWhileHovering) {
   const StereoGeometry g = paper_camera(160, 120);
   AvoiderConfig c;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   ObstacleAvoider a(g, c);
   // Near walls everywhere, a far strip on the left first, then on the right.
   DepthImage left_open(160, 120, d_of(g, 5.0)), right_open(160, 120, d_of(g, 5.0));
@@ -706,7 +706,7 @@ TEST(FreeMeansSeen, GoalOutOfViewIsClampedToAnObservableRay) {
   const StereoGeometry g = paper_camera(320, 240);
   const DepthImage depth(320, 240, d_of(g, 100.0));
   AvoiderConfig c;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   ObstacleAvoider a(g, c);
   const Eigen::Vector3d goal(10, 0, 1);  // 84° to the right
   const Decision d = a.process(frame_of(depth, {0, 0, 0}, goal));
@@ -716,10 +716,10 @@ TEST(FreeMeansSeen, GoalOutOfViewIsClampedToAnObservableRay) {
   EXPECT_NEAR(d.pixel.y(), 119.5, 1e-9);
   // … as far as the cross-section at z_near stays in the image.
   const Eigen::Vector2d half =
-      depthavoid::corridor_ellipse_px(g, d.pixel.x(), d.pixel.y(), c.corridor_radius_m, c.near_distance_m);
+      depthavoid::corridor_ellipse_px(g, d.pixel.x(), d.pixel.y(), c.corridor.radius_m, c.corridor.near_distance_m);
   EXPECT_LT(d.pixel.x() + half.x(), 320.0);  // no pixel position x ≥ 320 inside
   EXPECT_GT(d.pixel.x() + half.x(), 319.0);
-  c.corridor_model = CorridorModel::kPaper;
+  c.corridor.model = CorridorModel::kPaper;
   ObstacleAvoider p(g, c);
   EXPECT_NE(p.process(frame_of(depth, {0, 0, 0}, goal)).source, DecisionSource::kGoal);
   // A goal behind the camera turns toward its side.
@@ -735,19 +735,19 @@ TEST(FreeMeansSeen, NewFieldsAreValidated) {
     mutate(c);
     depthavoid::test::expect_error([&] { ObstacleAvoider a(g, c); }, words);
   };
-  bad([](AvoiderConfig& c) { c.near_distance_m = 0; }, {"near_distance_m"});
-  bad([](AvoiderConfig& c) { c.max_unseen_fraction = 1.5; }, {"max_unseen_fraction", "1.5"});
+  bad([](AvoiderConfig& c) { c.corridor.near_distance_m = 0; }, {"near_distance_m"});
+  bad([](AvoiderConfig& c) { c.corridor.max_unseen_fraction = 1.5; }, {"max_unseen_fraction", "1.5"});
   bad([](AvoiderConfig& c) { c.vehicle.max_speed_mps = 0; }, {"max_speed_mps"});
   bad([](AvoiderConfig& c) { c.vehicle.max_acceleration_mps2 = -1; }, {"max_acceleration_mps2"});
   bad([](AvoiderConfig& c) { c.vehicle.latency_s = -0.1; }, {"latency_s"});
-  bad([](AvoiderConfig& c) { c.unseen_left_columns = -1; }, {"unseen_left_columns"});
+  bad([](AvoiderConfig& c) { c.unseen_columns.left = -1; }, {"unseen_columns.left"});
   bad(
       [](AvoiderConfig& c) {
-        c.unseen_left_columns = 100;
-        c.unseen_right_columns = 61;
+        c.unseen_columns.left = 100;
+        c.unseen_columns.right = 61;
       },
-      {"unseen_left_columns", "161", "160"});
-  bad([](AvoiderConfig& c) { c.corridor_model = static_cast<CorridorModel>(7); }, {"corridor_model"});
+      {"unseen_columns.left", "161", "160"});
+  bad([](AvoiderConfig& c) { c.corridor.model = static_cast<CorridorModel>(7); }, {"corridor.model"});
   CorridorQuery q = safe_query(1, 1, 1, 10);
   q.near_distance_m = -1;
   depthavoid::test::expect_error([&] { q.validate(); }, {"near_distance_m"});
@@ -767,21 +767,21 @@ TEST(FreeMeansSeen, ConfigFileReadsAndRejectsTheNewKeys) {
   const std::string path = dir.file("safe.yaml");
   {
     std::ofstream out(path);
-    out << "corridor_model: paper\nnear_distance_m: 7.5\nmax_unseen_fraction: 0.1\nallow_outside_image: 1\n"
+    out << "corridor:\n  model: paper\n  near_distance_m: 7.5\n  max_unseen_fraction: 0.1\n  allow_outside_image: 1\n"
            "vehicle:\n  max_speed_mps: 3\n  max_acceleration_mps2: 1.5\n  latency_s: 0.25\n"
-           "unseen_left_columns: 40\nunseen_right_columns: 2\nmatcher:\n  min_texture: 2.5\n";
+           "unseen_columns:\n  left: 40\n  right: 2\nmatcher:\n  min_texture: 2.5\n";
   }
   depthavoid::FileConfig c;
   depthavoid::read_config(path, c);
-  EXPECT_EQ(c.avoider.corridor_model, CorridorModel::kPaper);
-  EXPECT_DOUBLE_EQ(c.avoider.near_distance_m, 7.5);
-  EXPECT_DOUBLE_EQ(c.avoider.max_unseen_fraction, 0.1);
-  EXPECT_TRUE(c.avoider.allow_outside_image);
+  EXPECT_EQ(c.avoider.corridor.model, CorridorModel::kPaper);
+  EXPECT_DOUBLE_EQ(c.avoider.corridor.near_distance_m, 7.5);
+  EXPECT_DOUBLE_EQ(c.avoider.corridor.max_unseen_fraction, 0.1);
+  EXPECT_TRUE(c.avoider.corridor.allow_outside_image);
   EXPECT_DOUBLE_EQ(c.avoider.vehicle.max_speed_mps, 3.0);
   EXPECT_DOUBLE_EQ(c.avoider.vehicle.max_acceleration_mps2, 1.5);
   EXPECT_DOUBLE_EQ(c.avoider.vehicle.latency_s, 0.25);
-  EXPECT_EQ(c.avoider.unseen_left_columns, 40);
-  EXPECT_EQ(c.avoider.unseen_right_columns, 2);
+  EXPECT_EQ(c.avoider.unseen_columns.left, 40);
+  EXPECT_EQ(c.avoider.unseen_columns.right, 2);
   EXPECT_DOUBLE_EQ(c.matcher.min_texture, 2.5);
   // Written out and read back: the same config.
   const std::string again = dir.file("again.yaml");
@@ -795,10 +795,10 @@ TEST(FreeMeansSeen, ConfigFileReadsAndRejectsTheNewKeys) {
   const std::string bad = dir.file("bad.yaml");
   {
     std::ofstream out(bad);
-    out << "corridor_model: careful\n";
+    out << "corridor:\n  model: careful\n";
   }
   depthavoid::FileConfig e;
-  depthavoid::test::expect_error([&] { depthavoid::read_config(bad, e); }, {"corridor_model", "safe or paper"});
+  depthavoid::test::expect_error([&] { depthavoid::read_config(bad, e); }, {"corridor.model", "safe or paper"});
 }
 
 }  // namespace

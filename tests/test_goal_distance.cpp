@@ -57,7 +57,7 @@ Frame frame_of(const DepthImage& depth, const Eigen::Vector3d& v, const Eigen::V
 
 AvoiderConfig no_tracking() {
   AvoiderConfig c;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   return c;
 }
 
@@ -107,7 +107,7 @@ TEST(GoalDistance, CorridorIsCheckedToTheGoalPlusTheRadiusNotBeyond) {
     EXPECT_TRUE(a.process(frame_of(wall_at(20.0), {0, 0, 0}, ahead, std::nullopt)).hover());
     const Decision d = a.process(frame_of(wall_at(20.0), {0, 0, 0}, ahead, 12.0));
     ASSERT_EQ(d.source, DecisionSource::kGoal);
-    EXPECT_NEAR(d.decision_distance_m, 12.0 + c.corridor_radius_m, 1e-9);
+    EXPECT_NEAR(d.decision_distance_m, 12.0 + c.corridor.radius_m, 1e-9);
     EXPECT_NEAR(d.target_cam.norm(), 12.0, 1e-9);
     EXPECT_NEAR(d.free_distance_m, 20.0, 0.2);
   }
@@ -119,7 +119,7 @@ TEST(GoalDistance, CorridorIsCheckedToTheGoalPlusTheRadiusNotBeyond) {
   // Fast, the stopping distance is the longer: 8 m/s at 2 m/s² and 0.2 s latency is
   // 16 + 1.6 + 1.5 = 19.1 m, so the wall at 18 m blocks and at 20 m does not.
   {
-    const double stopping = depthavoid::stopping_distance_m(c.vehicle, 8.0, c.corridor_radius_m);
+    const double stopping = depthavoid::stopping_distance_m(c.vehicle, 8.0, c.corridor.radius_m);
     ASSERT_GT(stopping, 18.0);
     ASSERT_LT(stopping, 20.0);
     ObstacleAvoider a(g, c);
@@ -158,12 +158,12 @@ TEST(GoalDistance, ClampedTargetTurnsNoWiderThanTheArcThroughTheGoal) {
           const double L = d.target_cam.norm();
           // The circle tangent to the heading through the target, and the one through the goal.
           const double r_target = L / (2 * std::sin(alpha)), r_goal = distance / (2 * std::sin(beta));
-          if (L > c.corridor_radius_m + 1e-9) {
+          if (L > c.corridor.radius_m + 1e-9) {
             EXPECT_LE(r_target, r_goal * (1 + 1e-9));
             // Not nearer than it needs to be (the bound is met, or the target distance caps it).
             EXPECT_TRUE(std::abs(r_target - r_goal) < 1e-6 * r_goal || std::abs(d.target_cam.z() - 30.0) < 1e-9);
           } else {
-            EXPECT_NEAR(L, c.corridor_radius_m, 1e-9);  // the floor: r
+            EXPECT_NEAR(L, c.corridor.radius_m, 1e-9);  // the floor: r
           }
           ++checked;
         }
@@ -216,10 +216,10 @@ TEST(GoalDistance, NearGoalBehindIsTurnedToInPlace) {
   EXPECT_EQ(source_of(c, {-1, 0, -1}, 40.0), DecisionSource::kGoal);
   EXPECT_EQ(source_of(c, {-1, 0, -1}, std::nullopt), DecisionSource::kGoal);
   AvoiderConfig off = c;
-  off.turn_to_goal_behind = false;
+  off.selection.turn_to_goal_behind = false;
   EXPECT_EQ(source_of(off, {-1, 0, -1}, 10.0), DecisionSource::kGoal);
   AvoiderConfig paper = c;
-  paper.corridor_model = CorridorModel::kPaper;
+  paper.corridor.model = CorridorModel::kPaper;
   EXPECT_NE(source_of(paper, {-1, 0, -1}, 10.0), DecisionSource::kHover);
   EXPECT_EQ(source_of(c, {-0.2, 0, 1}, 10.0), DecisionSource::kGoal);
 }
@@ -229,7 +229,7 @@ TEST(GoalDistance, PaperModelIgnoresIt) {
   const StereoGeometry g = camera();
   const DepthImage open(320, 240, d_of(g, 100.0));
   AvoiderConfig c = no_tracking();
-  c.corridor_model = CorridorModel::kPaper;
+  c.corridor.model = CorridorModel::kPaper;
   ObstacleAvoider a(g, c), b(g, c);
   const Decision with = a.process(frame_of(open, {0, 0, 0}, {0.1, 0, 1}, 12.0));
   const Decision without = b.process(frame_of(open, {0, 0, 0}, {0.1, 0, 1}, std::nullopt));
@@ -262,12 +262,12 @@ TEST(GoalDistance, ConfigKeyTurnsTheTurnOff) {
   const std::string path = dir.file("goal.yaml");
   {
     std::ofstream out(path);
-    out << "turn_to_goal_behind: 0\n";
+    out << "selection:\n  turn_to_goal_behind: 0\n";
   }
   depthavoid::FileConfig config;
   depthavoid::read_config(path, config);
-  EXPECT_FALSE(config.avoider.turn_to_goal_behind);
-  EXPECT_TRUE(AvoiderConfig{}.turn_to_goal_behind);
+  EXPECT_FALSE(config.avoider.selection.turn_to_goal_behind);
+  EXPECT_TRUE(AvoiderConfig{}.selection.turn_to_goal_behind);
   const std::string text = depthavoid::config_to_yaml(depthavoid::FileConfig{});
   EXPECT_NE(text.find("turn_to_goal_behind: 1"), std::string::npos) << text;
 }
@@ -282,16 +282,16 @@ TEST(PaperMode, ExampleConfigSetsThePapersRules) {
   depthavoid::FileConfig config;
   config.matcher.min_texture = 1.0;  // as the simulator starts: the file must turn it off
   depthavoid::read_config(std::string(DEPTHAVOID_SOURCE_DIR) + "/examples/config/paper.yaml", config);
-  EXPECT_EQ(config.avoider.corridor_model, CorridorModel::kPaper);
-  EXPECT_EQ(config.avoider.sky.rule, depthavoid::SkyRule::kPaper);
+  EXPECT_EQ(config.avoider.corridor.model, CorridorModel::kPaper);
+  EXPECT_EQ(config.avoider.stages.sky.rule, depthavoid::SkyRule::kPaper);
   EXPECT_EQ(config.matcher.min_texture, 0.0);
   AvoiderConfig expected;
-  expected.corridor_model = CorridorModel::kPaper;
-  expected.sky.rule = depthavoid::SkyRule::kPaper;
+  expected.corridor.model = CorridorModel::kPaper;
+  expected.stages.sky.rule = depthavoid::SkyRule::kPaper;
   EXPECT_EQ(depthavoid::config_to_yaml({config.avoider, {}}), depthavoid::config_to_yaml({expected, {}}));
   // The defaults are not the paper's.
-  EXPECT_EQ(AvoiderConfig{}.corridor_model, CorridorModel::kSafe);
-  EXPECT_EQ(AvoiderConfig{}.sky.rule, depthavoid::SkyRule::kEdgeBounded);
+  EXPECT_EQ(AvoiderConfig{}.corridor.model, CorridorModel::kSafe);
+  EXPECT_EQ(AvoiderConfig{}.stages.sky.rule, depthavoid::SkyRule::kEdgeBounded);
 }
 
 }  // namespace

@@ -282,7 +282,7 @@ TEST(NearFieldMemory, ConfigIsValidated) {
   bad([](NearFieldConfig& c) { c.capacity = 0; }, "NearFieldConfig.capacity");
   bad([](NearFieldConfig& c) { c.cell_size_m = 0; }, "NearFieldConfig.cell_size_m");
   AvoiderConfig a;
-  a.near_field.capacity = -3;
+  a.stages.near_field.capacity = -3;
   test::expect_error([&] { a.validate(); }, {"NearFieldConfig.capacity"});
   CameraPose p;
   p.R_world_cam(0, 0) = 2.0;
@@ -298,20 +298,21 @@ TEST(NearFieldMemory, ConfigFileKeys) {
   const std::string path = dir.file("near.yaml");
   {
     std::ofstream out(path);
-    out << "near_field:\n  enabled: 0\n  range_m: 12.5\n  max_age_s: 4\n  cell_size_m: 0.1\n  capacity: 500\n";
+    out << "stages:\n  near_field:\n    enabled: 0\n    range_m: 12.5\n    max_age_s: 4\n    cell_size_m: 0.1\n    "
+           "capacity: 500\n";
   }
   FileConfig c;
   read_config(path, c);
-  EXPECT_FALSE(c.avoider.near_field.enabled);
-  EXPECT_DOUBLE_EQ(c.avoider.near_field.range_m, 12.5);
-  EXPECT_DOUBLE_EQ(c.avoider.near_field.max_age_s, 4.0);
-  EXPECT_DOUBLE_EQ(c.avoider.near_field.cell_size_m, 0.1);
-  EXPECT_EQ(c.avoider.near_field.capacity, 500);
+  EXPECT_FALSE(c.avoider.stages.near_field.enabled);
+  EXPECT_DOUBLE_EQ(c.avoider.stages.near_field.range_m, 12.5);
+  EXPECT_DOUBLE_EQ(c.avoider.stages.near_field.max_age_s, 4.0);
+  EXPECT_DOUBLE_EQ(c.avoider.stages.near_field.cell_size_m, 0.1);
+  EXPECT_EQ(c.avoider.stages.near_field.capacity, 500);
   EXPECT_NE(config_to_yaml(c).find("cell_size_m: 0.1"), std::string::npos);
   const std::string bad = dir.file("bad.yaml");
   {
     std::ofstream out(bad);
-    out << "near_field:\n  cell_size_m: -1\n";
+    out << "stages:\n  near_field:\n    cell_size_m: -1\n";
   }
   FileConfig e;
   test::expect_error([&] { read_config(bad, e); }, {"cell_size_m"});
@@ -365,8 +366,8 @@ TEST(NearFieldAvoider, APoleTurnedOutOfViewStillBlocks) {
   ASSERT_LT(lateral(pole2, goal_u), 1.5 - pole_r);
 
   AvoiderConfig c;
-  c.sky_detection = false;
-  c.tracking = false;
+  c.stages.sky.enabled = false;
+  c.stages.tracker.enabled = false;
   auto fly = [&](const AvoiderConfig& config, bool with_pose) {
     ObstacleAvoider a(g, config);
     Frame first = f1, second = f2;
@@ -380,16 +381,16 @@ TEST(NearFieldAvoider, APoleTurnedOutOfViewStillBlocks) {
   EXPECT_GT(remembered.counts.remembered_points, 0);
   ASSERT_FALSE(remembered.hover());
   const Eigen::Vector3d chosen = g.ray_direction(remembered.pixel.x(), remembered.pixel.y());
-  EXPECT_GT(lateral(pole2, chosen) - pole_r, c.corridor_radius_m);  // the chosen corridor clears it
+  EXPECT_GT(lateral(pole2, chosen) - pole_r, c.corridor.radius_m);  // the chosen corridor clears it
 
   const Decision forgotten = fly(c, false);
   EXPECT_EQ(forgotten.source, DecisionSource::kGoal);  // the hazard the memory removes
   EXPECT_EQ(forgotten.counts.remembered_points, 0);
   AvoiderConfig off = c;
-  off.near_field.enabled = false;
+  off.stages.near_field.enabled = false;
   EXPECT_EQ(fly(off, true).source, DecisionSource::kGoal);
   AvoiderConfig paper = c;
-  paper.corridor_model = CorridorModel::kPaper;
+  paper.corridor.model = CorridorModel::kPaper;
   EXPECT_EQ(fly(paper, true).counts.remembered_points, 0);
 
   // reset() forgets the memory too.

@@ -370,12 +370,12 @@ struct Coverage {
 void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, Coverage& run,
                           depthavoid::CorridorModel model = depthavoid::CorridorModel::kPaper) {
   AvoiderConfig c;
-  c.corridor_model = model;
+  c.corridor.model = model;
   // The safe model's blind columns and observation check run on every frame too.
-  if (model == depthavoid::CorridorModel::kSafe) c.unseen_left_columns = w / 10;
-  c.tracking = false;
-  c.sky_detection = true;
-  c.sky.require_top_connected = sky_top_connected;
+  if (model == depthavoid::CorridorModel::kSafe) c.unseen_columns.left = w / 10;
+  c.stages.tracker.enabled = false;
+  c.stages.sky.enabled = true;
+  c.stages.sky.require_top_connected = sky_top_connected;
   std::vector<Frame> frames = scenes(w, h, kind, static_cast<std::uint64_t>(w * 7 + static_cast<int>(kind)));
   if (model == depthavoid::CorridorModel::kSafe) {
     // A camera pose per frame, turning and moving: the near-field memory keeps, forgets and (the
@@ -401,7 +401,7 @@ void expect_no_allocation(int w, int h, LeftKind kind, bool sky_top_connected, C
     frames.push_back(stale);
   }
   for (int test_all = 0; test_all < 2; ++test_all) {
-    c.test_all_candidates = test_all == 1;
+    c.selection.test_all_candidates = test_all == 1;
     ObstacleAvoider a(rig(w, h), c);
     (void)a.process(frames[0]);  // the first frame may size what the constructor could not
     std::vector<Decision> decisions(frames.size());
@@ -486,14 +486,14 @@ TEST(NoAllocation, Process640x480Bgr) {
 // nothing, and neither does the next frame.
 TEST(NoAllocation, SetConfigOfTauAndRadius) {
   AvoiderConfig c;
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   const std::vector<Frame> frames = scenes(320, 240, LeftKind::kGray, 11);
   ObstacleAvoider a(rig(320, 240), c);
   (void)a.process(frames[0]);
   AvoiderConfig near = c;
-  near.decision_distance_m = 12.0;
-  near.target_distance_m = 10.0;
-  near.corridor_radius_m = 1.0;
+  near.corridor.decision_distance_m = 12.0;
+  near.selection.target_distance_m = 10.0;
+  near.corridor.radius_m = 1.0;
   alloc_count::start();
   a.set_config(near);
   const Decision d = a.process(frames[1]);
@@ -507,8 +507,8 @@ TEST(NoAllocation, SetConfigOfTauAndRadius) {
 // frames size everything (the second is the first with a previous pyramid).
 TEST(NoAllocation, ProcessWithTrackingOn) {
   AvoiderConfig c;
-  c.corridor_model = depthavoid::CorridorModel::kPaper;  // the scenes' quadtree step
-  c.tracking = true;
+  c.corridor.model = depthavoid::CorridorModel::kPaper;  // the scenes' quadtree step
+  c.stages.tracker.enabled = true;
   for (const int w : {320, 640}) {
     const int h = w * 3 / 4;
     const std::vector<Frame> frames = scenes(w, h, LeftKind::kGray, 5);
@@ -536,7 +536,7 @@ TEST(NoAllocation, ColourAndGrayGiveTheSameDecision) {
         f.left = g;
       }
       AvoiderConfig c;
-      c.tracking = false;
+      c.stages.tracker.enabled = false;
       ObstacleAvoider a(rig(size.width, size.height), c), b(rig(size.width, size.height), c);
       for (size_t i = 0; i < colour.size(); ++i) {
         const Decision da = a.process(colour[i]);
@@ -559,8 +559,8 @@ TEST(NoAllocation, FirstFrameOfANewAvoider) {
     for (const depthavoid::CorridorModel model :
          {depthavoid::CorridorModel::kPaper, depthavoid::CorridorModel::kSafe}) {
       AvoiderConfig c;
-      c.corridor_model = model;
-      c.tracking = true;
+      c.corridor.model = model;
+      c.stages.tracker.enabled = true;
       const std::vector<Frame> frames = scenes(640, 480, kind, 23);
       for (size_t i = 0; i < frames.size(); ++i) {
         ObstacleAvoider a(rig(640, 480), c);

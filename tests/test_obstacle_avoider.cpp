@@ -82,13 +82,13 @@ Frame make_frame(const cv::Mat& left, const DepthImage& depth, const Eigen::Vect
 /// The paper's avoider: CorridorModel::kPaper (the step tests below are the paper's §4.3.4).
 AvoiderConfig paper_config() {
   AvoiderConfig c;
-  c.decision_distance_m = 30.0;  // τ of §5
-  c.corridor_model = depthavoid::CorridorModel::kPaper;
+  c.corridor.decision_distance_m = 30.0;  // τ of §5
+  c.corridor.model = depthavoid::CorridorModel::kPaper;
   return c;
 }
 
 CorridorResult brute(const ObstacleAvoider& a, double x, double y) {
-  CorridorQuery q{x, y, a.config().corridor_radius_m, a.config().decision_distance_m};
+  CorridorQuery q{x, y, a.config().corridor.radius_m, a.config().corridor.decision_distance_m};
   q.model = depthavoid::CorridorModel::kPaper;
   return depthavoid::test_corridor_brute_force(a.filtered_depth(), a.geometry(), q);
 }
@@ -133,10 +133,10 @@ void expect_consistent_target(const ObstacleAvoider& a, const Decision& d) {
   EXPECT_TRUE(bf.free) << "chosen pixel (" << d.pixel.x() << ", " << d.pixel.y() << ") of "
                        << depthavoid::to_string(d.source) << " is not free by the brute force";
   EXPECT_EQ(bf.obstacle_distance_m, d.free_distance_m);
-  const double z = std::min(a.config().target_distance_m, d.free_distance_m);
+  const double z = std::min(a.config().selection.target_distance_m, d.free_distance_m);
   const Eigen::Vector3d expected = a.geometry().point_from_pixel(d.pixel.x(), d.pixel.y(), z);
   EXPECT_LT((d.target_cam - expected).norm(), 1e-9 * (1.0 + z));
-  const Eigen::Vector3d v = eq18(a.config().R_vehicle_cam, d.target_cam, a.config().t_vehicle_cam);
+  const Eigen::Vector3d v = eq18(a.config().mount.R_vehicle_cam, d.target_cam, a.config().mount.t_vehicle_cam);
   EXPECT_LT((d.target_vehicle - v).norm(), 1e-9 * (1.0 + z));
   EXPECT_EQ(d.yaw_hint, YawHint::kNone);
 }
@@ -199,10 +199,10 @@ TEST(AvoiderSteps, BlockedGoalFallsBackToVelocity) {
 TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.R_vehicle_cam = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  c.t_vehicle_cam = Eigen::Vector3d(0.12, -0.05, 0.4);
-  c.decision_distance_m = 50.0;
-  c.target_distance_m = 50.0;
+  c.mount.R_vehicle_cam = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  c.mount.t_vehicle_cam = Eigen::Vector3d(0.12, -0.05, 0.4);
+  c.corridor.decision_distance_m = 50.0;
+  c.selection.target_distance_m = 50.0;
   const Eigen::Vector3d v(1.0, 0.5, 5.0);
   const Eigen::Vector2d v_px = g.pixel_from_point(v);
   // Background at ≈100 m; a slab at ≈60 m (beyond τ = 50 m) around the velocity's ray.
@@ -223,18 +223,18 @@ TEST(AvoiderSteps, FreeVelocityKeepsDirectionAndEq18) {
   EXPECT_DOUBLE_EQ(d.target_cam.z(), 50.0);
   EXPECT_LT((d.target_cam.normalized() - v.normalized()).norm(), 1e-12);
   // Eq. 18, numerically: R·p + t with the rotation written out.
-  const Eigen::Vector3d expected_vehicle = eq18(c.R_vehicle_cam, d.target_cam, c.t_vehicle_cam);
+  const Eigen::Vector3d expected_vehicle = eq18(c.mount.R_vehicle_cam, d.target_cam, c.mount.t_vehicle_cam);
   EXPECT_NEAR(d.target_vehicle.x(), expected_vehicle.x(), 1e-9);
   EXPECT_NEAR(d.target_vehicle.y(), expected_vehicle.y(), 1e-9);
   EXPECT_NEAR(d.target_vehicle.z(), expected_vehicle.z(), 1e-9);
-  EXPECT_NEAR((d.target_vehicle - c.t_vehicle_cam).norm(), d.target_cam.norm(),
+  EXPECT_NEAR((d.target_vehicle - c.mount.t_vehicle_cam).norm(), d.target_cam.norm(),
               1e-9);                                         // R is a rotation
   EXPECT_GT((d.target_vehicle - d.target_cam).norm(), 1.0);  // and not the identity
   ASSERT_TRUE(a.target_pixel().has_value());                 // no track yet: the target is the velocity pixel
   EXPECT_DOUBLE_EQ(a.target_pixel()->x(), v_px.x());
 
   // A shorter target distance puts the target at that depth.
-  c.target_distance_m = 20.0;
+  c.selection.target_distance_m = 20.0;
   ObstacleAvoider b(g, c);
   const Decision e = b.process(make_frame(texture(kW, kH, 3), depth, v));
   ASSERT_EQ(e.source, DecisionSource::kVelocity);
@@ -319,7 +319,7 @@ TEST(AvoiderSteps, BlockedVelocityTrackedTargetFree) {
 TEST(AvoiderTime, GapsResetTrackingAndTimeMustNotGoBackwards) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.max_frame_gap_s = 0.5;
+  c.frames.max_gap_s = 0.5;
   ObstacleAvoider a(g, c);
   const cv::Mat left = texture(kW, kH, 6);
   const DepthImage depth = wall_scene(g, 40);
@@ -346,8 +346,8 @@ TEST(AvoiderTime, GapsResetTrackingAndTimeMustNotGoBackwards) {
   EXPECT_EQ(a.process(f).source, DecisionSource::kQuadtree);
   f.timestamp_s = std::numeric_limits<double>::quiet_NaN();
   depthavoid::test::expect_error([&] { (void)a.process(f); }, {"timestamp_s", "finite"});
-  c.max_frame_gap_s = 0;
-  depthavoid::test::expect_error([&] { c.validate(); }, {"max_frame_gap_s"});
+  c.frames.max_gap_s = 0;
+  depthavoid::test::expect_error([&] { c.validate(); }, {"frames.max_gap_s"});
 }
 
 // set_config between frames: τ follows the flight phase at once; an invalid config is refused
@@ -360,29 +360,29 @@ TEST(AvoiderTime, SetConfigChangesTauBetweenFrames) {
   const Frame f = make_frame(left, depth, Eigen::Vector3d(0, 0, 5));
   EXPECT_TRUE(a.process(f).hover());  // τ = 30 m: the wall blocks
   AvoiderConfig near = a.config();
-  near.decision_distance_m = 8.0;
-  near.target_distance_m = 8.0;
+  near.corridor.decision_distance_m = 8.0;
+  near.selection.target_distance_m = 8.0;
   a.set_config(near);
-  EXPECT_EQ(a.config().decision_distance_m, 8.0);
+  EXPECT_EQ(a.config().corridor.decision_distance_m, 8.0);
   const Decision d = a.process(f);
   EXPECT_FALSE(d.hover());  // τ = 8 m: free up to the wall
   AvoiderConfig bad = near;
-  bad.corridor_radius_m = -1;
-  depthavoid::test::expect_error([&] { a.set_config(bad); }, {"corridor_radius_m"});
-  EXPECT_EQ(a.config().corridor_radius_m, near.corridor_radius_m);
+  bad.corridor.radius_m = -1;
+  depthavoid::test::expect_error([&] { a.set_config(bad); }, {"corridor.radius_m"});
+  EXPECT_EQ(a.config().corridor.radius_m, near.corridor.radius_m);
   AvoiderConfig ring = near;
-  ring.ring.step1_spacing_px = 3;  // a new ring pattern: rebuilt
+  ring.selection.ring.step1_spacing_px = 3;  // a new ring pattern: rebuilt
   a.set_config(ring);
-  EXPECT_EQ(a.config().ring.step1_spacing_px, 3);
+  EXPECT_EQ(a.config().selection.ring.step1_spacing_px, 3);
   EXPECT_FALSE(a.process(f).hover());
   // A new tracker forgets the target it was tracking; τ alone does not.
   ASSERT_TRUE(a.target_pixel().has_value());
   AvoiderConfig tau = ring;
-  tau.decision_distance_m = 9.0;
+  tau.corridor.decision_distance_m = 9.0;
   a.set_config(tau);
   EXPECT_TRUE(a.target_pixel().has_value());
   AvoiderConfig tracker = tau;
-  tracker.tracker.window_px += 2;
+  tracker.stages.tracker.window_px += 2;
   a.set_config(tracker);
   EXPECT_FALSE(a.target_pixel().has_value());
 }
@@ -400,12 +400,12 @@ TEST(AvoiderTime, SetConfigKeepsOrRebuildsTheNearFieldMemory) {
   const size_t remembered = a.near_field().points().size();
   ASSERT_GT(remembered, 0u);
   AvoiderConfig tau = c;
-  tau.decision_distance_m = 20.0;
-  tau.target_distance_m = 20.0;
+  tau.corridor.decision_distance_m = 20.0;
+  tau.selection.target_distance_m = 20.0;
   a.set_config(tau);
   EXPECT_EQ(a.near_field().points().size(), remembered);
   AvoiderConfig range = tau;
-  range.near_field.range_m = 6.0;
+  range.stages.near_field.range_m = 6.0;
   a.set_config(range);
   EXPECT_TRUE(a.near_field().points().empty());
   EXPECT_EQ(a.near_field().config().range_m, 6.0);
@@ -453,10 +453,11 @@ void expect_ring_choice(const ObstacleAvoider& a, const Decision& d, const Eigen
   ASSERT_EQ(d.source, DecisionSource::kRing);
   expect_consistent_target(a, d);
   const StereoGeometry& g = a.geometry();
-  const depthavoid::RingPattern pattern(a.config().ring);
+  const depthavoid::RingPattern pattern(a.config().selection.ring);
   const Eigen::Vector3d reference = g.point_from_pixel(centre.x(), centre.y(), 1.0);
   const double r2 = (d.pixel - centre).squaredNorm();
-  const int step = r2 <= a.config().ring.step1_radius_px * a.config().ring.step1_radius_px + 1e-9 ? 1 : 2;
+  const int step =
+      r2 <= a.config().selection.ring.step1_radius_px * a.config().selection.ring.step1_radius_px + 1e-9 ? 1 : 2;
   for (int s = 1; s <= step; ++s) {
     std::vector<Candidate> cands;
     pattern.candidates(s, centre.x(), centre.y(), g.width, g.height, cands);
@@ -470,13 +471,13 @@ void expect_ring_choice(const ObstacleAvoider& a, const Decision& d, const Eigen
       }
       if (std::abs(c.x_px - d.pixel.x()) < 1e-9 && std::abs(c.y_px - d.pixel.y()) < 1e-9) member = true;
       if (bf.free) {
-        best = std::min(best, depthavoid::cost(a.config().cost, bf.obstacle_distance_m,
+        best = std::min(best, depthavoid::cost(a.config().selection.cost, bf.obstacle_distance_m,
                                                g.point_from_pixel(c.x_px, c.y_px, 1.0), reference));
       }
     }
     if (s == step) {
       EXPECT_TRUE(member) << "the ring decision is not a step-" << step << " candidate";
-      const double k = depthavoid::cost(a.config().cost, d.free_distance_m,
+      const double k = depthavoid::cost(a.config().selection.cost, d.free_distance_m,
                                         g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), reference);
       EXPECT_NEAR(k, best, 1e-12);
     }
@@ -497,7 +498,7 @@ TEST(AvoiderSteps, TrackedTargetBlockedRingCandidateFree) {
   ASSERT_EQ(d2.source, DecisionSource::kRing);
   EXPECT_EQ(count_step(a, DecisionSource::kTracked), 1);
   EXPECT_LT(d2.pixel.x(), p1.x());
-  EXPECT_LE((d2.pixel - p1).norm(), a.config().ring.step2_radius_px + 0.1);
+  EXPECT_LE((d2.pixel - p1).norm(), a.config().selection.ring.step2_radius_px + 0.1);
   expect_ring_choice(a, d2, p1);  // zero flow: the ring is centred on the tracked = old target
   ASSERT_TRUE(a.target_pixel().has_value());
   EXPECT_DOUBLE_EQ(a.target_pixel()->x(), d2.pixel.x());
@@ -507,7 +508,7 @@ TEST(AvoiderSteps, TrackedTargetBlockedRingCandidateFree) {
 TEST(AvoiderSteps, RingAroundThePreviousTargetWithoutTracking) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.tracking = false;
+  c.stages.tracker.enabled = false;
   ObstacleAvoider a(g, c);
   const Decision d1 = a.process(make_frame(texture(kW, kH, 9), wall_scene(g, 40), {0, 0, 5}));
   ASSERT_EQ(d1.source, DecisionSource::kQuadtree);
@@ -536,7 +537,7 @@ TEST(AvoiderSteps, RingAroundThePreviousTargetWithoutTracking) {
       continue;
     }
     ASSERT_EQ(e2.source, DecisionSource::kRing) << "edge " << edge;
-    if ((e2.pixel - e1.pixel).norm() <= c.ring.step1_radius_px) {
+    if ((e2.pixel - e1.pixel).norm() <= c.selection.ring.step1_radius_px) {
       seen_step1 = true;
       EXPECT_GT((e2.pixel - e1.pixel).norm(), 1.0);
       expect_ring_choice(probe, e2, e1.pixel);
@@ -551,8 +552,8 @@ TEST(AvoiderSteps, RingAroundThePreviousTargetWithoutTracking) {
 TEST(AvoiderSteps, OnlyAFarRegionElsewhereQuadtreeDecides) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.R_vehicle_cam = Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  c.t_vehicle_cam = Eigen::Vector3d(0.0, 0.3, -0.2);
+  c.mount.R_vehicle_cam = Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  c.mount.t_vehicle_cam = Eigen::Vector3d(0.0, 0.3, -0.2);
   ObstacleAvoider a(g, c);
   const Eigen::Vector3d v(0.3, 0.1, 5.0);
   const Decision d = a.process(make_frame(texture(kW, kH, 11), wall_scene(g, 40), v));
@@ -561,9 +562,9 @@ TEST(AvoiderSteps, OnlyAFarRegionElsewhereQuadtreeDecides) {
   EXPECT_STREQ(depthavoid::to_string(d.source), "quadtree");
   // Independently: my own pyramid and quadtree on the filtered depth give the avoider's dark
   // cells, and the decision has the least cost (eq. 12 against the velocity) of the free ones.
-  const DisparityPyramid pyr(a.filtered_depth(), c.pyramid_top_level);
+  const DisparityPyramid pyr(a.filtered_depth(), c.selection.pyramid_top_level);
   std::vector<Candidate> cands;
-  depthavoid::quadtree_candidates(pyr, g, c.decision_distance_m, c.quadtree, cands);
+  depthavoid::quadtree_candidates(pyr, g, c.corridor.decision_distance_m, c.selection.quadtree, cands);
   ASSERT_EQ(cands.size(), a.dark_cells().size());
   EXPECT_EQ(d.counts.dark_cells, static_cast<int>(cands.size()));
   double best = std::numeric_limits<double>::infinity();
@@ -576,15 +577,16 @@ TEST(AvoiderSteps, OnlyAFarRegionElsewhereQuadtreeDecides) {
     const CorridorResult bf = brute(a, cands[i].x_px, cands[i].y_px);
     if (!bf.free) continue;
     ++free_count;
-    best = std::min(best, depthavoid::cost(c.cost, bf.obstacle_distance_m,
+    best = std::min(best, depthavoid::cost(c.selection.cost, bf.obstacle_distance_m,
                                            g.point_from_pixel(cands[i].x_px, cands[i].y_px, 1.0), v));
   }
   EXPECT_TRUE(member);
   EXPECT_GE(free_count, 2);  // there was a choice to make
   EXPECT_LT(free_count,
             static_cast<int>(cands.size()));  // and the dark cells at the edge are blocked
-  EXPECT_NEAR(depthavoid::cost(c.cost, d.free_distance_m, g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), v), best,
-              1e-12);
+  EXPECT_NEAR(
+      depthavoid::cost(c.selection.cost, d.free_distance_m, g.point_from_pixel(d.pixel.x(), d.pixel.y(), 1.0), v), best,
+      1e-12);
   // The ordered early stop tested fewer corridors than there are dark cells.
   EXPECT_LT(count_step(a, DecisionSource::kQuadtree), static_cast<int>(cands.size()));
 }
@@ -604,7 +606,7 @@ void expect_hover(const ObstacleAvoider& a, const Decision& d) {
   EXPECT_EQ(d.free_distance_m, 0.0);
   EXPECT_EQ(d.target_vehicle, Eigen::Vector3d::Zero());
   // The target in the camera frame is the vehicle origin: R·p + t = 0.
-  EXPECT_LT(eq18(a.config().R_vehicle_cam, d.target_cam, a.config().t_vehicle_cam).norm(), 1e-12);
+  EXPECT_LT(eq18(a.config().mount.R_vehicle_cam, d.target_cam, a.config().mount.t_vehicle_cam).norm(), 1e-12);
   EXPECT_TRUE(std::isnan(d.pixel.x()) && std::isnan(d.pixel.y()));
   EXPECT_FALSE(a.target_pixel().has_value());
   for (const auto& t : a.tested_corridors()) EXPECT_FALSE(t.free);
@@ -614,8 +616,8 @@ void expect_hover(const ObstacleAvoider& a, const Decision& d) {
 TEST(AvoiderSteps, NothingFreeHoversWithAYawHint) {
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.R_vehicle_cam = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  c.t_vehicle_cam = Eigen::Vector3d(0.5, 0.0, 1.0);
+  c.mount.R_vehicle_cam = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  c.mount.t_vehicle_cam = Eigen::Vector3d(0.5, 0.0, 1.0);
   {
     ObstacleAvoider a(g, c);
     const Decision d = a.process(make_frame(texture(kW, kH, 12), near_wall_with_strip(g, 0, 16), {0, 0, 5}));
@@ -678,7 +680,7 @@ TEST(AvoiderSteps, OnlyInvalidPixelsIsNoEvidence) {
   // (Sky detection off: it may turn invalid pixels under flat bright texture into sky.)
   const StereoGeometry g = rig(kW, kH);
   AvoiderConfig c = paper_config();
-  c.sky_detection = false;
+  c.stages.sky.enabled = false;
   ObstacleAvoider a(g, c);
   const Decision d = a.process(make_frame(texture(kW, kH, 17), DepthImage(kW, kH), {0, 0, 5}));
   expect_hover(a, d);
@@ -829,39 +831,42 @@ RandomScene random_scene(Rng& rng, const StereoGeometry& g, double tau) {
 
 AvoiderConfig random_config(Rng& rng) {
   AvoiderConfig c;
-  c.corridor_model = depthavoid::CorridorModel::kPaper;
+  c.corridor.model = depthavoid::CorridorModel::kPaper;
   // The unbounded search: this test checks that a hover means no candidate is free, which a spent
   // per-frame budget does not promise (tests/test_budget.cpp checks what it promises instead).
-  c.max_corridor_tests = 0;
-  c.decision_distance_m = uniform_real(rng, 5.0, 60.0);
-  c.corridor_radius_m = uniform_real(rng, 0.2, 3.0);
-  c.target_distance_m = uniform_real(rng, 1.0, c.decision_distance_m);
-  c.speck_removal = chance(rng, 0.5);
-  c.speck.min_segment_size = uniform(rng, 0, 120);
-  c.speck.max_difference = uniform(rng, 1, 64);
-  c.sky_detection = chance(rng, 0.7);
-  c.sky.require_top_connected = chance(rng, 0.3);
-  c.pyramid_top_level = uniform(rng, 1, 5);
-  c.quadtree.max_level = uniform(rng, 1, c.pyramid_top_level);
+  c.selection.budget.max_corridor_tests = 0;
+  c.corridor.decision_distance_m = uniform_real(rng, 5.0, 60.0);
+  c.corridor.radius_m = uniform_real(rng, 0.2, 3.0);
+  c.selection.target_distance_m = uniform_real(rng, 1.0, c.corridor.decision_distance_m);
+  c.stages.speck.enabled = chance(rng, 0.5);
+  c.stages.speck.min_segment_size = uniform(rng, 0, 120);
+  c.stages.speck.max_difference = uniform(rng, 1, 64);
+  c.stages.sky.enabled = chance(rng, 0.7);
+  c.stages.sky.require_top_connected = chance(rng, 0.3);
+  c.selection.pyramid_top_level = uniform(rng, 1, 5);
+  c.selection.quadtree.max_level = uniform(rng, 1, c.selection.pyramid_top_level);
   // Level 1 or 0 only now and then: a hover frame brute-forces every dark cell.
-  const int finest = chance(rng, 0.1) ? 0 : std::min(2, c.quadtree.max_level);
-  c.quadtree.min_level = uniform(rng, std::max(finest, c.quadtree.max_level - 3), c.quadtree.max_level);
-  c.ring.step1_spacing_px = uniform(rng, 1, 3);
-  c.ring.step2_spacing_px = uniform(rng, 2, 5);
-  c.ring.step1_radius_px = uniform_real(rng, 0.0, 6.0);
-  c.ring.step2_radius_px = uniform_real(rng, c.ring.step1_radius_px, 20.0);
-  c.tracking = chance(rng, 0.5);
-  c.cost.azimuth_per_rad = uniform_real(rng, 0.0, 2.0);
-  c.cost.elevation_per_rad = uniform_real(rng, 0.0, 2.0);
+  const int finest = chance(rng, 0.1) ? 0 : std::min(2, c.selection.quadtree.max_level);
+  c.selection.quadtree.min_level =
+      uniform(rng, std::max(finest, c.selection.quadtree.max_level - 3), c.selection.quadtree.max_level);
+  c.selection.ring.step1_spacing_px = uniform(rng, 1, 3);
+  c.selection.ring.step2_spacing_px = uniform(rng, 2, 5);
+  c.selection.ring.step1_radius_px = uniform_real(rng, 0.0, 6.0);
+  c.selection.ring.step2_radius_px = uniform_real(rng, c.selection.ring.step1_radius_px, 20.0);
+  c.stages.tracker.enabled = chance(rng, 0.5);
+  c.selection.cost.azimuth_per_rad = uniform_real(rng, 0.0, 2.0);
+  c.selection.cost.elevation_per_rad = uniform_real(rng, 0.0, 2.0);
   const int cz = uniform(rng, 0, 3);
-  c.cost.distance_per_m = cz == 0 ? 0.0 : cz == 1 ? -uniform_real(rng, 0.0, 0.05) : uniform_real(rng, 0.0, 0.05);
-  c.cost.distance_cap_m = uniform_real(rng, 10.0, 200.0);
+  c.selection.cost.distance_per_m = cz == 0   ? 0.0
+                                    : cz == 1 ? -uniform_real(rng, 0.0, 0.05)
+                                              : uniform_real(rng, 0.0, 0.05);
+  c.selection.cost.distance_cap_m = uniform_real(rng, 10.0, 200.0);
   Eigen::Vector4d q(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1),
                     uniform_real(rng, -1, 1));
   if (q.norm() < 1e-3) q = Eigen::Vector4d(1, 0, 0, 0);
   q.normalize();
-  c.R_vehicle_cam = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix();
-  c.t_vehicle_cam = Eigen::Vector3d(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1));
+  c.mount.R_vehicle_cam = Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix();
+  c.mount.t_vehicle_cam = Eigen::Vector3d(uniform_real(rng, -1, 1), uniform_real(rng, -1, 1), uniform_real(rng, -1, 1));
   return c;
 }
 
@@ -922,7 +927,7 @@ class BruteCache {
   CorridorResult fast(double xp, double yp) const {
     const StereoGeometry& g = a_.geometry();
     const DepthImage& depth = a_.filtered_depth();
-    const double radius_m = a_.config().corridor_radius_m, tau = a_.config().decision_distance_m;
+    const double radius_m = a_.config().corridor.radius_m, tau = a_.config().corridor.decision_distance_m;
     const double f = g.focal_px;
     const double ax = std::sqrt(f * f + (xp - g.cx_px) * (xp - g.cx_px)) * radius_m / f;  // eq. 10
     const double ay = std::sqrt(f * f + (yp - g.cy_px) * (yp - g.cy_px)) * radius_m / f;
@@ -1018,9 +1023,9 @@ void check_invariant(const ObstacleAvoider& a, const Decision& d, const Frame& f
   EXPECT_FALSE(a.target_pixel().has_value());
   for (const auto& t : a.tested_corridors()) EXPECT_FALSE(t.free);
   // My own pyramid and quadtree over the filtered depth: no dark cell's corridor is free.
-  const DisparityPyramid pyr(a.filtered_depth(), c.pyramid_top_level);
+  const DisparityPyramid pyr(a.filtered_depth(), c.selection.pyramid_top_level);
   std::vector<Candidate> cands;
-  depthavoid::quadtree_candidates(pyr, g, c.decision_distance_m, c.quadtree, cands);
+  depthavoid::quadtree_candidates(pyr, g, c.corridor.decision_distance_m, c.selection.quadtree, cands);
   EXPECT_EQ(cands.size(), a.dark_cells().size());
   for (const Candidate& k : cands) {
     EXPECT_FALSE(brute_at(k.x_px, k.y_px).free)
@@ -1041,16 +1046,16 @@ TEST(AvoiderInvariant, NonHoverIsFreeHoverHasNothingFreeAndEarlyStopKeepsTheArgm
     const int h = uniform(rng, 48, 120);
     const StereoGeometry g = rig(w, h);
     AvoiderConfig ca = random_config(rng);
-    ca.test_all_candidates = false;
+    ca.selection.test_all_candidates = false;
     AvoiderConfig cb = ca;
-    cb.test_all_candidates = true;
+    cb.selection.test_all_candidates = true;
     ObstacleAvoider a(g, ca), b(g, cb);
     const int frames = uniform(rng, 1, 3);
-    RandomScene scene = random_scene(rng, g, ca.decision_distance_m);
+    RandomScene scene = random_scene(rng, g, ca.corridor.decision_distance_m);
     for (int k = 0; k < frames; ++k) {
       if (k > 0) {
         if (chance(rng, 0.5)) {
-          scene = random_scene(rng, g, ca.decision_distance_m);
+          scene = random_scene(rng, g, ca.corridor.decision_distance_m);
         } else {  // the same scene, shifted by a few px
           const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, uniform(rng, -4, 4), 0, 1, uniform(rng, -3, 3));
           cv::Mat left, depth;
@@ -1101,45 +1106,45 @@ struct BadConfig {
 
 TEST(AvoiderValidation, EveryFieldOutOfRangeNamesTheField) {
   const BadConfig cases[] = {
-      {"decision_distance_m", [](AvoiderConfig& c) { c.decision_distance_m = 0; }},
-      {"decision_distance_m", [](AvoiderConfig& c) { c.decision_distance_m = -5; }},
-      {"decision_distance_m", [](AvoiderConfig& c) { c.decision_distance_m = std::nan(""); }},
-      {"decision_distance_m", [](AvoiderConfig& c) { c.decision_distance_m = HUGE_VAL; }},
-      {"corridor_radius_m", [](AvoiderConfig& c) { c.corridor_radius_m = 0; }},
-      {"corridor_radius_m", [](AvoiderConfig& c) { c.corridor_radius_m = std::nan(""); }},
-      {"target_distance_m", [](AvoiderConfig& c) { c.target_distance_m = -1; }},
-      {"target_distance_m", [](AvoiderConfig& c) { c.target_distance_m = HUGE_VAL; }},
-      {"pyramid_top_level", [](AvoiderConfig& c) { c.pyramid_top_level = -1; }},
-      {"pyramid_top_level", [](AvoiderConfig& c) { c.pyramid_top_level = 13; }},
-      {"max_level", [](AvoiderConfig& c) { c.quadtree.max_level = 6; }},  // > pyramid_top_level 5
-      {"max_level", [](AvoiderConfig& c) { c.pyramid_top_level = 3; }},   // default max_level 5 > 3
-      {"max_level", [](AvoiderConfig& c) { c.quadtree.max_level = -1; }},
-      {"min_level", [](AvoiderConfig& c) { c.quadtree.min_level = 6; }},
-      {"min_level", [](AvoiderConfig& c) { c.quadtree.min_level = -1; }},
-      {"step1_spacing_px", [](AvoiderConfig& c) { c.ring.step1_spacing_px = 0; }},
-      {"step2_spacing_px", [](AvoiderConfig& c) { c.ring.step2_spacing_px = -2; }},
-      {"step1_radius_px", [](AvoiderConfig& c) { c.ring.step1_radius_px = -1; }},
-      {"step2_radius_px", [](AvoiderConfig& c) { c.ring.step2_radius_px = 3; }},  // < r1 = 5
-      {"window_px", [](AvoiderConfig& c) { c.tracker.window_px = 1; }},
-      {"pyramid_levels", [](AvoiderConfig& c) { c.tracker.pyramid_levels = 9; }},
-      {"max_iterations", [](AvoiderConfig& c) { c.tracker.max_iterations = 0; }},
-      {"epsilon_px", [](AvoiderConfig& c) { c.tracker.epsilon_px = 0; }},
+      {"decision_distance_m", [](AvoiderConfig& c) { c.corridor.decision_distance_m = 0; }},
+      {"decision_distance_m", [](AvoiderConfig& c) { c.corridor.decision_distance_m = -5; }},
+      {"decision_distance_m", [](AvoiderConfig& c) { c.corridor.decision_distance_m = std::nan(""); }},
+      {"decision_distance_m", [](AvoiderConfig& c) { c.corridor.decision_distance_m = HUGE_VAL; }},
+      {"corridor.radius_m", [](AvoiderConfig& c) { c.corridor.radius_m = 0; }},
+      {"corridor.radius_m", [](AvoiderConfig& c) { c.corridor.radius_m = std::nan(""); }},
+      {"target_distance_m", [](AvoiderConfig& c) { c.selection.target_distance_m = -1; }},
+      {"target_distance_m", [](AvoiderConfig& c) { c.selection.target_distance_m = HUGE_VAL; }},
+      {"pyramid_top_level", [](AvoiderConfig& c) { c.selection.pyramid_top_level = -1; }},
+      {"pyramid_top_level", [](AvoiderConfig& c) { c.selection.pyramid_top_level = 13; }},
+      {"max_level", [](AvoiderConfig& c) { c.selection.quadtree.max_level = 6; }},  // > pyramid_top_level 5
+      {"max_level", [](AvoiderConfig& c) { c.selection.pyramid_top_level = 3; }},   // default max_level 5 > 3
+      {"max_level", [](AvoiderConfig& c) { c.selection.quadtree.max_level = -1; }},
+      {"min_level", [](AvoiderConfig& c) { c.selection.quadtree.min_level = 6; }},
+      {"min_level", [](AvoiderConfig& c) { c.selection.quadtree.min_level = -1; }},
+      {"step1_spacing_px", [](AvoiderConfig& c) { c.selection.ring.step1_spacing_px = 0; }},
+      {"step2_spacing_px", [](AvoiderConfig& c) { c.selection.ring.step2_spacing_px = -2; }},
+      {"step1_radius_px", [](AvoiderConfig& c) { c.selection.ring.step1_radius_px = -1; }},
+      {"step2_radius_px", [](AvoiderConfig& c) { c.selection.ring.step2_radius_px = 3; }},  // < r1 = 5
+      {"window_px", [](AvoiderConfig& c) { c.stages.tracker.window_px = 1; }},
+      {"pyramid_levels", [](AvoiderConfig& c) { c.stages.tracker.pyramid_levels = 9; }},
+      {"max_iterations", [](AvoiderConfig& c) { c.stages.tracker.max_iterations = 0; }},
+      {"epsilon_px", [](AvoiderConfig& c) { c.stages.tracker.epsilon_px = 0; }},
       {"max_forward_backward_error_px",
-       [](AvoiderConfig& c) { c.tracker.max_forward_backward_error_px = std::nan(""); }},
-      {"azimuth_per_rad", [](AvoiderConfig& c) { c.cost.azimuth_per_rad = -1; }},
-      {"elevation_per_rad", [](AvoiderConfig& c) { c.cost.elevation_per_rad = -0.5; }},
-      {"distance_per_m", [](AvoiderConfig& c) { c.cost.distance_per_m = std::nan(""); }},
-      {"distance_cap_m", [](AvoiderConfig& c) { c.cost.distance_cap_m = 0; }},
-      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam = 2.0 * Eigen::Matrix3d::Identity(); }},
-      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam = Eigen::Vector3d(1, 1, -1).asDiagonal(); }},
-      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam(0, 1) = 0.01; }},
-      {"R_vehicle_cam", [](AvoiderConfig& c) { c.R_vehicle_cam(2, 2) = std::nan(""); }},
-      {"t_vehicle_cam", [](AvoiderConfig& c) { c.t_vehicle_cam.x() = HUGE_VAL; }},
-      {"max_difference", [](AvoiderConfig& c) { c.speck.max_difference = -1; }},
-      {"min_segment_size", [](AvoiderConfig& c) { c.speck.min_segment_size = -1; }},
-      {"texture_threshold", [](AvoiderConfig& c) { c.sky.texture_threshold = 257; }},
-      {"brightness_threshold", [](AvoiderConfig& c) { c.sky.brightness_threshold = 256; }},
-      {"brightness_threshold", [](AvoiderConfig& c) { c.sky.brightness_threshold = -2; }},
+       [](AvoiderConfig& c) { c.stages.tracker.max_forward_backward_error_px = std::nan(""); }},
+      {"azimuth_per_rad", [](AvoiderConfig& c) { c.selection.cost.azimuth_per_rad = -1; }},
+      {"elevation_per_rad", [](AvoiderConfig& c) { c.selection.cost.elevation_per_rad = -0.5; }},
+      {"distance_per_m", [](AvoiderConfig& c) { c.selection.cost.distance_per_m = std::nan(""); }},
+      {"distance_cap_m", [](AvoiderConfig& c) { c.selection.cost.distance_cap_m = 0; }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.mount.R_vehicle_cam = 2.0 * Eigen::Matrix3d::Identity(); }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.mount.R_vehicle_cam = Eigen::Vector3d(1, 1, -1).asDiagonal(); }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.mount.R_vehicle_cam(0, 1) = 0.01; }},
+      {"R_vehicle_cam", [](AvoiderConfig& c) { c.mount.R_vehicle_cam(2, 2) = std::nan(""); }},
+      {"t_vehicle_cam", [](AvoiderConfig& c) { c.mount.t_vehicle_cam.x() = HUGE_VAL; }},
+      {"max_difference", [](AvoiderConfig& c) { c.stages.speck.max_difference = -1; }},
+      {"min_segment_size", [](AvoiderConfig& c) { c.stages.speck.min_segment_size = -1; }},
+      {"texture_threshold", [](AvoiderConfig& c) { c.stages.sky.texture_threshold = 257; }},
+      {"brightness_threshold", [](AvoiderConfig& c) { c.stages.sky.brightness_threshold = 256; }},
+      {"brightness_threshold", [](AvoiderConfig& c) { c.stages.sky.brightness_threshold = -2; }},
   };
   const StereoGeometry g = rig(kW, kH);
   for (const BadConfig& bad : cases) {
@@ -1163,13 +1168,13 @@ TEST(AvoiderValidation, EveryFieldOutOfRangeNamesTheField) {
   }
   // Boundary values that are fine.
   AvoiderConfig ok;
-  ok.pyramid_top_level = 0;
-  ok.quadtree.max_level = 0;
-  ok.quadtree.min_level = 0;
-  ok.ring.step1_radius_px = 0;
-  ok.ring.step2_radius_px = 0;
-  ok.cost.distance_per_m = -1;
-  ok.R_vehicle_cam = Eigen::AngleAxisd(3.0, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  ok.selection.pyramid_top_level = 0;
+  ok.selection.quadtree.max_level = 0;
+  ok.selection.quadtree.min_level = 0;
+  ok.selection.ring.step1_radius_px = 0;
+  ok.selection.ring.step2_radius_px = 0;
+  ok.selection.cost.distance_per_m = -1;
+  ok.mount.R_vehicle_cam = Eigen::AngleAxisd(3.0, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
   EXPECT_NO_THROW(ok.validate());
   EXPECT_NO_THROW(ObstacleAvoider(g, ok));
   // A bad geometry is refused as well.

@@ -599,8 +599,8 @@ class MotorcycleCamera : public StereoCamera {
 AvoiderConfig motorcycle_config(const StereoMatcher& matcher) {
   FileConfig file;
   read_config(std::string(DEPTHAVOID_SOURCE_DIR) + "/examples/config/motorcycle.yaml", file);
-  file.avoider.unseen_left_columns = matcher.unmatched_columns().left;
-  file.avoider.unseen_right_columns = matcher.unmatched_columns().right;
+  file.avoider.unseen_columns.left = matcher.unmatched_columns().left;
+  file.avoider.unseen_columns.right = matcher.unmatched_columns().right;
   return file.avoider;
 }
 

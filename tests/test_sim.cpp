@@ -389,14 +389,14 @@ TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
   fc.camera_rate_hz = 10.0;
   fc.depth_source = DepthSource::kStereoSGBM;
   fc.use_goal_distance = false;
-  fc.avoider.sky.rule = SkyRule::kPaper;
+  fc.avoider.stages.sky.rule = SkyRule::kPaper;
   fc.matcher.min_texture = 0.0;
   const Scene forest = goal_forest(57, fc.goal.x());
   const FlightResult with = fly(forest, paper_camera(320, 240), fc);
   EXPECT_FALSE(with.collided) << "collision at t = " << with.collision_time_s << " s";
   EXPECT_GT(with.min_clearance_m, fc.vehicle.radius_m);
   FlightConfig without = fc;
-  without.avoider.near_field.enabled = false;
+  without.avoider.stages.near_field.enabled = false;
   without.max_time_s = 70.0;
   const FlightResult r = fly(forest, paper_camera(320, 240), without);
   EXPECT_TRUE(r.collided);
@@ -440,7 +440,7 @@ TEST(Flight, GoalBehindIsTurnedToThenFlownStraight) {
   EXPECT_GT(turned.hover_time_s, 0.5);    // the turn
   EXPECT_LT(turned.path_length_m, 15.0);  // 12 m (15 m less the 3 m goal radius), nearly straight
   FlightConfig arc = fc;
-  arc.avoider.turn_to_goal_behind = false;
+  arc.avoider.selection.turn_to_goal_behind = false;
   const FlightResult flown = fly(open, paper_camera(160, 120), arc);
   EXPECT_EQ(flown.hover_time_s, 0.0);
   EXPECT_GT(flown.path_length_m, 1.5 * turned.path_length_m);
@@ -514,7 +514,7 @@ TEST(Attitude, PitchedAndRolledBodyMakesTheSameWorldDecision) {
   for (const Case& c : cases) {
     Renderer renderer(c.scene, g);
     AvoiderConfig ac;
-    ac.tracking = false;
+    ac.stages.tracker.enabled = false;
     std::optional<Eigen::Vector3d> level_dir;
     for (const Tilt& t : tilts) {
       SCOPED_TRACE(std::string(c.name) + ", " + t.name);
@@ -574,7 +574,7 @@ TEST(Attitude, PitchedDownBodyCannotSeeTheLevelCorridor) {
   f.gravity_vehicle = R_wv.transpose() * Eigen::Vector3d(0, 0, -1);
   f.goal_direction_cam = R_wv.transpose() * (goal - p);
   AvoiderConfig ac;
-  ac.tracking = false;
+  ac.stages.tracker.enabled = false;
   ObstacleAvoider a(g, ac);
   const Decision d = a.process(f);
   ASSERT_EQ(d.source, DecisionSource::kGoal);
@@ -582,7 +582,7 @@ TEST(Attitude, PitchedDownBodyCannotSeeTheLevelCorridor) {
   const Eigen::Vector3d dir = (R_wv * d.target_vehicle).normalized();
   EXPECT_LT(dir.z(), -0.02);  // below the level ray to the goal
   // The cross-section's top edge at z_near is inside the image.
-  const double top = d.pixel.y() - g.focal_px * ac.corridor_radius_m / ac.near_distance_m;
+  const double top = d.pixel.y() - g.focal_px * ac.corridor.radius_m / ac.corridor.near_distance_m;
   EXPECT_GE(top, -1.0);
 }
 
@@ -605,8 +605,8 @@ TEST(Renderer, SgbmSkyIsFoundAgainWithTheTextureCheck) {
     mc.min_texture = min_texture;
     StereoMatcher matcher(g, mc);
     AvoiderConfig ac;
-    ac.sky.rule = rule;
-    ac.unseen_left_columns = matcher.unmatched_columns().left;
+    ac.stages.sky.rule = rule;
+    ac.unseen_columns.left = matcher.unmatched_columns().left;
     ObstacleAvoider avoider(g, ac);
     Frame f;
     f.left = left;
@@ -615,7 +615,7 @@ TEST(Renderer, SgbmSkyIsFoundAgainWithTheTextureCheck) {
     long sky = 0, found = 0;
     object_as_sky = 0;
     for (int y = 0; y < g.height; ++y)
-      for (int x = ac.unseen_left_columns; x < g.width; ++x) {
+      for (int x = ac.unseen_columns.left; x < g.width; ++x) {
         const bool true_sky = ideal.at(x, y) == 0;
         const bool made_sky = avoider.filtered_depth().at(x, y) == 0 && f.depth.at(x, y) < 0;
         sky += true_sky;

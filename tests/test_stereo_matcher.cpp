@@ -327,14 +327,14 @@ TEST(StereoMatcher, WithUnmatchedColumnsKeepsTheLargerBandPerSide) {
     const StereoMatcher::UnmatchedColumns band = m.unmatched_columns();
     ASSERT_GT(band.left, 1);
     depthavoid::AvoiderConfig c;
-    c.unseen_left_columns = band.left - 1;    // narrower than the matcher's: widened
-    c.unseen_right_columns = band.right + 7;  // wider: kept
-    c.decision_distance_m = 17.0;
+    c.unseen_columns.left = band.left - 1;    // narrower than the matcher's: widened
+    c.unseen_columns.right = band.right + 7;  // wider: kept
+    c.corridor.decision_distance_m = 17.0;
     const depthavoid::AvoiderConfig out = depthavoid::with_unmatched_columns(c, m);
-    EXPECT_EQ(out.unseen_left_columns, band.left);
-    EXPECT_EQ(out.unseen_right_columns, band.right + 7);
-    EXPECT_EQ(out.decision_distance_m, 17.0);
-    EXPECT_EQ(c.unseen_left_columns, band.left - 1);  // the argument is a copy
+    EXPECT_EQ(out.unseen_columns.left, band.left);
+    EXPECT_EQ(out.unseen_columns.right, band.right + 7);
+    EXPECT_EQ(out.corridor.decision_distance_m, 17.0);
+    EXPECT_EQ(c.unseen_columns.left, band.left - 1);  // the argument is a copy
   }
 }
 

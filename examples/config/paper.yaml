@@ -2,8 +2,10 @@
 # evidence rule, the paper's sky rule (eq. 6-8, texture along rows), and the stereo matcher's
 # output as it is (no texture check). Goal distance, near-field memory and the turn toward a
 # goal behind only act in the safe model, so they are off here too.
-corridor_model: paper
-sky:
-  rule: paper
+corridor:
+  model: paper
+stages:
+  sky:
+    rule: paper
 matcher:
   min_texture: 0

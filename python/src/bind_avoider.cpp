@@ -57,42 +57,69 @@ Frame make_frame(py::handle left, py::handle depth, std::optional<Eigen::Vector3
 }  // namespace
 
 void bind_avoider(py::module_& m) {
-  // ---- AvoiderConfig --------------------------------------------------------------------------
-  py::class_<AvoiderConfig> config(m, "AvoiderConfig",
-                                   "Every parameter of the avoider; the names, units and ranges of docs/formats.md "
-                                   "(the YAML keys). Nested structs are changed in place: "
-                                   "config.speck.min_segment_size = 50.");
+  // ---- AvoiderConfig and its groups --------------------------------------------------------------
+  py::class_<CorridorConfig> corridor(m, "CorridorConfig", "The corridor rule (tau, r, the model, z_near, ...).");
+  kwargs_init<CorridorConfig>(corridor);
+  corridor.def_readwrite("model", &CorridorConfig::model)
+      .def_readwrite("radius_m", &CorridorConfig::radius_m, "r (m)")
+      .def_readwrite("decision_distance_m", &CorridorConfig::decision_distance_m, "tau (m)")
+      .def_readwrite("near_distance_m", &CorridorConfig::near_distance_m, "z_near (m), safe model")
+      .def_readwrite("max_unseen_fraction", &CorridorConfig::max_unseen_fraction, "0..1, safe model")
+      .def_readwrite("allow_outside_image", &CorridorConfig::allow_outside_image)
+      .def(
+          "validate", [](const CorridorConfig& c) { c.validate(); },
+          "Raises depthavoid.Error naming the first field out of range.");
+  value_type<CorridorConfig>(corridor);
+
+  py::class_<StagesConfig> stages(m, "StagesConfig", "The stages that can be switched off, each by its `enabled`.");
+  kwargs_init<StagesConfig>(stages);
+  stages.def_readwrite("speck", &StagesConfig::speck, "SpeckFilterConfig")
+      .def_readwrite("sky", &StagesConfig::sky, "SkyDetectorConfig")
+      .def_readwrite("tracker", &StagesConfig::tracker, "TrackerConfig")
+      .def_readwrite("near_field", &StagesConfig::near_field, "NearFieldConfig");
+  value_type<StagesConfig>(stages);
+
+  py::class_<UnseenColumns> columns(m, "UnseenColumns", "Columns at the borders the matcher never matches (px).");
+  kwargs_init<UnseenColumns>(columns);
+  columns.def_readwrite("left", &UnseenColumns::left, "px").def_readwrite("right", &UnseenColumns::right, "px");
+  value_type<UnseenColumns>(columns);
+
+  py::class_<SelectionBudget> budget(m, "SelectionBudget", "The per-frame budget of the decision steps.");
+  kwargs_init<SelectionBudget>(budget);
+  budget.def_readwrite("max_corridor_tests", &SelectionBudget::max_corridor_tests, "per frame; 0: no limit")
+      .def_readwrite("max_selection_us", &SelectionBudget::max_selection_us, "us; 0: no limit");
+  value_type<SelectionBudget>(budget);
+
+  py::class_<SelectionConfig> selection(m, "SelectionConfig", "How the decision steps search and choose.");
+  kwargs_init<SelectionConfig>(selection);
+  selection.def_readwrite("target_distance_m", &SelectionConfig::target_distance_m, "m, <= tau")
+      .def_readwrite("pyramid_top_level", &SelectionConfig::pyramid_top_level)
+      .def_readwrite("quadtree", &SelectionConfig::quadtree, "QuadtreeConfig")
+      .def_readwrite("ring", &SelectionConfig::ring, "RingConfig")
+      .def_readwrite("cost", &SelectionConfig::cost, "CostWeights")
+      .def_readwrite("budget", &SelectionConfig::budget, "SelectionBudget")
+      .def_readwrite("test_all_candidates", &SelectionConfig::test_all_candidates)
+      .def_readwrite("turn_to_goal_behind", &SelectionConfig::turn_to_goal_behind);
+  value_type<SelectionConfig>(selection);
+
+  py::class_<FramesConfig> frames(m, "FramesConfig", "The timing of the frame stream.");
+  kwargs_init<FramesConfig>(frames);
+  frames.def_readwrite("max_gap_s", &FramesConfig::max_gap_s, "s")
+      .def_readwrite("max_age_s", &FramesConfig::max_age_s, "s");
+  value_type<FramesConfig>(frames);
+
+  py::class_<AvoiderConfig> config(
+      m, "AvoiderConfig",
+      "Every parameter of the avoider, in the groups of the YAML config (docs/formats.md). "
+      "Nested structs are changed in place: config.stages.speck.min_segment_size = 50.");
   kwargs_init<AvoiderConfig>(config);
-  config.def_readwrite("decision_distance_m", &AvoiderConfig::decision_distance_m, "tau (m)")
-      .def_readwrite("corridor_radius_m", &AvoiderConfig::corridor_radius_m, "r (m)")
-      .def_readwrite("target_distance_m", &AvoiderConfig::target_distance_m, "m, <= tau")
-      .def_readwrite("corridor_model", &AvoiderConfig::corridor_model)
-      .def_readwrite("near_distance_m", &AvoiderConfig::near_distance_m, "z_near (m), safe model")
-      .def_readwrite("max_unseen_fraction", &AvoiderConfig::max_unseen_fraction, "0..1, safe model")
-      .def_readwrite("allow_outside_image", &AvoiderConfig::allow_outside_image)
+  config.def_readwrite("corridor", &AvoiderConfig::corridor, "CorridorConfig")
       .def_readwrite("vehicle", &AvoiderConfig::vehicle, "VehicleLimits")
-      .def_readwrite("unseen_left_columns", &AvoiderConfig::unseen_left_columns, "px")
-      .def_readwrite("unseen_right_columns", &AvoiderConfig::unseen_right_columns, "px")
-      .def_readwrite("near_field", &AvoiderConfig::near_field, "NearFieldConfig")
-      .def_readwrite("speck_removal", &AvoiderConfig::speck_removal)
-      .def_readwrite("speck", &AvoiderConfig::speck, "SpeckFilterConfig")
-      .def_readwrite("sky_detection", &AvoiderConfig::sky_detection)
-      .def_readwrite("sky", &AvoiderConfig::sky, "SkyDetectorConfig")
-      .def_readwrite("pyramid_top_level", &AvoiderConfig::pyramid_top_level)
-      .def_readwrite("quadtree", &AvoiderConfig::quadtree, "QuadtreeConfig")
-      .def_readwrite("ring", &AvoiderConfig::ring, "RingConfig")
-      .def_readwrite("tracking", &AvoiderConfig::tracking)
-      .def_readwrite("tracker", &AvoiderConfig::tracker, "TrackerConfig")
-      .def_readwrite("cost", &AvoiderConfig::cost, "CostWeights")
-      .def_readwrite("R_vehicle_cam", &AvoiderConfig::R_vehicle_cam, "3x3 rotation of eq. 18")
-      .def_readwrite("t_vehicle_cam", &AvoiderConfig::t_vehicle_cam, "m, eq. 18")
-      .def_readwrite("test_all_candidates", &AvoiderConfig::test_all_candidates)
-      .def_readwrite("max_corridor_tests", &AvoiderConfig::max_corridor_tests, "per frame; 0: no limit")
-      .def_readwrite("max_selection_us", &AvoiderConfig::max_selection_us, "us; 0: no limit")
-      .def_readwrite("turn_to_goal_behind", &AvoiderConfig::turn_to_goal_behind)
-      .def_readwrite("max_frame_gap_s", &AvoiderConfig::max_frame_gap_s, "s")
-      .def_readwrite("max_frame_age_s", &AvoiderConfig::max_frame_age_s, "s")
-      .def("set_mount", &AvoiderConfig::set_mount, py::arg("mount"), "Sets R_vehicle_cam and t_vehicle_cam.")
+      .def_readwrite("mount", &AvoiderConfig::mount, "CameraMount (eq. 18)")
+      .def_readwrite("stages", &AvoiderConfig::stages, "StagesConfig")
+      .def_readwrite("unseen_columns", &AvoiderConfig::unseen_columns, "UnseenColumns")
+      .def_readwrite("selection", &AvoiderConfig::selection, "SelectionConfig")
+      .def_readwrite("frames", &AvoiderConfig::frames, "FramesConfig")
       .def("validate", &AvoiderConfig::validate, "Raises depthavoid.Error naming the first field out of range.");
   value_type<AvoiderConfig>(config);
 

@@ -15,7 +15,8 @@ void bind_steps(py::module_& m) {
   // ---- speck removal (§3.3.1) ----------------------------------------------------------------
   py::class_<SpeckFilterConfig> speck(m, "SpeckFilterConfig", "Parameters of remove_specks.");
   kwargs_init<SpeckFilterConfig>(speck);
-  speck.def_readwrite("max_difference", &SpeckFilterConfig::max_difference, "raw d units (16 = 1 px)")
+  speck.def_readwrite("enabled", &SpeckFilterConfig::enabled, "the avoider runs the filter")
+      .def_readwrite("max_difference", &SpeckFilterConfig::max_difference, "raw d units (16 = 1 px)")
       .def_readwrite("min_segment_size", &SpeckFilterConfig::min_segment_size, "px")
       .def_readwrite("connectivity", &SpeckFilterConfig::connectivity)
       .def("validate", &SpeckFilterConfig::validate);
@@ -54,7 +55,8 @@ void bind_steps(py::module_& m) {
 
   py::class_<SkyDetectorConfig> sky(m, "SkyDetectorConfig", "Parameters of detect_sky.");
   kwargs_init<SkyDetectorConfig>(sky);
-  sky.def_readwrite("rule", &SkyDetectorConfig::rule)
+  sky.def_readwrite("enabled", &SkyDetectorConfig::enabled, "the avoider runs sky detection")
+      .def_readwrite("rule", &SkyDetectorConfig::rule)
       .def_readwrite("texture_threshold", &SkyDetectorConfig::texture_threshold, "gray levels")
       .def_readwrite("brightness_threshold", &SkyDetectorConfig::brightness_threshold, "gray levels")
       .def_readwrite("require_top_connected", &SkyDetectorConfig::require_top_connected)
@@ -351,7 +353,8 @@ void bind_steps(py::module_& m) {
 
   py::class_<TrackerConfig> tracker(m, "TrackerConfig", "Pyramidal Lucas-Kanade parameters (§4.3.2).");
   kwargs_init<TrackerConfig>(tracker);
-  tracker.def_readwrite("window_px", &TrackerConfig::window_px, "px")
+  tracker.def_readwrite("enabled", &TrackerConfig::enabled, "the avoider tracks the previous target")
+      .def_readwrite("window_px", &TrackerConfig::window_px, "px")
       .def_readwrite("pyramid_levels", &TrackerConfig::pyramid_levels)
       .def_readwrite("max_iterations", &TrackerConfig::max_iterations)
       .def_readwrite("epsilon_px", &TrackerConfig::epsilon_px, "px")

@@ -23,9 +23,9 @@ def processed(motorcycle):
 
 def blind_columns(depth, config):
     a = depth.array()
-    a[:, :config.unseen_left_columns] = da.DepthImage.kInvalid
-    if config.unseen_right_columns:
-        a[:, a.shape[1] - config.unseen_right_columns:] = da.DepthImage.kInvalid
+    a[:, :config.unseen_columns.left] = da.DepthImage.kInvalid
+    if config.unseen_columns.right:
+        a[:, a.shape[1] - config.unseen_columns.right:] = da.DepthImage.kInvalid
 
 
 @pytest.mark.parametrize("name", ["defaults", "motorcycle.yaml"])
@@ -34,8 +34,8 @@ def test_cleaning_steps_reproduce_the_avoider(processed, name):
     config = m["avoider"].config
     d = m["decision"]
     manual = m["depth"].clone()
-    assert da.remove_specks(manual, config.speck, da.SpeckFilterWorkspace()) == d.counts.specks_removed
-    sky = da.detect_sky(manual, m["left"], config.sky, da.SkyDetectorWorkspace()) if config.sky_detection else 0
+    assert da.remove_specks(manual, config.stages.speck, da.SpeckFilterWorkspace()) == d.counts.specks_removed
+    sky = da.detect_sky(manual, m["left"], config.stages.sky, da.SkyDetectorWorkspace()) if config.stages.sky.enabled else 0
     assert sky == d.counts.sky_pixels
     blind_columns(manual, config)
     np.testing.assert_array_equal(manual.array(), m["avoider"].filtered_depth().array())
@@ -44,7 +44,7 @@ def test_cleaning_steps_reproduce_the_avoider(processed, name):
 
 def test_pyramid_levels_are_2x2_maxima(processed):
     m = processed["motorcycle.yaml"]
-    top = m["avoider"].config.pyramid_top_level
+    top = m["avoider"].config.selection.pyramid_top_level
     pyramid = da.DisparityPyramid(m["avoider"].filtered_depth(), top)
     mine = m["avoider"].pyramid()
     assert pyramid.top_level() == top and mine.top_level() == top
@@ -83,7 +83,7 @@ def test_quadtree_reproduces_the_dark_cells(processed):
     m = processed["motorcycle.yaml"]
     config = m["avoider"].config
     cells = da.quadtree_candidates(m["avoider"].pyramid(), m["geometry"], m["decision"].decision_distance_m,
-                                   config.quadtree)
+                                   config.selection.quadtree)
     assert cells == m["avoider"].dark_cells() and len(cells) == m["decision"].counts.dark_cells > 0
 
 
@@ -128,8 +128,8 @@ def test_mount_turns_the_camera_frame_into_frd():
     flu = da.CameraMount.forward_looking_flu()
     np.testing.assert_allclose(flu.R_vehicle_cam @ [0, 1, 0], [0, 0, -1])  # down is -up
     config = da.AvoiderConfig()
-    config.set_mount(mount)
-    np.testing.assert_array_equal(config.R_vehicle_cam, mount.R_vehicle_cam)
+    config.mount = mount
+    np.testing.assert_array_equal(config.mount.R_vehicle_cam, mount.R_vehicle_cam)
 
 
 def test_matcher_config_and_columns(motorcycle):
@@ -140,7 +140,7 @@ def test_matcher_config_and_columns(motorcycle):
     columns = matcher.unmatched_columns()
     assert columns.left >= resolved.num_disparities
     config = da.with_unmatched_columns(da.AvoiderConfig(), matcher)
-    assert config.unseen_left_columns == columns.left and config.unseen_right_columns == columns.right
+    assert config.unseen_columns.left == columns.left and config.unseen_columns.right == columns.right
     assert da.StereoMatcherConfig.outdoor_sky().min_texture == 1.0
 
 

@@ -81,8 +81,8 @@ def test_depth_file_equals_command(cli, pairs, index, depth_file, left):
 def test_config_written_from_python_equals_command(cli, motorcycle, tmp_path):
     """A config changed and written from Python (write_config), with a camera mount, read by both."""
     config = da.read_config(str(CONFIG_DIR / "motorcycle.yaml"))
-    config.avoider.corridor_radius_m = 0.12
-    config.avoider.set_mount(da.CameraMount.forward_looking_frd(-10.0, np.array([0.1, 0.0, -0.05])))
+    config.avoider.corridor.radius_m = 0.12
+    config.avoider.mount = da.CameraMount.forward_looking_frd(-10.0, np.array([0.1, 0.0, -0.05]))
     config.matcher.block_size = 7
     path = tmp_path / "mounted.yaml"
     da.write_config(str(path), config)

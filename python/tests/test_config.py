@@ -97,29 +97,29 @@ def test_the_files_keys_are_read_into_the_fields():
 
 # A valid non-default value for every field (the test data of the round trip).
 CHANGES = {
-    "decision_distance_m": 12.5, "corridor_radius_m": 0.75, "target_distance_m": 9.25, "corridor_model": "paper",
-    "near_distance_m": 4.5, "max_unseen_fraction": 0.125, "allow_outside_image": True,
+    "corridor.decision_distance_m": 12.5, "corridor.radius_m": 0.75, "selection.target_distance_m": 9.25, "corridor.model": "paper",
+    "corridor.near_distance_m": 4.5, "corridor.max_unseen_fraction": 0.125, "corridor.allow_outside_image": True,
     "vehicle.max_speed_mps": 3.5, "vehicle.max_acceleration_mps2": 1.25, "vehicle.latency_s": 0.3,
-    "unseen_left_columns": 7, "unseen_right_columns": 3,
-    "near_field.enabled": False, "near_field.range_m": 8.5, "near_field.max_age_s": 11.0,
-    "near_field.cell_size_m": 0.35, "near_field.capacity": 1000,
-    "speck_removal": False, "speck.max_difference": 20, "speck.min_segment_size": 77, "speck.connectivity": "four",
-    "sky_detection": False, "sky.rule": "paper", "sky.texture_threshold": 6, "sky.brightness_threshold": 170,
-    "sky.require_top_connected": True, "pyramid_top_level": 6, "quadtree.max_level": 4, "quadtree.min_level": 1,
-    "ring.step1_spacing_px": 3, "ring.step2_spacing_px": 5, "ring.step1_radius_px": 6.5,
-    "ring.step2_radius_px": 21.5, "tracking": False, "tracker.window_px": 15, "tracker.pyramid_levels": 2,
-    "tracker.max_iterations": 20, "tracker.epsilon_px": 0.02, "tracker.max_forward_backward_error_px": 2.5,
-    "cost.distance_per_m": -0.01, "cost.azimuth_per_rad": 2.0, "cost.elevation_per_rad": 0.5,
-    "cost.distance_cap_m": 50.0, "test_all_candidates": True, "turn_to_goal_behind": False,
-    "max_corridor_tests": 123, "max_selection_us": 750.0,
-    "max_frame_gap_s": 2.0, "max_frame_age_s": 0.25,
+    "unseen_columns.left": 7, "unseen_columns.right": 3,
+    "stages.near_field.enabled": False, "stages.near_field.range_m": 8.5, "stages.near_field.max_age_s": 11.0,
+    "stages.near_field.cell_size_m": 0.35, "stages.near_field.capacity": 1000,
+    "stages.speck.enabled": False, "stages.speck.max_difference": 20, "stages.speck.min_segment_size": 77, "stages.speck.connectivity": "four",
+    "stages.sky.enabled": False, "stages.sky.rule": "paper", "stages.sky.texture_threshold": 6, "stages.sky.brightness_threshold": 170,
+    "stages.sky.require_top_connected": True, "selection.pyramid_top_level": 6, "selection.quadtree.max_level": 4, "selection.quadtree.min_level": 1,
+    "selection.ring.step1_spacing_px": 3, "selection.ring.step2_spacing_px": 5, "selection.ring.step1_radius_px": 6.5,
+    "selection.ring.step2_radius_px": 21.5, "stages.tracker.enabled": False, "stages.tracker.window_px": 15, "stages.tracker.pyramid_levels": 2,
+    "stages.tracker.max_iterations": 20, "stages.tracker.epsilon_px": 0.02, "stages.tracker.max_forward_backward_error_px": 2.5,
+    "selection.cost.distance_per_m": -0.01, "selection.cost.azimuth_per_rad": 2.0, "selection.cost.elevation_per_rad": 0.5,
+    "selection.cost.distance_cap_m": 50.0, "selection.test_all_candidates": True, "selection.turn_to_goal_behind": False,
+    "selection.budget.max_corridor_tests": 123, "selection.budget.max_selection_us": 750.0,
+    "frames.max_gap_s": 2.0, "frames.max_age_s": 0.25,
     "matcher.algorithm": "bm", "matcher.nearest_distance_m": 1.5, "matcher.num_disparities": 64,
     "matcher.min_disparity": 2, "matcher.block_size": 9, "matcher.p1": 100, "matcher.p2": 400,
     "matcher.disp12_max_diff": 2, "matcher.pre_filter_cap": 40, "matcher.uniqueness_ratio": 12,
     "matcher.speckle_window_size": 50, "matcher.speckle_range": 3, "matcher.sgbm_full_dp": True,
     "matcher.bm_texture_threshold": 12, "matcher.min_texture": 1.5, "matcher.lr_max_difference_px": 1.0,
 }
-ENUMS = {"corridor_model": da.CorridorModel, "sky.rule": da.SkyRule, "speck.connectivity": da.Connectivity,
+ENUMS = {"corridor.model": da.CorridorModel, "stages.sky.rule": da.SkyRule, "stages.speck.connectivity": da.Connectivity,
          "matcher.algorithm": da.MatcherAlgorithm}
 
 
@@ -133,7 +133,7 @@ def changed_config():
             owner = getattr(owner, name)  # nested structs are changed in place
         setattr(owner, names[-1], ENUMS[key].__members__[value] if key in ENUMS else value)
     # The mounting: a pitched FRD camera, 10 cm ahead.
-    config.avoider.set_mount(da.CameraMount.forward_looking_frd(-12.0, np.array([0.1, 0.0, -0.05])))
+    config.avoider.mount = da.CameraMount.forward_looking_frd(-12.0, np.array([0.1, 0.0, -0.05]))
     return config
 
 
@@ -145,37 +145,37 @@ def test_round_trip_of_every_field(tmp_path):
     for key in CHANGES:  # each change took: the field differs from its default
         path = tuple(key.split("."))
         assert as_yaml_value(field(config, path)) != as_yaml_value(field(default, path)), key
-    assert not np.array_equal(config.avoider.R_vehicle_cam, default.avoider.R_vehicle_cam)
+    assert not np.array_equal(config.avoider.mount.R_vehicle_cam, default.avoider.mount.R_vehicle_cam)
     assert config != default
     path = tmp_path / "all.yaml"
     da.write_config(str(path), config)
     back = da.read_config(str(path))
     assert back == config
     assert da.config_to_yaml(back) == da.config_to_yaml(config)
-    np.testing.assert_array_equal(back.avoider.R_vehicle_cam, config.avoider.R_vehicle_cam)
-    np.testing.assert_array_equal(back.avoider.t_vehicle_cam, config.avoider.t_vehicle_cam)
+    np.testing.assert_array_equal(back.avoider.mount.R_vehicle_cam, config.avoider.mount.R_vehicle_cam)
+    np.testing.assert_array_equal(back.avoider.mount.t_vehicle_cam, config.avoider.mount.t_vehicle_cam)
     # Every key the test changed plus the two matrices: nothing left out of CHANGES.
     keys = {".".join(p) for p, _ in leaves(parse(path.read_text()))}
-    assert keys == set(CHANGES) | {"R_vehicle_cam", "t_vehicle_cam"}
+    assert keys == set(CHANGES) | {"mount.R_vehicle_cam", "mount.t_vehicle_cam"}
     assert_fields_match_yaml(back)
 
 
 def test_read_over_a_base_config(tmp_path):
     base = da.FileConfig()
-    base.avoider.corridor_radius_m = 0.42
+    base.avoider.corridor.radius_m = 0.42
     small = tmp_path / "small.yaml"
-    small.write_text("decision_distance_m: 7.0\ntarget_distance_m: 7.0\n")
+    small.write_text("corridor:\n  decision_distance_m: 7.0\nselection:\n  target_distance_m: 7.0\n")
     config = da.read_config(str(small), base)
-    assert config.avoider.decision_distance_m == 7.0
-    assert config.avoider.corridor_radius_m == 0.42  # absent keys keep the base's value
-    assert base.avoider.decision_distance_m == 30.0  # the base is not changed
+    assert config.avoider.corridor.decision_distance_m == 7.0
+    assert config.avoider.corridor.radius_m == 0.42  # absent keys keep the base's value
+    assert base.avoider.corridor.decision_distance_m == 30.0  # the base is not changed
 
 
 def test_copies_are_independent():
     config = da.AvoiderConfig()
     other = copy.deepcopy(config)
-    other.speck.min_segment_size = 5
-    other.t_vehicle_cam = [1.0, 2.0, 3.0]
-    assert config.speck.min_segment_size == 100
+    other.stages.speck.min_segment_size = 5
+    other.mount.t_vehicle_cam = [1.0, 2.0, 3.0]
+    assert config.stages.speck.min_segment_size == 100
     assert config != other and config == da.AvoiderConfig()
-    np.testing.assert_array_equal(other.t_vehicle_cam, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(other.mount.t_vehicle_cam, [1.0, 2.0, 3.0])

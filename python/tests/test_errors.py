@@ -22,7 +22,7 @@ def test_error_is_a_value_error():
 @pytest.mark.cli
 def test_invalid_config_field_same_message_as_command(cli, motorcycle, tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("corridor_radius_m: -1\n")
+    bad.write_text("corridor:\n  radius_m: -1\n")
     returncode, stderr = run_cli(cli, cli_pair_args(motorcycle["left"], motorcycle["right"], motorcycle["calib"],
                                                     str(bad)), expect_ok=False)
     assert returncode != 0
@@ -34,7 +34,7 @@ def test_invalid_config_field_same_message_as_command(cli, motorcycle, tmp_path)
     # reader said after "config '<path>': ".
     field_message = expected.split("': ", 1)[1]
     config = da.AvoiderConfig()
-    config.corridor_radius_m = -1
+    config.corridor.radius_m = -1
     with pytest.raises(ValueError) as error:
         config.validate()
     assert library_message(error.value) == field_message
@@ -46,13 +46,14 @@ def test_invalid_config_field_same_message_as_command(cli, motorcycle, tmp_path)
     with pytest.raises(da.Error) as error:
         avoider.set_config(config)
     assert library_message(error.value) == field_message
-    assert avoider.config.corridor_radius_m == da.AvoiderConfig().corridor_radius_m  # the old config stays
+    assert avoider.config.corridor.radius_m == da.AvoiderConfig().corridor.radius_m  # the old config stays
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("text", ["speck:\n  max_diff: 3\n", "tracking: true\n", "matcher:\n  algorithm: sgm\n",
-                                  "quadtree:\n  min_level: 6\n"],
-                         ids=["unknown-key", "flag-kind", "algorithm", "range"])
+@pytest.mark.parametrize("text", ["stages:\n  speck:\n    max_diff: 3\n", "stages:\n  tracker:\n    enabled: true\n",
+                                  "matcher:\n  algorithm: sgm\n", "selection:\n  quadtree:\n    min_level: 6\n",
+                                  "tracking: 0\n"],
+                         ids=["unknown-key", "flag-kind", "algorithm", "range", "ungrouped-key"])
 def test_config_file_errors_same_as_command(cli, motorcycle, tmp_path, text):
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
@@ -183,8 +184,10 @@ def test_bad_geometry_and_frame_values():
 def test_unknown_keyword_is_a_type_error():
     with pytest.raises(TypeError):
         da.AvoiderConfig(decision_distance=3.0)
-    config = da.AvoiderConfig(decision_distance_m=3.0, target_distance_m=3.0)
-    assert config.decision_distance_m == 3.0
+    config = da.AvoiderConfig(corridor=da.CorridorConfig(decision_distance_m=3.0),
+                              selection=da.SelectionConfig(target_distance_m=3.0))
+    assert config.corridor.decision_distance_m == 3.0 and config.selection.target_distance_m == 3.0
+    config.validate()
 
 
 def test_motorcycle_config_is_valid():

@@ -62,7 +62,7 @@ def test_quick_start_errors_are_clear(tmp_path):
     assert proc.stderr.strip() == f"decide_pair.py: error: {error.value}"
     assert not (tmp_path / "out").exists()
     bad = tmp_path / "bad.yaml"
-    bad.write_text("decision_distance_m: -3\n")
+    bad.write_text("corridor:\n  decision_distance_m: -3\n")
     proc = run_script("--config", bad, "--out", tmp_path / "out")
     assert proc.returncode == 2
     with pytest.raises(da.Error) as error:

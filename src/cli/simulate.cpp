@@ -219,7 +219,7 @@ json flight_json(const sim::FlightResult& r, const Scenario& sc, const Resolutio
   j["reached_goal"] = r.reached_goal;
   j["min_clearance_m"] = number_or_null(r.min_clearance_m);
   j["vehicle_radius_m"] = fc.vehicle.radius_m;
-  j["corridor_radius_m"] = fc.avoider.corridor_radius_m;
+  j["corridor_radius_m"] = fc.avoider.corridor.radius_m;
   j["path_length_m"] = r.path_length_m;
   j["straight_line_m"] = r.straight_line_m;
   j["path_overhead"] = number_or_null(path_overhead(r));
@@ -508,7 +508,7 @@ json batch_json(const BatchTotals& t, const Scenario& sc, const Resolution& res,
           {"mean_hover_s", number_or_null(t.mean_hover_s)},
           {"yaw_policy", sim::to_string(fc.yaw_policy)},
           {"attitude", fc.vehicle.tilt_with_acceleration},
-          {"corridor_model", to_string(fc.avoider.corridor_model)},
+          {"corridor_model", to_string(fc.avoider.corridor.model)},
           {"median_path_overhead", number_or_null(t.median_overhead)},
           {"min_clearance_m", number_or_null(t.min_clearance)},
           {"median_process_us", number_or_null(t.median_process_us)},
@@ -525,7 +525,7 @@ std::string batch_markdown(const BatchTotals& t, const std::vector<BatchRow>& ro
      << fc.camera_rate_hz << " Hz\n\n";
   md << "Flights: " << t.flights << " of " << planned << " planned; start (" << fc.start.x() << ", " << fc.start.y()
      << ", " << fc.start.z() << "), goal (" << fc.goal.x() << ", " << fc.goal.y() << ", " << fc.goal.z() << ").\n\n";
-  md << "Corridor model " << to_string(fc.avoider.corridor_model) << ", yaw policy " << sim::to_string(fc.yaw_policy)
+  md << "Corridor model " << to_string(fc.avoider.corridor.model) << ", yaw policy " << sim::to_string(fc.yaw_policy)
      << ".\n\n";
   md << "| flights | collision-free | goal reached | timed out | mean hover (s) | median path overhead | "
         "min clearance (m) | median process() (ms) "

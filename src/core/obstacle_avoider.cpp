@@ -19,9 +19,10 @@ double micros(Clock::time_point a, Clock::time_point b) {
 
 /// The config's checks that need the geometry: the blind columns fit into the image.
 void require_columns_fit(const AvoiderConfig& c, const StereoGeometry& g) {
-  if (c.unseen_left_columns + c.unseen_right_columns > g.width) {
-    detail::fail("AvoiderConfig.unseen_left_columns + unseen_right_columns = ",
-                 c.unseen_left_columns + c.unseen_right_columns, " px exceeds the image width ", g.width, " px");
+  const UnseenColumns& u = c.unseen_columns;
+  if (u.left + u.right > g.width) {
+    detail::fail("AvoiderConfig.unseen_columns.left + right = ", u.left + u.right, " px exceeds the image width ",
+                 g.width, " px");
   }
 }
 
@@ -35,6 +36,41 @@ void require_finite_positive(const char* field, double v, const char* unit) {
 void require_at_most(const char* field, double v, double max, const char* unit) {
   if (!(v <= max))
     detail::fail("AvoiderConfig.", field, " = ", v, unit, " is above ", max, unit, ", the most it may be");
+}
+
+void validate_stages(const StagesConfig& s) {
+  s.speck.validate();
+  s.sky.validate();
+  s.tracker.validate();
+  const NearFieldConfig& n = s.near_field;
+  n.validate();
+  // Plausible ranges (docs/formats.md): every distance, speed and time a vehicle can have.
+  require_at_most("stages.near_field.range_m", n.range_m, 1000.0, " m");
+  require_at_most("stages.near_field.max_age_s", n.max_age_s, 3600.0, " s");
+  require_at_most("stages.near_field.cell_size_m", n.cell_size_m, 100.0, " m");
+  // The near field's memory is 148 bytes a point: at most 2^20 points (148 MiB) in the avoider.
+  require_at_most("stages.near_field.capacity", n.capacity, 1 << 20, "");
+}
+
+void validate_selection(const SelectionConfig& s) {
+  detail::require_in_range("AvoiderConfig.selection.pyramid_top_level", s.pyramid_top_level, 0,
+                           DisparityPyramid::kMaxTopLevel);
+  s.quadtree.validate(s.pyramid_top_level);
+  s.ring.validate();
+  const CostWeights& w = s.cost;
+  w.validate();
+  require_at_most("selection.cost.distance_cap_m", w.distance_cap_m, 1e6, " m");
+  require_at_most("selection.cost.azimuth_per_rad", w.azimuth_per_rad, 1e6, " /rad");
+  require_at_most("selection.cost.elevation_per_rad", w.elevation_per_rad, 1e6, " /rad");
+  require_at_most("selection.cost.distance_per_m", std::abs(w.distance_per_m), 1e6, " /m (in magnitude)");
+  const SelectionBudget& b = s.budget;
+  detail::require_in_range("AvoiderConfig.selection.budget.max_corridor_tests", b.max_corridor_tests, 0, 1 << 24,
+                           " (0: no limit)");
+  if (!(b.max_selection_us >= 0) || !std::isfinite(b.max_selection_us)) {
+    detail::fail("AvoiderConfig.selection.budget.max_selection_us = ", b.max_selection_us,
+                 " must be finite and >= 0 (0: no limit)");
+  }
+  require_at_most("selection.budget.max_selection_us", b.max_selection_us, 1e7, " us");
 }
 
 }  // namespace
@@ -61,65 +97,42 @@ const char* to_string(YawHint hint) {
 }
 
 void AvoiderConfig::validate() const {
-  require_finite_positive("decision_distance_m", decision_distance_m, " m");
-  require_at_most("decision_distance_m", decision_distance_m, 1000.0, " m");
-  require_finite_positive("corridor_radius_m", corridor_radius_m, " m");
-  require_at_most("corridor_radius_m", corridor_radius_m, 100.0, " m");
-  require_finite_positive("target_distance_m", target_distance_m, " m");
-  if (target_distance_m > decision_distance_m) {
-    detail::fail("AvoiderConfig.target_distance_m = ", target_distance_m,
-                 " m must be <= decision_distance_m = ", decision_distance_m,
+  const CorridorConfig& c = corridor;
+  require_finite_positive("corridor.decision_distance_m", c.decision_distance_m, " m");
+  require_at_most("corridor.decision_distance_m", c.decision_distance_m, 1000.0, " m");
+  require_finite_positive("corridor.radius_m", c.radius_m, " m");
+  require_at_most("corridor.radius_m", c.radius_m, 100.0, " m");
+  c.validate_rule("AvoiderConfig.corridor");
+  require_at_most("corridor.near_distance_m", c.near_distance_m, 1000.0, " m");
+  const double target_m = selection.target_distance_m;
+  require_finite_positive("selection.target_distance_m", target_m, " m");
+  if (target_m > c.decision_distance_m) {
+    detail::fail("AvoiderConfig.selection.target_distance_m = ", target_m,
+                 " m must be <= corridor.decision_distance_m = ", c.decision_distance_m,
                  " m (a target beyond tau lies where no obstacle was looked for)");
   }
-  if (corridor_model != CorridorModel::kSafe && corridor_model != CorridorModel::kPaper) {
-    detail::fail("AvoiderConfig.corridor_model = ", static_cast<int>(corridor_model), " is not a CorridorModel");
-  }
-  require_finite_positive("near_distance_m", near_distance_m, " m");
-  detail::require_in_range("AvoiderConfig.max_unseen_fraction", max_unseen_fraction, 0.0, 1.0);
   vehicle.validate();
-  detail::require_in_range("AvoiderConfig.unseen_left_columns", unseen_left_columns, 0, 1 << 15, " px");
-  detail::require_in_range("AvoiderConfig.unseen_right_columns", unseen_right_columns, 0, 1 << 15, " px");
-  speck.validate();
-  sky.validate();
-  detail::require_in_range("AvoiderConfig.pyramid_top_level", pyramid_top_level, 0, DisparityPyramid::kMaxTopLevel);
-  quadtree.validate(pyramid_top_level);
-  ring.validate();
-  tracker.validate();
-  cost.validate();
-  near_field.validate();
-  require_finite_positive("max_frame_gap_s", max_frame_gap_s, " s");
-  require_finite_positive("max_frame_age_s", max_frame_age_s, " s");
-  detail::require_rigid("AvoiderConfig.R_vehicle_cam, t_vehicle_cam", R_vehicle_cam, t_vehicle_cam);
-  // Plausible ranges (docs/formats.md): every distance, speed and time a vehicle can have.
-  require_at_most("near_distance_m", near_distance_m, 1000.0, " m");
-  require_at_most("near_field.range_m", near_field.range_m, 1000.0, " m");
-  require_at_most("near_field.max_age_s", near_field.max_age_s, 3600.0, " s");
-  require_at_most("near_field.cell_size_m", near_field.cell_size_m, 100.0, " m");
-  // The near field's memory is 148 bytes a point: at most 2^20 points (148 MiB) in the avoider.
-  require_at_most("near_field.capacity", near_field.capacity, 1 << 20, "");
-  require_at_most("max_frame_gap_s", max_frame_gap_s, 3600.0, " s");
-  require_at_most("max_frame_age_s", max_frame_age_s, 3600.0, " s");
-  require_at_most("cost.distance_cap_m", cost.distance_cap_m, 1e6, " m");
-  require_at_most("cost.azimuth_per_rad", cost.azimuth_per_rad, 1e6, " /rad");
-  require_at_most("cost.elevation_per_rad", cost.elevation_per_rad, 1e6, " /rad");
-  require_at_most("cost.distance_per_m", std::abs(cost.distance_per_m), 1e6, " /m (in magnitude)");
-  require_at_most("t_vehicle_cam", t_vehicle_cam.cwiseAbs().maxCoeff(), 1000.0, " m (per coordinate)");
-  detail::require_in_range("AvoiderConfig.max_corridor_tests", max_corridor_tests, 0, 1 << 24, " (0: no limit)");
-  if (!(max_selection_us >= 0) || !std::isfinite(max_selection_us)) {
-    detail::fail("AvoiderConfig.max_selection_us = ", max_selection_us, " must be finite and >= 0 (0: no limit)");
-  }
-  require_at_most("max_selection_us", max_selection_us, 1e7, " us");
+  detail::require_rigid("AvoiderConfig.mount (R_vehicle_cam, t_vehicle_cam)", mount.R_vehicle_cam, mount.t_vehicle_cam);
+  require_at_most("mount.t_vehicle_cam", mount.t_vehicle_cam.cwiseAbs().maxCoeff(), 1000.0, " m (per coordinate)");
+  validate_stages(stages);
+  detail::require_in_range("AvoiderConfig.unseen_columns.left", unseen_columns.left, 0, 1 << 15, " px");
+  detail::require_in_range("AvoiderConfig.unseen_columns.right", unseen_columns.right, 0, 1 << 15, " px");
+  validate_selection(selection);
+  require_finite_positive("frames.max_gap_s", frames.max_gap_s, " s");
+  require_finite_positive("frames.max_age_s", frames.max_age_s, " s");
+  require_at_most("frames.max_gap_s", frames.max_gap_s, 3600.0, " s");
+  require_at_most("frames.max_age_s", frames.max_age_s, 3600.0, " s");
 }
 
 ObstacleAvoider::ObstacleAvoider(const StereoGeometry& geometry, const AvoiderConfig& config)
-    : geometry_(geometry), config_(config), memory_(config.near_field) {
+    : geometry_(geometry), config_(config), memory_(config.stages.near_field) {
   geometry_.validate();
   config_.validate();
   require_columns_fit(config_, geometry_);
-  last_context_.corridor = config_.corridor();
+  last_context_.corridor = config_.corridor;
   last_context_.limits = config_.vehicle;
-  ring_ = RingPattern(config_.ring);
-  tracker_ = TargetTracker(config_.tracker);
+  ring_ = RingPattern(config_.selection.ring);
+  tracker_ = TargetTracker(config_.stages.tracker);
   size_buffers();
 }
 
@@ -131,8 +144,8 @@ void ObstacleAvoider::size_buffers() {
   sky_ws_.reserve(geometry_.width, geometry_.height);
   gray_.create(geometry_.height, geometry_.width, CV_8UC1);  // a colour left image's gray
   tracker_.reserve(geometry_.width, geometry_.height);
-  pyramid_.build(filtered_, config_.pyramid_top_level);
-  const size_t quadtree_max = max_quadtree_candidates(pyramid_, config_.quadtree);
+  pyramid_.build(filtered_, config_.selection.pyramid_top_level);
+  const size_t quadtree_max = max_quadtree_candidates(pyramid_, config_.selection.quadtree);
   const size_t ring_max = std::max(ring_.offsets(1).size(), ring_.offsets(2).size());
   quadtree_candidates_.reserve(quadtree_max);
   ring_candidates_.reserve(ring_max);
@@ -155,28 +168,28 @@ void ObstacleAvoider::set_config(const AvoiderConfig& config) {
   const AvoiderConfig old = config_;
   config_ = config;
   // query_for() between frames: the new rule and vehicle, the last frame's velocity and τ.
-  last_context_.corridor = config_.corridor();
+  last_context_.corridor = config_.corridor;
   last_context_.limits = config_.vehicle;
-  const bool ring_changed = old.ring.step1_spacing_px != config.ring.step1_spacing_px ||
-                            old.ring.step2_spacing_px != config.ring.step2_spacing_px ||
-                            old.ring.step1_radius_px != config.ring.step1_radius_px ||
-                            old.ring.step2_radius_px != config.ring.step2_radius_px;
-  if (ring_changed) ring_ = RingPattern(config_.ring);
-  if (ring_changed || old.pyramid_top_level != config.pyramid_top_level ||
-      old.quadtree.max_level != config.quadtree.max_level || old.quadtree.min_level != config.quadtree.min_level) {
+  const SelectionConfig &was = old.selection, &is = config.selection;
+  const bool ring_changed =
+      was.ring.step1_spacing_px != is.ring.step1_spacing_px || was.ring.step2_spacing_px != is.ring.step2_spacing_px ||
+      was.ring.step1_radius_px != is.ring.step1_radius_px || was.ring.step2_radius_px != is.ring.step2_radius_px;
+  if (ring_changed) ring_ = RingPattern(config_.selection.ring);
+  if (ring_changed || was.pyramid_top_level != is.pyramid_top_level ||
+      was.quadtree.max_level != is.quadtree.max_level || was.quadtree.min_level != is.quadtree.min_level) {
     size_buffers();
   }
-  const TrackerConfig &a = old.tracker, &b = config.tracker;
+  const TrackerConfig &a = old.stages.tracker, &b = config.stages.tracker;
   if (a.window_px != b.window_px || a.pyramid_levels != b.pyramid_levels || a.max_iterations != b.max_iterations ||
       a.epsilon_px != b.epsilon_px || a.max_forward_backward_error_px != b.max_forward_backward_error_px) {
-    tracker_ = TargetTracker(config_.tracker);
+    tracker_ = TargetTracker(config_.stages.tracker);
     tracker_.reserve(geometry_.width, geometry_.height);
     target_px_.reset();
   }
-  const NearFieldConfig &m = old.near_field, &n = config.near_field;
+  const NearFieldConfig &m = old.stages.near_field, &n = config.stages.near_field;
   if (m.range_m != n.range_m || m.max_age_s != n.max_age_s || m.cell_size_m != n.cell_size_m ||
       m.capacity != n.capacity) {
-    memory_ = NearFieldMemory(config_.near_field);
+    memory_ = NearFieldMemory(config_.stages.near_field);
   }
 }
 
@@ -201,15 +214,15 @@ CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
 }
 
 GoalSearchConfig ObstacleAvoider::goal_search(const FrameContext& ctx) const {
-  return {ctx.corridor.model, ctx.corridor.near_distance_m, config_.unseen_left_columns, config_.unseen_right_columns};
+  return {ctx.corridor.model, ctx.corridor.near_distance_m, config_.unseen_columns.left, config_.unseen_columns.right};
 }
 
 bool ObstacleAvoider::budget_left(const FrameContext& ctx, Decision& decision) const {
   if (decision.budget_exhausted) return false;
-  const bool tests_spent =
-      config_.max_corridor_tests > 0 && decision.counts.corridors_tested >= config_.max_corridor_tests;
-  const bool time_spent =
-      config_.max_selection_us > 0 && micros(ctx.select_start, Clock::now()) >= config_.max_selection_us;
+  const bool tests_spent = config_.selection.budget.max_corridor_tests > 0 &&
+                           decision.counts.corridors_tested >= config_.selection.budget.max_corridor_tests;
+  const bool time_spent = config_.selection.budget.max_selection_us > 0 &&
+                          micros(ctx.select_start, Clock::now()) >= config_.selection.budget.max_selection_us;
   if (tests_spent || time_spent) {
     decision.budget_exhausted = true;
     return false;
@@ -244,7 +257,7 @@ CorridorResult ObstacleAvoider::test(const FrameContext& ctx, double x_px, doubl
 
 double ObstacleAvoider::order_candidates(const FrameContext& ctx, const std::vector<Candidate>& candidates,
                                          const DirectionAngles& reference) {
-  const CostWeights& w = config_.cost;
+  const CostWeights& w = config_.selection.cost;
   // A free corridor has Z > τ, so c_z·min(Z, cap) is bounded below: testing in the order of
   // this lower bound and stopping once it reaches the best cost found gives the argmin of
   // eq. 12 over all free candidates with far fewer corridor tests.
@@ -296,7 +309,7 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const FrameContext& ctx, const 
                                                  const Eigen::Vector3d& reference_cam, DecisionSource step,
                                                  Decision& decision) {
   decision.counts.candidates += static_cast<int>(candidates.size());
-  const CostWeights& w = config_.cost;
+  const CostWeights& w = config_.selection.cost;
   const DirectionAngles reference = direction_angles(ctx.R_level_cam * reference_cam);
   const double distance_floor = order_candidates(ctx, candidates, reference);
   // The candidates come out in exactly the order of their exact keys (ties by index: a bound
@@ -310,7 +323,7 @@ ObstacleAvoider::Choice ObstacleAvoider::best_of(const FrameContext& ctx, const 
   double best_cost = std::numeric_limits<double>::infinity();
   while (size > 0) {
     // A bound at the top that reaches the best cost: so does every exact key left.
-    if (!config_.test_all_candidates && heap[0].cost_lower_bound >= best_cost) break;
+    if (!config_.selection.test_all_candidates && heap[0].cost_lower_bound >= best_cost) break;
     if (!heap[0].exact) {  // its exact key is not below the bound: it sinks to its place
       const Candidate& c = candidates[static_cast<size_t>(heap[0].index)];
       const DirectionAngles a = direction_angles(ctx.R_level_cam * geometry_.point_from_pixel(c.x_px, c.y_px, 1.0));
@@ -342,7 +355,7 @@ void ObstacleAvoider::set_target(const FrameContext& ctx, Decision& decision, De
   decision.free_distance_m = free_m;
   // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor.
   const double cap = ctx.corridor.model == CorridorModel::kSafe ? free_m - ctx.corridor.radius_m : free_m;
-  double z = std::min(config_.target_distance_m, cap);
+  double z = std::min(config_.selection.target_distance_m, cap);
   // A range along the ray (the goal's distance) as a depth: range / |(x − cx, y − cy, f)| · f.
   const double range_cap = std::min(max_range_m, ctx.goal_distance_m);
   if (range_cap < std::numeric_limits<double>::infinity()) {
@@ -350,14 +363,14 @@ void ObstacleAvoider::set_target(const FrameContext& ctx, Decision& decision, De
     z = std::min(z, range_cap * f / std::sqrt(f * f + dx * dx + dy * dy));
   }
   decision.target_cam = geometry_.point_from_pixel(x_px, y_px, z);
-  decision.target_vehicle = config_.R_vehicle_cam * decision.target_cam + config_.t_vehicle_cam;  // eq. 18
+  decision.target_vehicle = config_.mount.R_vehicle_cam * decision.target_cam + config_.mount.t_vehicle_cam;  // eq. 18
 }
 
 void ObstacleAvoider::set_hover_target(Decision& decision) const {
   decision.source = DecisionSource::kHover;
   decision.target_vehicle = Eigen::Vector3d::Zero();
   // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
-  decision.target_cam = (config_.R_vehicle_cam.transpose() * (-config_.t_vehicle_cam)).array() + 0.0;
+  decision.target_cam = (config_.mount.R_vehicle_cam.transpose() * (-config_.mount.t_vehicle_cam)).array() + 0.0;
   decision.free_distance_m = 0.0;
 }
 
@@ -366,8 +379,8 @@ YawHint ObstacleAvoider::yaw_hint() const {
   // fully; as a tie-break, the side whose obstacles are farther (sum of capped depths).
   const int level = std::min(2, pyramid_.top_level());
   const int side = 1 << level;
-  const double cap = 2.0 * config_.decision_distance_m;
-  const std::int16_t dark = dark_limit(geometry_, config_.decision_distance_m);
+  const double cap = 2.0 * config_.corridor.decision_distance_m;
+  const std::int16_t dark = dark_limit(geometry_, config_.corridor.decision_distance_m);
   double far[2] = {0, 0}, depth_sum[2] = {0, 0};
   for (int j = 0; j < pyramid_.height(level); ++j) {
     for (int i = 0; i < pyramid_.width(level); ++i) {
@@ -378,7 +391,7 @@ YawHint ObstacleAvoider::yaw_hint() const {
       const int half = centre_x < geometry_.cx_px ? 0 : 1;
       const double z = d == 0 ? cap : std::min(cap, detail::depth_of(d, geometry_));
       depth_sum[half] += z;
-      if (d <= dark) far[half] += 1;  // is_dark(d, geometry_, config_.decision_distance_m)
+      if (d <= dark) far[half] += 1;  // is_dark(d, geometry_, config_.corridor.decision_distance_m)
     }
   }
   if (far[0] != far[1]) return far[0] > far[1] ? YawHint::kLeft : YawHint::kRight;
@@ -455,7 +468,7 @@ void ObstacleAvoider::validate_vehicle_state(const Frame& frame) const {
 }
 
 Eigen::Vector3d ObstacleAvoider::velocity_cam(const Frame& frame) const {
-  return frame.v_vehicle ? Eigen::Vector3d(config_.R_vehicle_cam.transpose() * *frame.v_vehicle) : frame.v_cam;
+  return frame.v_vehicle ? Eigen::Vector3d(config_.mount.R_vehicle_cam.transpose() * *frame.v_vehicle) : frame.v_cam;
 }
 
 // The frame's context (and `gray`: the left image in gray), or nullopt for a stale frame, whose
@@ -467,7 +480,7 @@ std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Fram
   // Validates the left image's type and size against the depth image (throws Error).
   gray = &detail::gray_of(frame.left, frame.depth.size(), gray_, "ObstacleAvoider::process");
   if (!begin_frame(frame, decision)) return std::nullopt;  // stale: a hover
-  ctx.corridor = config_.corridor();
+  ctx.corridor = config_.corridor;
   // The reaction starts the latency after now, the frame's age after the image.
   ctx.limits = config_.vehicle;
   ctx.limits.latency_s += decision.frame_age_s;
@@ -475,7 +488,7 @@ std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Fram
   ctx.slices = CorridorSlices(ctx.corridor.near_distance_m, decision_distance(ctx));
   decision.decision_distance_m = ctx.tau();
   // Near-field memory (safe model, frames with a camera pose).
-  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.near_field.enabled && frame.pose;
+  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.stages.near_field.enabled && frame.pose;
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
   last_context_ = ctx;
   return ctx;
@@ -487,7 +500,7 @@ void ObstacleAvoider::level_frame(const Frame& frame, FrameContext& ctx) const {
   // down or up.
   std::optional<Eigen::Vector3d> gravity_cam;
   if (frame.gravity_vehicle) {
-    const Eigen::Vector3d down = (config_.R_vehicle_cam.transpose() * *frame.gravity_vehicle).stableNormalized();
+    const Eigen::Vector3d down = (config_.mount.R_vehicle_cam.transpose() * *frame.gravity_vehicle).stableNormalized();
     gravity_cam = down;
     const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
     const Eigen::Vector3d forward = axis - axis.dot(down) * down;
@@ -504,7 +517,7 @@ void ObstacleAvoider::level_frame(const Frame& frame, FrameContext& ctx) const {
 // The gap since the previous frame and the frame's age: false (a hover set) when it is stale.
 bool ObstacleAvoider::begin_frame(const Frame& frame, Decision& decision) {
   decision.timestamp_s = frame.timestamp_s;
-  if (last_timestamp_s_ && frame.timestamp_s - *last_timestamp_s_ > config_.max_frame_gap_s) {
+  if (last_timestamp_s_ && frame.timestamp_s - *last_timestamp_s_ > config_.frames.max_gap_s) {
     // Too long since the previous frame: nothing to track from, no hover to continue.
     decision.frames_gap = true;
     target_px_.reset();
@@ -517,7 +530,7 @@ bool ObstacleAvoider::begin_frame(const Frame& frame, Decision& decision) {
   quadtree_candidates_.clear();
   if (!frame.now_s) return true;
   decision.frame_age_s = *frame.now_s - frame.timestamp_s;
-  if (decision.frame_age_s <= config_.max_frame_age_s) return true;
+  if (decision.frame_age_s <= config_.frames.max_age_s) return true;
   // Too old to fly on: hover, and track nothing from it.
   decision.stale_frame = true;
   target_px_.reset();
@@ -540,7 +553,7 @@ void ObstacleAvoider::steering(const Frame& frame, FrameContext& ctx) const {
   // Step 0 (extension): a goal abeam or behind (safe model, its distance known and nearer than τ)
   // is turned to in place: the nearest observable ray toward it lies at the edge of the view, so
   // flying it would circle the goal.
-  ctx.turn_to_goal = config_.turn_to_goal_behind && ctx.goal_distance_m < ctx.corridor.decision_distance_m &&
+  ctx.turn_to_goal = config_.selection.turn_to_goal_behind && ctx.goal_distance_m < ctx.corridor.decision_distance_m &&
                      ctx.heading_cam.dot(*frame.goal_direction_cam) <= 0;
 }
 
@@ -558,18 +571,19 @@ double ObstacleAvoider::decision_distance(const FrameContext& ctx) const {
 
 void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision) {
   const Clock::time_point t0 = Clock::now();
-  if (config_.speck_removal) decision.counts.specks_removed = remove_specks(filtered_, config_.speck, speck_ws_);
+  if (config_.stages.speck.enabled)
+    decision.counts.specks_removed = remove_specks(filtered_, config_.stages.speck, speck_ws_);
   const Clock::time_point t1 = Clock::now();
-  if (config_.sky_detection) {
+  if (config_.stages.sky.enabled) {
     decision.counts.sky_pixels =
-        detect_sky(filtered_, gray, config_.sky, sky_ws_, ctx.horizon ? &*ctx.horizon : nullptr);
+        detect_sky(filtered_, gray, config_.stages.sky, sky_ws_, ctx.horizon ? &*ctx.horizon : nullptr);
   }
   // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
-  if (config_.unseen_left_columns > 0 || config_.unseen_right_columns > 0) {
+  if (config_.unseen_columns.left > 0 || config_.unseen_columns.right > 0) {
     for (int y = 0; y < filtered_.height(); ++y) {
       std::int16_t* row = filtered_.row(y);
-      std::fill(row, row + config_.unseen_left_columns, DepthImage::kInvalid);
-      std::fill(row + filtered_.width() - config_.unseen_right_columns, row + filtered_.width(), DepthImage::kInvalid);
+      std::fill(row, row + config_.unseen_columns.left, DepthImage::kInvalid);
+      std::fill(row + filtered_.width() - config_.unseen_columns.right, row + filtered_.width(), DepthImage::kInvalid);
     }
   }
   decision.timings.speck_us = micros(t0, t1);
@@ -577,17 +591,17 @@ void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decisi
 }
 
 void ObstacleAvoider::build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision) {
-  pyramid_.build(filtered_, config_.pyramid_top_level);
+  pyramid_.build(filtered_, config_.selection.pyramid_top_level);
   if (ctx.memory_active) {
-    memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_left_columns,
-                   config_.unseen_right_columns);
+    memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_columns.left,
+                   config_.unseen_columns.right);
     decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
   }
 }
 
 ObstacleAvoider::TrackedPixel ObstacleAvoider::track(const cv::Mat& gray) {
   // §4.3.2: the previous target, moved by the optical flow.
-  if (!config_.tracking) return std::nullopt;
+  if (!config_.stages.tracker.enabled) return std::nullopt;
   tracker_.push_frame(gray);
   if (!target_px_) return std::nullopt;
   return tracker_.track(*target_px_);
@@ -669,7 +683,7 @@ bool ObstacleAvoider::ring_step(const FrameContext& ctx, const TrackedPixel& tra
 bool ObstacleAvoider::quadtree_step(const FrameContext& ctx, const TrackedPixel&, Decision& decision) {
   // Step 4: the quadtree search of the whole image (not once the budget is spent: hover).
   if (decision.budget_exhausted) return false;
-  quadtree_candidates(pyramid_, geometry_, ctx.tau(), config_.quadtree, quadtree_candidates_);
+  quadtree_candidates(pyramid_, geometry_, ctx.tau(), config_.selection.quadtree, quadtree_candidates_);
   decision.counts.dark_cells = static_cast<int>(quadtree_candidates_.size());
   const Choice c = best_of(ctx, quadtree_candidates_, ctx.heading_cam, DecisionSource::kQuadtree, decision);
   if (!c.found) return false;

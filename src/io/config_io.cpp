@@ -25,73 +25,91 @@ namespace {
 template <typename Visitor>
 void visit_fields(FileConfig& c, Visitor&& v) {
   AvoiderConfig& a = c.avoider;
-  v.number("decision_distance_m", a.decision_distance_m, "m; tau: an obstacle at or nearer than this blocks");
-  v.number("corridor_radius_m", a.corridor_radius_m, "m; r: vehicle half-size plus safety margin");
-  v.number("target_distance_m", a.target_distance_m, "m; depth of the target on the chosen ray, <= tau");
-  v.model("corridor_model", a.corridor_model, "safe (free means seen) or paper (eq. 10, no observation check)");
-  v.number("near_distance_m", a.near_distance_m, "m; z_near: corridors must be observed from here to tau");
-  v.number("max_unseen_fraction", a.max_unseen_fraction, "0..1; largest unseen share of a depth slice");
-  v.flag("allow_outside_image", a.allow_outside_image, "0/1; may a corridor leave the image (as unseen)");
+  v.begin("corridor");
+  CorridorConfig& k = a.corridor;
+  v.model("model", k.model, "safe (free means seen) or paper (eq. 10, no observation check)");
+  v.number("radius_m", k.radius_m, "m; r: vehicle half-size plus safety margin");
+  v.number("decision_distance_m", k.decision_distance_m, "m; tau: an obstacle at or nearer than this blocks");
+  v.number("near_distance_m", k.near_distance_m, "m; z_near: corridors must be observed from here to tau");
+  v.number("max_unseen_fraction", k.max_unseen_fraction, "0..1; largest unseen share of a depth slice");
+  v.flag("allow_outside_image", k.allow_outside_image, "0/1; may a corridor leave the image (as unseen)");
+  v.end();
   v.begin("vehicle");
   v.number("max_speed_mps", a.vehicle.max_speed_mps, "m/s; speed flown toward a target");
   v.number("max_acceleration_mps2", a.vehicle.max_acceleration_mps2, "m/s^2; acceleration limit");
   v.number("latency_s", a.vehicle.latency_s, "s; image to reaction");
   v.end();
-  v.integer("unseen_left_columns", a.unseen_left_columns, "px; left columns the matcher cannot match");
-  v.integer("unseen_right_columns", a.unseen_right_columns, "px; right columns the matcher cannot match");
-  v.begin("near_field");
-  v.flag("enabled", a.near_field.enabled, "0/1; remember near obstacles across frames (needs Frame::pose)");
-  v.number("range_m", a.near_field.range_m, "m; obstacle points within this distance are remembered");
-  v.number("max_age_s", a.near_field.max_age_s, "s; older points are forgotten");
-  v.number("cell_size_m", a.near_field.cell_size_m, "m; one point per image cell no wider than this");
-  v.integer("capacity", a.near_field.capacity, "points remembered at most");
+  v.begin("mount");
+  v.matrix("R_vehicle_cam", a.mount.R_vehicle_cam.data(), 9, "row-major 3x3; eq. 18 p_vehicle = R p_cam + t");
+  v.matrix("t_vehicle_cam", a.mount.t_vehicle_cam.data(), 3, "m");
   v.end();
-  v.flag("speck_removal", a.speck_removal, "0/1; paper 3.3.1");
+  v.begin("stages");
+  StagesConfig& st = a.stages;
   v.begin("speck");
-  v.integer("max_difference", a.speck.max_difference, "raw d units (16 = 1 px); similar when |dd| < this");
-  v.integer("min_segment_size", a.speck.min_segment_size, "px; smaller segments become invalid");
-  v.connectivity("connectivity", a.speck.connectivity, "4 or 8 neighbours (paper: 8)");
+  v.flag("enabled", st.speck.enabled, "0/1; paper 3.3.1");
+  v.integer("max_difference", st.speck.max_difference, "raw d units (16 = 1 px); similar when |dd| < this");
+  v.integer("min_segment_size", st.speck.min_segment_size, "px; smaller segments become invalid");
+  v.connectivity("connectivity", st.speck.connectivity, "4 or 8 neighbours (paper: 8)");
   v.end();
-  v.flag("sky_detection", a.sky_detection, "0/1; paper 3.3.2");
   v.begin("sky");
-  v.sky_rule("rule", a.sky.rule, "paper (eq. 7, texture along rows) or edge_bounded (2-D, top-connected)");
-  v.integer("texture_threshold", a.sky.texture_threshold, "gray levels; |g(x,y)-g(x-1,y)| < this");
-  v.integer("brightness_threshold", a.sky.brightness_threshold, "gray levels; g(x,y) > this");
-  v.flag("require_top_connected", a.sky.require_top_connected, "0/1; keep only regions touching row 0");
+  v.flag("enabled", st.sky.enabled, "0/1; paper 3.3.2");
+  v.sky_rule("rule", st.sky.rule, "paper (eq. 7, texture along rows) or edge_bounded (2-D, top-connected)");
+  v.integer("texture_threshold", st.sky.texture_threshold, "gray levels; |g(x,y)-g(x-1,y)| < this");
+  v.integer("brightness_threshold", st.sky.brightness_threshold, "gray levels; g(x,y) > this");
+  v.flag("require_top_connected", st.sky.require_top_connected, "0/1; keep only regions touching row 0");
   v.end();
-  v.integer("pyramid_top_level", a.pyramid_top_level, "n: levels 0..n, top cells of 2^n px");
+  v.begin("tracker");
+  v.flag("enabled", st.tracker.enabled, "0/1; track the previous target by optical flow");
+  v.integer("window_px", st.tracker.window_px, "px; Lucas-Kanade window");
+  v.integer("pyramid_levels", st.tracker.pyramid_levels, "image pyramid levels");
+  v.integer("max_iterations", st.tracker.max_iterations, "per level");
+  v.number("epsilon_px", st.tracker.epsilon_px, "px; convergence");
+  v.number("max_forward_backward_error_px", st.tracker.max_forward_backward_error_px, "px; <= 0: off");
+  v.end();
+  v.begin("near_field");
+  NearFieldConfig& nf = st.near_field;
+  v.flag("enabled", nf.enabled, "0/1; remember near obstacles across frames (needs Frame::pose)");
+  v.number("range_m", nf.range_m, "m; obstacle points within this distance are remembered");
+  v.number("max_age_s", nf.max_age_s, "s; older points are forgotten");
+  v.number("cell_size_m", nf.cell_size_m, "m; one point per image cell no wider than this");
+  v.integer("capacity", nf.capacity, "points remembered at most");
+  v.end();
+  v.end();
+  v.begin("unseen_columns");
+  v.integer("left", a.unseen_columns.left, "px; left columns the matcher cannot match");
+  v.integer("right", a.unseen_columns.right, "px; right columns the matcher cannot match");
+  v.end();
+  v.begin("selection");
+  SelectionConfig& se = a.selection;
+  v.number("target_distance_m", se.target_distance_m, "m; depth of the target on the chosen ray, <= tau");
+  v.integer("pyramid_top_level", se.pyramid_top_level, "n: levels 0..n, top cells of 2^n px");
   v.begin("quadtree");
-  v.integer("max_level", a.quadtree.max_level, "pyramid level where the dark-region search starts");
-  v.integer("min_level", a.quadtree.min_level, "finest level searched");
+  v.integer("max_level", se.quadtree.max_level, "pyramid level where the dark-region search starts");
+  v.integer("min_level", se.quadtree.min_level, "finest level searched");
   v.end();
   v.begin("ring");
-  v.integer("step1_spacing_px", a.ring.step1_spacing_px, "px; d1");
-  v.integer("step2_spacing_px", a.ring.step2_spacing_px, "px; d2");
-  v.number("step1_radius_px", a.ring.step1_radius_px, "px; r1");
-  v.number("step2_radius_px", a.ring.step2_radius_px, "px; r2");
-  v.end();
-  v.flag("tracking", a.tracking, "0/1; track the previous target by optical flow");
-  v.begin("tracker");
-  v.integer("window_px", a.tracker.window_px, "px; Lucas-Kanade window");
-  v.integer("pyramid_levels", a.tracker.pyramid_levels, "image pyramid levels");
-  v.integer("max_iterations", a.tracker.max_iterations, "per level");
-  v.number("epsilon_px", a.tracker.epsilon_px, "px; convergence");
-  v.number("max_forward_backward_error_px", a.tracker.max_forward_backward_error_px, "px; <= 0: off");
+  v.integer("step1_spacing_px", se.ring.step1_spacing_px, "px; d1");
+  v.integer("step2_spacing_px", se.ring.step2_spacing_px, "px; d2");
+  v.number("step1_radius_px", se.ring.step1_radius_px, "px; r1");
+  v.number("step2_radius_px", se.ring.step2_radius_px, "px; r2");
   v.end();
   v.begin("cost");
-  v.number("distance_per_m", a.cost.distance_per_m, "1/m; c_z");
-  v.number("azimuth_per_rad", a.cost.azimuth_per_rad, "1/rad; c_x (heading)");
-  v.number("elevation_per_rad", a.cost.elevation_per_rad, "1/rad; c_y (altitude)");
-  v.number("distance_cap_m", a.cost.distance_cap_m, "m; cap on Z in the cost");
+  v.number("distance_per_m", se.cost.distance_per_m, "1/m; c_z");
+  v.number("azimuth_per_rad", se.cost.azimuth_per_rad, "1/rad; c_x (heading)");
+  v.number("elevation_per_rad", se.cost.elevation_per_rad, "1/rad; c_y (altitude)");
+  v.number("distance_cap_m", se.cost.distance_cap_m, "m; cap on Z in the cost");
   v.end();
-  v.matrix("R_vehicle_cam", a.R_vehicle_cam.data(), 9, "row-major 3x3; eq. 18 p_vehicle = R p_cam + t");
-  v.matrix("t_vehicle_cam", a.t_vehicle_cam.data(), 3, "m");
-  v.flag("turn_to_goal_behind", a.turn_to_goal_behind, "0/1; hover and yaw toward a near goal abeam or behind");
-  v.flag("test_all_candidates", a.test_all_candidates, "0/1; diagnostics");
-  v.integer("max_corridor_tests", a.max_corridor_tests, "per frame; the budget, 0: no limit");
-  v.number("max_selection_us", a.max_selection_us, "us of wall clock for the decision steps; 0: no limit");
-  v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
-  v.number("max_frame_age_s", a.max_frame_age_s, "s; an older frame (Frame::now_s - timestamp_s) is stale: hover");
+  v.begin("budget");
+  v.integer("max_corridor_tests", se.budget.max_corridor_tests, "per frame; 0: no limit");
+  v.number("max_selection_us", se.budget.max_selection_us, "us of wall clock for the decision steps; 0: no limit");
+  v.end();
+  v.flag("test_all_candidates", se.test_all_candidates, "0/1; diagnostics");
+  v.flag("turn_to_goal_behind", se.turn_to_goal_behind, "0/1; hover and yaw toward a near goal abeam or behind");
+  v.end();
+  v.begin("frames");
+  v.number("max_gap_s", a.frames.max_gap_s, "s; a longer gap between frames resets tracking");
+  v.number("max_age_s", a.frames.max_age_s, "s; an older frame (Frame::now_s - timestamp_s) is stale: hover");
+  v.end();
   StereoMatcherConfig& m = c.matcher;
   v.begin("matcher");
   v.algorithm("algorithm", m.algorithm, "sgbm or bm");
@@ -357,6 +375,54 @@ class Writer {
   }
 };
 
+// The keys of the ungrouped layout (all at the top level) and where they are now: a file of the
+// old layout is refused with the new key rather than with "unknown key".
+struct RenamedKey {
+  const char* old_key;
+  const char* new_key;
+};
+constexpr RenamedKey kRenamedKeys[] = {
+    {"decision_distance_m", "corridor.decision_distance_m"},
+    {"corridor_radius_m", "corridor.radius_m"},
+    {"corridor_model", "corridor.model"},
+    {"near_distance_m", "corridor.near_distance_m"},
+    {"max_unseen_fraction", "corridor.max_unseen_fraction"},
+    {"allow_outside_image", "corridor.allow_outside_image"},
+    {"R_vehicle_cam", "mount.R_vehicle_cam"},
+    {"t_vehicle_cam", "mount.t_vehicle_cam"},
+    {"speck_removal", "stages.speck.enabled"},
+    {"speck", "stages.speck"},
+    {"sky_detection", "stages.sky.enabled"},
+    {"sky", "stages.sky"},
+    {"tracking", "stages.tracker.enabled"},
+    {"tracker", "stages.tracker"},
+    {"near_field", "stages.near_field"},
+    {"unseen_left_columns", "unseen_columns.left"},
+    {"unseen_right_columns", "unseen_columns.right"},
+    {"target_distance_m", "selection.target_distance_m"},
+    {"pyramid_top_level", "selection.pyramid_top_level"},
+    {"quadtree", "selection.quadtree"},
+    {"ring", "selection.ring"},
+    {"cost", "selection.cost"},
+    {"max_corridor_tests", "selection.budget.max_corridor_tests"},
+    {"max_selection_us", "selection.budget.max_selection_us"},
+    {"test_all_candidates", "selection.test_all_candidates"},
+    {"turn_to_goal_behind", "selection.turn_to_goal_behind"},
+    {"max_frame_gap_s", "frames.max_gap_s"},
+    {"max_frame_age_s", "frames.max_age_s"},
+};
+
+void refuse_renamed_keys(const yaml::Node& root, const std::string& path) {
+  for (const auto& [key, value] : root.entries) {
+    for (const RenamedKey& r : kRenamedKeys) {
+      if (key == r.old_key) {
+        detail::fail("config '", path, "': line ", value.line, ": '", key, "' is now '", r.new_key,
+                     "' (the keys are grouped; `depthavoid config` prints every key)");
+      }
+    }
+  }
+}
+
 }  // namespace
 
 void read_config(const std::string& path, FileConfig& config) {
@@ -370,6 +436,7 @@ void read_config(const std::string& path, FileConfig& config) {
   if (!root.is_null() && !root.is_map()) {
     detail::fail("config '", path, "' is not a map of key: value pairs (line ", root.line, ": ", root.describe(), ")");
   }
+  refuse_renamed_keys(root, path);
   FileConfig result = config;
   Reader reader(root, path);
   reader.check_keys();

@@ -116,8 +116,8 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
     // The integration a flight stack does once: the camera mounting, the vehicle's limits and,
     // for stereo, the columns the matcher cannot match.
     AvoiderConfig ac = config.avoider;
-    ac.R_vehicle_cam = vc.R_vehicle_cam;
-    ac.t_vehicle_cam = vc.t_vehicle_cam;
+    ac.mount.R_vehicle_cam = vc.R_vehicle_cam;
+    ac.mount.t_vehicle_cam = vc.t_vehicle_cam;
     ac.vehicle.max_speed_mps = vc.max_speed_mps;
     ac.vehicle.max_acceleration_mps2 = vc.max_acceleration_mps2;
     if (config.depth_source != DepthSource::kIdeal) {

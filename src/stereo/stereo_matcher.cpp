@@ -283,8 +283,8 @@ void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_
 
 AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher) {
   const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
-  config.unseen_left_columns = std::max(config.unseen_left_columns, band.left);
-  config.unseen_right_columns = std::max(config.unseen_right_columns, band.right);
+  config.unseen_columns.left = std::max(config.unseen_columns.left, band.left);
+  config.unseen_columns.right = std::max(config.unseen_columns.right, band.right);
   return config;
 }
 

@@ -184,7 +184,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
 
   // (d) dark regions: the quadtree cells, whether or not the decision needed them.
   std::vector<Candidate> dark = avoider.dark_cells();
-  if (dark.empty()) quadtree_candidates(avoider.pyramid(), g, cfg.decision_distance_m, cfg.quadtree, dark);
+  if (dark.empty())
+    quadtree_candidates(avoider.pyramid(), g, cfg.corridor.decision_distance_m, cfg.selection.quadtree, dark);
   cv::Mat d = c.clone();
   d *= 0.45;
   for (const Candidate& cell : dark) {
@@ -254,7 +255,7 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
   label(d, "(d) dark regions: " + std::to_string(dark.size()));
   label(e,
         "(e) corridors: " + std::to_string(kept) + " free, " + std::to_string(rejected) + " blocked" +
-            (cfg.corridor_model == CorridorModel::kSafe ? ", " + std::to_string(unseen) + " unseen" : std::string()));
+            (cfg.corridor.model == CorridorModel::kSafe ? ", " + std::to_string(unseen) + " unseen" : std::string()));
   label(f, "(f) " + headline);
 
   cv::Mat top, bottom, grid;
@@ -281,8 +282,8 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     l1 += "  yaw hint " + std::string(to_string(decision.yaw_hint));
   }
   lines.push_back(l1);
-  lines.push_back("decision distance " + fmt("%.2f m", cfg.decision_distance_m) + ", corridor radius " +
-                  fmt("%.2f m", cfg.corridor_radius_m) + "; corridors tested " +
+  lines.push_back("decision distance " + fmt("%.2f m", cfg.corridor.decision_distance_m) + ", corridor radius " +
+                  fmt("%.2f m", cfg.corridor.radius_m) + "; corridors tested " +
                   std::to_string(decision.counts.corridors_tested) + ", cells visited " +
                   std::to_string(decision.counts.cells_visited) + "; time " +
                   fmt("%.0f us", decision.timings.total_us));

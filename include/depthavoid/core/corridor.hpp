@@ -53,7 +53,7 @@ enum class CorridorModel {
 inline const char* to_string(CorridorModel model) { return model == CorridorModel::kPaper ? "paper" : "safe"; }
 
 /// The corridor rule: the parameters that every corridor test of a frame shares, one copy
-/// (ObstacleAvoider gathers them from its AvoiderConfig fields, AvoiderConfig::corridor()). A
+/// (AvoiderConfig::corridor holds it for the avoider). A
 /// single test adds its own values (CorridorRay): the ray pixel, r widened for that ray and the
 /// frame's τ.
 struct CorridorConfig {

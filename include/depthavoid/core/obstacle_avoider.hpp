@@ -47,79 +47,31 @@
 
 namespace depthavoid {
 
-/// Every parameter of the avoider. Defaults are the paper's where it gives them (τ = 30 m,
-/// Fig. 11's ring d1 = 2, d2 = 4, r1 = 5, r2 = 19, c_z = 0, c_x = c_y = 1).
-struct AvoiderConfig {
-  /// τ (m): an obstacle at or nearer than this blocks. The corridor rule's fields (τ, r, the
-  /// model, z_near, the unseen share, the image border) default to CorridorConfig's; corridor()
-  /// gathers them.
-  double decision_distance_m = CorridorConfig{}.decision_distance_m;
-  /// r (m): corridor radius = vehicle half-size plus a safety margin. The paper gives none;
-  /// 1.5 m suits a small helicopter (ARTIS: about 2 m rotor diameter) with 0.5 m of margin.
-  double corridor_radius_m = CorridorConfig{}.radius_m;
-  /// m: depth of the target point on the chosen ray, ≤ τ. Safe model: capped at the corridor's
-  /// free distance − r; paper model: at the free distance.
-  double target_distance_m = 30.0;
-
-  /// The corridor rule: kSafe (free means seen, the default) or kPaper (eq. 10 and the paper's
-  /// evidence rule, no observation, path or stopping check; for reproducing the paper).
-  CorridorModel corridor_model = CorridorConfig{}.model;
-  /// z_near (m), safe model: corridors must be observed from this depth to τ; nearer than it the
-  /// vehicle relies on earlier frames. Must exceed r / tan(half the vertical field of view) for
-  /// any corridor to fit into the image (3.2 m for r = 1.5 m and the paper's 50°); larger values
-  /// let corridors lie nearer the image border but trust more of the old view (docs/tuning.md).
-  double near_distance_m = CorridorConfig{}.near_distance_m;
-  /// Safe model: the largest share (0–1) of a depth slice of a corridor that may be unseen
-  /// (invalid pixels and the matcher's blind columns; sky counts as seen).
-  double max_unseen_fraction = CorridorConfig{}.max_unseen_fraction;
-  /// Safe model: whether a corridor's cross-section may leave the image (its outside part then
-  /// counts as unseen). Off: no part of it may.
-  bool allow_outside_image = CorridorConfig{}.allow_outside_image;
-  /// Safe model: the vehicle the decisions are flown by (speed, acceleration, reaction latency):
-  /// widens each corridor by the offset of the path onto it and raises τ to the stopping
-  /// distance v²/(2a) + v·latency + r when that is larger. With Frame::now_s the frame's age
-  /// is added to the latency (the vehicle flew on while the image waited).
-  VehicleLimits vehicle;
-  /// px: columns at the left / right border that the stereo matcher never matches
-  /// (StereoMatcher::unmatched_columns()); they are set invalid after sky detection, so that
-  /// the safe model counts them as unseen.
-  int unseen_left_columns = 0;
-  int unseen_right_columns = 0;
+/// The per-frame stages that can be switched off, each by the `enabled` of its own config (the
+/// avoider reads it; the free functions remove_specks and detect_sky and the TargetTracker do
+/// not, they always run when called).
+struct StagesConfig {
+  SpeckFilterConfig speck;  ///< remove_specks (§3.3.1)
+  SkyDetectorConfig sky;    ///< detect_sky (§3.3.2)
+  TrackerConfig tracker;    ///< the previous target tracked by optical flow (§4.3.2)
   /// Safe model: remember obstacles near the vehicle across frames (frames that carry a
   /// Frame::pose), so that a corridor beside a trunk the camera no longer sees is blocked.
   NearFieldConfig near_field;
+};
 
-  bool speck_removal = true;  ///< run remove_specks (§3.3.1)
-  SpeckFilterConfig speck;
-  bool sky_detection = true;  ///< run detect_sky (§3.3.2)
-  SkyDetectorConfig sky;
+/// px: columns at the left / right border that the stereo matcher never matches
+/// (StereoMatcher::unmatched_columns(), applied by with_unmatched_columns); they are set invalid
+/// after sky detection, so that the safe model counts them as unseen.
+struct UnseenColumns {
+  int left = 0;
+  int right = 0;
+};
 
-  int pyramid_top_level = 5;  ///< n: the pyramid has levels 0..n, cells of 2^n px at the top
-  QuadtreeConfig quadtree;    ///< levels of the dark-region search (≤ pyramid_top_level)
-  RingConfig ring;
-  bool tracking = true;  ///< track the previous target by optical flow (§4.3.2)
-  TrackerConfig tracker;
-  CostWeights cost;
-
-  /// Camera-to-vehicle mounting of eq. 18: p_vehicle = R_vehicle_cam·p_cam + t_vehicle_cam.
-  /// Identity: the vehicle frame is the camera frame (x right, y down, z forward). For a flight
-  /// stack's frame use a CameraMount: set_mount(CameraMount::forward_looking_frd(pitch_deg)).
-  Eigen::Matrix3d R_vehicle_cam = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t_vehicle_cam = Eigen::Vector3d::Zero();  ///< m
-  void set_mount(const CameraMount& mount) {
-    R_vehicle_cam = mount.R_vehicle_cam;
-    t_vehicle_cam = mount.t_vehicle_cam;
-  }
-
-  /// Diagnostics: test every candidate of a search instead of stopping at the cheapest free
-  /// one (same decision, more time; fills tested_corridors() for pictures). The budget below
-  /// still applies.
-  bool test_all_candidates = false;
-
-  /// The per-frame budget of the decision steps (docs/tuning.md, "The per-frame budget"): at
-  /// most this many corridor tests per frame, 0 for no limit. When it is reached, the search
-  /// stops: the decision is the best free corridor found so far (tested, so as safe as any), or
-  /// hover when none was, and Decision::budget_exhausted says so. A count, not a time, so that a
+/// The per-frame budget of the decision steps (docs/tuning.md, "The per-frame budget"). When it
+/// is reached, the search stops: the decision is the best free corridor found so far (tested, so
+/// as safe as any), or hover when none was, and Decision::budget_exhausted says so.
+struct SelectionBudget {
+  /// At most this many corridor tests per frame, 0 for no limit. A count, not a time, so that a
   /// frame decides the same on every computer. No frame of the Monte-Carlo flights needed more
   /// than 1 342 tests (docs/simulation.md); the worst case's cost is in docs/performance.md.
   int max_corridor_tests = 2000;
@@ -127,25 +79,60 @@ struct AvoiderConfig {
   /// default): a hard real-time bound for a flight computer that needs one, at the price of
   /// decisions that depend on the machine's load. Checked before each corridor test.
   double max_selection_us = 0.0;
+};
 
+/// How the decision steps search and choose (paper §4.3): the pyramid, the quadtree, the ring,
+/// the cost, the target, the budget.
+struct SelectionConfig {
+  /// m: depth of the target point on the chosen ray, ≤ τ. Safe model: capped at the corridor's
+  /// free distance − r; paper model: at the free distance.
+  double target_distance_m = 30.0;
+  int pyramid_top_level = 5;  ///< n: the pyramid has levels 0..n, cells of 2^n px at the top
+  QuadtreeConfig quadtree;    ///< levels of the dark-region search (≤ pyramid_top_level)
+  RingConfig ring;
+  CostWeights cost;
+  SelectionBudget budget;
+  /// Diagnostics: test every candidate of a search instead of stopping at the cheapest free
+  /// one (same decision, more time; fills tested_corridors() for pictures). The budget still
+  /// applies.
+  bool test_all_candidates = false;
   /// Safe model, frames with Frame::goal_distance_m: a goal abeam or behind the heading (the
   /// velocity, or the optical axis at rest) and nearer than τ is turned to in place (hover with
   /// the yaw hint toward its side, Decision::goal_behind) rather than flown toward on the
   /// nearest observable ray, whose arc would circle it. Off: that ray is flown.
   bool turn_to_goal_behind = true;
+};
 
+/// The timing of the frame stream.
+struct FramesConfig {
   /// s: a gap between two frames' timestamps longer than this resets tracking (the previous
   /// image is too old to track from) and the held hover hint; Decision::frames_gap says so.
-  double max_frame_gap_s = 1.0;
+  double max_gap_s = 1.0;
   /// s: a frame whose age (Frame::now_s − Frame::timestamp_s) exceeds this is stale (hover).
-  double max_frame_age_s = 0.5;
+  double max_age_s = 0.5;
+};
 
-  /// The corridor rule of these fields (the configured r and τ; a frame widens r per ray and
-  /// may raise τ to the stopping distance).
-  CorridorConfig corridor() const {
-    return {corridor_model,  corridor_radius_m,   decision_distance_m,
-            near_distance_m, max_unseen_fraction, allow_outside_image};
-  }
+/// Every parameter of the avoider, in groups; the YAML config has the same groups as maps
+/// (docs/formats.md). Defaults are the paper's where it gives them (τ = 30 m, Fig. 11's ring
+/// d1 = 2, d2 = 4, r1 = 5, r2 = 19, c_z = 0, c_x = c_y = 1).
+struct AvoiderConfig {
+  /// The corridor rule (τ, r, the model, z_near, the unseen share, the image border): one copy,
+  /// which every corridor test of a frame shares (a frame widens r per ray and may raise τ to
+  /// the stopping distance).
+  CorridorConfig corridor;
+  /// Safe model: the vehicle the decisions are flown by (speed, acceleration, reaction latency):
+  /// widens each corridor by the offset of the path onto it and raises τ to the stopping
+  /// distance v²/(2a) + v·latency + r when that is larger. With Frame::now_s the frame's age
+  /// is added to the latency (the vehicle flew on while the image waited).
+  VehicleLimits vehicle;
+  /// Camera-to-vehicle mounting of eq. 18: p_vehicle = R_vehicle_cam·p_cam + t_vehicle_cam.
+  /// Identity: the vehicle frame is the camera frame (x right, y down, z forward). For a flight
+  /// stack's frame: mount = CameraMount::forward_looking_frd(pitch_deg).
+  CameraMount mount;
+  StagesConfig stages;
+  UnseenColumns unseen_columns;
+  SelectionConfig selection;
+  FramesConfig frames;
 
   /// Throws Error naming the first field out of range, its value and the bound.
   void validate() const;
@@ -175,7 +162,7 @@ struct Frame {
   /// is SkyHorizon::from_gravity.
   std::optional<Eigen::Vector3d> gravity_vehicle;
   /// Optional: the caller's clock (same clock as timestamp_s) when it calls process(). With it a
-  /// frame older than AvoiderConfig::max_frame_age_s is stale: the decision is a hover
+  /// frame older than FramesConfig::max_age_s is stale: the decision is a hover
   /// (Decision::stale_frame) and tracking is reset, since what it shows is no longer where the
   /// vehicle is.
   std::optional<double> now_s;
@@ -191,7 +178,7 @@ struct Frame {
   /// caller without time may leave it 0); the near-field memory ages its points by it.
   double timestamp_s = 0.0;
   /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
-  /// the safe model remembers near obstacles across frames (AvoiderConfig::near_field).
+  /// the safe model remembers near obstacles across frames (StagesConfig::near_field).
   std::optional<CameraPose> pose;
   /// Optional horizon: nothing below it is sky (SkyHorizon::from_row for a fixed camera,
   /// SkyHorizon::from_gravity with the attitude estimate's gravity direction).
@@ -249,17 +236,17 @@ struct Decision {
   /// is out of view, or its corridor would leave the image; safe model).
   bool goal_clamped = false;
   /// The goal is abeam or behind and nearer than τ: this hover turns toward it
-  /// (AvoiderConfig::turn_to_goal_behind); yaw_hint is its side.
+  /// (SelectionConfig::turn_to_goal_behind); yaw_hint is its side.
   bool goal_behind = false;
   double timestamp_s = 0.0;  ///< the frame's timestamp
-  /// The gap since the previous frame exceeded AvoiderConfig::max_frame_gap_s: tracking was
+  /// The gap since the previous frame exceeded FramesConfig::max_gap_s: tracking was
   /// reset before this frame.
   bool frames_gap = false;
-  /// The frame was older than AvoiderConfig::max_frame_age_s (Frame::now_s given): a hover, no
+  /// The frame was older than FramesConfig::max_age_s (Frame::now_s given): a hover, no
   /// corridor tested, tracking reset.
   bool stale_frame = false;
   double frame_age_s = 0.0;  ///< Frame::now_s − timestamp_s, 0 without now_s
-  /// The per-frame budget (AvoiderConfig::max_corridor_tests or max_selection_us) was reached
+  /// The per-frame budget (SelectionConfig::budget) was reached
   /// before the search ended: the decision is the best free corridor among those tested, or a
   /// hover when none of them was free. Every target is a tested, free corridor all the same.
   bool budget_exhausted = false;
@@ -327,7 +314,7 @@ class ObstacleAvoider {
   /// the decision steps, the corridor tests and the target. Values only (no heap memory), so
   /// that a frame allocates nothing.
   struct FrameContext {
-    CorridorConfig corridor;                                    // the rule: config_.corridor()
+    CorridorConfig corridor;                                    // the rule: config_.corridor
     Eigen::Vector3d v_cam = Eigen::Vector3d::Zero();            // m/s, the frame's velocity
     Eigen::Vector3d heading_cam = Eigen::Vector3d::UnitZ();     // v_cam, or the optical axis at rest or backward
     std::optional<Eigen::Vector2d> heading_px;                  // its pixel, when in view (step 1)

@@ -57,6 +57,8 @@ struct SkyHorizon {
 };
 
 struct SkyDetectorConfig {
+  /// ObstacleAvoider runs sky detection (detect_sky itself does not read this).
+  bool enabled = true;
   SkyRule rule = SkyRule::kEdgeBounded;  ///< see SkyRule; kPaper reproduces the paper
   int texture_threshold = 4;             ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
   int brightness_threshold = 150;        ///< gray levels; eq. 8: g(x,y) > this

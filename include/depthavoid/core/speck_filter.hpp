@@ -38,6 +38,8 @@ enum class Connectivity { kFour = 4, kEight = 8 };
 /// Parameters of remove_specks. The paper gives no values; the defaults suit SGBM output at
 /// 320×240 … 640×480 (docs/tuning.md).
 struct SpeckFilterConfig {
+  /// ObstacleAvoider runs the filter (remove_specks itself does not read this).
+  bool enabled = true;
   int max_difference = 32;     ///< raw d units (16 = 1 px of disparity); similar when |Δd| < this
   int min_segment_size = 100;  ///< px; segments with fewer pixels become invalid
   Connectivity connectivity = Connectivity::kEight;

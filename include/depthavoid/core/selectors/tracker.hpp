@@ -42,6 +42,8 @@
 namespace depthavoid {
 
 struct TrackerConfig {
+  /// ObstacleAvoider tracks the previous target (TargetTracker itself does not read this).
+  bool enabled = true;
   int window_px = 21;        ///< px; side of the Lucas–Kanade window
   int pyramid_levels = 3;    ///< levels of the image pyramid above the full image
   int max_iterations = 30;   ///< per level
