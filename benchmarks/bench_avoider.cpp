@@ -112,7 +112,7 @@ CorridorResult corridor_along(const AvoiderScene& s, const Eigen::Vector3d& v_ca
   frame.v_cam = v_cam;
   avoider.process(frame);
   const Eigen::Vector2d px = s.geometry.pixel_from_point(v_cam);
-  return test_corridor(avoider.pyramid(), s.geometry, avoider.query_for(px.x(), px.y()));
+  return test_corridor(avoider.pyramid(), s.geometry, avoider.config().corridor, avoider.query_for(px.x(), px.y()));
 }
 
 AvoiderConfig motorcycle_config() {

@@ -161,17 +161,15 @@ inline std::int16_t raw_d_of_depth(const StereoGeometry& g, double depth_m) {
   return static_cast<std::int16_t>(std::clamp(d, 0.0, 32767.0));
 }
 
-/// The scenes' queries are the paper model's (eq. 10, the paper's evidence rule); the safe
-/// model's benchmarks set their own fields (bench_corridor.cpp, safe_query()).
-inline CorridorQuery heli_query(double x_px, double y_px) {
-  CorridorQuery q;
-  q.model = CorridorModel::kPaper;
-  q.x_px = x_px;
-  q.y_px = y_px;
-  q.radius_m = kHeliRadiusM;
-  q.decision_distance_m = kHeliDecisionM;
-  return q;
+/// The scenes' queries are tested with the paper's rule (eq. 10, the paper's evidence rule); the
+/// safe model's benchmarks use their own (bench_corridor.cpp, safe_rule()).
+inline CorridorConfig paper_rule() {
+  CorridorConfig rule;
+  rule.model = CorridorModel::kPaper;
+  return rule;
 }
+
+inline CorridorQuery heli_query(double x_px, double y_px) { return {x_px, y_px, kHeliRadiusM, kHeliDecisionM}; }
 
 /// (a) "wall with a gap": a wall at 12 m over the whole image except a gap of 40 % × 40 % of the
 /// image (x in [0.35w, 0.75w), y in [0.25h, 0.65h)) that shows a background at 80 m; 1.5 % of
@@ -289,13 +287,7 @@ inline const Scene& mixed_scene(int width, int height) {
   remove_specks(s.depth);
   s.geometry = motorcycle_geometry(width, height);
   auto indoor = [&](const double(&frac)[2]) {
-    CorridorQuery q;
-    q.model = CorridorModel::kPaper;
-    q.x_px = frac[0] * width - 0.5;
-    q.y_px = frac[1] * height - 0.5;
-    q.radius_m = kIndoorRadiusM;
-    q.decision_distance_m = kIndoorDecisionM;
-    return q;
+    return CorridorQuery{frac[0] * width - 0.5, frac[1] * height - 0.5, kIndoorRadiusM, kIndoorDecisionM};
   };
   s.free_ray = indoor(kMixedFreeRay);
   s.blocked_ray = indoor(kMixedBlockedRay);

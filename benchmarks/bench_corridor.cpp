@@ -56,9 +56,9 @@ std::string method_name(int top_level) {
   return top_level == kBruteForce ? "brute_force" : "pyramid_top" + std::to_string(top_level);
 }
 
-CorridorResult run_query(const Scene& scene, int top_level, const CorridorQuery& q) {
-  return top_level == kBruteForce ? test_corridor_brute_force(scene.depth, scene.geometry, q)
-                                  : test_corridor(pyramid_of(scene, top_level), scene.geometry, q);
+CorridorResult run_query(const Scene& scene, int top_level, const CorridorConfig& rule, const CorridorQuery& q) {
+  return top_level == kBruteForce ? test_corridor_brute_force(scene.depth, scene.geometry, rule, q)
+                                  : test_corridor(pyramid_of(scene, top_level), scene.geometry, rule, q);
 }
 
 std::string describe(const Scene& scene, const CorridorQuery& q) {
@@ -67,7 +67,7 @@ std::string describe(const Scene& scene, const CorridorQuery& q) {
 }
 
 void check_agrees(const Scene& scene, int top_level, const CorridorQuery& q, const CorridorResult& brute) {
-  const CorridorResult fast = run_query(scene, top_level, q);
+  const CorridorResult fast = run_query(scene, top_level, paper_rule(), q);
   const bool same = brute.free == fast.free && (!brute.free || brute.obstacle_distance_m == fast.obstacle_distance_m);
   if (!same) {
     setup_failure(method_name(top_level) + " disagrees with the brute force on " + describe(scene, q));
@@ -93,9 +93,10 @@ const Scene& checked_scene(SceneFn scene_fn, int w, int h) {
   const Scene& scene = scene_fn(w, h);
   static std::map<const Scene*, bool> done;
   if (done[&scene]) return scene;
-  const CorridorResult free_r = test_corridor_brute_force(scene.depth, scene.geometry, scene.free_ray);
+  const CorridorResult free_r = test_corridor_brute_force(scene.depth, scene.geometry, paper_rule(), scene.free_ray);
   if (!free_r.free) setup_failure("the free ray is not free on " + describe(scene, scene.free_ray));
-  const CorridorResult blocked_r = test_corridor_brute_force(scene.depth, scene.geometry, scene.blocked_ray);
+  const CorridorResult blocked_r =
+      test_corridor_brute_force(scene.depth, scene.geometry, paper_rule(), scene.blocked_ray);
   if (blocked_r.free || !blocked_r.evidence) {
     setup_failure("the blocked ray is not blocked by an obstacle on " + describe(scene, scene.blocked_ray));
   }
@@ -103,7 +104,7 @@ const Scene& checked_scene(SceneFn scene_fn, int w, int h) {
   checked.push_back(scene.free_ray);
   checked.push_back(scene.blocked_ray);
   for (const CorridorQuery& q : checked) {
-    const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, q);
+    const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, paper_rule(), q);
     for (int level : {5, max_useful_top_level(w, h)}) check_agrees(scene, level, q, brute);
   }
   done[&scene] = true;
@@ -114,9 +115,10 @@ void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool fre
   const Scene& scene = checked_scene(scene_fn, w, h);
   const CorridorQuery& q = free_ray ? scene.free_ray : scene.blocked_ray;
   if (top_level != kBruteForce) pyramid_of(scene, top_level);
+  const CorridorConfig rule = paper_rule();
   CorridorResult r;
   for (auto _ : state) {
-    r = run_query(scene, top_level, q);
+    r = run_query(scene, top_level, rule, q);
     benchmark::DoNotOptimize(r);
   }
   state.counters["cells_visited"] = r.cells_visited;
@@ -125,7 +127,7 @@ void bench_one(benchmark::State& state, SceneFn scene_fn, int w, int h, bool fre
 }
 
 // Times one pass over `queries` per iteration; per_query is the mean time of one query.
-void time_queries(benchmark::State& state, const Scene& scene, int top_level,
+void time_queries(benchmark::State& state, const Scene& scene, int top_level, const CorridorConfig& rule,
                   const std::vector<CorridorQuery>& queries) {
   if (top_level != kBruteForce) pyramid_of(scene, top_level);
   long cells = 0;
@@ -134,7 +136,7 @@ void time_queries(benchmark::State& state, const Scene& scene, int top_level,
     cells = 0;
     free_count = 0;
     for (const CorridorQuery& q : queries) {
-      const CorridorResult r = run_query(scene, top_level, q);
+      const CorridorResult r = run_query(scene, top_level, rule, q);
       cells += r.cells_visited;
       free_count += r.free ? 1 : 0;
     }
@@ -152,20 +154,22 @@ void time_queries(benchmark::State& state, const Scene& scene, int top_level,
 
 void bench_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, int top_level) {
   const Scene& scene = checked_scene(scene_fn, w, h);
-  time_queries(state, scene, top_level, grid_queries(scene));
+  time_queries(state, scene, top_level, paper_rule(), grid_queries(scene));
 }
 
-CorridorQuery safe_query(const CorridorQuery& paper) {
-  CorridorQuery q = paper;
-  q.model = CorridorModel::kSafe;
-  q.near_distance_m = q.decision_distance_m > 10.0 ? 5.0 : 1.0;
-  q.max_unseen_fraction = 0.15;
-  return q;
+// The safe model's rule for a scene's queries (z_near by the scene's τ).
+CorridorConfig safe_rule(const CorridorQuery& q) {
+  CorridorConfig rule;
+  rule.model = CorridorModel::kSafe;
+  rule.near_distance_m = q.decision_distance_m > 10.0 ? 5.0 : 1.0;
+  rule.max_unseen_fraction = 0.15;
+  return rule;
 }
 
 void check_safe(const Scene& scene, const CorridorQuery& q) {
-  const CorridorResult fast = test_corridor(pyramid_of(scene, 5), scene.geometry, q);
-  const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, q);
+  const CorridorConfig rule = safe_rule(q);
+  const CorridorResult fast = test_corridor(pyramid_of(scene, 5), scene.geometry, rule, q);
+  const CorridorResult brute = test_corridor_brute_force(scene.depth, scene.geometry, rule, q);
   if ((fast.free && !brute.free) || (fast.free && brute.obstacle_distance_m != fast.obstacle_distance_m)) {
     setup_failure("the safe pyramid search frees what the brute force does not, or at another distance, on " +
                   describe(scene, q));
@@ -176,14 +180,14 @@ enum class Model { kPaper, kSafe, kSafeBrute };
 
 void bench_model(benchmark::State& state, SceneFn scene_fn, int w, int h, bool free_ray, Model model) {
   const Scene& scene = checked_scene(scene_fn, w, h);
-  const CorridorQuery& paper = free_ray ? scene.free_ray : scene.blocked_ray;
-  const CorridorQuery q = model == Model::kPaper ? paper : safe_query(paper);
+  const CorridorQuery& q = free_ray ? scene.free_ray : scene.blocked_ray;
+  const CorridorConfig rule = model == Model::kPaper ? paper_rule() : safe_rule(q);
   const DisparityPyramid& pyramid = pyramid_of(scene, 5);
   if (model != Model::kPaper) check_safe(scene, q);
   CorridorResult r;
   for (auto _ : state) {
-    r = model == Model::kSafeBrute ? test_corridor_brute_force(scene.depth, scene.geometry, q)
-                                   : test_corridor(pyramid, scene.geometry, q);
+    r = model == Model::kSafeBrute ? test_corridor_brute_force(scene.depth, scene.geometry, rule, q)
+                                   : test_corridor(pyramid, scene.geometry, rule, q);
     benchmark::DoNotOptimize(r);
   }
   state.counters["cells_visited"] = r.cells_visited;
@@ -195,12 +199,11 @@ void bench_model(benchmark::State& state, SceneFn scene_fn, int w, int h, bool f
 
 void bench_model_grid(benchmark::State& state, SceneFn scene_fn, int w, int h, Model model) {
   const Scene& scene = checked_scene(scene_fn, w, h);
-  std::vector<CorridorQuery> queries = grid_queries(scene);
+  const std::vector<CorridorQuery> queries = grid_queries(scene);
   if (model != Model::kPaper) {
-    for (CorridorQuery& q : queries) q = safe_query(q);
     for (const CorridorQuery& q : queries) check_safe(scene, q);
   }
-  time_queries(state, scene, 5, queries);
+  time_queries(state, scene, 5, model == Model::kPaper ? paper_rule() : safe_rule(scene.free_ray), queries);
 }
 
 void register_all() {

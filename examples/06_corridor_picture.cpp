@@ -208,11 +208,13 @@ struct Ray {
 };
 
 /// The pictures illustrate the paper's corridor test (§4.2, eq. 10), the library's paper model.
-CorridorQuery paper_query(const Ray& ray) {
-  CorridorQuery q{ray.x, ray.y, kRadius, kTau};
-  q.model = depthavoid::CorridorModel::kPaper;
-  return q;
-}
+const depthavoid::CorridorConfig kPaperRule = [] {
+  depthavoid::CorridorConfig rule;
+  rule.model = depthavoid::CorridorModel::kPaper;
+  return rule;
+}();
+
+CorridorQuery paper_query(const Ray& ray) { return {ray.x, ray.y, kRadius, kTau}; }
 
 cv::Mat draw_ellipses(const DepthImage& depth, const StereoGeometry& g, const depthavoid::DepthColorScale& scale,
                       const depthavoid::DisparityPyramid& pyramid, const std::vector<Ray>& rays) {
@@ -251,7 +253,7 @@ cv::Mat draw_ellipses(const DepthImage& depth, const StereoGeometry& g, const de
     text(c.mat, ray.name, {static_cast<int>(p.x) + 10, static_cast<int>(p.y) - 10}, 0.9, ray.colour);
 
     const Eigen::Vector2d a8 = depthavoid::corridor_ellipse_px(g, ray.x, ray.y, kRadius, 8.0);
-    const CorridorResult r = depthavoid::test_corridor(pyramid, g, paper_query(ray));
+    const CorridorResult r = depthavoid::test_corridor(pyramid, g, kPaperRule, paper_query(ray));
     lines.push_back(std::string(ray.name) + fmt(" (%.1f, %.1f): ", ray.x, ray.y) +
                     fmt("semi-axes at 8 m a_x = %.1f px, a_y = %.1f px; ", a8.x(), a8.y()) + describe(r));
     std::printf("  ray %s (%.1f, %.1f): at 8 m a_x %.2f px, a_y %.2f px; %s (%d cells)\n", ray.name, ray.x, ray.y,
@@ -357,10 +359,11 @@ cv::Mat cells_panel(const DepthImage& depth, const StereoGeometry& g, const dept
                     std::vector<std::string>& lines) {
   std::vector<VisitedCell> cells;
   const CorridorQuery q = paper_query(ray);
-  const CorridorResult r = depthavoid::test_corridor(pyramid, g, q, [&](int level, int i, int j, CellOutcome o) {
-    cells.push_back({level, i, j, o});
-  });
-  const CorridorResult brute = depthavoid::test_corridor_brute_force(depth, g, q);
+  const CorridorResult r =
+      depthavoid::test_corridor(pyramid, g, kPaperRule, q, [&](int level, int i, int j, CellOutcome o) {
+        cells.push_back({level, i, j, o});
+      });
+  const CorridorResult brute = depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q);
   if (brute.free != r.free || (r.free && brute.obstacle_distance_m != r.obstacle_distance_m)) {
     throw std::runtime_error("pyramid search and brute force disagree on ray " + std::string(ray.name));
   }

@@ -71,12 +71,12 @@ class Bytes {
   std::size_t n_, at_ = 0;
 };
 
-std::string describe(const CorridorQuery& q) {
+std::string describe(const CorridorConfig& rule, const CorridorQuery& q) {
   std::ostringstream s;
   s.precision(17);
   s << "ray (" << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m << " model "
-    << to_string(q.model) << " z_near " << q.near_distance_m << " max_unseen " << q.max_unseen_fraction << " outside "
-    << q.allow_outside_image;
+    << to_string(rule.model) << " z_near " << rule.near_distance_m << " max_unseen " << rule.max_unseen_fraction
+    << " outside " << rule.allow_outside_image;
   return s.str();
 }
 
@@ -87,10 +87,10 @@ bool close(double a, double b) {
 
 // The brute force is affordable for this query (slice_coverage_brute_force enumerates a square
 // of 2·reach px around the ray at z_near).
-bool affordable(const StereoGeometry& g, const CorridorQuery& q) {
-  if (q.model == CorridorModel::kPaper) return true;
+bool affordable(const StereoGeometry& g, const CorridorConfig& rule, const CorridorQuery& q) {
+  if (rule.model == CorridorModel::kPaper) return true;
   const Eigen::Vector3d u = g.point_from_pixel(q.x_px, q.y_px, 1.0).normalized();
-  const double z = std::min(q.near_distance_m, q.decision_distance_m);
+  const double z = std::min(rule.near_distance_m, q.decision_distance_m);
   const double reach = g.focal_px * q.radius_m / (u.z() * z) + 1.0;
   return reach < 200.0;
 }
@@ -116,29 +116,29 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // ---- config ----
   const std::uint8_t flags = in.u8();
   AvoiderConfig c;
-  c.corridor_model = (flags & 1) != 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
-  c.allow_outside_image = (flags & 2) != 0;
-  c.speck_removal = (flags & 4) != 0;
-  c.sky_detection = (flags & 8) != 0;
-  c.tracking = (flags & 16) != 0;
-  c.test_all_candidates = (flags & 32) != 0;
+  c.corridor.model = (flags & 1) != 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
+  c.corridor.allow_outside_image = (flags & 2) != 0;
+  c.stages.speck.enabled = (flags & 4) != 0;
+  c.stages.sky.enabled = (flags & 8) != 0;
+  c.stages.tracker.enabled = (flags & 16) != 0;
+  c.selection.test_all_candidates = (flags & 32) != 0;
   const bool with_pose = (flags & 64) != 0, with_goal = (flags & 128) != 0;
-  c.near_field.enabled = with_pose;
-  c.near_field.capacity = 256;  // the default 8192 points (1.2 MB) would dominate the cost of a run
-  c.corridor_radius_m = 0.1 + 3.0 * in.unit();
-  c.decision_distance_m = 1.0 + 60.0 * in.unit();
-  c.target_distance_m = c.decision_distance_m * (0.05 + 0.95 * in.unit());
-  c.near_distance_m = 0.5 + 20.0 * in.unit();
-  c.max_unseen_fraction = 0.5 * in.unit();
+  c.stages.near_field.enabled = with_pose;
+  c.stages.near_field.capacity = 256;  // the default 8192 points (1.2 MB) would dominate the cost of a run
+  c.corridor.radius_m = 0.1 + 3.0 * in.unit();
+  c.corridor.decision_distance_m = 1.0 + 60.0 * in.unit();
+  c.selection.target_distance_m = c.corridor.decision_distance_m * (0.05 + 0.95 * in.unit());
+  c.corridor.near_distance_m = 0.5 + 20.0 * in.unit();
+  c.corridor.max_unseen_fraction = 0.5 * in.unit();
   const std::uint8_t levels = in.u8();
-  c.pyramid_top_level = levels % 7;
-  c.quadtree.max_level = std::min(c.pyramid_top_level, (levels >> 3) % 7);
-  c.quadtree.min_level = std::min(c.quadtree.max_level, (levels >> 5) % 4);
+  c.selection.pyramid_top_level = levels % 7;
+  c.selection.quadtree.max_level = std::min(c.selection.pyramid_top_level, (levels >> 3) % 7);
+  c.selection.quadtree.min_level = std::min(c.selection.quadtree.max_level, (levels >> 5) % 4);
   const std::uint8_t columns = in.u8();
-  c.unseen_left_columns = std::min(w, columns % 4);
-  c.unseen_right_columns = std::min(w - c.unseen_left_columns, (columns >> 2) % 4);
-  c.speck.min_segment_size = in.u8() % 32;
-  c.sky.brightness_threshold = in.u8();
+  c.unseen_columns.left = std::min(w, columns % 4);
+  c.unseen_columns.right = std::min(w - c.unseen_columns.left, (columns >> 2) % 4);
+  c.stages.speck.min_segment_size = in.u8() % 32;
+  c.stages.sky.brightness_threshold = in.u8();
   c.vehicle.latency_s = 0.3 * in.unit();
   c.vehicle.max_acceleration_mps2 = 0.5 + 5.0 * in.unit();
   const int frames = 1 + in.u8() % 3;
@@ -225,7 +225,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const DepthImage& filtered = avoider->filtered_depth();
     const auto& tested = avoider->tested_corridors();
-    const bool paper = c.corridor_model == CorridorModel::kPaper;
+    const bool paper = c.corridor.model == CorridorModel::kPaper;
     bool chosen_tested_free = false;
     int checked = 0;
     for (const TestedCorridor& tc : tested) {
@@ -235,10 +235,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       // brute force enumerates no cross-sections: one pass over the image).
       if (checked >= 64 || (!paper && !tc.free)) continue;
       const CorridorQuery q = avoider->query_for(tc.x_px, tc.y_px);
-      if (!affordable(g, q)) continue;
+      if (!affordable(g, c.corridor, q)) continue;
       ++checked;
-      const CorridorResult b = test_corridor_brute_force(filtered, g, q);
-      const std::string where = std::string(to_string(tc.step)) + " corridor " + describe(q);
+      const CorridorResult b = test_corridor_brute_force(filtered, g, c.corridor, q);
+      const std::string where = std::string(to_string(tc.step)) + " corridor " + describe(c.corridor, q);
       if (tc.free && !b.free) {
         die(where + ": the avoider found it free, the brute force does not (obstacle " +
             std::to_string(b.obstacle_distance_m) + " m, unseen " + std::to_string(b.unseen_fraction) +
@@ -265,16 +265,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                           "the chosen corridor is not among the tested free ones");
     DEPTHAVOID_FUZZ_CHECK(d.free_distance_m > d.decision_distance_m, "free distance not beyond tau");
     const CorridorQuery q = avoider->query_for(d.pixel.x(), d.pixel.y());
-    if (affordable(g, q)) {
-      const CorridorResult b = test_corridor_brute_force(filtered, g, q);
+    if (affordable(g, c.corridor, q)) {
+      const CorridorResult b = test_corridor_brute_force(filtered, g, c.corridor, q);
       if (!b.free)
-        die(std::string("decision ") + to_string(d.source) + ": " + describe(q) + " is not free by the brute force");
+        die(std::string("decision ") + to_string(d.source) + ": " + describe(c.corridor, q) +
+            " is not free by the brute force");
       DEPTHAVOID_FUZZ_CHECK(close(d.free_distance_m, b.obstacle_distance_m), "decision: another free distance");
     }
     const double z = d.target_cam.z();
     DEPTHAVOID_FUZZ_CHECK(z > 0, "the target is not in front of the camera: z = " + std::to_string(z));
-    DEPTHAVOID_FUZZ_CHECK(z <= c.target_distance_m * (1 + 1e-12), "the target is beyond target_distance_m");
-    const double cap = paper ? d.free_distance_m : d.free_distance_m - c.corridor_radius_m;
+    DEPTHAVOID_FUZZ_CHECK(z <= c.selection.target_distance_m * (1 + 1e-12), "the target is beyond target_distance_m");
+    const double cap = paper ? d.free_distance_m : d.free_distance_m - c.corridor.radius_m;
     DEPTHAVOID_FUZZ_CHECK(z <= cap * (1 + 1e-12), "the target is beyond the free distance");
   }
   return 0;

@@ -59,7 +59,7 @@ Frame frame_of(const cv::Mat& left, const DepthImage& depth, const Eigen::Vector
 
 /// The library's brute force on the avoider's filtered depth, with the query process() ran.
 CorridorResult brute(const ObstacleAvoider& a, double x, double y) {
-  return test_corridor_brute_force(a.filtered_depth(), a.geometry(), a.query_for(x, y));
+  return test_corridor_brute_force(a.filtered_depth(), a.geometry(), a.config().corridor, a.query_for(x, y));
 }
 
 TEST(Budget, WorstCaseStopsAtTheBudgetAndHovers) {

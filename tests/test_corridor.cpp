@@ -57,14 +57,15 @@ StereoGeometry motorcycle_calibration() {
   return depthavoid::read_middlebury_calibration(depthavoid::test::data_path("middlebury2014-motorcycle/calib.txt"));
 }
 
+// The paper's rule (eq. 10 and its evidence rule): every test of this file.
+const depthavoid::CorridorConfig kPaperRule = [] {
+  depthavoid::CorridorConfig c;
+  c.model = depthavoid::CorridorModel::kPaper;
+  return c;
+}();
+
 CorridorQuery query(double x, double y, double radius_m, double decision_distance_m) {
-  CorridorQuery q;
-  q.model = depthavoid::CorridorModel::kPaper;
-  q.x_px = x;
-  q.y_px = y;
-  q.radius_m = radius_m;
-  q.decision_distance_m = decision_distance_m;
-  return q;
+  return {x, y, radius_m, decision_distance_m};
 }
 
 /// Eq. 3 written out: Z = b·f / (d/16 + doffs).
@@ -127,8 +128,8 @@ void expect_single_obstacle(const DepthImage& depth, const StereoGeometry& g,
   for (const double tau : {0.5 * obstacle_depth_m, 2.0 * obstacle_depth_m}) {
     const CorridorQuery q = query(xp, yp, radius_m, tau);
     const bool expect_free = !inside || tau < obstacle_depth_m;
-    std::vector<CorridorResult> results{depthavoid::test_corridor_brute_force(depth, g, q)};
-    for (const DisparityPyramid& p : pyramids) results.push_back(depthavoid::test_corridor(p, g, q));
+    std::vector<CorridorResult> results{depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q)};
+    for (const DisparityPyramid& p : pyramids) results.push_back(depthavoid::test_corridor(p, g, kPaperRule, q));
     for (size_t k = 0; k < results.size(); ++k) {
       const CorridorResult& r = results[k];
       SCOPED_TRACE(
@@ -242,14 +243,14 @@ TEST(CorridorGeometry, WallAtTwentyMetres) {
       const CorridorQuery blocked_q = query(ray[0], ray[1], r, 30.0);
       const CorridorQuery free_q = query(ray[0], ray[1], r, 15.0);
       SCOPED_TRACE(describe(blocked_q));
-      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, blocked_q),
-                                        depthavoid::test_corridor_brute_force(depth, g, blocked_q)}) {
+      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, blocked_q),
+                                        depthavoid::test_corridor_brute_force(depth, g, kPaperRule, blocked_q)}) {
         EXPECT_EQ(res.free, !sees_wall) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_DOUBLE_EQ(res.obstacle_distance_m, sees_wall ? z : kInf);  // all at the wall
       }
-      for (const CorridorResult& res :
-           {depthavoid::test_corridor(pyramid, g, free_q), depthavoid::test_corridor_brute_force(depth, g, free_q)}) {
+      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, free_q),
+                                        depthavoid::test_corridor_brute_force(depth, g, kPaperRule, free_q)}) {
         EXPECT_TRUE(res.free) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_DOUBLE_EQ(res.obstacle_distance_m, sees_wall ? z : kInf);
@@ -281,8 +282,8 @@ TEST(CorridorGeometry, HoleInAWall) {
       // Centre: the nearest wall pixel is hole_radius_px away.
       {
         const CorridorQuery q = query(xc, yc, r, 30.0);
-        const CorridorResult p = depthavoid::test_corridor(pyramid, g, q);
-        const CorridorResult b = depthavoid::test_corridor_brute_force(depth, g, q);
+        const CorridorResult p = depthavoid::test_corridor(pyramid, g, kPaperRule, q);
+        const CorridorResult b = depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q);
         for (const CorridorResult& res : {p, b}) {
           EXPECT_EQ(res.free, wide) << describe(res);
           EXPECT_TRUE(res.evidence);
@@ -299,8 +300,8 @@ TEST(CorridorGeometry, HoleInAWall) {
         for (const double angle : {0.0, 0.5 * kPi, 1.25 * kPi}) {
           const double rho = hole_radius_px - 0.5 * semi_at_wall;
           const CorridorQuery q = query(xc + rho * std::cos(angle), yc + rho * std::sin(angle), r, 30.0);
-          for (const CorridorResult& res :
-               {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
+          for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                            depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q)}) {
             EXPECT_FALSE(res.free) << describe(q) << describe(res);
             EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z_wall);
           }
@@ -318,8 +319,8 @@ TEST(CorridorGeometry, SkyNeverBlocksAndIsEvidence) {
   for (const double r : {0.0, 1.5, 1e4}) {
     for (const double tau : {1e-3, 30.0, 1e9}) {
       const CorridorQuery q = query(200.5, 300.25, r, tau);
-      for (const CorridorResult& res :
-           {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(sky, g, q)}) {
+      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                        depthavoid::test_corridor_brute_force(sky, g, kPaperRule, q)}) {
         EXPECT_TRUE(res.free) << describe(q) << describe(res);
         EXPECT_TRUE(res.evidence);
         EXPECT_EQ(res.obstacle_distance_m, kInf);
@@ -335,8 +336,8 @@ TEST(CorridorGeometry, SkyNeverBlocksAndIsEvidence) {
   mixed.at(320, 240) = kSky;
   const DisparityPyramid mixed_pyramid(mixed, 5);
   const CorridorQuery q = query(320, 240, 3.0, 1e9);
-  for (const CorridorResult& res :
-       {depthavoid::test_corridor(mixed_pyramid, g, q), depthavoid::test_corridor_brute_force(mixed, g, q)}) {
+  for (const CorridorResult& res : {depthavoid::test_corridor(mixed_pyramid, g, kPaperRule, q),
+                                    depthavoid::test_corridor_brute_force(mixed, g, kPaperRule, q)}) {
     EXPECT_TRUE(res.free) << describe(res);
     EXPECT_EQ(res.obstacle_distance_m, kInf);
   }
@@ -350,8 +351,8 @@ TEST(CorridorGeometry, AllInvalidIsNeverFree) {
   for (const double r : {0.0, 1.5, 1e4}) {
     for (const double tau : {1e-3, 30.0}) {
       const CorridorQuery q = query(319.5, 239.5, r, tau);
-      for (const CorridorResult& res :
-           {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(invalid, g, q)}) {
+      for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                        depthavoid::test_corridor_brute_force(invalid, g, kPaperRule, q)}) {
         EXPECT_FALSE(res.free) << describe(res);
         EXPECT_FALSE(res.evidence);
         EXPECT_EQ(res.obstacle_distance_m, kInf);
@@ -376,8 +377,8 @@ TEST(CorridorGeometry, EvidenceFromAnObstacleWhenTheRayPixelIsInvalid) {
     const bool inside = patch_offset < semi;
     const DisparityPyramid pyramid(depth, 7);
     const CorridorQuery q = query(xp, yp, r, 30.0);
-    for (const CorridorResult& res :
-         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
+    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                      depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q)}) {
       SCOPED_TRACE("patch offset " + std::to_string(patch_offset) + " " + describe(res));
       EXPECT_EQ(res.free, inside);
       EXPECT_EQ(res.evidence, inside);
@@ -400,8 +401,8 @@ TEST(CorridorGeometry, RayPixelOutsideTheImage) {
                         Ray{10, 479.5, false}, Ray{300, 500, false}, Ray{-3, -3, false}, Ray{700, 100, false}}) {
     ASSERT_EQ(g.contains(ray.x, ray.y), ray.on_image);
     const CorridorQuery q = query(ray.x, ray.y, 1.5, 30.0);
-    for (const CorridorResult& res :
-         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(sky, g, q)}) {
+    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                      depthavoid::test_corridor_brute_force(sky, g, kPaperRule, q)}) {
       SCOPED_TRACE(describe(q) + " " + describe(res));
       EXPECT_EQ(res.free, ray.on_image);
       EXPECT_EQ(res.evidence, ray.on_image);
@@ -414,8 +415,8 @@ TEST(CorridorGeometry, RayPixelOutsideTheImage) {
   depth.at(0, 10) = far;
   const DisparityPyramid p2(depth, 7);
   const CorridorQuery q = query(-1.0, 10.0, 1.5, 30.0);
-  for (const CorridorResult& res :
-       {depthavoid::test_corridor(p2, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
+  for (const CorridorResult& res : {depthavoid::test_corridor(p2, g, kPaperRule, q),
+                                    depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q)}) {
     EXPECT_TRUE(res.free) << describe(res);
     EXPECT_TRUE(res.evidence);
     EXPECT_DOUBLE_EQ(res.obstacle_distance_m, depth_by_hand(g, far));
@@ -436,8 +437,8 @@ TEST(CorridorGeometry, DisparityOffsetEntersTheDepth) {
   const DisparityPyramid pyramid(wall, 5);
   for (const double tau : {0.99 * z, 1.01 * z, 3.0}) {
     const CorridorQuery q = query(600, 80, 0.1, tau);
-    for (const CorridorResult& res :
-         {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(wall, g, q)}) {
+    for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, kPaperRule, q),
+                                      depthavoid::test_corridor_brute_force(wall, g, kPaperRule, q)}) {
       SCOPED_TRACE(describe(q) + " " + describe(res));
       EXPECT_EQ(res.free, tau < z);
       EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z);
@@ -698,8 +699,8 @@ struct EquivalenceStats {
 
 void check_equivalence(const DepthImage& img, const StereoGeometry& g, const DisparityPyramid& pyramid,
                        const CorridorQuery& q, EquivalenceStats& stats, const std::string& context) {
-  const CorridorResult pyr = depthavoid::test_corridor(pyramid, g, q);
-  const CorridorResult brute = depthavoid::test_corridor_brute_force(img, g, q);
+  const CorridorResult pyr = depthavoid::test_corridor(pyramid, g, kPaperRule, q);
+  const CorridorResult brute = depthavoid::test_corridor_brute_force(img, g, kPaperRule, q);
   ++stats.cases;
   if (brute.free)
     ++stats.free;
@@ -876,22 +877,22 @@ TEST(CorridorSpeedUps, FewCellsOnAFarFieldScene) {
   // A free corridor straight ahead, clear of the pole (190 px away, its ellipse ≈ 96 px) and the
   // box: its nearest obstacle is the far field.
   const CorridorQuery ahead = query(320, 240, 1.5, 30.0);
-  const CorridorResult free_result = depthavoid::test_corridor(pyramid, g, ahead);
-  const CorridorResult brute = depthavoid::test_corridor_brute_force(depth, g, ahead);
+  const CorridorResult free_result = depthavoid::test_corridor(pyramid, g, kPaperRule, ahead);
+  const CorridorResult brute = depthavoid::test_corridor_brute_force(depth, g, kPaperRule, ahead);
   ASSERT_TRUE(free_result.free) << describe(free_result);
   ASSERT_EQ(free_result.obstacle_distance_m, brute.obstacle_distance_m);
   EXPECT_GT(free_result.obstacle_distance_m, 100.0);
   std::cout << "[ speed-up 3 ] far field, free ahead: top 7 " << describe(free_result) << "\n";
   // Speed-up 3: the search starts at the top and splits only where the ellipse curve crosses.
   EXPECT_LT(free_result.cells_visited, pixels / 50) << describe(free_result);
-  const CorridorResult flat_result = depthavoid::test_corridor(flat, g, ahead);
+  const CorridorResult flat_result = depthavoid::test_corridor(flat, g, kPaperRule, ahead);
   EXPECT_EQ(flat_result.obstacle_distance_m, free_result.obstacle_distance_m);
   EXPECT_LT(5 * free_result.cells_visited, flat_result.cells_visited)
       << "top level 7: " << free_result.cells_visited << ", level 0 only: " << flat_result.cells_visited;
 
   // A blocked ray beside the pole: speed-up 2 stops at the first obstacle within τ.
   const CorridorQuery beside = query(140, 300, 1.5, 30.0);
-  const CorridorResult blocked = depthavoid::test_corridor(pyramid, g, beside);
+  const CorridorResult blocked = depthavoid::test_corridor(pyramid, g, kPaperRule, beside);
   ASSERT_FALSE(blocked.free) << describe(blocked);
   std::cout << "[ speed-up 2 ] far field, blocked beside the pole: " << describe(blocked) << "\n";
   EXPECT_LE(blocked.obstacle_distance_m, 30.0);
@@ -899,8 +900,8 @@ TEST(CorridorSpeedUps, FewCellsOnAFarFieldScene) {
 
   // The brute force visits every pixel, the pyramid a tiny fraction.
   for (const CorridorQuery& q : {ahead, beside}) {
-    const CorridorResult p = depthavoid::test_corridor(pyramid, g, q);
-    const CorridorResult b = depthavoid::test_corridor_brute_force(depth, g, q);
+    const CorridorResult p = depthavoid::test_corridor(pyramid, g, kPaperRule, q);
+    const CorridorResult b = depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q);
     EXPECT_EQ(b.cells_visited, pixels);
     EXPECT_LT(100 * p.cells_visited, b.cells_visited) << describe(q) << describe(p);
   }
@@ -934,12 +935,13 @@ TEST(CorridorSpeedUps, EarlyStopAtTheFirstObstacleWithinTau) {
   const StereoGeometry g = paper_rig();
   const DepthImage depth = slanted_scene(g);
   const DisparityPyramid pyramid(depth, 5);
-  const CorridorResult blocked = depthavoid::test_corridor(pyramid, g, query(320, 240, 1.5, 30.0));
+  const CorridorResult blocked = depthavoid::test_corridor(pyramid, g, kPaperRule, query(320, 240, 1.5, 30.0));
   const CorridorQuery passing = query(320, 240, 1.5, 5.0);
-  const CorridorResult full = depthavoid::test_corridor(pyramid, g, passing);
+  const CorridorResult full = depthavoid::test_corridor(pyramid, g, kPaperRule, passing);
   ASSERT_FALSE(blocked.free);
   ASSERT_TRUE(full.free);
-  ASSERT_EQ(full.obstacle_distance_m, depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
+  ASSERT_EQ(full.obstacle_distance_m,
+            depthavoid::test_corridor_brute_force(depth, g, kPaperRule, passing).obstacle_distance_m);
   std::cout << "[ speed-up 2 ] blocked " << describe(blocked) << ", free " << describe(full) << "\n";
   EXPECT_LT(blocked.cells_visited, 40) << describe(blocked);
   EXPECT_LT(4 * blocked.cells_visited, full.cells_visited)
@@ -956,9 +958,10 @@ TEST(CorridorSpeedUps, SkipsCellsThatCannotBeNearer) {
   for (const int top : {4, 7}) {
     const DisparityPyramid pyramid(depth, top);
     const CorridorQuery passing = query(320, 240, 1.5, 5.0);
-    const CorridorResult full = depthavoid::test_corridor(pyramid, g, passing);
+    const CorridorResult full = depthavoid::test_corridor(pyramid, g, kPaperRule, passing);
     ASSERT_TRUE(full.free);
-    ASSERT_EQ(full.obstacle_distance_m, depthavoid::test_corridor_brute_force(depth, g, passing).obstacle_distance_m);
+    ASSERT_EQ(full.obstacle_distance_m,
+              depthavoid::test_corridor_brute_force(depth, g, kPaperRule, passing).obstacle_distance_m);
     std::cout << "[ speed-up 1 ] top " << top << " free " << describe(full) << "\n";
     EXPECT_LT(full.cells_visited, 300) << describe(full);
   }
@@ -983,14 +986,14 @@ TEST(CorridorThreads, TwoThreadsOnOneConstPyramid) {
         query(ray[0], ray[1], gen.log_uniform(0.01, 20.0), gen.log_uniform(0.5 * range[0], 2.0 * range[1])));
   }
   std::vector<CorridorResult> sequential;
-  for (const CorridorQuery& q : queries) sequential.push_back(depthavoid::test_corridor(pyramid, g, q));
+  for (const CorridorQuery& q : queries) sequential.push_back(depthavoid::test_corridor(pyramid, g, kPaperRule, q));
 
   const DisparityPyramid& shared = pyramid;
   std::vector<CorridorResult> a(queries.size()), b(queries.size());
   auto run = [&](std::vector<CorridorResult>& out, bool reverse) {
     for (size_t n = 0; n < queries.size(); ++n) {
       const size_t k = reverse ? queries.size() - 1 - n : n;
-      out[k] = depthavoid::test_corridor(shared, g, queries[k]);
+      out[k] = depthavoid::test_corridor(shared, g, kPaperRule, queries[k]);
     }
   };
   std::thread t1(run, std::ref(a), false);
@@ -1027,11 +1030,11 @@ TEST(CorridorBadInput, InvalidQueriesThrow) {
   for (const CorridorQuery& q : bad) {
     SCOPED_TRACE(describe(q));
     EXPECT_THROW(q.validate(), depthavoid::Error);
-    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, q), depthavoid::Error);
-    EXPECT_THROW(depthavoid::test_corridor_brute_force(depth, g, q), depthavoid::Error);
+    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, kPaperRule, q), depthavoid::Error);
+    EXPECT_THROW(depthavoid::test_corridor_brute_force(depth, g, kPaperRule, q), depthavoid::Error);
   }
   try {
-    depthavoid::test_corridor(pyramid, g, query(10, 10, -1.0, 30));
+    depthavoid::test_corridor(pyramid, g, kPaperRule, query(10, 10, -1.0, 30));
     ADD_FAILURE() << "no exception";
   } catch (const depthavoid::Error& e) {
     const std::string what = e.what();
@@ -1039,7 +1042,7 @@ TEST(CorridorBadInput, InvalidQueriesThrow) {
     EXPECT_NE(what.find("radius_m"), std::string::npos) << what;
   }
   // Valid edge values do not throw.
-  EXPECT_NO_THROW(depthavoid::test_corridor(pyramid, g, query(-100, 1e6, 0.0, 1e-9)));
+  EXPECT_NO_THROW(depthavoid::test_corridor(pyramid, g, kPaperRule, query(-100, 1e6, 0.0, 1e-9)));
 }
 
 TEST(CorridorBadInput, PyramidMustMatchTheGeometryAndBeBuilt) {
@@ -1047,13 +1050,14 @@ TEST(CorridorBadInput, PyramidMustMatchTheGeometryAndBeBuilt) {
   const CorridorQuery q = query(10, 10, 1.5, 30);
   for (const cv::Size other : {cv::Size(48, 64), cv::Size(63, 48), cv::Size(64, 49), cv::Size(128, 96)}) {
     const DisparityPyramid pyramid(DepthImage(other.width, other.height, 100), 3);
-    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, q), depthavoid::Error) << other.width << "x" << other.height;
+    EXPECT_THROW(depthavoid::test_corridor(pyramid, g, kPaperRule, q), depthavoid::Error)
+        << other.width << "x" << other.height;
   }
   // Same padded size (64×48 and 60×45 both pad to 64×48 at level 4) is still another image.
   const DisparityPyramid padded_same(DepthImage(60, 45, 100), 4);
-  EXPECT_THROW(depthavoid::test_corridor(padded_same, g, q), depthavoid::Error);
+  EXPECT_THROW(depthavoid::test_corridor(padded_same, g, kPaperRule, q), depthavoid::Error);
   const DisparityPyramid unbuilt;
-  EXPECT_THROW(depthavoid::test_corridor(unbuilt, g, q), depthavoid::Error);
+  EXPECT_THROW(depthavoid::test_corridor(unbuilt, g, kPaperRule, q), depthavoid::Error);
 }
 
 }  // namespace
@@ -1070,23 +1074,23 @@ TEST(CorridorVisitor, SeesEveryVisitedCell) {
     for (int y = 0; y < 72; ++y)
       for (int x = 0; x < 96; ++x) depth.at(x, y) = static_cast<std::int16_t>(value(rng) * ((x / 16 + y / 16) % 3));
     const depthavoid::DisparityPyramid pyramid(depth, 4);
-    depthavoid::CorridorQuery q{px(rng), py(rng), radius(rng), tau(rng)};
-    q.model = depthavoid::CorridorModel::kPaper;
+    const depthavoid::CorridorQuery q{px(rng), py(rng), radius(rng), tau(rng)};
     int seen = 0, inside = 0;
     double last_inside_m = 0;
-    const auto r = depthavoid::test_corridor(pyramid, g, q, [&](int level, int i, int j, depthavoid::CellOutcome o) {
-      ++seen;
-      if (o == depthavoid::CellOutcome::kInside) {
-        ++inside;
-        last_inside_m = g.depth_from_disparity(pyramid.at(level, i, j) / 16.0);
-      }
-    });
+    const auto r =
+        depthavoid::test_corridor(pyramid, g, kPaperRule, q, [&](int level, int i, int j, depthavoid::CellOutcome o) {
+          ++seen;
+          if (o == depthavoid::CellOutcome::kInside) {
+            ++inside;
+            last_inside_m = g.depth_from_disparity(pyramid.at(level, i, j) / 16.0);
+          }
+        });
     ASSERT_EQ(seen, r.cells_visited) << "case " << k;
     if (!r.free && std::isfinite(r.obstacle_distance_m)) {
       ASSERT_GT(inside, 0);
       ASSERT_LE(last_inside_m, q.decision_distance_m);
       ASSERT_EQ(last_inside_m, r.obstacle_distance_m);
     }
-    EXPECT_EQ(depthavoid::test_corridor(pyramid, g, q).free, r.free);
+    EXPECT_EQ(depthavoid::test_corridor(pyramid, g, kPaperRule, q).free, r.free);
   }
 }

@@ -1,4 +1,4 @@
-// Tests of the corridor rule passed once per frame (corridor.hpp: CorridorConfig, CorridorRay,
+// Tests of the corridor rule passed once per frame (corridor.hpp: CorridorConfig, CorridorQuery,
 // test_corridor(pyramid, geometry, rule, ray, slices, on_cell)):
 //
 //  1. The rule + ray overload decides as the CorridorQuery overload does, field for field, in
@@ -25,7 +25,6 @@ using depthavoid::AvoiderConfig;
 using depthavoid::CorridorConfig;
 using depthavoid::CorridorModel;
 using depthavoid::CorridorQuery;
-using depthavoid::CorridorRay;
 using depthavoid::CorridorResult;
 using depthavoid::CorridorSlices;
 using depthavoid::DepthImage;
@@ -60,7 +59,9 @@ struct Visit {
   bool operator==(const Visit& o) const { return level == o.level && i == o.i && j == o.j && outcome == o.outcome; }
 };
 
-TEST(CorridorRule, RuleAndRayDecideAsTheQuery) {
+// A test with its slices computed and one with the frame's slices given decide alike, and the
+// rule's own r and τ are not read (the query's are).
+TEST(CorridorRule, SlicesComputedOrGivenDecideAlike) {
   const StereoGeometry g = camera();
   Rng rng = depthavoid::test::rng(11);
   int free = 0, blocked = 0, unseen = 0;
@@ -69,24 +70,23 @@ TEST(CorridorRule, RuleAndRayDecideAsTheQuery) {
     DisparityPyramid pyramid;
     pyramid.build(depth, 5);
     for (int k = 0; k < 25; ++k) {
-      CorridorQuery q;
-      q.x_px = uniform(rng, -20, g.width + 20);
-      q.y_px = uniform(rng, -20, g.height + 20);
-      q.radius_m = uniform(rng, 0.2, 2.5);
-      q.decision_distance_m = uniform(rng, 3.0, 50.0);
-      q.model = uniform(rng, 0, 1) < 0.3 ? CorridorModel::kPaper : CorridorModel::kSafe;
-      q.near_distance_m = uniform(rng, 2.0, 8.0);
-      q.max_unseen_fraction = uniform(rng, 0.0, 0.3);
-      q.allow_outside_image = uniform(rng, 0, 1) < 0.3;
+      const CorridorQuery q{uniform(rng, -20, g.width + 20), uniform(rng, -20, g.height + 20), uniform(rng, 0.2, 2.5),
+                            uniform(rng, 3.0, 50.0)};
+      CorridorConfig rule;
+      rule.model = uniform(rng, 0, 1) < 0.3 ? CorridorModel::kPaper : CorridorModel::kSafe;
+      rule.near_distance_m = uniform(rng, 2.0, 8.0);
+      rule.max_unseen_fraction = uniform(rng, 0.0, 0.3);
+      rule.allow_outside_image = uniform(rng, 0, 1) < 0.3;
       std::vector<Visit> by_query, by_rule;
       const CorridorResult a =
-          depthavoid::test_corridor(pyramid, g, q, [&](int l, int i, int j, depthavoid::CellOutcome o) {
+          depthavoid::test_corridor(pyramid, g, rule, q, [&](int l, int i, int j, depthavoid::CellOutcome o) {
             by_query.push_back({l, i, j, o});
           });
-      const CorridorConfig rule{q.model, 99.0, 999.0, q.near_distance_m, q.max_unseen_fraction, q.allow_outside_image};
-      const CorridorRay ray{q.x_px, q.y_px, q.radius_m, q.decision_distance_m};
+      CorridorConfig other = rule;
+      other.radius_m = 99.0;
+      other.decision_distance_m = 999.0;
       const CorridorResult b =
-          depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(q.near_distance_m, q.decision_distance_m),
+          depthavoid::test_corridor(pyramid, g, other, q, CorridorSlices(rule.near_distance_m, q.decision_distance_m),
                                     [&](int l, int i, int j, depthavoid::CellOutcome o) {
                                       by_rule.push_back({l, i, j, o});
                                     });
@@ -112,7 +112,7 @@ TEST(CorridorRule, SlicesOfOtherDistancesAreRefused) {
   DisparityPyramid pyramid;
   pyramid.build(scene(g, rng), 5);
   const CorridorConfig rule;  // safe model, z_near 5 m
-  const CorridorRay ray{160, 120, 1.5, 30.0};
+  const CorridorQuery ray{160, 120, 1.5, 30.0};
   const auto none = [](int, int, int, depthavoid::CellOutcome) {};
   EXPECT_NO_THROW(depthavoid::test_corridor(pyramid, g, rule, ray, CorridorSlices(5.0, 30.0), none));
   depthavoid::test::expect_error(
@@ -130,7 +130,8 @@ TEST(CorridorRule, SlicesOfOtherDistancesAreRefused) {
   // The ray and the rule are checked.
   depthavoid::test::expect_error(
       [&] {
-        depthavoid::test_corridor(pyramid, g, rule, CorridorRay{160, 120, -1.0, 30.0}, CorridorSlices(5.0, 30.0), none);
+        depthavoid::test_corridor(pyramid, g, rule, CorridorQuery{160, 120, -1.0, 30.0}, CorridorSlices(5.0, 30.0),
+                                  none);
       },
       {"radius_m", "-1"});
   CorridorConfig bad = rule;
@@ -150,12 +151,8 @@ TEST(CorridorRule, OneSetOfDefaults) {
   EXPECT_EQ(a.corridor.near_distance_m, c.near_distance_m);
   EXPECT_EQ(a.corridor.max_unseen_fraction, c.max_unseen_fraction);
   EXPECT_EQ(a.corridor.allow_outside_image, c.allow_outside_image);
-  EXPECT_EQ(q.model, c.model);
   EXPECT_EQ(q.radius_m, c.radius_m);
   EXPECT_EQ(q.decision_distance_m, c.decision_distance_m);
-  EXPECT_EQ(q.near_distance_m, c.near_distance_m);
-  EXPECT_EQ(q.max_unseen_fraction, c.max_unseen_fraction);
-  EXPECT_EQ(q.allow_outside_image, c.allow_outside_image);
 }
 
 // CorridorConfig::validate names the struct and the first field out of range; the defaults pass.
@@ -202,8 +199,8 @@ TEST(CorridorRule, AvoiderTestsWithItsRuleAndQueryFor) {
     EXPECT_EQ(q.radius_m, t.radius_m);
     EXPECT_GE(q.radius_m, a.corridor.radius_m);  // widened by the path offset (about 0 on the velocity's ray)
     EXPECT_EQ(q.decision_distance_m, d.decision_distance_m);
-    EXPECT_EQ(q.near_distance_m, 6.0);
-    const CorridorResult r = depthavoid::test_corridor(avoider.pyramid(), g, q);
+    EXPECT_EQ(avoider.config().corridor.near_distance_m, 6.0);
+    const CorridorResult r = depthavoid::test_corridor(avoider.pyramid(), g, avoider.config().corridor, q);
     EXPECT_EQ(r.free, t.free);
     EXPECT_EQ(r.seen, t.seen);
   }

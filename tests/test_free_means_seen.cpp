@@ -39,6 +39,7 @@
 namespace {
 
 using depthavoid::AvoiderConfig;
+using depthavoid::CorridorConfig;
 using depthavoid::CorridorModel;
 using depthavoid::CorridorQuery;
 using depthavoid::CorridorResult;
@@ -77,7 +78,7 @@ CorridorQuery safe_query(double x, double y, double r, double tau) {
   q.y_px = y;
   q.radius_m = r;
   q.decision_distance_m = tau;
-  return q;  // the defaults are the safe model's
+  return q;
 }
 
 cv::Mat texture(int w, int h, std::uint64_t seed) {
@@ -185,18 +186,19 @@ TEST(SafeCrossSection, CornerObstacleAt095RadiusBlocksOnlyTheSafeModel) {
   ASSERT_GT(std::pow((x - xp) / axes.x(), 2) + std::pow((y - yp) / axes.y(), 2), 1.0);
 
   const DisparityPyramid pyramid(depth, 5);
-  CorridorQuery safe = safe_query(xp, yp, r, 30.0);
+  const CorridorQuery query = safe_query(xp, yp, r, 30.0);
+  CorridorConfig safe;
   safe.allow_outside_image = true;  // the corner corridor leaves the image: isolate the geometry
   safe.max_unseen_fraction = 1.0;
-  CorridorQuery paper = safe;
+  CorridorConfig paper = safe;
   paper.model = CorridorModel::kPaper;
-  for (const CorridorResult& res :
-       {depthavoid::test_corridor(pyramid, g, safe), depthavoid::test_corridor_brute_force(depth, g, safe)}) {
+  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, safe, query),
+                                    depthavoid::test_corridor_brute_force(depth, g, safe, query)}) {
     EXPECT_FALSE(res.free);
     EXPECT_DOUBLE_EQ(res.obstacle_distance_m, z);
   }
-  for (const CorridorResult& res :
-       {depthavoid::test_corridor(pyramid, g, paper), depthavoid::test_corridor_brute_force(depth, g, paper)}) {
+  for (const CorridorResult& res : {depthavoid::test_corridor(pyramid, g, paper, query),
+                                    depthavoid::test_corridor_brute_force(depth, g, paper, query)}) {
     EXPECT_TRUE(res.free);
     EXPECT_EQ(res.obstacle_distance_m, kInf);
   }
@@ -270,24 +272,25 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
     const DisparityPyramid pyramid(c.depth, c.top);
     for (int k = 0; k < 6 && cases < total; ++k) {
       const int w = c.g.width, h = c.g.height;
+      CorridorConfig rule;
       CorridorQuery q = safe_query(uniform(rng, -0.2 * w, 1.2 * w), uniform(rng, -0.2 * h, 1.2 * h),
                                    uniform(rng, 0.05, 2.0), std::exp(uniform(rng, std::log(3.0), std::log(120.0))));
       // z_near such that the nearest slice spans at most about 50 px (the brute force enumerates it).
       const double reach_at_1m = c.g.focal_px * q.radius_m * 3.0;
-      q.near_distance_m = std::max(reach_at_1m / 50.0, uniform(rng, 0.2, 1.2) * q.decision_distance_m);
+      rule.near_distance_m = std::max(reach_at_1m / 50.0, uniform(rng, 0.2, 1.2) * q.decision_distance_m);
       const double limits[] = {0.0, 0.02, 0.05, 0.2, 0.5, 1.0};
-      q.max_unseen_fraction = limits[uniform_int(rng, 0, 5)];
-      q.allow_outside_image = chance(rng, 0.3);
-      const CorridorResult fast = depthavoid::test_corridor(pyramid, c.g, q);
-      const CorridorResult ref = depthavoid::test_corridor_brute_force(c.depth, c.g, q);
+      rule.max_unseen_fraction = limits[uniform_int(rng, 0, 5)];
+      rule.allow_outside_image = chance(rng, 0.3);
+      const CorridorResult fast = depthavoid::test_corridor(pyramid, c.g, rule, q);
+      const CorridorResult ref = depthavoid::test_corridor_brute_force(c.depth, c.g, rule, q);
       ++cases;
       if (ref.free) ++brute_free;
       if (!ref.seen) ++unseen;
       if (ref.seen && !ref.free) ++blocked;
       std::ostringstream err;
       if (fast.seen && fast.unseen_fraction < ref.unseen_fraction - 1e-12) err << "unseen share below the reference; ";
-      if (!fast.seen && !(fast.unseen_fraction > q.max_unseen_fraction) &&
-          !(fast.leaves_image && !q.allow_outside_image))
+      if (!fast.seen && !(fast.unseen_fraction > rule.max_unseen_fraction) &&
+          !(fast.leaves_image && !rule.allow_outside_image))
         err << "not seen without a reason; ";
       if (ref.leaves_image && !fast.leaves_image) err << "leaves the image but the pyramid says not; ";
       if (fast.seen && !ref.seen) err << "seen where the reference is not; ";
@@ -310,8 +313,8 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
       ++failures;
       ADD_FAILURE() << err.str() << " case " << cases << ": " << w << "x" << h << " f " << c.g.focal_px << " ray ("
                     << q.x_px << ", " << q.y_px << ") r " << q.radius_m << " tau " << q.decision_distance_m << " near "
-                    << q.near_distance_m << " max unseen " << q.max_unseen_fraction << " outside "
-                    << q.allow_outside_image << " | fast free " << fast.free << " seen " << fast.seen << " unseen "
+                    << rule.near_distance_m << " max unseen " << rule.max_unseen_fraction << " outside "
+                    << rule.allow_outside_image << " | fast free " << fast.free << " seen " << fast.seen << " unseen "
                     << fast.unseen_fraction << " obstacle " << fast.obstacle_distance_m << " | ref free " << ref.free
                     << " seen " << ref.seen << " unseen " << ref.unseen_fraction << " obstacle "
                     << ref.obstacle_distance_m;
@@ -333,8 +336,8 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
 }
 
 // The avoider computes the depth slices once per frame and passes them to every test: the result
-// is the same as with the slices computed per test, and slices made for other distances than the
-// query's are not used (the query's own are computed).
+// is the same as with the slices computed per test, and slices made for another z_near than the
+// rule's are refused (an Error, not a silent recomputation).
 TEST(SafeEquivalence, SlicesGivenOnceAreTheSlicesComputedPerTest) {
   Rng rng = depthavoid::test::rng(94);
   const int total = depthavoid::test::case_count(3000);
@@ -345,27 +348,32 @@ TEST(SafeEquivalence, SlicesGivenOnceAreTheSlicesComputedPerTest) {
     const DisparityPyramid pyramid(c.depth, c.top);
     for (int k = 0; k < 6 && cases < total; ++k, ++cases) {
       const int w = c.g.width, h = c.g.height;
+      CorridorConfig rule;
       CorridorQuery q = safe_query(uniform(rng, -0.2 * w, 1.2 * w), uniform(rng, -0.2 * h, 1.2 * h),
                                    uniform(rng, 0.05, 2.0), std::exp(uniform(rng, std::log(3.0), std::log(120.0))));
-      q.near_distance_m = uniform(rng, 0.05, 1.2) * q.decision_distance_m;
-      q.max_unseen_fraction = uniform(rng, 0.0, 0.3);
-      q.allow_outside_image = chance(rng, 0.3);
-      const depthavoid::CorridorSlices own(q.near_distance_m, q.decision_distance_m);
-      const depthavoid::CorridorSlices other(0.5 * q.near_distance_m, q.decision_distance_m);
+      rule.near_distance_m = uniform(rng, 0.05, 1.2) * q.decision_distance_m;
+      rule.max_unseen_fraction = uniform(rng, 0.0, 0.3);
+      rule.allow_outside_image = chance(rng, 0.3);
+      const depthavoid::CorridorSlices own(rule.near_distance_m, q.decision_distance_m);
+      const depthavoid::CorridorSlices other(0.5 * rule.near_distance_m, q.decision_distance_m);
       if (own.count > 1) ++several_slices;
       // They hold what corridor_slices gives for these distances.
       std::array<double, depthavoid::kMaxCorridorSlices> depths{}, weights{};
-      const int n = depthavoid::corridor_slices(q.near_distance_m, q.decision_distance_m, depths, weights);
+      const int n = depthavoid::corridor_slices(rule.near_distance_m, q.decision_distance_m, depths, weights);
       ASSERT_EQ(own.count, n);
       for (size_t s = 0; s < static_cast<size_t>(n); ++s) {
         ASSERT_EQ(own.depths[s], depths[s]) << s;
         ASSERT_EQ(own.weights[s], weights[s]) << s;
       }
-      ASSERT_TRUE(own.matches(q));
-      ASSERT_FALSE(other.matches(q));
-      const CorridorResult per_test = depthavoid::test_corridor(pyramid, c.g, q);
-      for (const depthavoid::CorridorSlices* given : {&own, &other}) {
-        const CorridorResult r = depthavoid::test_corridor(pyramid, c.g, q, *given, none);
+      ASSERT_TRUE(own.matches(rule, q));
+      ASSERT_FALSE(other.matches(rule, q));
+      const CorridorResult per_test = depthavoid::test_corridor(pyramid, c.g, rule, q);
+      // Slices of another z_near are refused (the frame's slices must be the rule's).
+      if (rule.model == CorridorModel::kSafe) {
+        EXPECT_THROW((void)depthavoid::test_corridor(pyramid, c.g, rule, q, other, none), depthavoid::Error);
+      }
+      for (const depthavoid::CorridorSlices* given : {&own}) {
+        const CorridorResult r = depthavoid::test_corridor(pyramid, c.g, rule, q, *given, none);
         const bool same = r.free == per_test.free && r.seen == per_test.seen && r.evidence == per_test.evidence &&
                           r.leaves_image == per_test.leaves_image && r.unseen_fraction == per_test.unseen_fraction &&
                           r.obstacle_distance_m == per_test.obstacle_distance_m &&
@@ -395,11 +403,12 @@ TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
   const DisparityPyramid pyramid(depth, 5);
   double worst_excess = 0;
   for (int k = 0; k < 200; ++k) {
+    CorridorConfig rule;
     CorridorQuery q = safe_query(uniform(rng, 60, 260), uniform(rng, 60, 180), 1.5, 30.0);
-    q.near_distance_m = 8.0;
-    q.max_unseen_fraction = 1.0;
-    const CorridorResult fast = depthavoid::test_corridor(pyramid, g, q);
-    const CorridorResult ref = depthavoid::test_corridor_brute_force(depth, g, q);
+    rule.near_distance_m = 8.0;
+    rule.max_unseen_fraction = 1.0;
+    const CorridorResult fast = depthavoid::test_corridor(pyramid, g, rule, q);
+    const CorridorResult ref = depthavoid::test_corridor_brute_force(depth, g, rule, q);
     ASSERT_GE(fast.unseen_fraction, ref.unseen_fraction - 1e-12);
     worst_excess = std::max(worst_excess, fast.unseen_fraction - ref.unseen_fraction);
   }
@@ -477,20 +486,24 @@ TEST(FreeMeansSeen, CorridorAtTheImageBorderIsNotFree) {
   const StereoGeometry g = paper_camera(320, 240);
   const DepthImage depth(320, 240, d_of(g, 100.0));
   const DisparityPyramid pyramid(depth, 5);
+  CorridorConfig rule;
   CorridorQuery q = safe_query(15.5, 239.5, 1.5, 30.0);
   for (const CorridorResult& r :
-       {depthavoid::test_corridor(pyramid, g, q), depthavoid::test_corridor_brute_force(depth, g, q)}) {
+       {depthavoid::test_corridor(pyramid, g, rule, q), depthavoid::test_corridor_brute_force(depth, g, rule, q)}) {
     EXPECT_FALSE(r.free);
     EXPECT_FALSE(r.seen);
     EXPECT_TRUE(r.leaves_image);
     EXPECT_GT(r.unseen_fraction, 0.25);
   }
-  q.model = CorridorModel::kPaper;
-  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);  // the paper frees it
+  rule.model = CorridorModel::kPaper;
+  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, rule, q).free);  // the paper frees it
   // The same ray in the middle of the image is free in both models.
   q = safe_query(159.5, 119.5, 1.5, 30.0);
-  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);
-  EXPECT_TRUE(depthavoid::test_corridor_brute_force(depth, g, q).free);
+  for (const CorridorModel model : {CorridorModel::kSafe, CorridorModel::kPaper}) {
+    rule.model = model;
+    EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, rule, q).free);
+    EXPECT_TRUE(depthavoid::test_corridor_brute_force(depth, g, rule, q).free);
+  }
 }
 
 // All invalid but the ray pixel, which is far: the paper frees it (evidence), the safe model not.
@@ -499,13 +512,14 @@ TEST(FreeMeansSeen, CorridorSeenOnlyThroughInvalidPixelsIsNotFree) {
   DepthImage depth(320, 240, kInvalid);
   depth.at(160, 120) = d_of(g, 200.0);
   const DisparityPyramid pyramid(depth, 5);
+  CorridorConfig rule;
   CorridorQuery q = safe_query(160, 120, 1.5, 30.0);
-  const CorridorResult safe = depthavoid::test_corridor(pyramid, g, q);
+  const CorridorResult safe = depthavoid::test_corridor(pyramid, g, rule, q);
   EXPECT_FALSE(safe.free);
   EXPECT_FALSE(safe.seen);
   EXPECT_GT(safe.unseen_fraction, 0.99);
-  q.model = CorridorModel::kPaper;
-  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, q).free);
+  rule.model = CorridorModel::kPaper;
+  EXPECT_TRUE(depthavoid::test_corridor(pyramid, g, rule, q).free);
 }
 
 // The matcher's blind band: with the band's columns configured, a corridor over it is unseen
@@ -659,15 +673,16 @@ TEST(FreeMeansSeen, CurvedPathOntoANewRayMustBeFree) {
   }
   // The paper's ray is refused by the safe model because of the swept path: its straight
   // corridor of radius r is free, the one widened by the path offset is not.
+  CorridorConfig rule;
   CorridorQuery q = safe_query(dp.pixel.x(), dp.pixel.y(), safe.corridor.radius_m, ds.decision_distance_m);
-  q.near_distance_m = safe.corridor.near_distance_m;
-  q.max_unseen_fraction = 1.0;  // the geometry alone
-  q.allow_outside_image = true;
-  EXPECT_TRUE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
+  rule.near_distance_m = safe.corridor.near_distance_m;
+  rule.max_unseen_fraction = 1.0;  // the geometry alone
+  rule.allow_outside_image = true;
+  EXPECT_TRUE(depthavoid::test_corridor(sa.pyramid(), g, rule, q).free);
   q.radius_m += depthavoid::path_offset_m(safe.vehicle, v_cam, u_paper);
   EXPECT_GT(q.radius_m, pole_from_ray);
-  EXPECT_FALSE(depthavoid::test_corridor(sa.pyramid(), g, q).free);
-  EXPECT_FALSE(depthavoid::test_corridor_brute_force(sa.filtered_depth(), g, q).free);
+  EXPECT_FALSE(depthavoid::test_corridor(sa.pyramid(), g, rule, q).free);
+  EXPECT_FALSE(depthavoid::test_corridor_brute_force(sa.filtered_depth(), g, rule, q).free);
   std::cout << "[ curved path ] paper: " << depthavoid::to_string(dp.source) << " at "
             << std::atan2(u_paper.x(), u_paper.z()) * 180 / kPi << " deg, pole " << pole_from_ray << " m from its ray, "
             << pole_to_path(u_paper) << " m from its path; safe: " << depthavoid::to_string(ds.source) << "\n";
@@ -748,12 +763,12 @@ TEST(FreeMeansSeen, NewFieldsAreValidated) {
       },
       {"unseen_columns.left", "161", "160"});
   bad([](AvoiderConfig& c) { c.corridor.model = static_cast<CorridorModel>(7); }, {"corridor.model"});
-  CorridorQuery q = safe_query(1, 1, 1, 10);
-  q.near_distance_m = -1;
-  depthavoid::test::expect_error([&] { q.validate(); }, {"near_distance_m"});
-  q = safe_query(1, 1, 1, 10);
-  q.max_unseen_fraction = -0.1;
-  depthavoid::test::expect_error([&] { q.validate(); }, {"max_unseen_fraction"});
+  CorridorConfig rule;
+  rule.near_distance_m = -1;
+  depthavoid::test::expect_error([&] { rule.validate(); }, {"CorridorConfig.near_distance_m"});
+  rule = CorridorConfig{};
+  rule.max_unseen_fraction = -0.1;
+  depthavoid::test::expect_error([&] { rule.validate(); }, {"CorridorConfig.max_unseen_fraction"});
 }
 
 }  // namespace
@@ -819,10 +834,11 @@ TEST(SafeEquivalence, ExtremeQueriesStayDefined) {
       for (const double tau : {1e-6, 30.0, 1e300}) {
         for (const double near : {1e-300, 1e-3, 5.0, 1e300}) {
           for (const bool outside : {false, true}) {
+            CorridorConfig rule;
             CorridorQuery q = safe_query(x, 23.5, r, tau);
-            q.near_distance_m = near;
-            q.allow_outside_image = outside;
-            const CorridorResult res = depthavoid::test_corridor(pyramid, g, q);
+            rule.near_distance_m = near;
+            rule.allow_outside_image = outside;
+            const CorridorResult res = depthavoid::test_corridor(pyramid, g, rule, q);
             ++cases;
             EXPECT_TRUE(res.unseen_fraction >= 0.0 && res.unseen_fraction <= 1.0) << res.unseen_fraction;
             EXPECT_FALSE(res.free && !outside && res.leaves_image);

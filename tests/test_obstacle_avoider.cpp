@@ -88,9 +88,10 @@ AvoiderConfig paper_config() {
 }
 
 CorridorResult brute(const ObstacleAvoider& a, double x, double y) {
-  CorridorQuery q{x, y, a.config().corridor.radius_m, a.config().corridor.decision_distance_m};
-  q.model = depthavoid::CorridorModel::kPaper;
-  return depthavoid::test_corridor_brute_force(a.filtered_depth(), a.geometry(), q);
+  const CorridorQuery q{x, y, a.config().corridor.radius_m, a.config().corridor.decision_distance_m};
+  depthavoid::CorridorConfig rule = a.config().corridor;
+  rule.model = depthavoid::CorridorModel::kPaper;
+  return depthavoid::test_corridor_brute_force(a.filtered_depth(), a.geometry(), rule, q);
 }
 
 /// The velocity's ray pixel as the avoider defines it (zero or backward velocity: optical axis).

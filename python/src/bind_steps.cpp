@@ -134,17 +134,17 @@ void bind_steps(py::module_& m) {
           py::arg("bx0"), py::arg("by0"), py::arg("bx1"), py::arg("by1"));
 
   // ---- the corridor test (§4.2) ----------------------------------------------------------------
-  py::class_<CorridorQuery> query(m, "CorridorQuery", "One corridor to test.");
+  py::class_<CorridorQuery> query(m, "CorridorQuery",
+                                  "One corridor test's own values: the ray pixel, r and tau; the rest of the rule is "
+                                  "a CorridorConfig.");
   kwargs_init<CorridorQuery>(query);
   query.def_readwrite("x_px", &CorridorQuery::x_px)
       .def_readwrite("y_px", &CorridorQuery::y_px)
       .def_readwrite("radius_m", &CorridorQuery::radius_m)
       .def_readwrite("decision_distance_m", &CorridorQuery::decision_distance_m)
-      .def_readwrite("model", &CorridorQuery::model)
-      .def_readwrite("near_distance_m", &CorridorQuery::near_distance_m)
-      .def_readwrite("max_unseen_fraction", &CorridorQuery::max_unseen_fraction)
-      .def_readwrite("allow_outside_image", &CorridorQuery::allow_outside_image)
-      .def("validate", &CorridorQuery::validate);
+      .def(
+          "validate", [](const CorridorQuery& q) { q.validate(); },
+          "Raises depthavoid.Error naming the first value out of range.");
   value_type<CorridorQuery>(query);
 
   py::class_<CorridorResult> result(m, "CorridorResult", "What a corridor test found.");
@@ -171,23 +171,24 @@ void bind_steps(py::module_& m) {
       "The depth slices (m) of the safe model's observation check and their weights: (depths, weights).");
   m.def(
       "test_corridor",
-      [](const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q, py::object on_cell) {
+      [](const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorConfig& rule, const CorridorQuery& q,
+         py::object on_cell) {
         if (on_cell.is_none()) {
           py::gil_scoped_release release;
-          return test_corridor(pyramid, g, q);
+          return test_corridor(pyramid, g, rule, q);
         }
-        return test_corridor(pyramid, g, q,
+        return test_corridor(pyramid, g, rule, q,
                              [&](int level, int i, int j, CellOutcome outcome) { on_cell(level, i, j, outcome); });
       },
-      py::arg("pyramid"), py::arg("geometry"), py::arg("query"), py::arg("on_cell") = py::none(),
+      py::arg("pyramid"), py::arg("geometry"), py::arg("rule"), py::arg("query"), py::arg("on_cell") = py::none(),
       "The pyramid search (§4.2); on_cell(level, i, j, CellOutcome) is called for every visited cell.");
   m.def(
       "test_corridor_brute_force",
-      [](const DepthImage& d, const StereoGeometry& g, const CorridorQuery& q) {
+      [](const DepthImage& d, const StereoGeometry& g, const CorridorConfig& rule, const CorridorQuery& q) {
         py::gil_scoped_release release;
-        return test_corridor_brute_force(d, g, q);
+        return test_corridor_brute_force(d, g, rule, q);
       },
-      py::arg("depth"), py::arg("geometry"), py::arg("query"), "The slow reference of test_corridor.");
+      py::arg("depth"), py::arg("geometry"), py::arg("rule"), py::arg("query"), "The slow reference of test_corridor.");
   m.def("nearest_obstacle_brute_force", &nearest_obstacle_brute_force, py::arg("depth"), py::arg("geometry"),
         py::arg("x_px"), py::arg("y_px"), py::arg("radius_m"), "Eq. 9-11 over every pixel (paper model).");
   m.def("nearest_obstacle_in_cylinder_brute_force", &nearest_obstacle_in_cylinder_brute_force, py::arg("depth"),

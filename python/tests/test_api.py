@@ -59,23 +59,23 @@ def test_pyramid_levels_are_2x2_maxima(processed):
 def test_corridor_tests_reproduce_the_avoider(processed):
     m = processed["motorcycle.yaml"]
     avoider, geometry = m["avoider"], m["geometry"]
-    pyramid = avoider.pyramid()
+    pyramid, rule = avoider.pyramid(), avoider.config.corridor
     tested = avoider.tested_corridors()
     assert any(t.free for t in tested) and any(not t.free for t in tested)
     for t in tested[:40]:
         query = avoider.query_for(t.x_px, t.y_px)
         cells = []
-        result = da.test_corridor(pyramid, geometry, query, lambda *cell: cells.append(cell))
+        result = da.test_corridor(pyramid, geometry, rule, query, lambda *cell: cells.append(cell))
         assert result.free == t.free and result.seen == t.seen
         assert math.isclose(query.radius_m, t.radius_m)
         if result.free:
             assert result.obstacle_distance_m == t.obstacle_distance_m
         assert len(cells) == result.cells_visited
         assert all(isinstance(c[3], da.CellOutcome) for c in cells)
-        assert result == da.test_corridor(pyramid, geometry, query)
+        assert result == da.test_corridor(pyramid, geometry, rule, query)
         # The reference: free only when the brute force is free, then at the same distance.
         if result.free:
-            brute = da.test_corridor_brute_force(avoider.filtered_depth(), geometry, query)
+            brute = da.test_corridor_brute_force(avoider.filtered_depth(), geometry, rule, query)
             assert brute.free and brute.obstacle_distance_m == result.obstacle_distance_m
 
 

@@ -200,17 +200,8 @@ double ObstacleAvoider::corridor_radius(const FrameContext& ctx, double x_px, do
 
 CorridorQuery ObstacleAvoider::query_for(double x_px, double y_px) const {
   const FrameContext& ctx = last_context_;
-  const CorridorConfig& rule = ctx.corridor;
-  CorridorQuery query;
-  query.x_px = x_px;
-  query.y_px = y_px;
-  query.radius_m = corridor_radius(ctx, x_px, y_px);
-  query.decision_distance_m = ctx.tau() > 0 ? ctx.tau() : rule.decision_distance_m;  // before the first frame
-  query.model = rule.model;
-  query.near_distance_m = rule.near_distance_m;
-  query.max_unseen_fraction = rule.max_unseen_fraction;
-  query.allow_outside_image = rule.allow_outside_image;
-  return query;
+  const double tau = ctx.tau() > 0 ? ctx.tau() : ctx.corridor.decision_distance_m;  // before the first frame
+  return {x_px, y_px, corridor_radius(ctx, x_px, y_px), tau};
 }
 
 GoalSearchConfig ObstacleAvoider::goal_search(const FrameContext& ctx) const {
@@ -232,14 +223,14 @@ bool ObstacleAvoider::budget_left(const FrameContext& ctx, Decision& decision) c
 
 CorridorResult ObstacleAvoider::test(const FrameContext& ctx, double x_px, double y_px, DecisionSource step,
                                      Decision& decision) {
-  const CorridorRay ray{x_px, y_px, corridor_radius(ctx, x_px, y_px), ctx.tau()};
+  const CorridorQuery query{x_px, y_px, corridor_radius(ctx, x_px, y_px), ctx.tau()};
   CorridorResult r =
-      test_corridor(pyramid_, geometry_, ctx.corridor, ray, ctx.slices, [](int, int, int, CellOutcome) {});
+      test_corridor(pyramid_, geometry_, ctx.corridor, query, ctx.slices, [](int, int, int, CellOutcome) {});
   if (ctx.memory_active) {
     // Near-field memory: a point seen in an earlier frame, inside the cylinder before τ, blocks
     // it (its distance is the depth of the axis point beside it, like the pyramid's).
     const Eigen::Vector3d u = geometry_.ray_direction(x_px, y_px);
-    const double t = memory_.nearest_in_cylinder(u, ray.radius_m, ray.decision_distance_m / u.z());
+    const double t = memory_.nearest_in_cylinder(u, query.radius_m, query.decision_distance_m / u.z());
     if (t * u.z() < r.obstacle_distance_m) {
       r.obstacle_distance_m = t * u.z();
       if (r.free) ++decision.counts.corridors_remembered;
@@ -250,7 +241,7 @@ CorridorResult ObstacleAvoider::test(const FrameContext& ctx, double x_px, doubl
   if (!r.seen) ++decision.counts.corridors_unseen;
   decision.counts.cells_visited += r.cells_visited;
   if (tested_.size() < tested_.capacity()) {
-    tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m, ray.radius_m, r.seen, r.unseen_fraction});
+    tested_.push_back({x_px, y_px, step, r.free, r.obstacle_distance_m, query.radius_m, r.seen, r.unseen_fraction});
   }
   return r;
 }

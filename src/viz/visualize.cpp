@@ -214,7 +214,7 @@ cv::Mat render_chain(const cv::Mat& left, const DepthImage& raw, const ObstacleA
     }
   };
   for (const Candidate& cell : dark) {
-    const CorridorResult r = test_corridor(avoider.pyramid(), g, avoider.query_for(cell.x_px, cell.y_px));
+    const CorridorResult r = test_corridor(avoider.pyramid(), g, cfg.corridor, avoider.query_for(cell.x_px, cell.y_px));
     mark(cell.x_px, cell.y_px, r.free, r.seen);
   }
   for (const TestedCorridor& t : avoider.tested_corridors()) {

@@ -54,7 +54,7 @@ inline const char* to_string(CorridorModel model) { return model == CorridorMode
 
 /// The corridor rule: the parameters that every corridor test of a frame shares, one copy
 /// (AvoiderConfig::corridor holds it for the avoider). A
-/// single test adds its own values (CorridorRay): the ray pixel, r widened for that ray and the
+/// single test adds its own values (CorridorQuery): the ray pixel, r widened for that ray and the
 /// frame's τ.
 struct CorridorConfig {
   CorridorModel model = CorridorModel::kSafe;
@@ -75,7 +75,7 @@ struct CorridorConfig {
   void validate(const char* what = "CorridorConfig") const;
 
   /// The checks of the fields a corridor test reads from the rule (all but r and τ, which the
-  /// test takes from its CorridorRay).
+  /// test takes from its CorridorQuery).
   void validate_rule(const char* what = "CorridorConfig") const {
     if (model != CorridorModel::kSafe && model != CorridorModel::kPaper) {
       detail::fail(what, ".model = ", static_cast<int>(model), " is not a CorridorModel");
@@ -89,15 +89,16 @@ struct CorridorConfig {
   }
 };
 
-/// One corridor test's own values: which ray, and the radius and τ the frame tests it with.
-struct CorridorRay {
+/// One corridor test's own values: which ray, and the radius and τ the frame tests it with. The
+/// rest of the rule is the CorridorConfig that every test of a frame shares.
+struct CorridorQuery {
   double x_px = 0.0;                            ///< ray pixel x (px), sub-pixel allowed (cell centres)
   double y_px = 0.0;                            ///< ray pixel y (px)
   double radius_m = CorridorConfig{}.radius_m;  ///< r (m), in the safe model widened by the path offset
   double decision_distance_m = CorridorConfig{}.decision_distance_m;  ///< the frame's τ (m)
 
   /// Throws Error naming the first value out of range (`what` names the struct in the message).
-  void validate(const char* what = "CorridorRay") const {
+  void validate(const char* what = "CorridorQuery") const {
     if (!std::isfinite(x_px) || !std::isfinite(y_px)) {
       detail::fail(what, " ray pixel (", x_px, ", ", y_px, ") must be finite");
     }
@@ -112,36 +113,9 @@ struct CorridorRay {
 
 // r and τ are checked as a ray's are; the rest as the rule a test reads.
 inline void CorridorConfig::validate(const char* what) const {
-  CorridorRay{0.0, 0.0, radius_m, decision_distance_m}.validate(what);
+  CorridorQuery{0.0, 0.0, radius_m, decision_distance_m}.validate(what);
   validate_rule(what);
 }
-
-/// One corridor to test, rule and ray in one: for a single test (tests, tools, the Python
-/// module). The avoider passes the frame's CorridorConfig and each test's CorridorRay instead, so
-/// that the rule is not copied into every test. The fields are those of CorridorRay followed by
-/// those of CorridorConfig's rule, with the same defaults.
-struct CorridorQuery {
-  double x_px = 0.0;                                                  ///< ray pixel x (px)
-  double y_px = 0.0;                                                  ///< ray pixel y (px)
-  double radius_m = CorridorConfig{}.radius_m;                        ///< r (m)
-  double decision_distance_m = CorridorConfig{}.decision_distance_m;  ///< τ (m)
-  CorridorModel model = CorridorConfig{}.model;                       ///< see CorridorConfig
-  double near_distance_m = CorridorConfig{}.near_distance_m;          ///< z_near (m), see CorridorConfig
-  double max_unseen_fraction = CorridorConfig{}.max_unseen_fraction;  ///< see CorridorConfig
-  bool allow_outside_image = CorridorConfig{}.allow_outside_image;    ///< see CorridorConfig
-
-  /// The rule part (r and τ as given here).
-  CorridorConfig rule() const {
-    return {model, radius_m, decision_distance_m, near_distance_m, max_unseen_fraction, allow_outside_image};
-  }
-  /// The per-test part.
-  CorridorRay ray() const { return {x_px, y_px, radius_m, decision_distance_m}; }
-
-  void validate() const {
-    ray().validate("CorridorQuery");
-    rule().validate_rule("CorridorQuery");
-  }
-};
 
 /// What a corridor test found.
 struct CorridorResult {
@@ -221,8 +195,10 @@ struct CorridorSlices {
   bool matches(double near_m, double decision_m) const {
     return count > 0 && near_distance_m == near_m && decision_distance_m == decision_m;
   }
-  /// Whether these are the slices of q's z_near and τ.
-  bool matches(const CorridorQuery& q) const { return matches(q.near_distance_m, q.decision_distance_m); }
+  /// Whether these are the slices of the rule's z_near and the query's τ.
+  bool matches(const CorridorConfig& rule, const CorridorQuery& q) const {
+    return matches(rule.near_distance_m, q.decision_distance_m);
+  }
 };
 
 namespace detail {
@@ -390,12 +366,14 @@ inline SliceCoverage slice_coverage_brute_force(const DepthImage& depth, const S
 }
 
 /// The corridor test by brute force: the reference of test_corridor in either model.
+/// `rule`: the model and the observation bounds (its r and τ are not read: the query's are).
 inline CorridorResult test_corridor_brute_force(const DepthImage& depth, const StereoGeometry& g,
-                                                const CorridorQuery& q) {
+                                                const CorridorConfig& rule, const CorridorQuery& q) {
   q.validate();
+  rule.validate_rule();
   CorridorResult r;
   r.cells_visited = depth.width() * depth.height();
-  if (q.model == CorridorModel::kPaper) {
+  if (rule.model == CorridorModel::kPaper) {
     r.obstacle_distance_m = nearest_obstacle_brute_force(depth, g, q.x_px, q.y_px, q.radius_m);
     r.evidence = detail::ray_pixel_valid(depth, q.x_px, q.y_px) || std::isfinite(r.obstacle_distance_m);
     r.free = r.evidence && r.obstacle_distance_m > q.decision_distance_m;
@@ -404,14 +382,14 @@ inline CorridorResult test_corridor_brute_force(const DepthImage& depth, const S
   r.obstacle_distance_m = nearest_obstacle_in_cylinder_brute_force(depth, g, q.x_px, q.y_px, q.radius_m);
   r.evidence = detail::ray_pixel_valid(depth, q.x_px, q.y_px) || std::isfinite(r.obstacle_distance_m);
   std::array<double, kMaxCorridorSlices> slices{}, weights{};
-  const int n = corridor_slices(q.near_distance_m, q.decision_distance_m, slices, weights);
+  const int n = corridor_slices(rule.near_distance_m, q.decision_distance_m, slices, weights);
   for (int k = 0; k < n; ++k) {
     const SliceCoverage c =
         slice_coverage_brute_force(depth, g, q.x_px, q.y_px, q.radius_m, slices[static_cast<size_t>(k)]);
     if (k == 0) r.leaves_image = c.outside > 0;
     r.unseen_fraction = std::max(r.unseen_fraction, c.unseen_fraction());
   }
-  r.seen = r.unseen_fraction <= q.max_unseen_fraction && (q.allow_outside_image || !r.leaves_image);
+  r.seen = r.unseen_fraction <= rule.max_unseen_fraction && (rule.allow_outside_image || !r.leaves_image);
   r.free = r.seen && r.obstacle_distance_m > q.decision_distance_m;
   return r;
 }
@@ -536,7 +514,7 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
 /// those of the rule's z_near and the ray's τ).
 template <typename CellVisitor>
 CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const StereoGeometry& g,
-                                     const CorridorConfig& rule, const CorridorRay& q, const CorridorSlices& slices,
+                                     const CorridorConfig& rule, const CorridorQuery& q, const CorridorSlices& slices,
                                      CellVisitor&& on_cell) {
   if (pyramid.empty()) detail::fail("test_corridor: the pyramid has not been built");
   if (pyramid.image_width() != g.width || pyramid.image_height() != g.height) {
@@ -742,7 +720,7 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
 /// distances; not read in the paper model).
 template <typename CellVisitor>
 CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorConfig& rule,
-                             const CorridorRay& ray, const CorridorSlices& slices, CellVisitor&& on_cell) {
+                             const CorridorQuery& ray, const CorridorSlices& slices, CellVisitor&& on_cell) {
   ray.validate();
   rule.validate_rule();
   if (rule.model == CorridorModel::kSafe && !slices.matches(rule.near_distance_m, ray.decision_distance_m)) {
@@ -754,30 +732,21 @@ CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeomet
   return detail::test_corridor_checked(pyramid, g, rule, ray, slices, std::forward<CellVisitor>(on_cell));
 }
 
-/// The pyramid search of one CorridorQuery (see above). `slices`: the safe model's depth slices
-/// for q (CorridorSlices(q.near_distance_m, q.decision_distance_m)), to spare computing them for
-/// every test; slices made for other distances are not used (q's own are computed).
+/// The pyramid search, the safe model's depth slices computed for this test (see above).
 template <typename CellVisitor>
-CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
-                             const CorridorSlices& slices, CellVisitor&& on_cell) {
+CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorConfig& rule,
+                             const CorridorQuery& q, CellVisitor&& on_cell) {
   q.validate();
-  std::optional<CorridorSlices> computed;
-  const CorridorSlices& own = q.model != CorridorModel::kSafe || slices.matches(q)
-                                  ? slices
-                                  : computed.emplace(q.near_distance_m, q.decision_distance_m);
-  return detail::test_corridor_checked(pyramid, g, q.rule(), q.ray(), own, std::forward<CellVisitor>(on_cell));
-}
-
-/// The pyramid search, its depth slices computed for this query (see above).
-template <typename CellVisitor>
-CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q,
-                             CellVisitor&& on_cell) {
-  return test_corridor(pyramid, g, q, CorridorSlices(), std::forward<CellVisitor>(on_cell));
+  rule.validate_rule();
+  CorridorSlices slices;
+  if (rule.model == CorridorModel::kSafe) slices = CorridorSlices(rule.near_distance_m, q.decision_distance_m);
+  return detail::test_corridor_checked(pyramid, g, rule, q, slices, std::forward<CellVisitor>(on_cell));
 }
 
 /// The pyramid search without a cell visitor (see above).
-inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g, const CorridorQuery& q) {
-  return test_corridor(pyramid, g, q, CorridorSlices(), [](int, int, int, CellOutcome) {});
+inline CorridorResult test_corridor(const DisparityPyramid& pyramid, const StereoGeometry& g,
+                                    const CorridorConfig& rule, const CorridorQuery& q) {
+  return test_corridor(pyramid, g, rule, q, [](int, int, int, CellOutcome) {});
 }
 
 }  // namespace depthavoid

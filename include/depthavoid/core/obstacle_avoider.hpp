@@ -297,9 +297,10 @@ class ObstacleAvoider {
   const std::vector<Candidate>& dark_cells() const { return quadtree_candidates_; }
   /// Corridors tested in the last frame, in order.
   const std::vector<TestedCorridor>& tested_corridors() const { return tested_; }
-  /// The corridor query the last process() would run for ray pixel (x, y): its model, radius
-  /// (widened by the path offset at the frame's velocity in the safe model), τ and observation
-  /// bounds. For diagnostics and pictures.
+  /// The corridor query the last process() would run for ray pixel (x, y): its radius (widened
+  /// by the path offset at the frame's velocity in the safe model) and τ; its rule is
+  /// config().corridor. For diagnostics and pictures:
+  /// test_corridor(pyramid(), geometry(), config().corridor, query_for(x, y)).
   CorridorQuery query_for(double x_px, double y_px) const;
   /// The near-field memory (its points are those of the last frame with a pose).
   const NearFieldMemory& near_field() const { return memory_; }
