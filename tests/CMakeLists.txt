@@ -44,3 +44,5 @@ endforeach()
 # The decision JSON is read back with the JSON library the command uses (header-only).
 find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(test_decision_json PRIVATE nlohmann_json::nlohmann_json)
+# And the evaluation's summary JSON.
+target_link_libraries(test_evaluation PRIVATE nlohmann_json::nlohmann_json)

@@ -12,4 +12,8 @@ namespace depthavoid {
 /// "depthavoid: error: ..." on stderr for bad input.
 void add_simulate_command(CLI::App& app);
 
+/// Registers `depthavoid evaluate` (corridor decisions against ground truth, docs/evaluate.md), ending
+/// the program as add_simulate_command's does.
+void add_evaluate_command(CLI::App& app);
+
 }  // namespace depthavoid

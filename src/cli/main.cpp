@@ -329,6 +329,7 @@ int main(int argc, char** argv) {
 
   CLI::App* config = app.add_subcommand("config", "print the default configuration as YAML");
   add_simulate_command(app);
+  add_evaluate_command(app);
 
   CLI11_PARSE(app, argc, argv);
   try {
