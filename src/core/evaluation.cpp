@@ -18,14 +18,15 @@ namespace {
 
 /// The only place of the evaluation that names AvoiderConfig's fields: the avoider's config for
 /// one model with the evaluation's overrides of τ and r (the target distance, which must not
-/// exceed τ and changes no corridor, capped at the new τ). The rest reads them through corridor().
+/// exceed τ and changes no corridor, capped at the new τ). The rest reads them through corridor.
 AvoiderConfig model_config(AvoiderConfig config, CorridorModel model, const EvaluationConfig& evaluation) {
-  config.corridor_model = model;
+  config.corridor.model = model;
   if (evaluation.decision_distance_m) {
-    config.decision_distance_m = *evaluation.decision_distance_m;
-    config.target_distance_m = std::min(config.target_distance_m, config.decision_distance_m);
+    config.corridor.decision_distance_m = *evaluation.decision_distance_m;
+    config.selection.target_distance_m =
+        std::min(config.selection.target_distance_m, config.corridor.decision_distance_m);
   }
-  if (evaluation.radius_m) config.corridor_radius_m = *evaluation.radius_m;
+  if (evaluation.radius_m) config.corridor.radius_m = *evaluation.radius_m;
   return config;
 }
 
@@ -186,16 +187,14 @@ class UnseenBreakdown {
 
 /// The cause of a missed ray (safe model, not seen) by exact count on the query's slices, and
 /// the first slice over the bound.
-std::pair<RayCause, int> unseen_cause(const UnseenBreakdown& breakdown, const StereoGeometry& g, const CorridorQuery& q,
-                                      const CorridorSlices& slices) {
+std::pair<RayCause, int> unseen_cause(const UnseenBreakdown& breakdown, const StereoGeometry& g,
+                                      const CorridorConfig& rule, const CorridorQuery& q, const CorridorSlices& slices) {
   const CrossSection section(g, q.x_px, q.y_px, q.radius_m);
   for (int k = 0; k < slices.count; ++k) {
     const UnseenBreakdown::Slice s = breakdown.count(section, slices.depths[static_cast<size_t>(k)]);
-    if (k == 0 && s.outside > 0 && !q.allow_outside_image) return {RayCause::kLeavesImage, 0};
-    if (s.positions == 0 ||
-        static_cast<double>(s.unseen()) <= q.max_unseen_fraction * static_cast<double>(s.positions)) {
-      continue;
-    }
+    if (k == 0 && s.outside > 0 && !rule.allow_outside_image) return {RayCause::kLeavesImage, 0};
+    if (s.positions == 0) return {RayCause::kNoPositions, k};
+    if (static_cast<double>(s.unseen()) <= rule.max_unseen_fraction * static_cast<double>(s.positions)) continue;
     RayCause cause = RayCause::kBlindColumns;
     long most = s.blind;
     if (s.invalid > most) cause = RayCause::kInvalid, most = s.invalid;
@@ -344,6 +343,7 @@ const char* to_string(RayCause cause) {
     case RayCause::kBlindColumns: return "blind_columns";
     case RayCause::kInvalid: return "invalid";
     case RayCause::kSpecks: return "specks";
+    case RayCause::kNoPositions: return "no_positions";
     case RayCause::kCoverageBound: return "coverage_bound";
     case RayCause::kSky: return "sky";
     case RayCause::kFarther: return "farther";
@@ -396,7 +396,7 @@ PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderC
                  " but the geometry is ", geometry.width, "x", geometry.height);
   }
   PairEvaluation out;
-  out.rule = model_config(config, evaluation.models.front(), evaluation).corridor();
+  out.rule = model_config(config, evaluation.models.front(), evaluation).corridor;
   if (!(out.rule.radius_m > 0)) detail::fail("evaluation: the corridor radius must be > 0 m");
   out.width = geometry.width;
   out.height = geometry.height;
@@ -459,8 +459,12 @@ PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderC
     m.rays.reserve(out.rays.size());
     for (const EvaluatedRay& ray : out.rays) {
       const CorridorQuery q = avoider.query_for(ray.x_px, ray.y_px);
-      if (!slices.matches(q)) slices = CorridorSlices(q.near_distance_m, q.decision_distance_m);
-      const CorridorResult r = test_corridor(avoider.pyramid(), geometry, q, slices, [](int, int, int, CellOutcome) {});
+      const CorridorConfig& rule = avoider.config().corridor;
+      if (rule.model == CorridorModel::kSafe && !slices.matches(rule, q)) {
+        slices = CorridorSlices(rule.near_distance_m, q.decision_distance_m);
+      }
+      const CorridorResult r =
+          test_corridor(avoider.pyramid(), geometry, rule, q, slices, [](int, int, int, CellOutcome) {});
       LibraryCorridor lib;
       lib.free = r.free;
       lib.obstacle_distance_m = r.obstacle_distance_m;
@@ -477,7 +481,7 @@ PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderC
         } else if (r.seen) {
           lib.cause = RayCause::kObstacle;
         } else {
-          std::tie(lib.cause, lib.unseen_slice) = unseen_cause(breakdown, geometry, q, slices);
+          std::tie(lib.cause, lib.unseen_slice) = unseen_cause(breakdown, geometry, rule, q, slices);
         }
       }
       m.counts.add(ray.truth, lib);

@@ -478,8 +478,10 @@ std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Fram
   steering(frame, ctx);
   ctx.slices = CorridorSlices(ctx.corridor.near_distance_m, decision_distance(ctx));
   decision.decision_distance_m = ctx.tau();
-  // Near-field memory (safe model, frames with a camera pose).
-  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.stages.near_field.enabled && frame.pose;
+  // Near-field memory (safe model): frames with a camera pose, and those without one after one with
+  // (the memory then ages: NearFieldMemory::age_without_pose).
+  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.stages.near_field.enabled &&
+                      (frame.pose || memory_.has_pose());
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
   last_context_ = ctx;
   return ctx;
@@ -583,11 +585,15 @@ void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decisi
 
 void ObstacleAvoider::build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision) {
   pyramid_.build(filtered_, config_.selection.pyramid_top_level);
-  if (ctx.memory_active) {
+  if (!ctx.memory_active) return;
+  if (frame.pose) {
     memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_columns.left,
                    config_.unseen_columns.right);
-    decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
+  } else {
+    memory_.age_without_pose(frame.timestamp_s, ctx.v_cam.norm(), config_.vehicle.max_acceleration_mps2);
+    decision.memory_without_pose = true;
   }
+  decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
 }
 
 ObstacleAvoider::TrackedPixel ObstacleAvoider::track(const cv::Mat& gray) {

@@ -333,7 +333,8 @@ struct SliceCoverage {
   double positions = 0;  ///< pixel positions whose point at this depth is inside the cylinder
   double outside = 0;    ///< of those, outside the image
   double invalid = 0;    ///< of those, in the image on an invalid pixel (d < 0)
-  double unseen_fraction() const { return positions > 0 ? (outside + invalid) / positions : 0.0; }
+  /// A cross-section that holds no pixel position was not observed at all: 1.
+  double unseen_fraction() const { return positions > 0 ? (outside + invalid) / positions : 1.0; }
 };
 
 /// The reference of the safe model's observation at depth Z: every integer pixel position whose
@@ -506,7 +507,9 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
     const double ix1 = floor_of(xp + std::min(c0 + w0, c1 + w1));
     if (ix0 <= ix1) positions += nr * (ix1 - ix0 + 1);
   }
-  out.unseen_fraction = positions > 0 ? std::min(1.0, unseen / positions) : (unseen > 0 ? 1.0 : 0.0);
+  // No position (the cross-section falls between pixel centres, or the inner bound holds none):
+  // not observed.
+  out.unseen_fraction = positions > 0 ? std::min(1.0, unseen / positions) : 1.0;
   return out;
 }
 

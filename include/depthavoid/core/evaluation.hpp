@@ -16,7 +16,7 @@
 //    pixel positions whose point at that depth is within r of the ray) lies entirely in the image,
 //    and the ground truth measures at least min_measured_fraction of its positions;
 //  * free and observable: observable and not blocked.
-// r, τ and z_near are those of the avoider's configuration (AvoiderConfig::corridor()) with the
+// r, τ and z_near are those of the avoider's configuration (AvoiderConfig::corridor) with the
 // evaluation's overrides. The library may test a ray with a wider r or a larger τ (the path offset
 // and the stopping distance at the frame's velocity); at rest they are the same.
 //
@@ -128,6 +128,7 @@ enum class RayCause {
   kBlindColumns,   ///< safe model: a slice is unseen, mostly on the matcher's blind columns
   kInvalid,        ///< safe model: ... mostly on pixels invalid in the frame's depth image (no match)
   kSpecks,         ///< safe model: ... mostly on pixels speck removal set invalid
+  kNoPositions,    ///< safe model: a slice's cross-section holds no pixel position (not observed)
   kCoverageBound,  ///< safe model: every slice is seen by exact count; the pyramid's bound was over
   // False free (at the pixel of the reference's nearest obstacle in the corridor):
   kSky,      ///< the cleaned depth holds sky there
@@ -196,7 +197,7 @@ struct ModelEvaluation {
 
 /// An evaluation of one frame.
 struct PairEvaluation {
-  /// The reference's corridor: r, τ and z_near (AvoiderConfig::corridor() with the overrides;
+  /// The reference's corridor: r, τ and z_near (AvoiderConfig::corridor with the overrides;
   /// its model is the first evaluated).
   CorridorConfig rule;
   int width = 0, height = 0;  ///< px, the image's

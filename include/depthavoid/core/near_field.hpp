@@ -8,9 +8,11 @@
 // corridor beside it then looks free. With the camera's pose in a fixed (odometry) frame the
 // avoider remembers obstacle points within `range_m` of the camera: each frame it
 //   1. moves the points of earlier frames into the current camera frame, forgets those older
-//      than `max_age_s` or farther than `range_m`, and those the current frame observes again
-//      (their pixel, outside the blind columns, holds a valid depth or sky: the current frame's
-//      depth supersedes them; an obstacle still there comes back in step 2);
+//      than `max_age_s` or farther than `range_m`, and those the current frame observes again:
+//      every pixel of the point's footprint (its widened sphere's image) lies in the image,
+//      outside the blind columns, and holds a finite depth at or beyond the sphere's near end
+//      (an obstacle still there comes back in step 2). An invalid pixel, a sky pixel or a
+//      nearer surface in the footprint keeps the point: the obstacle behind it was not seen;
 //   2. adds the current frame's obstacles nearer than `range_m`: one point per pyramid cell no
 //      wider than `cell_size_m` at its nearest depth (the cell's nearest depth at its centre,
 //      widened by half the cell's diagonal at that depth);
@@ -22,8 +24,12 @@
 // viewpoint that holds the pixel holds a point near the remembered one too (a cylinder from the
 // camera is convex and holds the camera). From another viewpoint this holds for each cell's
 // nearest surface; what was hidden behind it was never seen.
-// No allocation once constructed: the points live in two buffers of `capacity` points; when
-// they are full the oldest points go first.
+// No allocation once constructed: the points live in two buffers of `capacity` points. When they
+// are full, what the current frame sees goes first (its farthest cells; the pyramid of the
+// current frame holds them anyway), then the oldest kept points.
+// A frame without a pose (age_without_pose) keeps every point in the camera frame of the last
+// pose, each widened by how far the vehicle may have moved and turned since: the memory then
+// blocks more, never less.
 
 #include <algorithm>
 #include <array>
@@ -55,8 +61,12 @@ struct NearFieldConfig {
   /// depth (the pyramid's cells, split until they are); the point is widened by half the
   /// cell's diagonal. Smaller: more points, less widening.
   double cell_size_m = 0.2;
-  /// Points remembered at most (the oldest go first): about 40 bytes each.
+  /// Points remembered at most (when full, the current frame's farthest go first, then the
+  /// oldest): about 40 bytes each.
   int capacity = 8192;
+  /// °/s: the fastest the camera may turn between two frames, for frames without a pose: each
+  /// point is widened by its distance × this rate × the time since the last pose.
+  double max_turn_rate_dps = 90.0;
 
   void validate() const {
     if (!(range_m > 0) || !std::isfinite(range_m))
@@ -66,6 +76,7 @@ struct NearFieldConfig {
       detail::fail("NearFieldConfig.cell_size_m = ", cell_size_m, " must be finite and > 0 m");
     }
     detail::require_in_range("NearFieldConfig.capacity", capacity, 1, 1 << 22);
+    detail::require_in_range("NearFieldConfig.max_turn_rate_dps", max_turn_rate_dps, 0.0, 3600.0, " deg/s");
   }
 };
 
@@ -101,6 +112,7 @@ class NearFieldMemory {
     kept_cam_.clear();
     kept_widening_.clear();
     last_time_s_ = -std::numeric_limits<double>::infinity();
+    last_pose_time_s_ = -std::numeric_limits<double>::infinity();
   }
 
   /// Steps 1 and 2 for one frame. `filtered` is the frame's cleaned depth image (blind columns
@@ -110,6 +122,8 @@ class NearFieldMemory {
               const StereoGeometry& g, int unseen_left, int unseen_right) {
     if (timestamp_s < last_time_s_) reset();
     last_time_s_ = timestamp_s;
+    last_pose_ = pose;
+    last_pose_time_s_ = timestamp_s;
     const Eigen::Matrix3d R_cam_world = pose.R_world_cam.transpose();
     const double range2 = config_.range_m * config_.range_m;
     const size_t capacity = static_cast<size_t>(config_.capacity);
@@ -117,26 +131,130 @@ class NearFieldMemory {
     kept_widening_.clear();
     next_.clear();
     // Step 1: the earlier points, in the current camera frame.
+    long budget = kMaxObservedPixels;
     for (const RememberedPoint& p : points_) {
       if (timestamp_s - p.time_s > config_.max_age_s) continue;
       const Eigen::Vector3d c = R_cam_world * (p.p_world - pose.t_world_cam);
       if (c.squaredNorm() > range2) continue;
-      if (c.z() > 0) {
-        const Eigen::Vector2d px = g.pixel_from_point(c);
-        if (g.contains(px.x(), px.y())) {
-          const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
-          if (x >= unseen_left && x < g.width - unseen_right && DepthImage::is_valid(filtered.row(y)[x])) {
-            continue;  // observed again: the current depth supersedes it
-          }
-        }
-      }
+      if (observed_again(c, p.widening_m, filtered, g, unseen_left, unseen_right, budget)) continue;
       next_.push_back(p);
       kept_cam_.push_back(c);
       kept_widening_.push_back(p.widening_m);
     }
-    // Step 2: the current frame's near obstacles, after the kept points (the oldest first): a
-    // descent of the pyramid from its top level that stops at cells no wider than cell_size_m
-    // at their nearest depth (or at level 0), one point per such cell.
+    add_fresh(pose, timestamp_s, pyramid, g);
+    // Full: what the current frame sees goes first, its farthest cells first (fresh_ holds at
+    // most `capacity`); then, should the kept points alone not fit, the oldest of them.
+    if (next_.size() > capacity) {
+      const auto drop = static_cast<std::ptrdiff_t>(next_.size() - capacity);
+      next_.erase(next_.begin(), next_.begin() + drop);
+      kept_cam_.erase(kept_cam_.begin(), kept_cam_.begin() + drop);
+      kept_widening_.erase(kept_widening_.begin(), kept_widening_.begin() + drop);
+    }
+    const size_t room = capacity - next_.size();
+    if (fresh_.size() > room) {
+      const Eigen::Vector3d eye = pose.t_world_cam;
+      const auto nearer = [&](const RememberedPoint& a, const RememberedPoint& b) {
+        const double da = (a.p_world - eye).squaredNorm(), db = (b.p_world - eye).squaredNorm();
+        return da != db ? da < db : a.widening_m < b.widening_m;
+      };
+      const auto cut = fresh_.begin() + static_cast<std::ptrdiff_t>(room);
+      std::nth_element(fresh_.begin(), cut, fresh_.end(), nearer);
+      fresh_.erase(cut, fresh_.end());
+    }
+    next_.insert(next_.end(), fresh_.begin(), fresh_.end());
+    points_.swap(next_);
+  }
+
+  /// A frame without a camera pose (after at least one with): every point that is not too old is
+  /// kept in the camera frame of the last pose, widened by how far the camera may have moved
+  /// (speed·t + acceleration·t²/2 over the time t since the last pose) and turned (its distance ×
+  /// `max_turn_rate_dps` × t), so that step 3 blocks at least what it blocked at the last pose.
+  /// Nothing is added or forgotten by observation (the frame's pixels cannot be placed).
+  void age_without_pose(double timestamp_s, double speed_mps, double acceleration_mps2) {
+    if (timestamp_s < last_time_s_) reset();
+    last_time_s_ = timestamp_s;
+    kept_cam_.clear();
+    kept_widening_.clear();
+    if (!std::isfinite(last_pose_time_s_)) return;
+    const double dt = std::max(0.0, timestamp_s - last_pose_time_s_);
+    const double turn = config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt;
+    const Eigen::Matrix3d R_cam_world = last_pose_.R_world_cam.transpose();
+    const double spread = speed_mps * dt + 0.5 * acceleration_mps2 * dt * dt;
+    const double reach = config_.range_m + spread;
+    for (const RememberedPoint& p : points_) {
+      if (timestamp_s - p.time_s > config_.max_age_s) continue;
+      const Eigen::Vector3d c = R_cam_world * (p.p_world - last_pose_.t_world_cam);
+      const double distance = c.norm();
+      if (distance > reach) continue;
+      // A turn by `turn` moves the point by at most 2·sin(turn/2)·distance ≤ turn·distance.
+      kept_cam_.push_back(c);
+      kept_widening_.push_back(static_cast<float>(p.widening_m + spread + std::min(turn, 2.0) * distance));
+    }
+  }
+
+  /// Step 3: the nearest along-ray distance (m) at which a point kept from an earlier frame may
+  /// reach into the cylinder of radius `radius_m` around the ray `u_cam` (unit, camera frame of
+  /// the last update) between 0 and `max_distance_m`; +inf when none. A point of widening w
+  /// counts when it lies within radius + w of the ray's line and its along-ray distance t has
+  /// t + w ≥ 0 and t − w ≤ max_distance_m; it reports max(t − w, 0), a lower bound on where the
+  /// obstacle it stands for begins.
+  double nearest_in_cylinder(const Eigen::Vector3d& u_cam, double radius_m, double max_distance_m) const {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < kept_cam_.size(); ++k) {
+      const Eigen::Vector3d& c = kept_cam_[k];
+      const double w = kept_widening_[k];
+      const double t = c.dot(u_cam);
+      if (t + w < 0 || t - w > max_distance_m || t - w >= nearest) continue;
+      const double reach = radius_m + w;
+      if (c.squaredNorm() - t * t <= reach * reach) nearest = std::max(t - w, 0.0);
+    }
+    return nearest;
+  }
+
+  /// Points kept from earlier frames, in the camera frame of the last update (what step 3 tests).
+  const std::vector<Eigen::Vector3d>& kept_points_cam() const { return kept_cam_; }
+  /// Every remembered point (the kept ones first, then the last frame's), world frame.
+  const std::vector<RememberedPoint>& points() const { return points_; }
+  /// Whether an update with a pose has happened since the last reset (age_without_pose needs one).
+  bool has_pose() const { return std::isfinite(last_pose_time_s_); }
+
+  /// Pixels step 1 reads at most per frame to decide whether points were observed again; the
+  /// points beyond it are kept (a bound on the time, not on safety).
+  static constexpr long kMaxObservedPixels = 1L << 18;
+
+ private:
+  // Step 1's test: every pixel of the footprint of the sphere of radius w around c (camera
+  // frame) lies in the image outside the blind columns and holds a finite depth (not sky, not
+  // invalid) at or beyond the sphere's near end. `budget` counts the pixels read.
+  static bool observed_again(const Eigen::Vector3d& c, double w, const DepthImage& filtered, const StereoGeometry& g,
+                             int unseen_left, int unseen_right, long& budget) {
+    const double z_near = c.z() - w;
+    if (!(z_near > 0)) return false;  // the sphere reaches behind the image plane
+    const Eigen::Vector2d px = g.pixel_from_point(c);
+    const double rho = g.focal_px * w / z_near + 1.0;  // px, the sphere's image and a pixel's margin
+    const double x0 = std::floor(px.x() - rho), x1 = std::ceil(px.x() + rho);
+    const double y0 = std::floor(px.y() - rho), y1 = std::ceil(px.y() + rho);
+    if (!(x0 >= unseen_left && x1 < g.width - unseen_right && y0 >= 0 && y1 < g.height)) return false;
+    const long area = static_cast<long>(x1 - x0 + 1) * static_cast<long>(y1 - y0 + 1);
+    if (area > budget) return false;
+    budget -= area;
+    // A depth at or beyond the near end is a raw disparity at or below its disparity.
+    const double d_near = DepthImage::kSubpixel * g.disparity_from_depth(z_near);
+    for (int y = static_cast<int>(y0); y <= static_cast<int>(y1); ++y) {
+      const std::int16_t* row = filtered.row(y);
+      for (int x = static_cast<int>(x0); x <= static_cast<int>(x1); ++x) {
+        if (row[x] <= 0 || row[x] > d_near) return false;
+      }
+    }
+    return true;
+  }
+
+  // Step 2: the current frame's near obstacles into fresh_ (at most `capacity`): a descent of the
+  // pyramid from its top level that stops at cells no wider than cell_size_m at their nearest
+  // depth (or at level 0), one point per such cell.
+  void add_fresh(const CameraPose& pose, double timestamp_s, const DisparityPyramid& pyramid, const StereoGeometry& g) {
+    const double range2 = config_.range_m * config_.range_m;
+    const size_t capacity = static_cast<size_t>(config_.capacity);
     fresh_.clear();
     const double min_disparity = g.disparity_from_depth(config_.range_m);
     struct Cell {
@@ -180,47 +298,15 @@ class NearFieldMemory {
         }
       }
     }
-    // Full: the oldest kept points go first.
-    if (next_.size() + fresh_.size() > capacity) {
-      const auto drop = static_cast<std::ptrdiff_t>(next_.size() + fresh_.size() - capacity);
-      next_.erase(next_.begin(), next_.begin() + drop);
-      kept_cam_.erase(kept_cam_.begin(), kept_cam_.begin() + drop);
-      kept_widening_.erase(kept_widening_.begin(), kept_widening_.begin() + drop);
-    }
-    next_.insert(next_.end(), fresh_.begin(), fresh_.end());
-    points_.swap(next_);
   }
 
-  /// Step 3: the nearest along-ray distance (m) at which a point kept from an earlier frame may
-  /// reach into the cylinder of radius `radius_m` around the ray `u_cam` (unit, camera frame of
-  /// the last update) between 0 and `max_distance_m`; +inf when none. A point of widening w
-  /// counts when it lies within radius + w of the ray's line and its along-ray distance t has
-  /// t + w ≥ 0 and t − w ≤ max_distance_m; it reports max(t − w, 0), a lower bound on where the
-  /// obstacle it stands for begins.
-  double nearest_in_cylinder(const Eigen::Vector3d& u_cam, double radius_m, double max_distance_m) const {
-    double nearest = std::numeric_limits<double>::infinity();
-    for (size_t k = 0; k < kept_cam_.size(); ++k) {
-      const Eigen::Vector3d& c = kept_cam_[k];
-      const double w = kept_widening_[k];
-      const double t = c.dot(u_cam);
-      if (t + w < 0 || t - w > max_distance_m || t - w >= nearest) continue;
-      const double reach = radius_m + w;
-      if (c.squaredNorm() - t * t <= reach * reach) nearest = std::max(t - w, 0.0);
-    }
-    return nearest;
-  }
-
-  /// Points kept from earlier frames, in the camera frame of the last update (what step 3 tests).
-  const std::vector<Eigen::Vector3d>& kept_points_cam() const { return kept_cam_; }
-  /// Every remembered point (the kept ones first, then the last frame's), world frame.
-  const std::vector<RememberedPoint>& points() const { return points_; }
-
- private:
   NearFieldConfig config_;
   std::vector<RememberedPoint> points_, next_, fresh_;
   std::vector<Eigen::Vector3d> kept_cam_;
   std::vector<float> kept_widening_;
   double last_time_s_ = -std::numeric_limits<double>::infinity();
+  CameraPose last_pose_;                                                 // of the last update with a pose
+  double last_pose_time_s_ = -std::numeric_limits<double>::infinity();  // its timestamp; -inf: none
 };
 
 }  // namespace depthavoid

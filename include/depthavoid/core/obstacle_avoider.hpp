@@ -178,7 +178,8 @@ struct Frame {
   /// caller without time may leave it 0); the near-field memory ages its points by it.
   double timestamp_s = 0.0;
   /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
-  /// the safe model remembers near obstacles across frames (StagesConfig::near_field).
+  /// the safe model remembers near obstacles across frames (StagesConfig::near_field); a frame
+  /// without one after one with ages that memory (Decision::memory_without_pose).
   std::optional<CameraPose> pose;
   /// Optional horizon: nothing below it is sky (SkyHorizon::from_row for a fixed camera,
   /// SkyHorizon::from_gravity with the attitude estimate's gravity direction).
@@ -246,6 +247,10 @@ struct Decision {
   /// corridor tested, tracking reset.
   bool stale_frame = false;
   double frame_age_s = 0.0;  ///< Frame::now_s − timestamp_s, 0 without now_s
+  /// The frame had no Frame::pose, an earlier one had: the near-field memory blocked corridors
+  /// with its points in the camera frame of the last pose, widened by the motion since
+  /// (NearFieldMemory::age_without_pose).
+  bool memory_without_pose = false;
   /// The per-frame budget (SelectionConfig::budget) was reached
   /// before the search ended: the decision is the best free corridor among those tested, or a
   /// hover when none of them was free. Every target is a tested, free corridor all the same.

@@ -1,0 +1,255 @@
+// What counts as evidence for a free corridor: constructions that an earlier safe model called
+// free although an obstacle was in the corridor, each with the rule that now refuses it.
+//   - a cross-section that holds no pixel position was not observed;
+//   - the near-field memory forgets an obstacle only when the pixels of its footprint measure
+//     it (or what lies behind it) again: an invalid pixel or sky there keeps it, and so does a
+//     valid pixel at the footprint's centre when the rest of the footprint is invalid;
+//   - a full memory drops what the current frame sees before what it kept from earlier frames;
+//   - a frame without a pose (after one with) ages the memory instead of switching it off.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "depthavoid/core/corridor.hpp"
+#include "depthavoid/core/depth_image.hpp"
+#include "depthavoid/core/disparity_pyramid.hpp"
+#include "depthavoid/core/near_field.hpp"
+#include "depthavoid/core/obstacle_avoider.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+using namespace depthavoid;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// ---- a cross-section without pixel positions ---------------------------------------------------
+
+// r = 0.4 px at z_near, the ray between four pixel centres (0.71 px from each): no slice of the
+// corridor holds a pixel position. On an all-invalid image nothing was observed, so it is not
+// free in either implementation (it was: a slice without positions counted as seen).
+TEST(Evidence, ACrossSectionWithoutPixelPositionsIsNotSeen) {
+  const StereoGeometry g = test::paper_rig(640, 480);
+  const DepthImage depth(640, 480, DepthImage::kInvalid);
+  const DisparityPyramid pyramid(depth, 5);
+  const CorridorConfig rule;  // safe model
+  const double r = 0.4 * rule.near_distance_m / g.focal_px;
+  const CorridorQuery q{std::floor(g.cx_px) + 0.5, std::floor(g.cy_px) + 0.5, r, rule.decision_distance_m};
+  // The premise: no slice holds a position.
+  std::array<double, kMaxCorridorSlices> depths{}, weights{};
+  const int n = corridor_slices(rule.near_distance_m, q.decision_distance_m, depths, weights);
+  for (int k = 0; k < n; ++k) {
+    const SliceCoverage c = slice_coverage_brute_force(depth, g, q.x_px, q.y_px, r, depths[static_cast<size_t>(k)]);
+    ASSERT_EQ(c.positions, 0) << depths[static_cast<size_t>(k)];
+    EXPECT_EQ(c.unseen_fraction(), 1.0);
+  }
+  for (const CorridorResult& res : {test_corridor(pyramid, g, rule, q), test_corridor_brute_force(depth, g, rule, q)}) {
+    EXPECT_FALSE(res.seen);
+    EXPECT_FALSE(res.free);
+    EXPECT_EQ(res.unseen_fraction, 1.0);
+  }
+  // With one pixel position on the axis (the ray through a pixel centre) and that pixel far, the
+  // same thin corridor is seen and free.
+  DepthImage one = depth;
+  const int cx = static_cast<int>(std::floor(g.cx_px)), cy = static_cast<int>(std::floor(g.cy_px));
+  one.at(cx, cy) = test::code_of_depth(g, 200.0);
+  const DisparityPyramid one_pyramid(one, 5);
+  const CorridorQuery centred{static_cast<double>(cx), static_cast<double>(cy), r, rule.decision_distance_m};
+  EXPECT_TRUE(test_corridor_brute_force(one, g, rule, centred).free);
+  EXPECT_TRUE(test_corridor(one_pyramid, g, rule, centred).free);
+}
+
+// ---- the near-field memory ----------------------------------------------------------------------
+
+constexpr int kW = 160, kH = 120;
+// A trunk 3 m ahead, slightly right of the axis: pixels x in [88, 100), y in [20, 100).
+constexpr int kTrunkX0 = 88, kTrunkX1 = 100, kTrunkY0 = 20, kTrunkY1 = 100;
+constexpr double kTrunkZ = 3.0;
+
+StereoGeometry rig() { return test::paper_rig(kW, kH); }
+
+DepthImage scene_with_trunk(const StereoGeometry& g, std::int16_t background) {
+  DepthImage d(kW, kH, background);
+  for (int y = kTrunkY0; y < kTrunkY1; ++y) {
+    for (int x = kTrunkX0; x < kTrunkX1; ++x) d.at(x, y) = test::code_of_depth(g, kTrunkZ);
+  }
+  return d;
+}
+
+// The trunk's pixels replaced by `value`, the rest as `background`.
+DepthImage trunk_replaced(std::int16_t background, std::int16_t value) {
+  DepthImage d(kW, kH, background);
+  for (int y = kTrunkY0; y < kTrunkY1; ++y) {
+    for (int x = kTrunkX0; x < kTrunkX1; ++x) d.at(x, y) = value;
+  }
+  return d;
+}
+
+// The memory's distance (m, along the ray) to the trunk on the ray through its middle pixel.
+double trunk_distance(const NearFieldMemory& m, const StereoGeometry& g, const CameraPose& pose = {}) {
+  const Eigen::Vector3d world = g.point_from_pixel(0.5 * (kTrunkX0 + kTrunkX1 - 1), 60.0, kTrunkZ);
+  const Eigen::Vector3d cam = pose.R_world_cam.transpose() * (world - pose.t_world_cam);
+  return m.nearest_in_cylinder(cam.normalized(), 0.3, 10.0);
+}
+
+struct Memory {
+  StereoGeometry g = rig();
+  NearFieldMemory memory;
+  explicit Memory(const NearFieldConfig& c = {}) : memory(c) {}
+  void see(const DepthImage& d, double t, const CameraPose& pose = {}) {
+    const DisparityPyramid p(d, 5);
+    memory.update(pose, t, d, p, g, 0, 0);
+  }
+};
+
+TEST(Evidence, SkyDoesNotEraseARememberedObstacle) {
+  Memory m;
+  const std::int16_t far = test::code_of_depth(m.g, 60.0);
+  m.see(scene_with_trunk(m.g, far), 0.0);
+  // The next frame takes the bright, flat trunk for sky: its pixels are "infinitely far".
+  m.see(trunk_replaced(far, DepthImage::kInfinity), 0.1);
+  EXPECT_LE(trunk_distance(m.memory, m.g), kTrunkZ);
+  // Unmatched (invalid) likewise keeps it.
+  Memory u;
+  u.see(scene_with_trunk(u.g, far), 0.0);
+  u.see(trunk_replaced(far, DepthImage::kInvalid), 0.1);
+  EXPECT_LE(trunk_distance(u.memory, u.g), kTrunkZ);
+}
+
+TEST(Evidence, AValidPixelAtACellsCentreDoesNotEraseItsObstacle) {
+  Memory m;
+  const std::int16_t far = test::code_of_depth(m.g, 60.0);
+  m.see(scene_with_trunk(m.g, far), 0.0);
+  ASSERT_FALSE(m.memory.points().empty());
+  // Now the trunk's pixels are invalid but for the one under each remembered point, which
+  // measures the background.
+  DepthImage next = trunk_replaced(far, DepthImage::kInvalid);
+  for (const RememberedPoint& p : m.memory.points()) {
+    const Eigen::Vector2d px = m.g.pixel_from_point(p.p_world);
+    next.at(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y()))) = far;
+  }
+  m.see(next, 0.1);
+  EXPECT_LE(trunk_distance(m.memory, m.g), kTrunkZ);
+}
+
+TEST(Evidence, AnObstacleMeasuredFartherNowIsForgotten) {
+  // The control of the two above: when the trunk's own pixels measure the background, it is gone.
+  Memory m;
+  const std::int16_t far = test::code_of_depth(m.g, 60.0);
+  m.see(scene_with_trunk(m.g, far), 0.0);
+  m.see(DepthImage(kW, kH, far), 0.1);
+  EXPECT_EQ(trunk_distance(m.memory, m.g), kInf);
+  EXPECT_TRUE(m.memory.points().empty());
+  // And measured where it was: the current frame's point stands for it, the old one goes.
+  Memory again;
+  again.see(scene_with_trunk(again.g, far), 0.0);
+  const size_t first = again.memory.points().size();
+  again.see(scene_with_trunk(again.g, far), 0.1);
+  EXPECT_EQ(again.memory.points().size(), first);
+  EXPECT_TRUE(again.memory.kept_points_cam().empty());
+}
+
+TEST(Evidence, AFullMemoryKeepsWhatTheCameraNoLongerSees) {
+  NearFieldConfig c;
+  c.capacity = 64;
+  Memory m(c);
+  const std::int16_t far = test::code_of_depth(m.g, 60.0);
+  m.see(scene_with_trunk(m.g, far), 0.0);
+  const size_t trunk_points = m.memory.points().size();
+  ASSERT_GT(trunk_points, 0u);
+  ASSERT_LT(trunk_points, 64u);
+  // The camera turns 60° to the left and faces a wall 2 m away across the whole image: far more
+  // near cells than the memory holds.
+  CameraPose turned;
+  turned.R_world_cam = Eigen::AngleAxisd(-60.0 * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  m.see(DepthImage(kW, kH, test::code_of_depth(m.g, 2.0)), 0.1, turned);
+  EXPECT_EQ(m.memory.points().size(), 64u);
+  EXPECT_EQ(m.memory.kept_points_cam().size(), trunk_points);
+  EXPECT_LE(trunk_distance(m.memory, m.g, turned), kTrunkZ);
+}
+
+// The avoider: a frame with a pose sees the trunk beside the velocity's ray; the next frame has no
+// pose and shows only the background (the trunk unmatched as far). The velocity's corridor must
+// not be free: the memory, aged, still blocks it.
+TEST(Evidence, AFrameWithoutAPoseAgesTheMemory) {
+  const StereoGeometry g = rig();
+  AvoiderConfig config;
+  config.stages.tracker.enabled = false;
+  config.stages.speck.enabled = false;
+  config.stages.sky.enabled = false;
+  ObstacleAvoider avoider(g, config);
+  const std::int16_t far = test::code_of_depth(g, 60.0);
+  Frame a;
+  a.left = test::noise_image(kW, kH, 5);
+  a.depth = scene_with_trunk(g, far);
+  a.v_cam = Eigen::Vector3d(0.0, 0.0, 2.0);
+  a.pose = CameraPose{};
+  a.timestamp_s = 0.0;
+  const Decision da = avoider.process(a);
+  ASSERT_FALSE(da.memory_without_pose);
+  ASSERT_FALSE(avoider.tested_corridors().empty());
+  EXPECT_FALSE(avoider.tested_corridors().front().free);  // the velocity's ray meets the trunk
+
+  Frame b = a;
+  b.depth = DepthImage(kW, kH, far);
+  b.pose.reset();
+  b.timestamp_s = 0.1;
+  const Decision db = avoider.process(b);
+  EXPECT_TRUE(db.memory_without_pose);
+  EXPECT_GT(db.counts.remembered_points, 0);
+  ASSERT_FALSE(avoider.tested_corridors().empty());
+  const TestedCorridor& velocity = avoider.tested_corridors().front();
+  ASSERT_EQ(velocity.step, DecisionSource::kVelocity);
+  EXPECT_FALSE(velocity.free);
+  EXPECT_GT(db.counts.corridors_remembered, 0);
+  EXPECT_NE(db.source, DecisionSource::kVelocity);
+
+  // Without any pose ever, there is nothing to age: the same frame's velocity corridor is free.
+  ObstacleAvoider fresh(g, config);
+  const Decision dc = fresh.process(b);
+  EXPECT_FALSE(dc.memory_without_pose);
+  EXPECT_EQ(dc.source, DecisionSource::kVelocity);
+}
+
+// Aged points grow with the time since the last pose: by speed·t + a·t²/2 and their distance ×
+// the turn rate × t. One obstacle pixel gives one point; a cylinder that just misses it at the
+// last pose reaches it once aged, and one just beyond the aged widening does not.
+TEST(Evidence, AgedPointsAreWidenedByTheMotionSinceTheLastPose) {
+  NearFieldConfig c;
+  c.max_turn_rate_dps = 45.0;
+  Memory m(c);
+  DepthImage d(kW, kH, test::code_of_depth(m.g, 60.0));
+  d.at(100, 50) = test::code_of_depth(m.g, kTrunkZ);
+  m.see(d, 1.0);
+  ASSERT_EQ(m.memory.points().size(), 1u);
+  const RememberedPoint point = m.memory.points().front();
+  const Eigen::Vector3d p = point.p_world;  // identity pose: the camera frame
+  // A ray whose line passes at distance `lateral` from p.
+  const Eigen::Vector3d side = p.cross(Eigen::Vector3d::UnitY()).normalized();
+  const double lateral = 1.0;
+  const Eigen::Vector3d u = (p + side * lateral * p.norm() / std::sqrt(p.squaredNorm() - lateral * lateral)).normalized();
+  ASSERT_NEAR((p - p.dot(u) * u).norm(), lateral, 1e-9);
+  const double r_miss = lateral - point.widening_m - 0.01;
+  ASSERT_GT(r_miss, 0.0);
+  EXPECT_EQ(m.memory.nearest_in_cylinder(u, r_miss, 20.0), kInf);  // at the pose: missed
+  const double t = 0.2, v = 0.4, acc = 0.2;
+  m.memory.age_without_pose(1.0 + t, v, acc);
+  ASSERT_EQ(m.memory.kept_points_cam().size(), 1u);
+  const double aged = point.widening_m + v * t + 0.5 * acc * t * t + 45.0 * 3.14159265358979323846 / 180.0 * t * p.norm();
+  ASSERT_LT(aged, lateral);
+  EXPECT_LT(m.memory.nearest_in_cylinder(u, r_miss, 20.0), kInf);  // aged: reached
+  EXPECT_LT(m.memory.nearest_in_cylinder(u, lateral - aged + 1e-3, 20.0), kInf);
+  EXPECT_EQ(m.memory.nearest_in_cylinder(u, lateral - aged - 1e-3, 20.0), kInf);
+  // Past max_age_s it is forgotten.
+  m.memory.age_without_pose(1.0 + c.max_age_s + 0.1, v, acc);
+  EXPECT_TRUE(m.memory.kept_points_cam().empty());
+}
+
+}  // namespace
