@@ -35,24 +35,30 @@ pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 # ---- the library: five parts, dependencies pointing down ---------------------------------------
 #   core    the chain (depth image, cleaning, pyramid, corridor, selectors, cost, ObstacleAvoider,
 #           StereoCamera, the pipelined runner); Eigen + OpenCV core/imgproc + threads
-#   stereo  matcher adapters and rectification               core + OpenCV calib3d/video
-#   io      file formats, calibration readers, config YAML    stereo + OpenCV imgcodecs + libyaml
+#   io      depth files, calibration readers (no             core + OpenCV imgcodecs + libyaml
+#           rectification), the avoider's config YAML,
+#           decision JSON, depth files on disk
+#   stereo  matcher adapters, rectification, calibrations    io + OpenCV calib3d/video
+#           for matching, image pairs on disk, FileConfig
 #   viz     pictures of the chain                             core
-#   sim     the closed-loop simulator                         io (its scene files)
+#   sim     the closed-loop simulator                         stereo (its matcher; io's scene files)
 # depthavoid::depthavoid is all of them (docs/usage.md, "Using it from CMake").
-set(DEPTHAVOID_COMPONENTS core stereo io viz sim)
+set(DEPTHAVOID_COMPONENTS core io stereo viz sim)
 set(DEPTHAVOID_core_SOURCES src/core/depth_image.cpp src/core/goal.cpp src/core/obstacle_avoider.cpp src/core/pipeline.cpp
   src/core/tracker.cpp)
 set(DEPTHAVOID_core_LINK Eigen3::Eigen opencv_core opencv_imgproc Threads::Threads)
-set(DEPTHAVOID_stereo_SOURCES src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
-set(DEPTHAVOID_stereo_LINK depthavoid_core opencv_calib3d opencv_video)
 set(DEPTHAVOID_io_SOURCES src/io/binary_file.cpp src/io/calibration.cpp src/io/config_io.cpp src/io/decision_json.cpp
     src/io/depth_io.cpp src/io/png_reader.cpp src/io/sequences.cpp src/io/yaml.cpp)
-set(DEPTHAVOID_io_LINK depthavoid_stereo opencv_imgcodecs)
+set(DEPTHAVOID_io_LINK depthavoid_core opencv_imgcodecs)
+# stereo's sources include three of io's internal headers (src/io/calibration_text.hpp,
+# config_visitor.hpp, directory.hpp): what the two parts share of the readers, not installed.
+set(DEPTHAVOID_stereo_SOURCES src/stereo/calibration.cpp src/stereo/file_config.cpp src/stereo/image_pair_sequence.cpp
+  src/stereo/rectifier.cpp src/stereo/stereo_matcher.cpp)
+set(DEPTHAVOID_stereo_LINK depthavoid_io opencv_calib3d opencv_video)
 set(DEPTHAVOID_viz_SOURCES src/viz/visualize.cpp)
 set(DEPTHAVOID_viz_LINK depthavoid_core)
 set(DEPTHAVOID_sim_SOURCES src/sim/flight.cpp src/sim/plot.cpp src/sim/renderer.cpp src/sim/scene.cpp)
-set(DEPTHAVOID_sim_LINK depthavoid_io)
+set(DEPTHAVOID_sim_LINK depthavoid_stereo)
 
 foreach(component ${DEPTHAVOID_COMPONENTS})
   set(target depthavoid_${component})
@@ -133,7 +139,7 @@ endif()
 
 # ---- install and package --------------------------------------------------------------------
 set(DEPTHAVOID_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/depthavoid)
-install(TARGETS depthavoid depthavoid_core depthavoid_stereo depthavoid_io depthavoid_viz depthavoid_sim
+install(TARGETS depthavoid depthavoid_core depthavoid_io depthavoid_stereo depthavoid_viz depthavoid_sim
   EXPORT depthavoidTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

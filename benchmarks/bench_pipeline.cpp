@@ -47,7 +47,7 @@
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/pipeline.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
-#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 
 namespace {

@@ -19,7 +19,7 @@
 #include <string>
 
 #include <depthavoid/depthavoid.hpp>
-#include <depthavoid/io/config_io.hpp>
+#include <depthavoid/stereo/file_config.hpp>
 #include <depthavoid/stereo/stereo_matcher.hpp>
 
 int main(int argc, char** argv) try {

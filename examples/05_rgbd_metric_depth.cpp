@@ -28,9 +28,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include <depthavoid/depthavoid.hpp>
-#include <depthavoid/io/config_io.hpp>
-#include <depthavoid/stereo/stereo_matcher.hpp>
+// No stereo part: the depth comes from the sensor, the files through depthavoid::io.
+#include <depthavoid/core.hpp>
+#include <depthavoid/io.hpp>
 
 namespace fs = std::filesystem;
 
@@ -95,9 +95,9 @@ int main(int argc, char** argv) try {
   const cv::Mat left =
       color_path.empty() ? cv::Mat(mm.size(), CV_8UC1, cv::Scalar(64)) : depthavoid::read_image(color_path);
 
-  depthavoid::FileConfig config;  // tau 3 m, r 0.1 m, sky detection off: indoors
+  depthavoid::AvoiderConfig config;  // tau 3 m, r 0.1 m, sky detection off: indoors
   depthavoid::read_config(std::string(DEPTHAVOID_DATA_DIR) + "/../config/motorcycle.yaml", config);
-  depthavoid::ObstacleAvoider avoider(sensor, config.avoider);
+  depthavoid::ObstacleAvoider avoider(sensor, config);
   depthavoid::Frame frame;
   frame.left = left;
   frame.depth = depth;

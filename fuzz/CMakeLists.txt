@@ -19,14 +19,21 @@ foreach(part core stereo io)
 endforeach()
 
 set(DEPTHAVOID_FUZZ_TARGETS pfm kitti_png metric_png dimg middlebury opencv_calib geometry_yaml config chain)
+# The targets of the stereo part's readers (load_calibration, read_opencv_stereo_calibration,
+# FileConfig); the others link io alone.
+set(DEPTHAVOID_FUZZ_STEREO_TARGETS middlebury opencv_calib config)
 add_custom_target(depthavoid_fuzzers)
 foreach(name ${DEPTHAVOID_FUZZ_TARGETS})
+  set(fuzz_part depthavoid_io)
+  if(name IN_LIST DEPTHAVOID_FUZZ_STEREO_TARGETS)
+    set(fuzz_part depthavoid_stereo)
+  endif()
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer ${DEPTHAVOID_FUZZ_SANITIZE})
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   # png_reader.hpp: the io part's bounded PNG decoder (internal, not installed).
   target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
-  target_link_libraries(fuzz_${name} PRIVATE depthavoid_io depthavoid_build_flags)
+  target_link_libraries(fuzz_${name} PRIVATE ${fuzz_part} depthavoid_build_flags)
   add_dependencies(depthavoid_fuzzers fuzz_${name})
 endforeach()
 
@@ -35,4 +42,4 @@ endforeach()
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_compile_options(fuzz_make_seeds PRIVATE ${DEPTHAVOID_FUZZ_SANITIZE})
 target_link_options(fuzz_make_seeds PRIVATE -fsanitize=address,undefined)
-target_link_libraries(fuzz_make_seeds PRIVATE depthavoid_io depthavoid_build_flags)
+target_link_libraries(fuzz_make_seeds PRIVATE depthavoid_stereo depthavoid_build_flags)

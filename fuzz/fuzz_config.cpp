@@ -1,13 +1,17 @@
-// The config YAML: read_config over the defaults, then the avoider built from it and one frame
-// through it (a config must not make the avoider allocate without bound or fail later).
-// Asserts: only a one-line Error escapes (read_config and validate()); what loads round-trips:
-// config_to_yaml of it, read back over the defaults, prints the same text; the avoider takes it.
+// The config YAML: read_config over the defaults (FileConfig, the command's; and AvoiderConfig, the
+// io part's own), then the avoider built from it and one frame through it (a config must not make
+// the avoider allocate without bound or fail later). Asserts: only a one-line Error escapes
+// (read_config and validate()); what loads round-trips: config_to_yaml of it, read back over the
+// defaults, prints the same text; where the FileConfig reader takes a file, the AvoiderConfig
+// reader reads the same avoider or refuses the file's matcher section; the avoider takes it.
 
 #include <cstdint>
 #include <fstream>
+#include <string>
 
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "fuzz_common.hpp"
 
 using namespace depthavoid;
@@ -18,8 +22,21 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) { return depthavoid_fuzz::ini
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const depthavoid_fuzz::InputFile input("config.yaml"), copy("copy.yaml");
   const std::string& path = input.write(data, size);
+  AvoiderConfig avoider_only;
+  std::string refusal;
+  const bool avoider_loaded = only_error_escapes("read_config (AvoiderConfig)", path, [&] {
+    try {
+      read_config(path, avoider_only);
+    } catch (const Error& e) {
+      refusal = e.what();
+      throw;
+    }
+  });
   FileConfig config;
   if (!only_error_escapes("read_config", path, [&] { read_config(path, config); })) return 0;
+  DEPTHAVOID_FUZZ_CHECK(avoider_loaded ? config_to_yaml(avoider_only) == config_to_yaml(config.avoider)
+                                       : refusal.find("'matcher' is the stereo matcher's section") != std::string::npos,
+                        "the AvoiderConfig reader: another avoider, or refused with: " + refusal);
   const std::string text = config_to_yaml(config);
   {
     std::ofstream out(copy.path(), std::ios::binary | std::ios::trunc);

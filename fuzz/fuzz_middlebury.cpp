@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "depthavoid/io/calibration.hpp"
+#include "depthavoid/stereo/calibration.hpp"
 #include "fuzz_calib_check.hpp"
 #include "fuzz_common.hpp"
 

@@ -1,11 +1,12 @@
 // OpenCV stereo calibration (YAML and JSON by the io part's parser, XML by cv::FileStorage):
-// read_opencv_stereo_calibration, T in metres or (last byte odd) millimetres. Asserts: only a
+// read_opencv_stereo_calibration (the io part's read_opencv_stereo_parameters, then the stereo
+// part's rectification), T in metres or (last byte odd) millimetres. Asserts: only a
 // one-line Error escapes; the geometry is valid; a rectifier, when there is one, is of the
 // geometry's size.
 
 #include <cstdint>
 
-#include "depthavoid/io/calibration.hpp"
+#include "depthavoid/stereo/calibration.hpp"
 #include "fuzz_calib_check.hpp"
 #include "fuzz_common.hpp"
 

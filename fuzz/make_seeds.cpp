@@ -22,6 +22,7 @@
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/config_io.hpp"
 #include "depthavoid/io/depth_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 
 namespace fs = std::filesystem;
 using namespace depthavoid;

@@ -42,6 +42,8 @@
 #include "depthavoid/io/depth_io.hpp"
 #include "depthavoid/io/sequences.hpp"
 #include "depthavoid/io/yaml.hpp"
+#include "depthavoid/stereo/calibration.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/viz/visualize.hpp"
 #include "test_support.hpp"
 
@@ -367,6 +369,11 @@ TEST(BadInputs, EveryYamlFileGivesAnErrorFromEveryYamlReader) {
         {"read_config",
          [&] {
            depthavoid::FileConfig c;
+           depthavoid::read_config(path, c);
+         }},
+        {"read_config (AvoiderConfig)",
+         [&] {
+           depthavoid::AvoiderConfig c;
            depthavoid::read_config(path, c);
          }},
         {"read_geometry_yaml", [&] { (void)depthavoid::read_geometry_yaml(path); }},

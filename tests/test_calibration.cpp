@@ -22,6 +22,7 @@
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/io/calibration.hpp"
+#include "depthavoid/stereo/calibration.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -151,6 +152,13 @@ void write_rig(const std::string& path, const Rig& rig, SizeKeys keys = SizeKeys
   }
 }
 
+// The rig written as YAML and as XML in `dir`: the two paths.
+std::vector<std::string> write_rig_files(const TempDir& dir, const Rig& rig) {
+  const std::vector<std::string> paths = {dir.file("stereo.yaml"), dir.file("stereo.xml")};
+  for (const std::string& path : paths) write_rig(path, rig);
+  return paths;
+}
+
 double bilinear(const cv::Mat& m, double x, double y) {
   const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, m.cols - 2);
   const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, m.rows - 2);
@@ -191,10 +199,7 @@ cv::Point2d rectified_of_raw(const cv::Mat& map_x, const cv::Mat& map_y, cv::Poi
 TEST(OpenCvStereoCalibration, GeometryAndMaps) {
   TempDir dir;
   const Rig rig = make_rig(false);
-  const std::string yaml = dir.file("stereo.yaml"), xml = dir.file("stereo.xml");
-  write_rig(yaml, rig);
-  write_rig(xml, rig);
-  for (const std::string& path : {yaml, xml}) {
+  for (const std::string& path : write_rig_files(dir, rig)) {
     SCOPED_TRACE(path);
     for (const Calibration& c : {depthavoid::read_opencv_stereo_calibration(path), depthavoid::load_calibration(path),
                                  depthavoid::load_calibration(path, rig.size)}) {
@@ -215,6 +220,40 @@ TEST(OpenCvStereoCalibration, GeometryAndMaps) {
       }
     }
   }
+}
+
+// The io part's reader gives the file's matrices as they are, unrectified; the stereo part's
+// calibration is rectify_rig of them.
+TEST(OpenCvStereoCalibration, ParametersAreTheFilesMatrices) {
+  TempDir dir;
+  const Rig rig = make_rig(true);
+  const auto same = [](const cv::Mat& a, const cv::Mat& b) {
+    return a.type() == CV_64FC1 && a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0.0;
+  };
+  for (const std::string& path : write_rig_files(dir, rig)) {
+    SCOPED_TRACE(path);
+    const depthavoid::OpenCvStereoParameters p =
+        depthavoid::read_opencv_stereo_parameters(path, {}, depthavoid::LengthUnit::kMillimetre);
+    EXPECT_TRUE(same(p.M1, rig.M1) && same(p.M2, rig.M2) && same(p.R, rig.R) && same(p.T, rig.T));
+    EXPECT_TRUE(same(p.D1, rig.D1) && same(p.D2, rig.D2));
+    EXPECT_EQ(p.image_size, rig.size);
+    EXPECT_EQ(p.translation_unit, depthavoid::LengthUnit::kMillimetre);
+    EXPECT_EQ(p.metres_per_t_unit(), 1e-3);
+    EXPECT_EQ(depthavoid::read_opencv_stereo_parameters(path).metres_per_t_unit(), 1.0);
+
+    const Calibration c = depthavoid::read_opencv_stereo_calibration(path, {}, 0.5);
+    const depthavoid::RectifiedRig r =
+        depthavoid::rectify_rig(p.M1, p.D1, p.M2, p.D2, p.R, p.T, p.image_size, 0.5, 1.0, "rig");
+    EXPECT_EQ(c.geometry.focal_px, r.geometry.focal_px);
+    EXPECT_EQ(c.geometry.baseline_m, r.geometry.baseline_m);
+    EXPECT_EQ(c.geometry.cx_px, r.geometry.cx_px);
+    ASSERT_TRUE(c.rectifier.has_value());
+    EXPECT_EQ(cv::norm(c.rectifier->right_map_x, r.rectifier.right_map_x, cv::NORM_INF), 0.0);
+  }
+  const std::string no_size = dir.file("no_size.yaml");
+  write_rig(no_size, rig, SizeKeys::kNone);
+  expect_error([&] { depthavoid::read_opencv_stereo_parameters(no_size); }, {no_size, "image_width"});
+  EXPECT_EQ(depthavoid::read_opencv_stereo_parameters(no_size, {320, 240}).image_size, cv::Size(320, 240));
 }
 
 TEST(OpenCvStereoCalibration, SizeKeysAndPassedSize) {

@@ -31,9 +31,9 @@
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/sim/renderer.hpp"
 #include "depthavoid/sim/scene.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "test_support.hpp"
 
 namespace {

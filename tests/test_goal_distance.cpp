@@ -21,7 +21,7 @@
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
-#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -24,7 +24,7 @@
 #include "depthavoid/core/near_field.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "test_support.hpp"
 
 namespace {

@@ -35,7 +35,7 @@
 #include "depthavoid/core/pipeline.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
 #include "depthavoid/io/calibration.hpp"
-#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 #include "test_support.hpp"
 

@@ -20,7 +20,8 @@
 #include "depthavoid/core/speck_filter.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/depth_io.hpp"
-#include "depthavoid/io/sequences.hpp"
+#include "depthavoid/stereo/calibration.hpp"
+#include "depthavoid/stereo/image_pair_sequence.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 #include "test_support.hpp"
 

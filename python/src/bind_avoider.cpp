@@ -114,7 +114,7 @@ void bind_avoider(py::module_& m) {
       py::arg("path"), py::arg("config") = py::none(),
       "Reads a YAML config (the command's --config) over `config` (default: the defaults) and validates it; "
       "returns a new FileConfig. Unknown keys and values of the wrong kind are errors.");
-  m.def("config_to_yaml", &config_to_yaml, py::arg("config"),
+  m.def("config_to_yaml", py::overload_cast<const FileConfig&>(&config_to_yaml), py::arg("config"),
         "The config as YAML (every field with its unit), as `depthavoid config` prints it.");
   m.def(
       "write_config",

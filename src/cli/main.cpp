@@ -18,8 +18,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "depthavoid/depthavoid.hpp"
-#include "depthavoid/io/calibration.hpp"
-#include "depthavoid/io/config_io.hpp"
+#include "depthavoid/stereo/calibration.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 #include "depthavoid/viz/visualize.hpp"
 

@@ -26,10 +26,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "depthavoid/core/error.hpp"
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/sim/flight.hpp"
 #include "depthavoid/sim/plot.hpp"
 #include "depthavoid/sim/scene.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 
 namespace depthavoid {
 

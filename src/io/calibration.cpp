@@ -1,7 +1,7 @@
-// Calibration readers (calibration.hpp). Every reader reads at most kMaxTextFileBytes, parses the
-// YAML with the io part's own reader (yaml.hpp; OpenCV's FileStorage only for XML), checks every
-// matrix against what its data holds before anything is allocated for it, and lets only Error
-// escape (docs/formats.md, "Limits and what the readers reject").
+// Calibration readers (calibration.hpp, calibration_text.hpp). Every reader reads at most
+// kMaxTextFileBytes, parses the YAML with the io part's own reader (yaml.hpp; OpenCV's FileStorage
+// only for XML), checks every matrix against what its data holds before anything is allocated for
+// it, and lets only Error escape (docs/formats.md, "Limits and what the readers reject").
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,6 @@
 #include <cstdio>
 #include <limits>
 #include <map>
-#include <new>
 #include <sstream>
 #include <unordered_set>
 #include <utility>
@@ -17,6 +16,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "calibration_text.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
 #include "depthavoid/io/calibration.hpp"
 #include "depthavoid/io/yaml.hpp"
@@ -91,7 +91,9 @@ int image_side(double v, const std::string& path, const char* field) {
   return static_cast<int>(v);
 }
 
-StereoGeometry read_middlebury_calibration_text(const std::string& path, const std::string& text) {
+}  // namespace
+
+StereoGeometry detail::read_middlebury_calibration_text(const std::string& path, const std::string& text) {
   std::map<std::string, std::pair<std::string, int>> fields;  // key -> (value, line)
   std::istringstream in(text);
   std::string line;
@@ -161,10 +163,8 @@ StereoGeometry read_middlebury_calibration_text(const std::string& path, const s
   return checked(g, path, small, large);
 }
 
-}  // namespace
-
 StereoGeometry read_middlebury_calibration(const std::string& path) {
-  return read_middlebury_calibration_text(path, read_text_file(path, "calibration"));
+  return detail::read_middlebury_calibration_text(path, read_text_file(path, "calibration"));
 }
 
 }  // namespace depthavoid
@@ -172,11 +172,10 @@ StereoGeometry read_middlebury_calibration(const std::string& path) {
 // ---- OpenCV stereo calibration and the project's own YAML --------------------------------------
 
 namespace depthavoid {
-namespace {
 
-// cv::Exception::what() spans lines and names OpenCV's own sources; this keeps the message. Its
-// parsers give "(line): message" or "file(line): message" as func (and their own name as err).
-std::string opencv_message(const cv::Exception& e) {
+// OpenCV's parsers give "(line): message" or "file(line): message" as func (and their own name as
+// err).
+std::string detail::opencv_message(const cv::Exception& e) {
   std::string m = e.code == cv::Error::StsParseError && !e.func.empty() ? e.func : e.err;
   const size_t open = m.find('('), close = m.find("): ");
   if (open != std::string::npos && close != std::string::npos && open < close) {
@@ -190,6 +189,8 @@ std::string opencv_message(const cv::Exception& e) {
   }
   return m;
 }
+
+namespace {
 
 // An OpenCV FileNode (of an XML file) as a yaml::Node, so that one reader checks both.
 yaml::Node from_file_node(const cv::FileNode& n, int depth) {
@@ -327,7 +328,7 @@ yaml::Node calibration_tree(const std::string& path, const std::string& text) {
     } catch (const Error& e) {
       detail::fail("calibration '", path, "' is malformed: ", std::string(e.what()).substr(12));
     } catch (const cv::Exception& e) {
-      detail::fail("calibration '", path, "' is malformed: ", opencv_message(e));
+      detail::fail("calibration '", path, "' is malformed: ", detail::opencv_message(e));
     } catch (const std::exception& e) {
       detail::fail("calibration '", path, "' is malformed: ", e.what());
     }
@@ -429,21 +430,23 @@ cv::Mat matrix_field(const yaml::Node& root, const char* name, int rows, int col
   return m;
 }
 
-Calibration read_opencv_text(const std::string& path, const std::string& text, cv::Size image_size, double alpha,
-                             LengthUnit translation_unit) {
+}  // namespace
+
+OpenCvStereoParameters detail::read_opencv_stereo_parameters_text(const std::string& path, const std::string& text,
+                                                                  cv::Size image_size, LengthUnit translation_unit) {
   if (translation_unit != LengthUnit::kMetre && translation_unit != LengthUnit::kMillimetre) {
-    detail::fail("read_opencv_stereo_calibration: translation_unit = ", static_cast<int>(translation_unit),
+    detail::fail("read_opencv_stereo_parameters: translation_unit = ", static_cast<int>(translation_unit),
                  " is not a LengthUnit");
-  }
-  if (!(alpha >= -1.0 && alpha <= 1.0)) {  // -1: OpenCV's default scaling; 0..1 otherwise
-    detail::fail("read_opencv_stereo_calibration: alpha = ", alpha, " must be in [-1, 1]");
   }
   const yaml::Node root = calibration_tree(path, text);
   const std::vector<int> distortion = {4, 5, 8, 12, 14};
-  const cv::Mat M1 = matrix_field(root, "M1", 3, 3, path), M2 = matrix_field(root, "M2", 3, 3, path);
-  const cv::Mat D1 = matrix_field(root, "D1", 1, 5, path, distortion),
-                D2 = matrix_field(root, "D2", 1, 5, path, distortion);
-  const cv::Mat R = matrix_field(root, "R", 3, 3, path), T = matrix_field(root, "T", 3, 1, path);
+  OpenCvStereoParameters p;
+  p.M1 = matrix_field(root, "M1", 3, 3, path);
+  p.M2 = matrix_field(root, "M2", 3, 3, path);
+  p.D1 = matrix_field(root, "D1", 1, 5, path, distortion);
+  p.D2 = matrix_field(root, "D2", 1, 5, path, distortion);
+  p.R = matrix_field(root, "R", 3, 3, path);
+  p.T = matrix_field(root, "T", 3, 1, path);
   cv::Size file_size;
   auto present = [&](const char* key) {
     const yaml::Node* n = root.find(key);
@@ -476,24 +479,14 @@ Calibration read_opencv_text(const std::string& path, const std::string& text, c
     detail::fail("calibration '", path, "': the image size ", size.width, "x", size.height, " exceeds ", kMaxImageSide,
                  "x", kMaxImageSide, " px");
   }
-  const double t_to_m = translation_unit == LengthUnit::kMillimetre ? 1e-3 : 1.0;
-  const std::string what = "calibration '" + path + "'";
-  RectifiedRig rig;
-  try {
-    rig = rectify_rig(M1, D1, M2, D2, R, T, size, alpha, t_to_m, what);
-  } catch (const Error& e) {
-    const std::string m = std::string(e.what()).substr(12);
-    if (m.rfind(what, 0) == 0) throw;
-    detail::fail(what, ": ", m);
-  } catch (const cv::Exception& e) {
-    detail::fail(what, ": OpenCV cannot rectify this rig: ", opencv_message(e));
-  } catch (const std::bad_alloc&) {
-    detail::fail(what, ": out of memory for the rectification maps of ", size.width, "x", size.height, " images");
-  }
-  Calibration c;
-  c.format = "opencv-stereo";
-  c.geometry = rig.geometry;
-  require_plausible(c.geometry, path,
+  p.image_size = size;
+  p.translation_unit = translation_unit;
+  return p;
+}
+
+void detail::require_plausible_rectified(const StereoGeometry& geometry, const std::string& path,
+                                         LengthUnit translation_unit) {
+  require_plausible(geometry, path,
                     translation_unit == LengthUnit::kMillimetre
                         ? "T is probably in metres, not millimetres (read it with unit m)"
                         : "T is probably in metres of a tiny rig or in kilometres; check the calibration",
@@ -501,11 +494,9 @@ Calibration read_opencv_text(const std::string& path, const std::string& text, c
                         ? "T is probably in micrometres; check the calibration"
                         : "T is probably in millimetres (read it with unit mm: --calib-unit mm, "
                           "LengthUnit::kMillimetre)");
-  c.rectifier = std::move(rig.rectifier);
-  return c;
 }
 
-StereoGeometry read_geometry_text(const std::string& path, const std::string& text) {
+StereoGeometry detail::read_geometry_yaml_text(const std::string& path, const std::string& text) {
   const yaml::Node root = calibration_tree(path, text);
   StereoGeometry g;
   g.focal_px = number_field(root, "focal_px", path);
@@ -521,8 +512,6 @@ StereoGeometry read_geometry_text(const std::string& path, const std::string& te
   return checked(g, path, small, large);
 }
 
-}  // namespace
-
 const char* to_string(LengthUnit unit) {
   switch (unit) {
     case LengthUnit::kMetre: return "m";
@@ -537,13 +526,14 @@ LengthUnit length_unit_from_string(const std::string& text, const char* what) {
   detail::fail(what, " = '", detail::printable(text), "' is not a length unit (m or mm)");
 }
 
-Calibration read_opencv_stereo_calibration(const std::string& path, cv::Size image_size, double alpha,
-                                           LengthUnit translation_unit) {
-  return read_opencv_text(path, read_text_file(path, "calibration"), image_size, alpha, translation_unit);
+OpenCvStereoParameters read_opencv_stereo_parameters(const std::string& path, cv::Size image_size,
+                                                     LengthUnit translation_unit) {
+  return detail::read_opencv_stereo_parameters_text(path, read_text_file(path, "calibration"), image_size,
+                                                    translation_unit);
 }
 
 StereoGeometry read_geometry_yaml(const std::string& path) {
-  return read_geometry_text(path, read_text_file(path, "calibration"));
+  return detail::read_geometry_yaml_text(path, read_text_file(path, "calibration"));
 }
 
 void write_geometry_yaml(const std::string& path, const StereoGeometry& g) {
@@ -554,31 +544,8 @@ void write_geometry_yaml(const std::string& path, const StereoGeometry& g) {
     fs << "focal_px" << g.focal_px << "cx_px" << g.cx_px << "cy_px" << g.cy_px << "baseline_m" << g.baseline_m
        << "doffs_px" << g.doffs_px << "width" << g.width << "height" << g.height;
   } catch (const cv::Exception& e) {
-    detail::fail("writing '", path, "' failed: ", opencv_message(e));
+    detail::fail("writing '", path, "' failed: ", detail::opencv_message(e));
   }
-}
-
-Calibration load_calibration(const std::string& path, cv::Size image_size, LengthUnit translation_unit) {
-  const std::string text = read_text_file(path, "calibration");
-  Calibration c;
-  if (text.find("cam0=") != std::string::npos) {
-    c.geometry = read_middlebury_calibration_text(path, text);
-    c.format = "middlebury";
-  } else if (text.find("M1") != std::string::npos) {
-    return read_opencv_text(path, text, image_size, 0.0, translation_unit);
-  } else if (text.find("focal_px") != std::string::npos) {
-    c.geometry = read_geometry_text(path, text);
-    c.format = "depthavoid";
-  } else {
-    detail::fail("calibration '", path,
-                 "' is in no known format (Middlebury calib.txt, OpenCV stereo "
-                 "M1/D1/M2/D2/R/T, or depthavoid focal_px/cx_px/cy_px/baseline_m)");
-  }
-  if (image_size.area() > 0 && (image_size.width != c.geometry.width || image_size.height != c.geometry.height)) {
-    detail::fail("calibration '", path, "' is for ", c.geometry.width, "x", c.geometry.height,
-                 " images but the images are ", image_size.width, "x", image_size.height);
-  }
-  return c;
 }
 
 }  // namespace depthavoid

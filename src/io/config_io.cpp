@@ -1,30 +1,20 @@
-// YAML config files (config_io.hpp).
+// YAML config files (config_io.hpp): the avoider's table of fields; the visitors that read,
+// write and list it are config_visitor.hpp's, shared with depthavoid::stereo's FileConfig.
 
 #include "depthavoid/io/config_io.hpp"
 
-#include <charconv>
-#include <cmath>
-#include <cstdint>
-#include <cstdio>
-#include <fstream>
-#include <iomanip>
-#include <limits>
-#include <map>
-#include <set>
-#include <sstream>
-#include <system_error>
-#include <vector>
+#include <string>
 
+#include "config_visitor.hpp"
+#include "depthavoid/core/error.hpp"
 #include "depthavoid/io/yaml.hpp"
-#include "text.hpp"
 
 namespace depthavoid {
 namespace {
 
 // A visitor over every field: the same table reads and writes, so the two cannot drift apart.
 template <typename Visitor>
-void visit_fields(FileConfig& c, Visitor&& v) {
-  AvoiderConfig& a = c.avoider;
+void visit_fields(AvoiderConfig& a, Visitor&& v) {
   v.number("decision_distance_m", a.decision_distance_m, "m; tau: an obstacle at or nearer than this blocks");
   v.number("corridor_radius_m", a.corridor_radius_m, "m; r: vehicle half-size plus safety margin");
   v.number("target_distance_m", a.target_distance_m, "m; depth of the target on the chosen ray, <= tau");
@@ -92,274 +82,15 @@ void visit_fields(FileConfig& c, Visitor&& v) {
   v.number("max_selection_us", a.max_selection_us, "us of wall clock for the decision steps; 0: no limit");
   v.number("max_frame_gap_s", a.max_frame_gap_s, "s; a longer gap between frames resets tracking");
   v.number("max_frame_age_s", a.max_frame_age_s, "s; an older frame (Frame::now_s - timestamp_s) is stale: hover");
-  StereoMatcherConfig& m = c.matcher;
-  v.begin("matcher");
-  v.algorithm("algorithm", m.algorithm, "sgbm or bm");
-  v.number("nearest_distance_m", m.nearest_distance_m, "m; 0: numDisparities = width/8");
-  v.integer("num_disparities", m.num_disparities, "px, multiple of 16; 0: derived");
-  v.integer("min_disparity", m.min_disparity, "px");
-  v.integer("block_size", m.block_size, "px, odd; 0: derived from the width");
-  v.integer("p1", m.p1, "SGBM; 0: 8*block^2");
-  v.integer("p2", m.p2, "SGBM; 0: 32*block^2");
-  v.integer("disp12_max_diff", m.disp12_max_diff, "px; -1: off");
-  v.integer("pre_filter_cap", m.pre_filter_cap, "");
-  v.integer("uniqueness_ratio", m.uniqueness_ratio, "%");
-  v.integer("speckle_window_size", m.speckle_window_size, "px; 0: OpenCV's own filter off");
-  v.integer("speckle_range", m.speckle_range, "");
-  v.flag("sgbm_full_dp", m.sgbm_full_dp, "0/1; SGBM MODE_HH");
-  v.integer("bm_texture_threshold", m.bm_texture_threshold, "BM only");
-  v.number("min_texture", m.min_texture, "gray levels; 0: off; weaker block texture becomes invalid");
-  v.number("lr_max_difference_px", m.lr_max_difference_px, "px; left-right check after matching (<= 0: off)");
-  v.end();
 }
-
-class Reader {
- public:
-  Reader(const yaml::Node& root, std::string path) : path_(std::move(path)) { nodes_.push_back(&root); }
-
-  void begin(const char* name) {
-    const yaml::Node* n = node(name);
-    if (n != nullptr && !n->is_map()) fail(name, *n, "a map of its keys");
-    prefix_.push_back(name);
-    nodes_.push_back(n);
-    check_keys();
-  }
-  void end() {
-    nodes_.pop_back();
-    prefix_.pop_back();
-  }
-  void number(const char* name, double& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    if (!n->is_number()) fail(name, *n, "a number");
-    if (!n->to_double(value)) fail(name, *n, "a number within the range of a double");
-    // No field takes .inf or .nan (each has a finite range, and "off" is a finite value).
-    if (!std::isfinite(value)) fail(name, *n, "a finite number");
-  }
-  void integer(const char* name, int& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    if (!n->is_integer()) fail(name, *n, "an integer");
-    std::int64_t v = 0;
-    if (!n->to_int64(v) || v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
-      fail(name, *n,
-           "an integer in [" + std::to_string(std::numeric_limits<int>::min()) + ", " +
-               std::to_string(std::numeric_limits<int>::max()) + "] (it would wrap)");
-    }
-    value = static_cast<int>(v);
-  }
-  void flag(const char* name, bool& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    if (!n->is_integer() || (n->text != "0" && n->text != "1")) fail(name, *n, "0 or 1");
-    value = n->text == "1";
-  }
-  void connectivity(const char* name, Connectivity& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    int v = 0;
-    integer(name, v, nullptr);
-    if (v != 4 && v != 8) fail(name, *n, "4 or 8");
-    value = static_cast<Connectivity>(v);
-  }
-  // The word of a string value (quoted or not); fails unless it is one.
-  std::string word(const char* name, const yaml::Node& n, const char* expected) const {
-    if (!n.is_scalar()) fail(name, n, expected);
-    return n.text;
-  }
-  void model(const char* name, CorridorModel& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    const std::string s = word(name, *n, "safe or paper");
-    if (s == "safe") {
-      value = CorridorModel::kSafe;
-    } else if (s == "paper") {
-      value = CorridorModel::kPaper;
-    } else {
-      fail(name, *n, "safe or paper");
-    }
-  }
-  void sky_rule(const char* name, SkyRule& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    const std::string s = word(name, *n, "paper or edge_bounded");
-    if (s == "paper") {
-      value = SkyRule::kPaper;
-    } else if (s == "edge_bounded") {
-      value = SkyRule::kEdgeBounded;
-    } else {
-      fail(name, *n, "paper or edge_bounded");
-    }
-  }
-  void algorithm(const char* name, MatcherAlgorithm& value, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    const std::string s = word(name, *n, "sgbm or bm");
-    if (s == "sgbm") {
-      value = MatcherAlgorithm::kSGBM;
-    } else if (s == "bm") {
-      value = MatcherAlgorithm::kBM;
-    } else {
-      fail(name, *n, "sgbm or bm");
-    }
-  }
-  void matrix(const char* name, double* data, int count, const char*) {
-    const yaml::Node* n = node(name);
-    if (n == nullptr) return;
-    const std::string expected = "a list of " + std::to_string(count) + " numbers";
-    if (!n->is_sequence() || n->items.size() != static_cast<size_t>(count)) fail(name, *n, expected);
-    // Row-major in the file; Eigen's default storage is column-major.
-    const int side = count == 9 ? 3 : 1;
-    for (int k = 0; k < count; ++k) {
-      const yaml::Node& e = n->items[static_cast<size_t>(k)];
-      double v = 0;
-      if (!e.to_double(v)) fail(name, e, expected);
-      const int row = k / side, col = k % side;
-      data[col * (count / side) + row] = v;
-    }
-  }
-  void check_keys() {
-    const yaml::Node* n = nodes_.back();
-    if (n == nullptr) return;
-    for (const auto& entry : n->entries) seen_[joined()].insert(entry.first);
-  }
-  void finish_checks(FileConfig& probe) {
-    // Collect every known key with a second visit, then report the first unknown one.
-    KeyCollector collector;
-    visit_fields(probe, collector);
-    for (const auto& [section, keys] : seen_) {
-      for (const std::string& key : keys) {
-        const std::string full = section.empty() ? key : section + "." + key;
-        if (collector.known.count(full) == 0) {
-          detail::fail("config '", path_, "': unknown key '", detail::printable(full, 60),
-                       "' (see `depthavoid config` for every key)");
-        }
-      }
-    }
-  }
-
- private:
-  struct KeyCollector {
-    std::set<std::string> known;
-    std::vector<std::string> prefix;
-    std::string full(const char* name) const {
-      std::string s;
-      for (const auto& p : prefix) s += p + ".";
-      return s + name;
-    }
-    void begin(const char* name) {
-      known.insert(full(name));
-      prefix.push_back(name);
-    }
-    void end() { prefix.pop_back(); }
-    template <typename T>
-    void number(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void integer(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void flag(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void connectivity(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void algorithm(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void model(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    template <typename T>
-    void sky_rule(const char* name, T&, const char*) {
-      known.insert(full(name));
-    }
-    void matrix(const char* name, double*, int, const char*) { known.insert(full(name)); }
-  };
-
-  // The value of `name` in the current section; nullptr when absent or empty ("key:" alone
-  // keeps the default, as an absent key).
-  const yaml::Node* node(const char* name) const {
-    const yaml::Node* parent = nodes_.back();
-    if (parent == nullptr) return nullptr;
-    const yaml::Node* n = parent->find(name);
-    return n == nullptr || n->is_null() ? nullptr : n;
-  }
-  std::string joined() const {
-    std::string s;
-    for (size_t i = 0; i < prefix_.size(); ++i) s += (i ? "." : "") + prefix_[i];
-    return s;
-  }
-  [[noreturn]] void fail(const char* name, const yaml::Node& value, const std::string& expected) const {
-    const std::string section = joined();
-    detail::fail("config '", path_, "': line ", value.line, ": '", section.empty() ? "" : section + ".", name,
-                 "' = ", value.describe(), " must be ", expected);
-  }
-
-  std::string path_;
-  std::vector<const yaml::Node*> nodes_;
-  std::vector<std::string> prefix_;
-  std::map<std::string, std::set<std::string>> seen_;
-};
-
-class Writer {
- public:
-  std::ostringstream out;
-  int indent = 0;
-  void line(const char* name, const std::string& value, const char* comment) {
-    out << std::string(static_cast<size_t>(indent), ' ') << name << ": " << value;
-    if (comment != nullptr && *comment != 0) out << "  # " << comment;
-    out << "\n";
-  }
-  static std::string fmt(double v) {
-    // YAML's spelling of the non-finite values, which the reader takes back (a value that reads
-    // must write back: -inf is no YAML number).
-    if (std::isnan(v)) return ".nan";
-    if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
-    std::ostringstream s;
-    s << std::setprecision(17) << v;
-    std::string t = s.str();
-    if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // keep it a real in YAML
-    return t;
-  }
-  void begin(const char* name) {
-    out << std::string(static_cast<size_t>(indent), ' ') << name << ":\n";
-    indent += 2;
-  }
-  void end() { indent -= 2; }
-  void number(const char* name, double& v, const char* c) { line(name, fmt(v), c); }
-  void integer(const char* name, int& v, const char* c) { line(name, std::to_string(v), c); }
-  void flag(const char* name, bool& v, const char* c) { line(name, v ? "1" : "0", c); }
-  void connectivity(const char* name, Connectivity& v, const char* c) {
-    line(name, std::to_string(static_cast<int>(v)), c);
-  }
-  void algorithm(const char* name, MatcherAlgorithm& v, const char* c) {
-    line(name, v == MatcherAlgorithm::kSGBM ? "\"sgbm\"" : "\"bm\"", c);  // quoted: see Reader::word
-  }
-  void model(const char* name, CorridorModel& v, const char* c) {
-    line(name, v == CorridorModel::kSafe ? "\"safe\"" : "\"paper\"", c);
-  }
-  void sky_rule(const char* name, SkyRule& v, const char* c) { line(name, std::string("\"") + to_string(v) + "\"", c); }
-  void matrix(const char* name, double* data, int count, const char* c) {
-    const int side = count == 9 ? 3 : 1;
-    std::string s = "[";
-    for (int k = 0; k < count; ++k) {
-      const int row = k / side, col = k % side;
-      s += (k ? ", " : "") + fmt(data[col * (count / side) + row]);
-    }
-    line(name, s + "]", c);
-  }
-};
 
 }  // namespace
 
-void read_config(const std::string& path, FileConfig& config) {
+void detail::visit_avoider_fields(AvoiderConfig& config, ConfigReader& visitor) { visit_fields(config, visitor); }
+void detail::visit_avoider_fields(AvoiderConfig& config, ConfigKeys& visitor) { visit_fields(config, visitor); }
+void detail::visit_avoider_fields(AvoiderConfig& config, ConfigWriter& visitor) { visit_fields(config, visitor); }
+
+yaml::Node detail::read_config_tree(const std::string& path) {
   const std::string text = read_text_file(path, "config");
   yaml::Node root;
   try {
@@ -370,24 +101,24 @@ void read_config(const std::string& path, FileConfig& config) {
   if (!root.is_null() && !root.is_map()) {
     detail::fail("config '", path, "' is not a map of key: value pairs (line ", root.line, ": ", root.describe(), ")");
   }
-  FileConfig result = config;
-  Reader reader(root, path);
-  reader.check_keys();
-  visit_fields(result, reader);
-  FileConfig probe;
-  reader.finish_checks(probe);
-  try {
-    result.avoider.validate();
-    result.matcher.validate();
-  } catch (const Error& e) {
-    detail::fail("config '", path, "': ", std::string(e.what()).substr(12));  // drop the prefix
-  }
-  config = result;
+  return root;
 }
 
-std::string config_to_yaml(const FileConfig& config) {
-  FileConfig copy = config;
-  Writer writer;
+void read_config(const std::string& path, AvoiderConfig& config) {
+  const yaml::Node root = detail::read_config_tree(path);
+  // The line of a section's value is that of its first key, not of "matcher:": none is named.
+  if (root.find("matcher") != nullptr) {
+    detail::fail("config '", path,
+                 "': 'matcher' is the stereo matcher's section, which an AvoiderConfig does not hold: read the file "
+                 "into a FileConfig with depthavoid::stereo's read_config (depthavoid/stereo/file_config.hpp)");
+  }
+  detail::read_config_fields<detail::ConfigReader, detail::ConfigKeys>(
+      root, path, config, [](AvoiderConfig& c, auto& v) { detail::visit_avoider_fields(c, v); });
+}
+
+std::string config_to_yaml(const AvoiderConfig& config) {
+  AvoiderConfig copy = config;
+  detail::ConfigWriter writer;
   writer.out << "%YAML:1.0\n---\n# depthavoid configuration: every field, with its unit.\n";
   visit_fields(copy, writer);
   return writer.out.str();

@@ -1,4 +1,4 @@
-// The disk adapters: image pairs and depth files as StereoCamera sources (sequences.hpp).
+// The disk adapters: depth files as a StereoCamera source, and the image reader (sequences.hpp).
 
 #include "depthavoid/io/sequences.hpp"
 
@@ -12,14 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "depthavoid/io/depth_io.hpp"
+#include "directory.hpp"
 #include "png_reader.hpp"
 
 namespace depthavoid {
 namespace fs = std::filesystem;
 
-namespace {
-
-std::vector<std::string> sorted_files(const fs::path& dir) {
+std::vector<std::string> detail::sorted_files(const fs::path& dir) {
   std::vector<std::string> out;
   for (const auto& entry : fs::directory_iterator(dir)) {
     if (entry.is_regular_file()) out.push_back(entry.path().string());
@@ -28,11 +27,9 @@ std::vector<std::string> sorted_files(const fs::path& dir) {
   return out;
 }
 
-void require_dir(const fs::path& dir) {
+void detail::require_dir(const fs::path& dir) {
   if (!fs::is_directory(dir)) detail::fail("'", dir.string(), "' is not a directory");
 }
-
-}  // namespace
 
 cv::Mat read_image(const std::string& path) {
   if (!fs::is_regular_file(path)) detail::fail("cannot read image '", path, "': no such file");
@@ -64,47 +61,13 @@ cv::Mat read_image(const std::string& path) {
   return m;
 }
 
-ImagePairSequence::ImagePairSequence(const std::string& dir, const StereoGeometry& geometry,
-                                     const StereoMatcherConfig& matcher, double fps,
-                                     std::optional<StereoRectifier> rectifier)
-    : geometry_(geometry), matcher_(geometry, matcher), fps_(fps), rectifier_(std::move(rectifier)) {
-  if (!(fps > 0) || !std::isfinite(fps)) detail::fail("ImagePairSequence: fps = ", fps, " must be > 0");
-  const fs::path root(dir);
-  require_dir(root / "left");
-  require_dir(root / "right");
-  left_ = sorted_files(root / "left");
-  for (const std::string& l : left_) {
-    const fs::path r = root / "right" / fs::path(l).filename();
-    if (!fs::is_regular_file(r)) detail::fail("ImagePairSequence: '", l, "' has no right image '", r.string(), "'");
-    right_.push_back(r.string());
-  }
-  if (left_.empty()) detail::fail("ImagePairSequence: '", (root / "left").string(), "' holds no images");
-}
-
-bool ImagePairSequence::next(StereoFrame& frame) {
-  if (index_ >= left_.size()) return false;
-  cv::Mat left = read_image(left_[index_]);
-  cv::Mat right = read_image(right_[index_]);
-  if (rectifier_) {
-    cv::Mat l, r;
-    rectifier_->rectify(left, right, l, r);
-    left = l;
-    right = r;
-  }
-  frame.depth = matcher_.compute(left, right);
-  frame.left = left;
-  frame.timestamp_s = static_cast<double>(index_) / fps_;
-  ++index_;
-  return true;
-}
-
 DepthFileSequence::DepthFileSequence(const std::string& dir, const StereoGeometry& geometry, double fps)
     : geometry_(geometry), fps_(fps) {
   geometry_.validate();
   if (!(fps > 0) || !std::isfinite(fps)) detail::fail("DepthFileSequence: fps = ", fps, " must be > 0");
   const fs::path root(dir);
-  require_dir(root / "depth");
-  depth_ = sorted_files(root / "depth");
+  detail::require_dir(root / "depth");
+  depth_ = detail::sorted_files(root / "depth");
   if (depth_.empty()) detail::fail("DepthFileSequence: '", (root / "depth").string(), "' holds no files");
   for (const std::string& d : depth_) {
     const fs::path l = root / "left" / fs::path(d).filename().replace_extension(".png");

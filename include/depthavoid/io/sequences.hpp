@@ -1,9 +1,8 @@
 #pragma once
-// StereoCamera sources on disk (docs/usage.md, `depthavoid sequence`): rectified or raw image
-// pairs matched by a StereoMatcher, and depth files; and the image reader they share. Part of
-// depthavoid::io.
+// StereoCamera sources on disk (docs/usage.md, `depthavoid sequence`): depth files, and the image
+// reader of the disk sources. Part of depthavoid::io; the image pairs matched by a StereoMatcher
+// are depthavoid::stereo's ImagePairSequence (depthavoid/stereo/image_pair_sequence.hpp).
 
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,30 +11,8 @@
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
-#include "depthavoid/stereo/rectifier.hpp"
-#include "depthavoid/stereo/stereo_matcher.hpp"
 
 namespace depthavoid {
-
-/// A camera over image pairs on disk: DIR/left/* and DIR/right/* with the same file names
-/// (sorted by name), rectified by `rectifier` when given (raw pairs of an OpenCV stereo
-/// calibration), matched by a StereoMatcher. Timestamps: index / fps.
-class ImagePairSequence : public StereoCamera {
- public:
-  ImagePairSequence(const std::string& dir, const StereoGeometry& geometry, const StereoMatcherConfig& matcher = {},
-                    double fps = 10.0, std::optional<StereoRectifier> rectifier = std::nullopt);
-  const StereoGeometry& geometry() const override { return geometry_; }
-  bool next(StereoFrame& frame) override;
-  size_t size() const { return left_.size(); }
-
- private:
-  StereoGeometry geometry_;
-  StereoMatcher matcher_;
-  std::vector<std::string> left_, right_;
-  double fps_;
-  std::optional<StereoRectifier> rectifier_;
-  size_t index_ = 0;
-};
 
 /// A camera over depth files on disk: DIR/depth/* (.pfm, .png KITTI, .dimg) and, optionally,
 /// left images DIR/left/<same stem>.png. Without a left image the frame's left image is a flat

@@ -1,7 +1,8 @@
 #pragma once
 // Rectification of a calibrated, unrectified stereo rig (OpenCV calib3d): cv::stereoRectify with
 // CALIB_ZERO_DISPARITY, then cv::initUndistortRectifyMap. Part of depthavoid::stereo; the
-// calibration files that describe a rig are read by depthavoid/io/calibration.hpp.
+// calibration files that describe a rig are read by depthavoid/io/calibration.hpp and rectified
+// by depthavoid/stereo/calibration.hpp.
 
 #include <string>
 

@@ -1,7 +1,7 @@
 #pragma once
 // Stereo matching of rectified image pairs with OpenCV (StereoSGBM by default, StereoBM for
 // speed), the matcher's consistency checks, and the check that a pair is rectified. Part of
-// depthavoid::stereo (OpenCV calib3d); the disk sources are depthavoid/io/sequences.hpp. The matcher's CV_16S output is the depth image as it is (d = 16·δ, docs/formats.md).
+// depthavoid::stereo (OpenCV calib3d); the image pairs on disk are depthavoid/stereo/image_pair_sequence.hpp. The matcher's CV_16S output is the depth image as it is (d = 16·δ, docs/formats.md).
 
 #include <memory>
 #include <optional>

@@ -11,3 +11,7 @@ foreach(option DEPTHAVOID_BUILD_TESTS DEPTHAVOID_BUILD_BENCHMARKS DEPTHAVOID_BUI
 endforeach()
 add_executable(consumer_subdirectory ${CMAKE_CURRENT_SOURCE_DIR}/../core/main.cpp)
 target_link_libraries(consumer_subdirectory PRIVATE depthavoid::core)
+# The io part alone, in-tree: its link line (checked by run_consumer_test.cmake) names neither
+# OpenCV calib3d nor video, nor depthavoid's stereo, viz or sim.
+add_executable(consumer_subdirectory_io ${CMAKE_CURRENT_SOURCE_DIR}/../io/main.cpp)
+target_link_libraries(consumer_subdirectory_io PRIVATE depthavoid::io)
