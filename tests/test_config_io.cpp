@@ -40,32 +40,32 @@ TEST(AvoiderConfigFile, ReadsWhatTheFileConfigReaderReadsAsTheAvoider) {
   FileConfig file;
   depthavoid::read_config(path, file);
   EXPECT_EQ(depthavoid::config_to_yaml(avoider), depthavoid::config_to_yaml(file.avoider));
-  EXPECT_EQ(avoider.decision_distance_m, 3.0);
-  EXPECT_EQ(avoider.corridor_radius_m, 0.1);
-  EXPECT_FALSE(avoider.sky_detection);
+  EXPECT_EQ(avoider.corridor.decision_distance_m, 3.0);
+  EXPECT_EQ(avoider.corridor.radius_m, 0.1);
+  EXPECT_FALSE(avoider.stages.sky.enabled);
 }
 
 TEST(AvoiderConfigFile, ReadsOverTheGivenValuesAndRoundTrips) {
   TempDir dir;
   AvoiderConfig config;
-  config.decision_distance_m = 40.0;
-  config.corridor_model = depthavoid::CorridorModel::kPaper;
-  config.sky.rule = depthavoid::SkyRule::kEdgeBounded;
-  config.speck.connectivity = depthavoid::Connectivity::kFour;
-  config.t_vehicle_cam = {0.1, -0.2, 0.3};
+  config.corridor.decision_distance_m = 40.0;
+  config.corridor.model = depthavoid::CorridorModel::kPaper;
+  config.stages.sky.rule = depthavoid::SkyRule::kEdgeBounded;
+  config.stages.speck.connectivity = depthavoid::Connectivity::kFour;
+  config.mount.t_vehicle_cam = {0.1, -0.2, 0.3};
   const std::string path = write_text(dir, "avoider.yaml", depthavoid::config_to_yaml(config));
   AvoiderConfig back;
   depthavoid::read_config(path, back);
   EXPECT_EQ(depthavoid::config_to_yaml(back), depthavoid::config_to_yaml(config));
-  EXPECT_EQ(back.decision_distance_m, 40.0);
-  EXPECT_EQ(back.corridor_model, depthavoid::CorridorModel::kPaper);
+  EXPECT_EQ(back.corridor.decision_distance_m, 40.0);
+  EXPECT_EQ(back.corridor.model, depthavoid::CorridorModel::kPaper);
 
   // Absent keys keep the values passed in.
-  const std::string short_path = write_text(dir, "short.yaml", "corridor_radius_m: 0.4\n");
+  const std::string short_path = write_text(dir, "short.yaml", "corridor:\n  radius_m: 0.4\n");
   AvoiderConfig over = config;
   depthavoid::read_config(short_path, over);
-  EXPECT_EQ(over.corridor_radius_m, 0.4);
-  EXPECT_EQ(over.decision_distance_m, 40.0);
+  EXPECT_EQ(over.corridor.radius_m, 0.4);
+  EXPECT_EQ(over.corridor.decision_distance_m, 40.0);
 }
 
 TEST(AvoiderConfigFile, RefusesAMatcherSectionNamingTheFileConfigReader) {
@@ -74,15 +74,15 @@ TEST(AvoiderConfigFile, RefusesAMatcherSectionNamingTheFileConfigReader) {
   FileConfig file;
   EXPECT_NO_THROW(depthavoid::read_config(path, file));
   AvoiderConfig avoider;
-  avoider.decision_distance_m = 1.25;
+  avoider.corridor.decision_distance_m = 1.25;
   depthavoid::test::expect_error([&] { depthavoid::read_config(path, avoider); },
                                  {path, "'matcher'", "FileConfig", "depthavoid::stereo", "stereo/file_config.hpp"});
-  EXPECT_EQ(avoider.decision_distance_m, 1.25) << "a refused file changes nothing";
+  EXPECT_EQ(avoider.corridor.decision_distance_m, 1.25) << "a refused file changes nothing";
 
   // So is the output of `depthavoid config` (config_to_yaml of a FileConfig), also an empty section.
   TempDir dir;
   for (const std::string& text : {depthavoid::config_to_yaml(FileConfig{}), std::string("matcher:\n"),
-                                  std::string("decision_distance_m: 9\nmatcher: {algorithm: bm}\n")}) {
+                                  std::string("corridor: {decision_distance_m: 9}\nmatcher: {algorithm: bm}\n")}) {
     const std::string file_path = write_text(dir, "with_matcher.yaml", text);
     const std::string m = error_message([&] { depthavoid::read_config(file_path, avoider); });
     EXPECT_NE(m.find("'matcher' is the stereo matcher's section"), std::string::npos) << m;
@@ -93,18 +93,19 @@ TEST(AvoiderConfigFile, RefusesAMatcherSectionNamingTheFileConfigReader) {
 TEST(AvoiderConfigFile, ErrorsAreTheFileConfigReadersErrors) {
   TempDir dir;
   for (const std::string& text : {
-           std::string("corridor_radius_m: abc\n"),            // a value of the wrong kind
-           std::string("speck:\n  connectivity: 6\n"),         // not one of the values
-           std::string("corridor_model: quick\n"),             // not one of the words
-           std::string("sky: {rule: [paper]}\n"),              // not a word
-           std::string("vehicle: 3\n"),                        // a section that is not a map
-           std::string("decision_distance_m: .inf\n"),         // not finite
-           std::string("unseen_left_columns: 4294967296\n"),   // would wrap
-           std::string("R_vehicle_cam: [1, 0, 0]\n"),          // the wrong length
-           std::string("matcherx: 1\nvehicle: {speed: 2}\n"),  // unknown keys, the first named
-           std::string("decision_distance_m: -1\n"),           // validate()
-           std::string("- a\n- b\n"),                          // not a map
-           std::string("a: [\n"),                              // not YAML
+           std::string("corridor: {radius_m: abc}\n"),               // a value of the wrong kind
+           std::string("stages:\n  speck:\n    connectivity: 6\n"),  // not one of the values
+           std::string("corridor: {model: quick}\n"),                // not one of the words
+           std::string("stages: {sky: {rule: [paper]}}\n"),          // not a word
+           std::string("vehicle: 3\n"),                              // a section that is not a map
+           std::string("corridor: {decision_distance_m: .inf}\n"),   // not finite
+           std::string("unseen_columns: {left: 4294967296}\n"),      // would wrap
+           std::string("mount: {R_vehicle_cam: [1, 0, 0]}\n"),       // the wrong length
+           std::string("matcherx: 1\nvehicle: {speed: 2}\n"),        // unknown keys, the first named
+           std::string("corridor_radius_m: 1\n"),                    // a key of the ungrouped layout
+           std::string("corridor: {decision_distance_m: -1}\n"),     // validate()
+           std::string("- a\n- b\n"),                                // not a map
+           std::string("a: [\n"),                                    // not YAML
        }) {
     SCOPED_TRACE(text);
     const std::string path = write_text(dir, "bad.yaml", text);
@@ -119,7 +120,7 @@ TEST(AvoiderConfigFile, ErrorsAreTheFileConfigReadersErrors) {
 
 TEST(FileConfigFile, IsTheAvoidersYamlThenTheMatcherSection) {
   FileConfig config;
-  config.avoider.corridor_radius_m = 0.75;
+  config.avoider.corridor.radius_m = 0.75;
   config.matcher.algorithm = depthavoid::MatcherAlgorithm::kBM;
   config.matcher.block_size = 9;
   const std::string whole = depthavoid::config_to_yaml(config);

@@ -32,7 +32,7 @@ int main() {
   const StereoGeometry read_camera = read_geometry_yaml(geometry);
 
   AvoiderConfig wanted;
-  wanted.corridor_radius_m = 0.5;
+  wanted.corridor.radius_m = 0.5;
   const std::string config_path = (dir / "avoider.yaml").string();
   {
     std::FILE* f = std::fopen(config_path.c_str(), "wb");
@@ -56,7 +56,7 @@ int main() {
               to_string(d.source), d.pixel.x(), d.pixel.y());
   const bool values = wall == disparity.at<float>(10, 10) && window == disparity.at<float>(50, 120) &&
                       depth.width() == 160 && depth.height() == 120 && read_camera.width == 160 &&
-                      config.corridor_radius_m == 0.5;
+                      config.corridor.radius_m == 0.5;
   const bool through_window =
       !d.hover() && d.pixel.x() > 90 && d.pixel.x() < 150 && d.pixel.y() > 20 && d.pixel.y() < 80;
   return values && through_window ? 0 : 1;
