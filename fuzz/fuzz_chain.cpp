@@ -116,29 +116,29 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // ---- config ----
   const std::uint8_t flags = in.u8();
   AvoiderConfig c;
-  c.corridor_model = (flags & 1) != 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
-  c.allow_outside_image = (flags & 2) != 0;
-  c.speck_removal = (flags & 4) != 0;
-  c.sky_detection = (flags & 8) != 0;
-  c.tracking = (flags & 16) != 0;
-  c.test_all_candidates = (flags & 32) != 0;
+  c.corridor.model = (flags & 1) != 0 ? CorridorModel::kPaper : CorridorModel::kSafe;
+  c.corridor.allow_outside_image = (flags & 2) != 0;
+  c.stages.speck.enabled = (flags & 4) != 0;
+  c.stages.sky.enabled = (flags & 8) != 0;
+  c.stages.tracker.enabled = (flags & 16) != 0;
+  c.selection.test_all_candidates = (flags & 32) != 0;
   const bool with_pose = (flags & 64) != 0, with_goal = (flags & 128) != 0;
-  c.near_field.enabled = with_pose;
-  c.near_field.capacity = 256;  // the default 8192 points (1.2 MB) would dominate the cost of a run
-  c.corridor_radius_m = 0.1 + 3.0 * in.unit();
-  c.decision_distance_m = 1.0 + 60.0 * in.unit();
-  c.target_distance_m = c.decision_distance_m * (0.05 + 0.95 * in.unit());
-  c.near_distance_m = 0.5 + 20.0 * in.unit();
-  c.max_unseen_fraction = 0.5 * in.unit();
+  c.stages.near_field.enabled = with_pose;
+  c.stages.near_field.capacity = 256;  // the default 8192 points (1.2 MB) would dominate the cost of a run
+  c.corridor.radius_m = 0.1 + 3.0 * in.unit();
+  c.corridor.decision_distance_m = 1.0 + 60.0 * in.unit();
+  c.selection.target_distance_m = c.corridor.decision_distance_m * (0.05 + 0.95 * in.unit());
+  c.corridor.near_distance_m = 0.5 + 20.0 * in.unit();
+  c.corridor.max_unseen_fraction = 0.5 * in.unit();
   const std::uint8_t levels = in.u8();
-  c.pyramid_top_level = levels % 7;
-  c.quadtree.max_level = std::min(c.pyramid_top_level, (levels >> 3) % 7);
-  c.quadtree.min_level = std::min(c.quadtree.max_level, (levels >> 5) % 4);
+  c.selection.pyramid_top_level = levels % 7;
+  c.selection.quadtree.max_level = std::min(c.selection.pyramid_top_level, (levels >> 3) % 7);
+  c.selection.quadtree.min_level = std::min(c.selection.quadtree.max_level, (levels >> 5) % 4);
   const std::uint8_t columns = in.u8();
-  c.unseen_left_columns = std::min(w, columns % 4);
-  c.unseen_right_columns = std::min(w - c.unseen_left_columns, (columns >> 2) % 4);
-  c.speck.min_segment_size = in.u8() % 32;
-  c.sky.brightness_threshold = in.u8();
+  c.unseen_columns.left = std::min(w, columns % 4);
+  c.unseen_columns.right = std::min(w - c.unseen_columns.left, (columns >> 2) % 4);
+  c.stages.speck.min_segment_size = in.u8() % 32;
+  c.stages.sky.brightness_threshold = in.u8();
   c.vehicle.latency_s = 0.3 * in.unit();
   c.vehicle.max_acceleration_mps2 = 0.5 + 5.0 * in.unit();
   const int frames = 1 + in.u8() % 3;
@@ -225,7 +225,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const DepthImage& filtered = avoider->filtered_depth();
     const auto& tested = avoider->tested_corridors();
-    const bool paper = c.corridor_model == CorridorModel::kPaper;
+    const bool paper = c.corridor.model == CorridorModel::kPaper;
     bool chosen_tested_free = false;
     int checked = 0;
     for (const TestedCorridor& tc : tested) {
@@ -273,8 +273,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const double z = d.target_cam.z();
     DEPTHAVOID_FUZZ_CHECK(z > 0, "the target is not in front of the camera: z = " + std::to_string(z));
-    DEPTHAVOID_FUZZ_CHECK(z <= c.target_distance_m * (1 + 1e-12), "the target is beyond target_distance_m");
-    const double cap = paper ? d.free_distance_m : d.free_distance_m - c.corridor_radius_m;
+    DEPTHAVOID_FUZZ_CHECK(z <= c.selection.target_distance_m * (1 + 1e-12), "the target is beyond target_distance_m");
+    const double cap = paper ? d.free_distance_m : d.free_distance_m - c.corridor.radius_m;
     DEPTHAVOID_FUZZ_CHECK(z <= cap * (1 + 1e-12), "the target is beyond the free distance");
   }
   return 0;
