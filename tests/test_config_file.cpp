@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "depthavoid/io/config_io.hpp"
 #include "depthavoid/io/yaml.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "test_support.hpp"
 
 namespace {
