@@ -15,7 +15,7 @@ int main() {
   DepthImage depth(64, 48, DepthImage::kInfinity);  // all sky: free
   remove_specks(depth);
   DisparityPyramid pyramid(depth, 3);
-  const CorridorResult r = test_corridor(pyramid, camera, {31.5, 23.5, 1.5, 30.0});
+  const CorridorResult r = test_corridor(pyramid, camera, CorridorConfig{}, {31.5, 23.5, 1.5, 30.0});
   std::printf("depthavoid %s: corridor %s\n", kVersion, r.free ? "free" : "blocked");
   return r.free ? 0 : 1;
 }
