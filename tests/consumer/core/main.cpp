@@ -16,7 +16,7 @@ int main() {
   cv::Mat left(120, 160, CV_8UC1);
   cv::randu(left, 0, 255);
   AvoiderConfig config;
-  config.corridor_radius_m = 0.5;
+  config.corridor.radius_m = 0.5;
   ObstacleAvoider avoider(camera, config);
   Frame frame;
   frame.left = left;
