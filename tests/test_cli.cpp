@@ -234,11 +234,14 @@ struct LibraryRun {
   depthavoid::ObstacleAvoider avoider;
   depthavoid::Decision decision;
 
-  explicit LibraryRun(const depthavoid::FileConfig& c)
+  // `pair`: as `depthavoid pair` flies the matcher's depth (with_matcher: its blind columns and
+  // disparity uncertainty); otherwise as `depthavoid depth` flies a depth file (the config alone).
+  explicit LibraryRun(const depthavoid::FileConfig& c, bool pair = true)
       : geometry(depthavoid::load_calibration(kMotorcycleCalib).geometry),
         config(c),
         left(depthavoid::read_image(kMotorcycleLeft)),
-        avoider(geometry, c.avoider) {
+        avoider(geometry, pair ? depthavoid::with_matcher(c.avoider, depthavoid::StereoMatcher(geometry, c.matcher))
+                               : c.avoider) {
     depthavoid::StereoMatcher matcher(geometry, c.matcher);
     raw = matcher.compute(left, depthavoid::read_image(kMotorcycleRight));
     depthavoid::Frame frame;
@@ -443,7 +446,7 @@ TEST(CliPair, OpenCvCalibrationRectifiesTheRawPair) {
 
 TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
   TempDir dir;
-  const LibraryRun lib(motorcycle_config());
+  const LibraryRun lib(motorcycle_config(), false);
   const std::string pfm = dir.file("depth.pfm"), dimg = dir.file("depth.dimg");
   save_depth_image(pfm, lib.raw);
   save_depth_image(dimg, lib.raw);
@@ -463,10 +466,11 @@ TEST(CliDepth, DepthFilesDecideAsTheLibrary) {
       run_cli({"depth", dimg, "--left", kMotorcycleLeft, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
   EXPECT_EQ(without_timings(from_dimg), without_timings(from_pfm));
 
-  // The pair itself gives the same decision.
+  // The pair itself decides as the library on the matcher's depth with the matcher's blind columns
+  // and disparity uncertainty (with_matcher), which a depth file does not carry.
   const json from_pair = single_json(
       run_cli({"pair", kMotorcycleLeft, kMotorcycleRight, "--calib", kMotorcycleCalib, "--config", kMotorcycleConfig}));
-  EXPECT_EQ(without_timings(from_pair), without_timings(from_pfm));
+  expect_same_decision(from_pair, LibraryRun(motorcycle_config()).decision);
 
   // Without --left: a flat image stands in (no sky, nothing to track); still a valid decision.
   const json no_left =
@@ -560,8 +564,9 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
   EXPECT_EQ(r.err.back(), '\n');
   EXPECT_EQ(r.err.find("error"), std::string::npos) << describe(r);
 
-  // The library over the same frames, with tracking across them.
-  depthavoid::ObstacleAvoider avoider(seq.geometry, config.avoider);
+  // The library over the same frames, with tracking across them, configured for the matcher's depth.
+  depthavoid::ObstacleAvoider avoider(
+      seq.geometry, depthavoid::with_matcher(config.avoider, depthavoid::StereoMatcher(seq.geometry, config.matcher)));
   for (int k = 0; k < Sequence::kFrames; ++k) {
     SCOPED_TRACE("frame " + std::to_string(k));
     const json& j = frames[static_cast<size_t>(k)];
@@ -590,9 +595,14 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
   EXPECT_GT(chain.cols, 3 * 640);
   EXPECT_GT(chain.rows, 2 * 480);
 
-  // The same frames as depth files (.dimg and .pfm) with their left images: the same decisions.
-  const CliRun d = run_cli({"sequence", (dir.path() / "depths").string(), "--calib", seq.calib, "--config",
-                            kMotorcycleConfig, "--fps", "5"});
+  // The same frames as depth files (.dimg and .pfm) with their left images, and a config that gives
+  // them the matcher's disparity uncertainty (a depth file does not carry it): the same decisions.
+  depthavoid::FileConfig with_sigma = config;
+  with_sigma.avoider.corridor.disparity_sigma_px = config.matcher.disparity_sigma_px;
+  const std::string sigma_config = dir.file("sigma.yaml");
+  write_text(sigma_config, depthavoid::config_to_yaml(with_sigma));
+  const CliRun d = run_cli(
+      {"sequence", (dir.path() / "depths").string(), "--calib", seq.calib, "--config", sigma_config, "--fps", "5"});
   ASSERT_EQ(d.code, 0) << describe(d);
   const std::vector<json> depth_frames = json_lines(d);
   ASSERT_EQ(depth_frames.size(), frames.size()) << describe(d);

@@ -43,9 +43,9 @@ void expect_decision(const Decision& d, double matching_us) {
   // wherever the numbers are written alike.
   std::vector<std::string> keys;
   for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
-  EXPECT_EQ(keys, (std::vector<std::string>{"budget_exhausted", "counts", "decision_distance_m", "free_distance_m",
-                                            "goal_behind", "goal_clamped", "pixel", "source", "target_camera",
-                                            "target_vehicle", "timings_us", "yaw_hint"}));
+  EXPECT_EQ(keys, (std::vector<std::string>{"budget_exhausted", "counts", "decision_distance_m", "free_distance_far_m",
+                                            "free_distance_m", "goal_behind", "goal_clamped", "pixel", "source",
+                                            "target_camera", "target_vehicle", "timings_us", "yaw_hint"}));
   size_t last = 0;
   for (const std::string& k : keys) {
     const size_t at = text.find("\"" + k + "\":");
@@ -70,6 +70,7 @@ void expect_decision(const Decision& d, double matching_us) {
     expect_number(j["target_vehicle"][static_cast<size_t>(k)], d.target_vehicle(k), "target_vehicle");
   }
   expect_number(j["free_distance_m"], d.free_distance_m, "free_distance_m");
+  expect_number(j["free_distance_far_m"], d.free_distance_far_m, "free_distance_far_m");
   expect_number(j["decision_distance_m"], d.decision_distance_m, "decision_distance_m");
   const json& t = j["timings_us"];
   EXPECT_EQ(t.size(), 8u);

@@ -5,7 +5,9 @@
 //     it (or what lies behind it) again: an invalid pixel or sky there keeps it, and so does a
 //     valid pixel at the footprint's centre when the rest of the footprint is invalid;
 //   - a full memory drops what the current frame sees before what it kept from earlier frames;
-//   - a frame without a pose (after one with) ages the memory instead of switching it off.
+//   - a frame without a pose (after one with) ages the memory instead of switching it off;
+//   - a measured disparity stands for d ± σ: blocked or free on the near end, the target within
+//     the far end.
 
 #include <gtest/gtest.h>
 
@@ -55,11 +57,13 @@ TEST(Evidence, ACrossSectionWithoutPixelPositionsIsNotSeen) {
     EXPECT_FALSE(res.free);
     EXPECT_EQ(res.unseen_fraction, 1.0);
   }
-  // With one pixel position on the axis (the ray through a pixel centre) and that pixel far, the
-  // same thin corridor is seen and free.
+  // With one pixel position on the axis (the ray through a pixel centre) and the pixels around it
+  // far (the pyramid's bound counts whole 2x2 blocks), the same thin corridor is seen and free.
   DepthImage one = depth;
   const int cx = static_cast<int>(std::floor(g.cx_px)), cy = static_cast<int>(std::floor(g.cy_px));
-  one.at(cx, cy) = test::code_of_depth(g, 200.0);
+  for (int y = cy - 2; y <= cy + 2; ++y) {
+    for (int x = cx - 2; x <= cx + 2; ++x) one.at(x, y) = test::code_of_depth(g, 200.0);
+  }
   const DisparityPyramid one_pyramid(one, 5);
   const CorridorQuery centred{static_cast<double>(cx), static_cast<double>(cy), r, rule.decision_distance_m};
   EXPECT_TRUE(test_corridor_brute_force(one, g, rule, centred).free);
@@ -168,7 +172,8 @@ TEST(Evidence, AFullMemoryKeepsWhatTheCameraNoLongerSees) {
   // The camera turns 60° to the left and faces a wall 2 m away across the whole image: far more
   // near cells than the memory holds.
   CameraPose turned;
-  turned.R_world_cam = Eigen::AngleAxisd(-60.0 * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  turned.R_world_cam =
+      Eigen::AngleAxisd(-60.0 * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
   m.see(DepthImage(kW, kH, test::code_of_depth(m.g, 2.0)), 0.1, turned);
   EXPECT_EQ(m.memory.points().size(), 64u);
   EXPECT_EQ(m.memory.kept_points_cam().size(), trunk_points);
@@ -234,7 +239,8 @@ TEST(Evidence, AgedPointsAreWidenedByTheMotionSinceTheLastPose) {
   // A ray whose line passes at distance `lateral` from p.
   const Eigen::Vector3d side = p.cross(Eigen::Vector3d::UnitY()).normalized();
   const double lateral = 1.0;
-  const Eigen::Vector3d u = (p + side * lateral * p.norm() / std::sqrt(p.squaredNorm() - lateral * lateral)).normalized();
+  const Eigen::Vector3d u =
+      (p + side * lateral * p.norm() / std::sqrt(p.squaredNorm() - lateral * lateral)).normalized();
   ASSERT_NEAR((p - p.dot(u) * u).norm(), lateral, 1e-9);
   const double r_miss = lateral - point.widening_m - 0.01;
   ASSERT_GT(r_miss, 0.0);
@@ -242,7 +248,8 @@ TEST(Evidence, AgedPointsAreWidenedByTheMotionSinceTheLastPose) {
   const double t = 0.2, v = 0.4, acc = 0.2;
   m.memory.age_without_pose(1.0 + t, v, acc);
   ASSERT_EQ(m.memory.kept_points_cam().size(), 1u);
-  const double aged = point.widening_m + v * t + 0.5 * acc * t * t + 45.0 * 3.14159265358979323846 / 180.0 * t * p.norm();
+  const double aged =
+      point.widening_m + v * t + 0.5 * acc * t * t + 45.0 * 3.14159265358979323846 / 180.0 * t * p.norm();
   ASSERT_LT(aged, lateral);
   EXPECT_LT(m.memory.nearest_in_cylinder(u, r_miss, 20.0), kInf);  // aged: reached
   EXPECT_LT(m.memory.nearest_in_cylinder(u, lateral - aged + 1e-3, 20.0), kInf);
@@ -250,6 +257,78 @@ TEST(Evidence, AgedPointsAreWidenedByTheMotionSinceTheLastPose) {
   // Past max_age_s it is forgotten.
   m.memory.age_without_pose(1.0 + c.max_age_s + 0.1, v, acc);
   EXPECT_TRUE(m.memory.kept_points_cam().empty());
+}
+
+// ---- depth uncertainty ----------------------------------------------------------------------------
+
+// A wall 2 % behind τ in the measured depth, 1 % in front of it in truth: with σ = 0.5 px the near
+// end of the wall's interval is within τ and the corridor is blocked; with σ = 0 (exact depth)
+// and in the paper model it is free.
+TEST(Evidence, DepthUncertaintyDecidesOnTheNearEnd) {
+  const StereoGeometry g = test::paper_rig(320, 240);
+  AvoiderConfig config;
+  config.stages.tracker.enabled = false;
+  config.stages.speck.enabled = false;
+  config.stages.sky.enabled = false;
+  config.corridor.decision_distance_m = 12.0;
+  config.corridor.radius_m = 0.6;
+  config.corridor.near_distance_m = 3.0;
+  config.selection.target_distance_m = 12.0;
+  const double tau = config.corridor.decision_distance_m;
+  const double measured = g.disparity_from_depth(1.02 * tau);
+  // The premise: half a pixel nearer is nearer than τ.
+  ASSERT_LT(g.depth_from_disparity(measured + 0.5), tau);
+  Frame f;
+  f.left = test::noise_image(320, 240, 9);
+  f.depth = DepthImage(320, 240, static_cast<std::int16_t>(std::lround(DepthImage::kSubpixel * measured)));
+  f.v_cam = Eigen::Vector3d(0.0, 0.0, 0.5);
+  auto velocity_free = [&](const AvoiderConfig& c) {
+    ObstacleAvoider a(g, c);
+    const Decision d = a.process(f);
+    EXPECT_FALSE(a.tested_corridors().empty());
+    return !a.tested_corridors().empty() && a.tested_corridors().front().free && d.source == DecisionSource::kVelocity;
+  };
+  EXPECT_TRUE(velocity_free(config));  // σ = 0: the measured depth as exact
+  AvoiderConfig uncertain = config;
+  uncertain.corridor.disparity_sigma_px = 0.5;
+  EXPECT_FALSE(velocity_free(uncertain));
+  AvoiderConfig paper = uncertain;
+  paper.corridor.model = CorridorModel::kPaper;
+  EXPECT_TRUE(velocity_free(paper));  // the paper model ignores σ
+}
+
+// A free corridor reports both ends of its nearest obstacle's interval, and the target is placed
+// within the far end less r.
+TEST(Evidence, DepthUncertaintyReportsBothEndsAndPlacesTheTargetWithinTheFarEnd) {
+  const StereoGeometry g = test::paper_rig(320, 240);
+  AvoiderConfig config;
+  config.stages.tracker.enabled = false;
+  config.stages.speck.enabled = false;
+  config.stages.sky.enabled = false;
+  config.corridor.decision_distance_m = 12.0;
+  config.corridor.radius_m = 0.6;
+  config.corridor.near_distance_m = 3.0;
+  config.corridor.disparity_sigma_px = 0.75;
+  config.selection.target_distance_m = 12.0;
+  const std::int16_t raw = static_cast<std::int16_t>(std::lround(DepthImage::kSubpixel * g.disparity_from_depth(14.0)));
+  Frame f;
+  f.left = test::noise_image(320, 240, 9);
+  f.depth = DepthImage(320, 240, raw);
+  f.v_cam = Eigen::Vector3d(0.0, 0.0, 0.5);
+  ObstacleAvoider a(g, config);
+  const Decision d = a.process(f);
+  ASSERT_EQ(d.source, DecisionSource::kVelocity);
+  const double measured = DepthImage::disparity_px(raw);
+  // The pixel on the ray nearest the axis decides: the wall is flat, so its near end is at the
+  // shifted disparity, its far end 2σ behind.
+  const double near_m = g.depth_from_disparity(measured + 0.75), far_m = g.depth_from_disparity(measured - 0.75);
+  EXPECT_NEAR(d.free_distance_m, near_m, 1e-6 * near_m);
+  EXPECT_NEAR(d.free_distance_far_m, far_m, 1e-6 * far_m);
+  EXPECT_LT(d.free_distance_m, 14.0);
+  EXPECT_GT(d.free_distance_far_m, 14.0);
+  EXPECT_LE(d.target_cam.z(), std::min(12.0, far_m - 0.6) + 1e-9);
+  // The filtered depth the corridor tests read holds the near end.
+  EXPECT_EQ(a.filtered_depth().at(160, 120), raw + 12);
 }
 
 }  // namespace

@@ -328,8 +328,10 @@ TEST(SafeEquivalence, PyramidIsTheBruteForceOrMoreConservative) {
   RecordProperty("refused_extra", refused_extra);
   EXPECT_EQ(failures, 0);
   EXPECT_GE(cases, total);
+  // Each outcome is well represented (blocked is the rarest: about 8 % since slices without a
+  // pixel position count as unseen, which the thin corridors of the smallest cameras often are).
   EXPECT_GT(brute_free, total / 10);
-  EXPECT_GT(blocked, total / 10);
+  EXPECT_GT(blocked, total / 20);
   EXPECT_GT(unseen, total / 10);
   // The bound is conservative, not useless: it refuses few corridors that are free.
   EXPECT_LT(refused_extra, brute_free / 10);

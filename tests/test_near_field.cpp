@@ -180,6 +180,7 @@ TEST(NearFieldMemory, ForgetsWhatTheFrameSeesAgainKeepsWhatItDoesNot) {
   const Built obstacle(patch_at(g, 4.0, 60, 100, DepthImage::kInfinity));
   const Built sky(DepthImage(g.width, g.height, DepthImage::kInfinity));
   const Built invalid(DepthImage(g.width, g.height, DepthImage::kInvalid));
+  const Built far(DepthImage(g.width, g.height, raw_of(g, 60.0)));
   const CameraPose here;
   {
     NearFieldMemory m;
@@ -187,9 +188,17 @@ TEST(NearFieldMemory, ForgetsWhatTheFrameSeesAgainKeepsWhatItDoesNot) {
     EXPECT_TRUE(m.kept_points_cam().empty());  // nothing from earlier frames yet
     const size_t seen = m.points().size();
     EXPECT_GT(seen, 50u);
-    m.update(here, 0.2, sky.depth, sky.pyramid, g, 0, 0);  // looked at again: empty now
+    m.update(here, 0.2, far.depth, far.pyramid, g, 0, 0);  // measured farther now: empty
     EXPECT_TRUE(m.kept_points_cam().empty());
     EXPECT_TRUE(m.points().empty());
+  }
+  {
+    // Sky is no measurement of what was there (a bright flat trunk is taken for sky): kept.
+    NearFieldMemory m;
+    m.update(here, 0.0, obstacle.depth, obstacle.pyramid, g, 0, 0);
+    const size_t seen = m.points().size();
+    m.update(here, 0.2, sky.depth, sky.pyramid, g, 0, 0);
+    EXPECT_EQ(m.kept_points_cam().size(), seen);
   }
   {
     NearFieldMemory m;
@@ -214,11 +223,11 @@ TEST(NearFieldMemory, ForgetsWhatTheFrameSeesAgainKeepsWhatItDoesNot) {
   }
   {
     // The matcher's blind columns do not observe: a patch there is kept although the frame's
-    // depth is "valid" sky everywhere else.
+    // depth is valid and far everywhere else.
     NearFieldMemory m;
     m.update(here, 0.0, obstacle.depth, obstacle.pyramid, g, 0, 0);
     const size_t seen = m.points().size();
-    m.update(here, 0.2, sky.depth, sky.pyramid, g, 110, 0);
+    m.update(here, 0.2, far.depth, far.pyramid, g, 110, 0);
     EXPECT_EQ(m.kept_points_cam().size(), seen);
   }
 }
@@ -249,25 +258,43 @@ TEST(NearFieldMemory, AgeRangeTimeAndCapacity) {
   m.update(CameraPose{}, 29.0, invalid.depth, invalid.pyramid, g, 0, 0);
   EXPECT_TRUE(m.points().empty());
 
-  // Capacity: the oldest points go first, the new frame's are all kept.
+  // Capacity: the points kept from earlier frames stay (no image shows them now); the new frame's
+  // nearest fill what is left.
   const Built other(patch_at(g, 6.0, 110, 150, DepthImage::kInvalid));
   NearFieldMemory alone;
   alone.update(CameraPose{}, 0.2, other.depth, other.pyramid, g, 0, 0);
   const size_t fresh = alone.points().size();
   ASSERT_GT(fresh, 20u);
-  NearFieldConfig small;
   ASSERT_GT(seen, 10u);
-  small.capacity = static_cast<int>(fresh) + 10;  // room for the new frame and 10 old points
+  NearFieldConfig small;
+  small.capacity = static_cast<int>(seen) + 10;  // room for the first frame and 10 new points
   NearFieldMemory s(small);
   s.update(CameraPose{}, 0.0, obstacle.depth, obstacle.pyramid, g, 0, 0);
-  ASSERT_EQ(s.points().size(), std::min(seen, fresh + 10));
+  ASSERT_EQ(s.points().size(), seen);
   s.update(CameraPose{}, 0.2, other.depth, other.pyramid, g, 0, 0);  // the first patch is not re-observed
   EXPECT_EQ(s.points().size(), static_cast<size_t>(small.capacity));
   size_t old = 0;
   for (const RememberedPoint& p : s.points()) old += p.time_s == 0.0 ? 1 : 0;
-  EXPECT_EQ(old, 10u);
-  EXPECT_EQ(s.kept_points_cam().size(), old);
+  EXPECT_EQ(old, seen);
+  EXPECT_EQ(s.kept_points_cam().size(), seen);
   EXPECT_EQ(s.points().back().time_s, 0.2);
+  // The 10 new ones are the nearest of the new frame's points.
+  std::vector<double> all;
+  for (const RememberedPoint& p : alone.points()) all.push_back(p.p_world.norm());
+  std::sort(all.begin(), all.end());
+  for (const RememberedPoint& p : s.points()) {
+    if (p.time_s == 0.2) {
+      EXPECT_LE(p.p_world.norm(), all[9] + 1e-12);
+    }
+  }
+  // Full of kept points: nothing of the new frame fits, and nothing kept is dropped.
+  NearFieldConfig tight;
+  tight.capacity = static_cast<int>(seen);
+  NearFieldMemory t(tight);
+  t.update(CameraPose{}, 0.0, obstacle.depth, obstacle.pyramid, g, 0, 0);
+  t.update(CameraPose{}, 0.2, other.depth, other.pyramid, g, 0, 0);
+  EXPECT_EQ(t.points().size(), seen);
+  EXPECT_EQ(t.kept_points_cam().size(), seen);
 }
 
 TEST(NearFieldMemory, ConfigIsValidated) {

@@ -391,6 +391,7 @@ TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
   fc.use_goal_distance = false;
   fc.avoider.stages.sky.rule = SkyRule::kPaper;
   fc.matcher.min_texture = 0.0;
+  fc.matcher.disparity_sigma_px = 0.0;  // the depth as measured, as when the seed was found
   const Scene forest = goal_forest(57, fc.goal.x());
   const FlightResult with = fly(forest, paper_camera(320, 240), fc);
   EXPECT_FALSE(with.collided) << "collision at t = " << with.collision_time_s << " s";

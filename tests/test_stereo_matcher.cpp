@@ -317,9 +317,9 @@ TEST(ImagePairSequence, RectifiesRawPairsWithTheCalibration) {
 // The blind columns the matcher reports (for AvoiderConfig::unseen_left/right_columns) hold no
 // match in its output, and the first column after them does hold matches: SGBM and BM on a
 // real pair at two sizes.
-// with_unmatched_columns: each side the larger of the config's blind columns and the matcher's;
-// nothing else of the config changes.
-TEST(StereoMatcher, WithUnmatchedColumnsKeepsTheLargerBandPerSide) {
+// with_matcher: each side the larger of the config's blind columns and the matcher's, the larger
+// of the two disparity uncertainties; nothing else of the config changes.
+TEST(StereoMatcher, WithMatcherKeepsTheLargerBandPerSideAndTheLargerSigma) {
   const StereoGeometry g = StereoGeometry::from_fov(320, 240, 1.0, 0.16);
   for (const MatcherAlgorithm algorithm : {MatcherAlgorithm::kSGBM, MatcherAlgorithm::kBM}) {
     StereoMatcherConfig mc;
@@ -331,11 +331,14 @@ TEST(StereoMatcher, WithUnmatchedColumnsKeepsTheLargerBandPerSide) {
     c.unseen_columns.left = band.left - 1;    // narrower than the matcher's: widened
     c.unseen_columns.right = band.right + 7;  // wider: kept
     c.corridor.decision_distance_m = 17.0;
-    const depthavoid::AvoiderConfig out = depthavoid::with_unmatched_columns(c, m);
+    const depthavoid::AvoiderConfig out = depthavoid::with_matcher(c, m);
     EXPECT_EQ(out.unseen_columns.left, band.left);
     EXPECT_EQ(out.unseen_columns.right, band.right + 7);
     EXPECT_EQ(out.corridor.decision_distance_m, 17.0);
-    EXPECT_EQ(c.unseen_columns.left, band.left - 1);  // the argument is a copy
+    EXPECT_EQ(out.corridor.disparity_sigma_px, mc.disparity_sigma_px);  // the config's 0: the matcher's
+    EXPECT_EQ(c.unseen_columns.left, band.left - 1);                    // the argument is a copy
+    c.corridor.disparity_sigma_px = 2.0;                                // larger than the matcher's: kept
+    EXPECT_EQ(depthavoid::with_matcher(c, m).corridor.disparity_sigma_px, 2.0);
   }
 }
 

@@ -75,7 +75,7 @@ def decide(args):
     matching_us = round((time.perf_counter() - t0) * 1e6, 3)
 
     # The matcher's blind columns count as unseen, as in `depthavoid pair`.
-    avoider = da.ObstacleAvoider(calib.geometry, da.with_unmatched_columns(config.avoider, matcher))
+    avoider = da.ObstacleAvoider(calib.geometry, da.with_matcher(config.avoider, matcher))
     decision = avoider.process(
         left, depth,
         v_cam=vector(args.velocity, "--velocity") if args.velocity else None,

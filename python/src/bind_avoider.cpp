@@ -66,6 +66,7 @@ void bind_avoider(py::module_& m) {
       .def_readwrite("near_distance_m", &CorridorConfig::near_distance_m, "z_near (m), safe model")
       .def_readwrite("max_unseen_fraction", &CorridorConfig::max_unseen_fraction, "0..1, safe model")
       .def_readwrite("allow_outside_image", &CorridorConfig::allow_outside_image)
+      .def_readwrite("disparity_sigma_px", &CorridorConfig::disparity_sigma_px, "px; d stands for d +- sigma")
       .def(
           "validate", [](const CorridorConfig& c) { c.validate(); },
           "Raises depthavoid.Error naming the first field out of range.");
@@ -212,6 +213,7 @@ void bind_avoider(py::module_& m) {
       .def_readwrite("target_cam", &Decision::target_cam, "target point, camera frame (m)")
       .def_readwrite("target_vehicle", &Decision::target_vehicle, "target point, vehicle frame (m), eq. 18")
       .def_readwrite("free_distance_m", &Decision::free_distance_m, "nearest obstacle in the corridor (m); inf: none")
+      .def_readwrite("free_distance_far_m", &Decision::free_distance_far_m, "the far end of its depth interval (m)")
       .def_readwrite("yaw_hint", &Decision::yaw_hint)
       .def_readwrite("decision_distance_m", &Decision::decision_distance_m, "the tau used for this frame (m)")
       .def_readwrite("goal_clamped", &Decision::goal_clamped)
@@ -338,13 +340,14 @@ thread to decide in parallel.)doc")
           "The target the next frame will track (px), or None.");
 
   m.def(
-      "with_unmatched_columns",
+      "with_matcher",
       [](AvoiderConfig c, const PyStereoMatcher& matcher) {
-        c = with_unmatched_columns(c, matcher.matcher);
+        c = with_matcher(c, matcher.matcher);
         return c;
       },
       py::arg("config"), py::arg("matcher"),
-      "A copy of the config whose blind columns cover the matcher's (what `depthavoid pair` gives its avoider).");
+      "A copy of the config for the matcher's depth: blind columns that cover the matcher's and its disparity "
+      "uncertainty (what `depthavoid pair` gives its avoider).");
 
   // ---- pictures ----------------------------------------------------------------------------------
   py::class_<DepthColorScale> scale(m, "DepthColorScale", "Depth range of a colour map (m).");

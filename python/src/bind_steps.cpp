@@ -262,6 +262,7 @@ void bind_steps(py::module_& m) {
       .def_readwrite("max_age_s", &NearFieldConfig::max_age_s, "s")
       .def_readwrite("cell_size_m", &NearFieldConfig::cell_size_m, "m")
       .def_readwrite("capacity", &NearFieldConfig::capacity, "points")
+      .def_readwrite("max_turn_rate_dps", &NearFieldConfig::max_turn_rate_dps, "deg/s, frames without a pose")
       .def("validate", &NearFieldConfig::validate);
   value_type<NearFieldConfig>(near);
 

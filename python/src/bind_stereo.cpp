@@ -68,6 +68,7 @@ void bind_stereo(py::module_& m) {
       .def_readwrite("bm_texture_threshold", &StereoMatcherConfig::bm_texture_threshold)
       .def_readwrite("min_texture", &StereoMatcherConfig::min_texture, "gray levels; 0 off")
       .def_readwrite("lr_max_difference_px", &StereoMatcherConfig::lr_max_difference_px, "px; <= 0 off")
+      .def_readwrite("disparity_sigma_px", &StereoMatcherConfig::disparity_sigma_px, "px; the matcher's uncertainty")
       .def("validate", &StereoMatcherConfig::validate)
       .def_static("outdoor_sky", &StereoMatcherConfig::outdoor_sky, "The defaults with min_texture 1.")
       .def("resolved", &StereoMatcherConfig::resolved, py::arg("geometry"),

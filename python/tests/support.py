@@ -108,6 +108,11 @@ def assert_decision_matches(j, d):
         assert math.isinf(d.free_distance_m)
     else:
         assert close(free, d.free_distance_m), (free, d.free_distance_m)
+    far = field("free_distance_far_m")
+    if far is None:
+        assert math.isinf(d.free_distance_far_m)
+    else:
+        assert close(far, d.free_distance_far_m), (far, d.free_distance_far_m)
     assert field("yaw_hint") == d.yaw_hint.name
     assert close(field("decision_distance_m"), d.decision_distance_m)
     assert field("goal_clamped") == d.goal_clamped
@@ -148,7 +153,7 @@ def python_pair(left_path, right_path, calib_path, config_path=None, velocity=No
         da.check_rectified_pair(left, right)
     matcher = da.StereoMatcher(calib.geometry, config.matcher)
     depth = matcher.compute(left, right)
-    avoider = da.ObstacleAvoider(calib.geometry, da.with_unmatched_columns(config.avoider, matcher))
+    avoider = da.ObstacleAvoider(calib.geometry, da.with_matcher(config.avoider, matcher))
     decision = avoider.process(left, depth, v_cam=velocity, goal_direction_cam=goal, goal_distance_m=goal_distance)
     return {"decision": decision, "left": left, "right": right, "depth": depth, "avoider": avoider,
             "geometry": calib.geometry, "config": config}

@@ -28,6 +28,16 @@ def blind_columns(depth, config):
         a[:, a.shape[1] - config.unseen_columns.right:] = da.DepthImage.kInvalid
 
 
+def near_end(depth, config):
+    """The safe model's near end of d +- sigma: sigma added to every measured disparity."""
+    shift = round(config.corridor.disparity_sigma_px * 16)
+    if config.corridor.model != da.CorridorModel.safe or shift <= 0:
+        return
+    a = depth.array()
+    measured = a > 0
+    a[measured] = np.minimum(a[measured].astype(np.int32) + shift, 32767).astype(np.int16)
+
+
 @pytest.mark.parametrize("name", ["defaults", "motorcycle.yaml"])
 def test_cleaning_steps_reproduce_the_avoider(processed, name):
     m = processed[name]
@@ -38,6 +48,7 @@ def test_cleaning_steps_reproduce_the_avoider(processed, name):
     sky = da.detect_sky(manual, m["left"], config.stages.sky, da.SkyDetectorWorkspace()) if config.stages.sky.enabled else 0
     assert sky == d.counts.sky_pixels
     blind_columns(manual, config)
+    near_end(manual, config)
     np.testing.assert_array_equal(manual.array(), m["avoider"].filtered_depth().array())
     assert d.counts.specks_removed > 0
 
@@ -139,7 +150,7 @@ def test_matcher_config_and_columns(motorcycle):
     assert resolved.num_disparities > 0 and resolved.num_disparities % 16 == 0 and resolved.block_size > 0
     columns = matcher.unmatched_columns()
     assert columns.left >= resolved.num_disparities
-    config = da.with_unmatched_columns(da.AvoiderConfig(), matcher)
+    config = da.with_matcher(da.AvoiderConfig(), matcher)
     assert config.unseen_columns.left == columns.left and config.unseen_columns.right == columns.right
     assert da.StereoMatcherConfig.outdoor_sky().min_texture == 1.0
 
@@ -189,7 +200,7 @@ def test_image_pair_sequence_equals_command(cli, motorcycle, tmp_path):
     geometry = da.load_calibration(motorcycle["calib"]).geometry
     sequence = da.ImagePairSequence(str(root), geometry, config.matcher, 5.0)
     assert len(sequence) == 3
-    avoider = da.ObstacleAvoider(geometry, da.with_unmatched_columns(config.avoider,
+    avoider = da.ObstacleAvoider(geometry, da.with_matcher(config.avoider,
                                                                      da.StereoMatcher(geometry, config.matcher)))
     sources = []
     for k, frame in enumerate(sequence):

@@ -2,7 +2,7 @@
 
 Each case runs `depthavoid pair` (the reference) and the same chain through the Python API
 (support.python_pair: read_config, read_image, load_calibration, check_rectified_pair,
-StereoMatcher, with_unmatched_columns, ObstacleAvoider.process), then compares every field of the
+StereoMatcher, with_matcher, ObstacleAvoider.process), then compares every field of the
 decision JSON; the raw and the filtered depth images are compared pixel for pixel with the
 command's PFM files.
 """

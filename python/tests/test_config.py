@@ -103,6 +103,7 @@ CHANGES = {
     "unseen_columns.left": 7, "unseen_columns.right": 3,
     "stages.near_field.enabled": False, "stages.near_field.range_m": 8.5, "stages.near_field.max_age_s": 11.0,
     "stages.near_field.cell_size_m": 0.35, "stages.near_field.capacity": 1000,
+    "stages.near_field.max_turn_rate_dps": 45.0, "corridor.disparity_sigma_px": 0.25,
     "stages.speck.enabled": False, "stages.speck.max_difference": 20, "stages.speck.min_segment_size": 77, "stages.speck.connectivity": "four",
     "stages.sky.enabled": False, "stages.sky.rule": "paper", "stages.sky.texture_threshold": 6, "stages.sky.brightness_threshold": 170,
     "stages.sky.require_top_connected": True, "selection.pyramid_top_level": 6, "selection.quadtree.max_level": 4, "selection.quadtree.min_level": 1,
@@ -118,6 +119,7 @@ CHANGES = {
     "matcher.disp12_max_diff": 2, "matcher.pre_filter_cap": 40, "matcher.uniqueness_ratio": 12,
     "matcher.speckle_window_size": 50, "matcher.speckle_range": 3, "matcher.sgbm_full_dp": True,
     "matcher.bm_texture_threshold": 12, "matcher.min_texture": 1.5, "matcher.lr_max_difference_px": 1.0,
+    "matcher.disparity_sigma_px": 0.75,
 }
 ENUMS = {"corridor.model": da.CorridorModel, "stages.sky.rule": da.SkyRule, "stages.speck.connectivity": da.Connectivity,
          "matcher.algorithm": da.MatcherAlgorithm}

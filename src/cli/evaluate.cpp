@@ -22,10 +22,10 @@
 #include "depthavoid/core/error.hpp"
 #include "depthavoid/core/evaluation.hpp"
 #include "depthavoid/io/calibration.hpp"
-#include "depthavoid/stereo/calibration.hpp"
-#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/io/depth_io.hpp"
 #include "depthavoid/io/sequences.hpp"
+#include "depthavoid/stereo/calibration.hpp"
+#include "depthavoid/stereo/file_config.hpp"
 #include "depthavoid/stereo/stereo_matcher.hpp"
 #include "depthavoid/viz/evaluation_view.hpp"
 
@@ -122,7 +122,7 @@ Inputs load_inputs(const EvaluateOptions& o) {
   in.matching_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   in.frame.left = left;
   in.geometry = calib.geometry;
-  in.avoider = with_unmatched_columns(config.avoider, matcher);
+  in.avoider = with_matcher(config.avoider, matcher);
   return in;
 }
 

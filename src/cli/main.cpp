@@ -183,7 +183,7 @@ int run_pair(const std::string& left_path, const std::string& right_path, const 
   const Clock::time_point t0 = Clock::now();
   const DepthImage depth = matcher.compute(left, right);
   const double matching_us = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
-  ObstacleAvoider avoider(calib.geometry, with_unmatched_columns(config.avoider, matcher));
+  ObstacleAvoider avoider(calib.geometry, with_matcher(config.avoider, matcher));
   const Frame frame = make_frame(left, depth, c, 0.0);
   const Decision d = avoider.process(frame);
   const json j = decision_json(d, matching_us);
@@ -242,7 +242,7 @@ int run_sequence(const std::string& dir, const Common& c, double fps) {
   // Pairs are matched by the sequence's own StereoMatcher, whose blind columns are these.
   ObstacleAvoider avoider(
       calib.geometry,
-      pairs ? with_unmatched_columns(config.avoider, StereoMatcher(calib.geometry, config.matcher)) : config.avoider);
+      pairs ? with_matcher(config.avoider, StereoMatcher(calib.geometry, config.matcher)) : config.avoider);
   prepare_out_dir(c.out);
   // --out gets decisions.jsonl and the pictures under temporary names, put in place together at
   // the end: a failure (or a kill) leaves no decisions.jsonl or chain_NNNN.png of a partial run.

@@ -188,7 +188,8 @@ class UnseenBreakdown {
 /// The cause of a missed ray (safe model, not seen) by exact count on the query's slices, and
 /// the first slice over the bound.
 std::pair<RayCause, int> unseen_cause(const UnseenBreakdown& breakdown, const StereoGeometry& g,
-                                      const CorridorConfig& rule, const CorridorQuery& q, const CorridorSlices& slices) {
+                                      const CorridorConfig& rule, const CorridorQuery& q,
+                                      const CorridorSlices& slices) {
   const CrossSection section(g, q.x_px, q.y_px, q.radius_m);
   for (int k = 0; k < slices.count; ++k) {
     const UnseenBreakdown::Slice s = breakdown.count(section, slices.depths[static_cast<size_t>(k)]);

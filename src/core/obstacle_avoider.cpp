@@ -344,8 +344,11 @@ void ObstacleAvoider::set_target(const FrameContext& ctx, Decision& decision, De
   decision.source = source;
   decision.pixel = {x_px, y_px};
   decision.free_distance_m = free_m;
-  // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor.
-  const double cap = ctx.corridor.model == CorridorModel::kSafe ? free_m - ctx.corridor.radius_m : free_m;
+  decision.free_distance_far_m = far_end(ctx, free_m);
+  // Safe model: the vehicle's centre stops r short of the nearest obstacle of the corridor, at
+  // the far end of its depth interval.
+  const double cap =
+      ctx.corridor.model == CorridorModel::kSafe ? decision.free_distance_far_m - ctx.corridor.radius_m : free_m;
   double z = std::min(config_.selection.target_distance_m, cap);
   // A range along the ray (the goal's distance) as a depth: range / |(x − cx, y − cy, f)| · f.
   const double range_cap = std::min(max_range_m, ctx.goal_distance_m);
@@ -357,12 +360,21 @@ void ObstacleAvoider::set_target(const FrameContext& ctx, Decision& decision, De
   decision.target_vehicle = config_.mount.R_vehicle_cam * decision.target_cam + config_.mount.t_vehicle_cam;  // eq. 18
 }
 
+double ObstacleAvoider::far_end(const FrameContext& ctx, double near_m) const {
+  // The obstacle measured at the near end Z(d + σ) lies at most at Z(d − σ) (+inf when d − σ ≤ 0).
+  const double sigma = ctx.corridor.model == CorridorModel::kSafe ? ctx.corridor.disparity_sigma_px : 0.0;
+  if (sigma <= 0 || !std::isfinite(near_m)) return near_m;
+  const double d_far = geometry_.disparity_from_depth(near_m) - 2.0 * sigma;
+  return geometry_.depth_from_disparity(d_far);  // +inf at or beyond infinity
+}
+
 void ObstacleAvoider::set_hover_target(Decision& decision) const {
   decision.source = DecisionSource::kHover;
   decision.target_vehicle = Eigen::Vector3d::Zero();
   // The vehicle origin seen from the camera (+ 0.0 turns −0.0 into 0.0 for printing).
   decision.target_cam = (config_.mount.R_vehicle_cam.transpose() * (-config_.mount.t_vehicle_cam)).array() + 0.0;
   decision.free_distance_m = 0.0;
+  decision.free_distance_far_m = 0.0;
 }
 
 YawHint ObstacleAvoider::yaw_hint() const {
@@ -579,8 +591,25 @@ void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decisi
       std::fill(row + filtered_.width() - config_.unseen_columns.right, row + filtered_.width(), DepthImage::kInvalid);
     }
   }
+  if (ctx.corridor.model == CorridorModel::kSafe) near_end(ctx.corridor.disparity_sigma_px);
   decision.timings.speck_us = micros(t0, t1);
   decision.timings.sky_us = micros(t1, Clock::now());
+}
+
+void ObstacleAvoider::near_end(double sigma_px) {
+  // Every measured d stands for d ± σ: the corridor tests, the memory and the pictures see d + σ,
+  // the near end (sky, 0, and invalid pixels, < 0, stay).
+  const long shift = std::lround(sigma_px * DepthImage::kSubpixel);
+  if (shift <= 0) return;
+  const int top = 32767 - static_cast<int>(shift);
+  const auto s = static_cast<std::int16_t>(shift);
+  for (int y = 0; y < filtered_.height(); ++y) {
+    std::int16_t* row = filtered_.row(y);
+    for (int x = 0; x < filtered_.width(); ++x) {
+      const std::int16_t d = row[x];
+      row[x] = d <= 0 ? d : d >= top ? std::int16_t{32767} : static_cast<std::int16_t>(d + s);
+    }
+  }
 }
 
 void ObstacleAvoider::build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision) {

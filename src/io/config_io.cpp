@@ -23,6 +23,8 @@ void visit_fields(AvoiderConfig& a, Visitor&& v) {
   v.number("near_distance_m", k.near_distance_m, "m; z_near: corridors must be observed from here to tau");
   v.number("max_unseen_fraction", k.max_unseen_fraction, "0..1; largest unseen share of a depth slice");
   v.flag("allow_outside_image", k.allow_outside_image, "0/1; may a corridor leave the image (as unseen)");
+  v.number("disparity_sigma_px", k.disparity_sigma_px,
+           "px; a disparity d stands for d +- this: blocked on the near end");
   v.end();
   v.begin("vehicle");
   v.number("max_speed_mps", a.vehicle.max_speed_mps, "m/s; speed flown toward a target");
@@ -63,6 +65,7 @@ void visit_fields(AvoiderConfig& a, Visitor&& v) {
   v.number("max_age_s", nf.max_age_s, "s; older points are forgotten");
   v.number("cell_size_m", nf.cell_size_m, "m; one point per image cell no wider than this");
   v.integer("capacity", nf.capacity, "points remembered at most");
+  v.number("max_turn_rate_dps", nf.max_turn_rate_dps, "deg/s; frames without a pose widen the points by this turn");
   v.end();
   v.end();
   v.begin("unseen_columns");

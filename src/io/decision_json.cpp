@@ -81,7 +81,8 @@ std::string decision_to_json(const Decision& d, double matching_us) {
       c.key("specks_removed") += std::to_string(d.counts.specks_removed);
     }
     real(o.key("decision_distance_m"), d.decision_distance_m);
-    real(o.key("free_distance_m"), d.free_distance_m);  // null: no obstacle in the corridor
+    real(o.key("free_distance_far_m"), d.free_distance_far_m);  // the far end of its depth interval
+    real(o.key("free_distance_m"), d.free_distance_m);          // null: no obstacle in the corridor
     flag(o.key("goal_behind"), d.goal_behind);
     flag(o.key("goal_clamped"), d.goal_clamped);
     if (d.hover()) {

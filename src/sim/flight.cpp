@@ -124,7 +124,7 @@ FlightResult fly(const Scene& scene, const StereoGeometry& geometry, const Fligh
       StereoMatcherConfig mc = config.matcher;
       mc.algorithm = config.depth_source == DepthSource::kStereoBM ? MatcherAlgorithm::kBM : MatcherAlgorithm::kSGBM;
       matcher.emplace(geometry, mc);
-      ac = with_unmatched_columns(ac, *matcher);
+      ac = with_matcher(ac, *matcher);
     }
     avoider.emplace(geometry, ac);
   }

@@ -44,6 +44,8 @@ void visit_matcher_fields(StereoMatcherConfig& m, Visitor&& v) {
   v.integer("bm_texture_threshold", m.bm_texture_threshold, "BM only");
   v.number("min_texture", m.min_texture, "gray levels; 0: off; weaker block texture becomes invalid");
   v.number("lr_max_difference_px", m.lr_max_difference_px, "px; left-right check after matching (<= 0: off)");
+  v.number("disparity_sigma_px", m.disparity_sigma_px,
+           "px; the matcher's disparity uncertainty (the avoider's at least)");
   v.end();
 }
 

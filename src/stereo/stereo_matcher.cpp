@@ -58,6 +58,8 @@ void StereoMatcherConfig::validate() const {
   detail::require_in_range("StereoMatcherConfig.speckle_window_size", speckle_window_size, 0, 1 << 20, " px");
   detail::require_in_range("StereoMatcherConfig.speckle_range", speckle_range, 0, 1024);
   detail::require_in_range("StereoMatcherConfig.bm_texture_threshold", bm_texture_threshold, 0, 1 << 20);
+  detail::require_in_range("StereoMatcherConfig.disparity_sigma_px", disparity_sigma_px, 0.0,
+                           CorridorConfig::kMaxDisparitySigmaPx, " px");
   detail::require_in_range("StereoMatcherConfig.min_texture", min_texture, 0.0, 255.0, " gray levels");
   if (!std::isfinite(lr_max_difference_px)) {
     detail::fail("StereoMatcherConfig.lr_max_difference_px = ", lr_max_difference_px, " must be finite (<= 0: off)");
@@ -281,10 +283,12 @@ void check_rectified_pair(const cv::Mat& left, const cv::Mat& right, double max_
   }
 }
 
-AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher) {
+AvoiderConfig with_matcher(AvoiderConfig config, const StereoMatcher& matcher) {
   const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
   config.unseen_columns.left = std::max(config.unseen_columns.left, band.left);
   config.unseen_columns.right = std::max(config.unseen_columns.right, band.right);
+  config.corridor.disparity_sigma_px =
+      std::max(config.corridor.disparity_sigma_px, matcher.config().disparity_sigma_px);
   return config;
 }
 

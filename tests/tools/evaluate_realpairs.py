@@ -14,14 +14,14 @@ The corridor is scaled to each scene, since the scenes' depths range from 2 m (a
   tau    = the median ground-truth depth, b*f / (median disparity + doffs): about half of the measured
            scene lies within the decision distance, so that blocked and free corridors both occur;
   r      = tau / 20, the paper's ratio (r = 1.5 m at tau = 30 m);
-  z_near = tau / 2 (at least 1.25 * r * f / (H / 2), at most 0.9 tau): the z_near cross-section then
+  corridor.near_distance_m (z_near) = tau / 2 (at least 1.25 * r * f / (H / 2), at most 0.9 tau): the z_near cross-section then
            has a radius of f * r / z_near = 0.1 f px. These cameras are narrow (half-heights of
            0.14 f to 0.45 f; the paper's 50 degrees is 0.47 f), so the default config's ratio
            (5 m of 30 m, a 0.3 f radius) would let no corridor fit into the image at all;
   matcher.num_disparities = the largest ground-truth disparity rounded up to 16 px, the scene's
            range as benchmarks give it to a matcher (Middlebury's ndisp), so that near objects are
            matched and the blind band is no wider than it needs to be.
-  sky_detection = on only where meta.json says the scene has sky (has_sky): indoors the rule would
+  stages.sky.enabled = on only where meta.json says the scene has sky (has_sky): indoors the rule would
            take a bright, textureless wall or floor for sky (examples/config/motorcycle.yaml).
 Everything else is the default config (depthavoid config). --tau-quantile, --radius-ratio and
 --near-ratio change the scaling.
@@ -143,7 +143,7 @@ def main():
         os.makedirs(out, exist_ok=True)
         config = os.path.join(out, 'config.yaml')
         with open(config, 'w') as f:
-            f.write(f'near_distance_m: {z_near}\nsky_detection: {int(has_sky)}\n'
+            f.write(f'corridor:\n  near_distance_m: {z_near}\nstages:\n  sky:\n    enabled: {int(has_sky)}\n'
                     f'matcher:\n  num_disparities: {num_disparities}\n')
         gt_path = os.path.join(folder, 'gt_disp.pfm')
         source = ['--depth', gt_path] if a.gt_depth else ['--right', os.path.join(folder, 'right.png')]

@@ -57,6 +57,9 @@ inline const char* to_string(CorridorModel model) { return model == CorridorMode
 /// single test adds its own values (CorridorQuery): the ray pixel, r widened for that ray and the
 /// frame's τ.
 struct CorridorConfig {
+  /// The largest disparity_sigma_px (px): a matcher that is worse has no depth to fly on.
+  static constexpr double kMaxDisparitySigmaPx = 16.0;
+
   CorridorModel model = CorridorModel::kSafe;
   double radius_m = 1.5;              ///< r (m) as configured: vehicle half-size plus margin
   double decision_distance_m = 30.0;  ///< τ (m) as configured: obstacles at or nearer than this block
@@ -70,6 +73,12 @@ struct CorridorConfig {
   /// Safe model: whether the cross-section may leave the image at all (its outside part then
   /// counts as unseen).
   bool allow_outside_image = false;
+  /// px, safe model: a measured disparity d stands for the interval d ± σ. Blocked or free is
+  /// decided on the near end (the avoider adds σ to every measured disparity before the
+  /// pyramid), the target is placed within the far end less r, and the decision reports both
+  /// ends. 0: the depth is exact. A matcher's own σ (StereoMatcherConfig::disparity_sigma_px)
+  /// comes with with_matcher(). The test functions below read the depth image as given.
+  double disparity_sigma_px = 0.0;
 
   /// Throws Error naming the first field out of range (`what` names the struct in the message).
   void validate(const char* what = "CorridorConfig") const;
@@ -85,6 +94,10 @@ struct CorridorConfig {
     }
     if (!(max_unseen_fraction >= 0.0 && max_unseen_fraction <= 1.0)) {  // detail::require_in_range's message
       detail::fail(what, ".max_unseen_fraction = ", max_unseen_fraction, " is out of range [", 0.0, ", ", 1.0, "]");
+    }
+    if (!(disparity_sigma_px >= 0.0 && disparity_sigma_px <= kMaxDisparitySigmaPx)) {
+      detail::fail(what, ".disparity_sigma_px = ", disparity_sigma_px, " px is out of range [0, ", kMaxDisparitySigmaPx,
+                   "]");
     }
   }
 };
@@ -448,7 +461,10 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   const double hx = std::sqrt(t * quad.width2), hy = std::sqrt(t * quad.height2);
   const double ylo = ceil_of(yp - hy), yhi = floor_of(yp + hy);
   const double xlo = ceil_of(xp - hx), xhi = floor_of(xp + hx);
-  if (!(ylo <= yhi) || !(xlo <= xhi)) return out;  // no pixel position inside
+  if (!(ylo <= yhi) || !(xlo <= xhi)) {  // no pixel position inside: not observed
+    out.unseen_fraction = 1.0;
+    return out;
+  }
   out.leaves = xlo < 0 || ylo < 0 || xhi >= w_img || yhi >= h_img;
   if (out.leaves && !share_when_leaving) {
     out.unseen_fraction = 1.0;
@@ -513,6 +529,24 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   return out;
 }
 
+/// Whether the cross-section quad(dx, dy) ≤ t around (xp, yp) holds an integer pixel position. An
+/// ellipse whose minor semi-axis is at least √2/2 px always does (it holds the disc of that
+/// radius, and every such disc holds a pixel centre); a thinner one is scanned row by row.
+inline bool holds_pixel_position(const CorridorQuadric& quad, double xp, double yp, double t) {
+  const double a = quad.a, b = quad.b, c = quad.c;
+  const double largest = 0.5 * (a + c) + std::sqrt(0.25 * (a - c) * (a - c) + b * b);  // eigenvalue
+  if (t >= 0.5 * largest) return true;
+  const double hy = std::sqrt(t * quad.height2);
+  const double det = a * c - b * b, t_a = t / a, det_a2 = det / (a * a), b_a = b / a;
+  for (double y = ceil_of(yp - hy); y <= yp + hy; y += 1.0) {
+    const double dy = y - yp, v = t_a - det_a2 * dy * dy;
+    if (v < 0) continue;
+    const double centre = xp - b_a * dy, half = std::sqrt(v);
+    if (ceil_of(centre - half) <= floor_of(centre + half)) return true;
+  }
+  return false;
+}
+
 /// The pyramid search of test_corridor below, its inputs checked (the safe model's `slices` are
 /// those of the rule's z_near and the ray's τ).
 template <typename CellVisitor>
@@ -570,6 +604,10 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
   }
 
   if (safe) {
+    // The slices are nested: when the farthest (smallest) holds no pixel position, that slice
+    // was not observed (its share is 1); when it holds one, so does every slice.
+    const double r_far = slices.count > 0 ? q.radius_m / slices.depths[static_cast<size_t>(slices.count - 1)] : 0.0;
+    const bool positions = slices.count == 0 || detail::holds_pixel_position(quad, xp, yp, r_far * r_far);
     for (int s = 0; s < slices.count; ++s) {
       const double z = slices.depths[static_cast<size_t>(s)];
       const double r_over_z = q.radius_m / z;
@@ -581,6 +619,7 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
       if (result.unseen_fraction > rule.max_unseen_fraction) break;  // decided: not seen
       if (result.leaves_image && !rule.allow_outside_image) break;
     }
+    if (!positions) result.unseen_fraction = 1.0;
     result.seen =
         result.unseen_fraction <= rule.max_unseen_fraction && (rule.allow_outside_image || !result.leaves_image);
     if (!result.seen) return result;  // not searched: free = false, obstacle distance +inf

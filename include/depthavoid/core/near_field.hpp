@@ -305,7 +305,7 @@ class NearFieldMemory {
   std::vector<Eigen::Vector3d> kept_cam_;
   std::vector<float> kept_widening_;
   double last_time_s_ = -std::numeric_limits<double>::infinity();
-  CameraPose last_pose_;                                                 // of the last update with a pose
+  CameraPose last_pose_;                                                // of the last update with a pose
   double last_pose_time_s_ = -std::numeric_limits<double>::infinity();  // its timestamp; -inf: none
 };
 

@@ -60,7 +60,7 @@ struct StagesConfig {
 };
 
 /// px: columns at the left / right border that the stereo matcher never matches
-/// (StereoMatcher::unmatched_columns(), applied by with_unmatched_columns); they are set invalid
+/// (StereoMatcher::unmatched_columns(), applied by with_matcher); they are set invalid
 /// after sky detection, so that the safe model counts them as unseen.
 struct UnseenColumns {
   int left = 0;
@@ -199,7 +199,7 @@ const char* to_string(YawHint hint);
 struct StageTimings {
   double prepare_us = 0;   ///< input checks, gray conversion of a colour left image, depth copy
   double speck_us = 0;     ///< remove_specks
-  double sky_us = 0;       ///< detect_sky, and the matcher's blind columns set unseen
+  double sky_us = 0;       ///< detect_sky, the matcher's blind columns set unseen, σ added (safe model)
   double pyramid_us = 0;   ///< DisparityPyramid::build
   double tracking_us = 0;  ///< the tracker's image pyramid and the optical flow of the target
   double select_us = 0;    ///< decision steps 0–5 (corridor tests, quadtree, ring)
@@ -227,8 +227,11 @@ struct Decision {
   /// Target point (m) on the chosen ray in the camera frame; for hover, the vehicle origin.
   Eigen::Vector3d target_cam = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_vehicle = Eigen::Vector3d::Zero();  ///< eq. 18 (m)
-  /// Nearest obstacle inside the chosen corridor (m), +inf when none; 0 when hovering.
+  /// Nearest obstacle inside the chosen corridor (m), +inf when none; 0 when hovering. Safe model
+  /// with CorridorConfig::disparity_sigma_px: the near end of its depth interval.
   double free_distance_m = 0.0;
+  /// The far end of that interval (m; = free_distance_m without σ or in the paper model).
+  double free_distance_far_m = 0.0;
   YawHint yaw_hint = YawHint::kNone;  ///< set when hovering
   /// τ used for this frame (m): the configured one, or the stopping distance at the frame's
   /// speed when that is larger (safe model).
@@ -354,6 +357,10 @@ class ObstacleAvoider {
   void steering(const Frame& frame, FrameContext& ctx) const;
   double decision_distance(const FrameContext& ctx) const;
   void clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision);
+  /// Adds σ to every measured disparity of filtered_ (safe model): the near end of its interval.
+  void near_end(double sigma_px);
+  /// The far end (m) of the depth interval whose near end is `near_m`.
+  double far_end(const FrameContext& ctx, double near_m) const;
   void build_pyramid(const Frame& frame, const FrameContext& ctx, Decision& decision);
   TrackedPixel track(const cv::Mat& gray);
   void select(const FrameContext& ctx, const TrackedPixel& tracked, Decision& decision);

@@ -53,6 +53,11 @@ struct StereoMatcherConfig {
   /// columns it cannot be checked and stays). Doubles the matching time. OpenCV's
   /// disp12_max_diff is an approximation of this inside the matcher.
   double lr_max_difference_px = 0.0;
+  /// px: the matcher's disparity uncertainty σ, given to the avoider by with_matcher() (its
+  /// corridor.disparity_sigma_px): a measured d stands for d ± σ. 0.5 px: the 68th percentile of
+  /// |d − d_true| of this matcher's SGBM at its defaults on the development pairs with ground
+  /// truth is 0.44 px (docs/evaluate.md).
+  double disparity_sigma_px = 0.5;
 
   void validate() const;
   /// The start for a textureless outdoor scene (a clear sky): the defaults with min_texture 1.
@@ -107,10 +112,12 @@ class StereoMatcher {
   Removed removed_;
 };
 
-/// `config` with blind columns that cover `matcher`'s (StereoMatcher::unmatched_columns): each side
-/// the larger of the config's and the matcher's. What the command, the simulator and Python give
-/// an avoider that flies this matcher's depth.
-AvoiderConfig with_unmatched_columns(AvoiderConfig config, const StereoMatcher& matcher);
+/// `config` for the depth of `matcher`: blind columns that cover the matcher's
+/// (StereoMatcher::unmatched_columns), each side the larger of the config's and the matcher's, and
+/// a disparity uncertainty (corridor.disparity_sigma_px) at least the matcher's
+/// (StereoMatcherConfig::disparity_sigma_px). What the command, the simulator and Python give an
+/// avoider that flies this matcher's depth.
+AvoiderConfig with_matcher(AvoiderConfig config, const StereoMatcher& matcher);
 
 /// The left–right check on its own: invalidates the pixels of `left_depth` whose match in
 /// `right_depth` (the disparity map with the right image as reference, same encoding: the right
