@@ -324,6 +324,7 @@ TEST(StereoMatcher, WithMatcherKeepsTheLargerBandPerSideAndTheLargerSigma) {
   for (const MatcherAlgorithm algorithm : {MatcherAlgorithm::kSGBM, MatcherAlgorithm::kBM}) {
     StereoMatcherConfig mc;
     mc.algorithm = algorithm;
+    mc.disparity_sigma_px = 0.5;
     const StereoMatcher m(g, mc);
     const StereoMatcher::UnmatchedColumns band = m.unmatched_columns();
     ASSERT_GT(band.left, 1);

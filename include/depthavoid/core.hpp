@@ -8,6 +8,7 @@
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/disparity_pyramid.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/evaluation.hpp"
 #include "depthavoid/core/flight_path.hpp"
 #include "depthavoid/core/near_field.hpp"
 #include "depthavoid/core/obstacle_avoider.hpp"

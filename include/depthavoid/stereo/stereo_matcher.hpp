@@ -54,10 +54,11 @@ struct StereoMatcherConfig {
   /// disp12_max_diff is an approximation of this inside the matcher.
   double lr_max_difference_px = 0.0;
   /// px: the matcher's disparity uncertainty σ, given to the avoider by with_matcher() (its
-  /// corridor.disparity_sigma_px): a measured d stands for d ± σ. 0.5 px: the 68th percentile of
-  /// |d − d_true| of this matcher's SGBM at its defaults on the development pairs with ground
-  /// truth is 0.44 px (docs/evaluate.md).
-  double disparity_sigma_px = 0.5;
+  /// corridor.disparity_sigma_px): a measured d stands for d ± σ. 0 (off) by default: the 68th
+  /// percentile of |d − d_true| of this matcher's SGBM on the development pairs with ground truth
+  /// is 0.44 px, but 0.5 px closes the false-free corridors at τ only at a cost in free corridors
+  /// that the rest of the safe model cannot yet pay back (docs/algorithm.md, "Depth uncertainty").
+  double disparity_sigma_px = 0.0;
 
   void validate() const;
   /// The start for a textureless outdoor scene (a clear sky): the defaults with min_texture 1.
