@@ -37,7 +37,6 @@ class CrossSection {
  public:
   CrossSection(const StereoGeometry& g, double xp, double yp, double radius_m)
       : g_(g),
-        xp_(xp),
         yp_(yp),
         r_(radius_m),
         u_(Eigen::Vector3d(xp - g.cx_px, yp - g.cy_px, g.focal_px).normalized()) {}
@@ -93,7 +92,7 @@ class CrossSection {
 
  private:
   const StereoGeometry& g_;
-  double xp_, yp_, r_;
+  double yp_, r_;
   Eigen::Vector3d u_;
 };
 
