@@ -36,10 +36,7 @@ AvoiderConfig model_config(AvoiderConfig config, CorridorModel model, const Eval
 class CrossSection {
  public:
   CrossSection(const StereoGeometry& g, double xp, double yp, double radius_m)
-      : g_(g),
-        yp_(yp),
-        r_(radius_m),
-        u_(Eigen::Vector3d(xp - g.cx_px, yp - g.cy_px, g.focal_px).normalized()) {}
+      : g_(g), yp_(yp), r_(radius_m), u_(Eigen::Vector3d(xp - g.cx_px, yp - g.cy_px, g.focal_px).normalized()) {}
 
   /// |a × u|² of position (x, y).
   double distance2(double x, double y) const {
