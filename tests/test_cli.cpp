@@ -596,9 +596,13 @@ TEST(CliSequence, PairsAndDepthFilesFrameByFrame) {
   EXPECT_GT(chain.rows, 2 * 480);
 
   // The same frames as depth files (.dimg and .pfm) with their left images, and a config that gives
-  // them the matcher's disparity uncertainty (a depth file does not carry it): the same decisions.
+  // them the matcher's disparity uncertainty, range and blind band (a depth file carries none of
+  // them): the same decisions.
   depthavoid::FileConfig with_sigma = config;
   with_sigma.avoider.corridor.disparity_sigma_px = config.matcher.disparity_sigma_px;
+  const depthavoid::StereoMatcherConfig resolved = config.matcher.resolved(seq.geometry);
+  with_sigma.avoider.stages.unmatched.max_disparity_px = resolved.min_disparity + resolved.num_disparities - 1;
+  with_sigma.avoider.unseen_columns.left = resolved.min_disparity + resolved.num_disparities;
   const std::string sigma_config = dir.file("sigma.yaml");
   write_text(sigma_config, depthavoid::config_to_yaml(with_sigma));
   const CliRun d = run_cli(

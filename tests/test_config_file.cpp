@@ -94,6 +94,11 @@ TEST(ConfigFile, EveryGroupRoundTrips) {
   a.stages.tracker.enabled = false;
   a.stages.near_field.enabled = false;
   a.stages.near_field.capacity = 77;
+  a.stages.near_field.max_age_without_pose_s = 1.5;
+  a.stages.unmatched.enabled = false;
+  a.stages.unmatched.max_disparity_px = 63.0;
+  a.stages.unmatched.occlusion_slack_px = 3.5;
+  a.stages.unmatched.min_texture = 2.5;
   a.unseen_columns = {3, 9};
   a.selection.target_distance_m = 11.0;
   a.selection.ring.step2_radius_px = 23.0;
@@ -121,6 +126,11 @@ TEST(ConfigFile, EveryGroupRoundTrips) {
   EXPECT_FALSE(b.stages.tracker.enabled);
   EXPECT_FALSE(b.stages.near_field.enabled);
   EXPECT_EQ(b.stages.near_field.capacity, 77);
+  EXPECT_EQ(b.stages.near_field.max_age_without_pose_s, 1.5);
+  EXPECT_FALSE(b.stages.unmatched.enabled);
+  EXPECT_EQ(b.stages.unmatched.max_disparity_px, 63.0);
+  EXPECT_EQ(b.stages.unmatched.occlusion_slack_px, 3.5);
+  EXPECT_EQ(b.stages.unmatched.min_texture, 2.5);
   EXPECT_EQ(b.unseen_columns.left, 3);
   EXPECT_EQ(b.unseen_columns.right, 9);
   EXPECT_EQ(b.selection.target_distance_m, 11.0);

@@ -83,9 +83,12 @@ void expect_decision(const Decision& d, double matching_us) {
   expect_number(t["select"], d.timings.select_us, "select");
   expect_number(t["total"], d.timings.total_us, "total");
   const json& c = j["counts"];
-  EXPECT_EQ(c.size(), 7u);
+  EXPECT_EQ(c.size(), 10u);
   EXPECT_EQ(c["specks_removed"], d.counts.specks_removed);
   EXPECT_EQ(c["sky_pixels"], d.counts.sky_pixels);
+  EXPECT_EQ(c["occlusion_pixels"], d.counts.occlusion_pixels);
+  EXPECT_EQ(c["too_near_pixels"], d.counts.too_near_pixels);
+  EXPECT_EQ(c["unknown_pixels"], d.counts.unknown_pixels);
   EXPECT_EQ(c["dark_cells"], d.counts.dark_cells);
   EXPECT_EQ(c["candidates"], d.counts.candidates);
   EXPECT_EQ(c["corridors_tested"], d.counts.corridors_tested);
@@ -143,6 +146,9 @@ TEST(DecisionJson, EveryFieldRoundTripsExactlyAndNonFiniteIsNull) {
     d.timings.total_us = value();
     d.counts.specks_removed = count(rng);
     d.counts.sky_pixels = count(rng);
+    d.counts.occlusion_pixels = count(rng);
+    d.counts.too_near_pixels = count(rng);
+    d.counts.unknown_pixels = count(rng);
     d.counts.dark_cells = count(rng);
     d.counts.candidates = count(rng);
     d.counts.corridors_tested = count(rng);

@@ -6,6 +6,8 @@
 //     valid pixel at the footprint's centre when the rest of the footprint is invalid;
 //   - a full memory drops what the current frame sees before what it kept from earlier frames;
 //   - a frame without a pose (after one with) ages the memory instead of switching it off;
+//   - without any pose the memory keeps a hover's near obstacles for a short time, widened by the
+//     turn it cannot see, so that a hover that turns away does not go into the trunk;
 //   - a measured disparity stands for d ± σ: blocked or free on the near end, the target within
 //     the far end.
 
@@ -216,11 +218,92 @@ TEST(Evidence, AFrameWithoutAPoseAgesTheMemory) {
   EXPECT_GT(db.counts.corridors_remembered, 0);
   EXPECT_NE(db.source, DecisionSource::kVelocity);
 
-  // Without any pose ever, there is nothing to age: the same frame's velocity corridor is free.
+  // Without any pose ever, and nothing seen before: the same frame's velocity corridor is free.
   ObstacleAvoider fresh(g, config);
   const Decision dc = fresh.process(b);
-  EXPECT_FALSE(dc.memory_without_pose);
+  EXPECT_TRUE(dc.memory_without_pose);
+  EXPECT_EQ(dc.counts.remembered_points, 0);
   EXPECT_EQ(dc.source, DecisionSource::kVelocity);
+}
+
+// Issue 23, case 9, without any pose: the vehicle hovers before a trunk 2.2 m away, 25° right of
+// its axis (the rest of the frame unmatched), then yaws 15° left (75°/s over 0.2 s): the trunk is out of view (40° right, the
+// rig's half field of view is 32°) and nearer than z_near, and the corridor toward the goal,
+// straight ahead now, passes 1.41 m from it (r = 1.5 m). The next frame shows only the
+// background. Without a memory it called that corridor free and the vehicle crept into the
+// trunk; the pose-less memory keeps the trunk in the camera frame that saw it, widened by the
+// turn it cannot see, and blocks it — until stages.near_field.max_age_without_pose_s.
+TEST(Evidence, WithoutAnyPoseAHoverThatTurnsAwayDoesNotGoIntoTheTrunk) {
+  const StereoGeometry g = rig();
+  constexpr double kPi = 3.14159265358979323846;
+  AvoiderConfig config;
+  config.stages.tracker.enabled = false;
+  config.stages.speck.enabled = false;
+  config.stages.sky.enabled = false;
+  const std::int16_t far = test::code_of_depth(g, 60.0);
+  // The trunk, 0.3 m wide at 2.2 m, 22°–28° right of the first frame's axis; the rest of the
+  // first frame unmatched, so that it hovers.
+  DepthImage first(kW, kH, DepthImage::kInvalid);
+  const int x0 = static_cast<int>(g.cx_px + g.focal_px * std::tan(22.0 * kPi / 180.0));
+  const int x1 = static_cast<int>(g.cx_px + g.focal_px * std::tan(28.0 * kPi / 180.0));
+  for (int y = 0; y < kH; ++y) {
+    for (int x = x0; x <= x1; ++x) first.at(x, y) = test::code_of_depth(g, 2.2 * std::cos(25.0 * kPi / 180.0));
+  }
+  ASSERT_LT(x1, kW);
+  Frame a;
+  a.left = test::noise_image(kW, kH, 8);
+  a.depth = first;
+  a.v_cam = Eigen::Vector3d(0.0, 0.0, 0.2);
+  a.timestamp_s = 0.0;
+  const double yaw = 15.0 * kPi / 180.0;
+  a.goal_direction_cam = Eigen::Vector3d(-std::sin(yaw), 0.0, std::cos(yaw));  // the goal, 15° left
+  Frame b = a;
+  b.depth = DepthImage(kW, kH, far);
+  b.timestamp_s = 0.2;
+  b.goal_direction_cam = Eigen::Vector3d(0.0, 0.0, 1.0);  // straight ahead after the turn
+  // The premise: the goal corridor after the turn passes within r of the trunk.
+  const Eigen::Vector3d trunk_after(2.2 * std::sin(40.0 * kPi / 180.0), 0.0, 2.2 * std::cos(40.0 * kPi / 180.0));
+  ASSERT_LT(trunk_after.x(), config.corridor.radius_m);
+
+  auto goal_free_after_turn = [&](const AvoiderConfig& c, Decision* out) {
+    ObstacleAvoider avoider(g, c);
+    EXPECT_TRUE(avoider.process(a).hover());
+    const Decision d = avoider.process(b);
+    if (out != nullptr) *out = d;
+    return d.source == DecisionSource::kGoal || d.source == DecisionSource::kVelocity;
+  };
+  AvoiderConfig without = config;
+  without.stages.near_field.enabled = false;
+  EXPECT_TRUE(goal_free_after_turn(without, nullptr));  // as before: the creep
+
+  Decision d;
+  EXPECT_FALSE(goal_free_after_turn(config, &d));
+  EXPECT_TRUE(d.memory_without_pose);
+  EXPECT_GT(d.counts.remembered_points, 0);
+  EXPECT_GT(d.counts.corridors_remembered, 0);
+
+  // A frame that goes adds nothing: a trunk 4 m away in the same direction, 1.69 m beside the
+  // axis, leaves the corridor straight ahead free, and is not remembered.
+  {
+    ObstacleAvoider going(g, config);
+    Frame seen = b;
+    seen.timestamp_s = 0.0;
+    for (int y = 0; y < kH; ++y) {
+      for (int x = x0; x <= x1; ++x) seen.depth.at(x, y) = test::code_of_depth(g, 4.0 * std::cos(25.0 * kPi / 180.0));
+    }
+    ASSERT_FALSE(going.process(seen).hover());
+    EXPECT_EQ(going.process(b).counts.remembered_points, 0);
+  }
+
+  // Forgotten after max_age_without_pose_s: the same frame, 2.5 s after the trunk was seen.
+  ObstacleAvoider later(g, config);
+  later.process(a);
+  Frame c = b;
+  c.timestamp_s = 2.5;
+  const Decision dl = later.process(c);
+  EXPECT_EQ(dl.counts.remembered_points, 0);
+  EXPECT_EQ(dl.counts.corridors_remembered, 0);
+  EXPECT_FALSE(dl.hover());
 }
 
 // Aged points grow with the time since the last pose: by speed·t + a·t²/2 and their distance ×

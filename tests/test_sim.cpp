@@ -398,10 +398,15 @@ TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
   EXPECT_GT(with.min_clearance_m, fc.vehicle.radius_m);
   FlightConfig without = fc;
   without.avoider.stages.near_field.enabled = false;
+  without.avoider.stages.unmatched.enabled = false;  // the trunk, too near for SGBM, unexplained
   without.max_time_s = 70.0;
   const FlightResult r = fly(forest, paper_camera(320, 240), without);
   EXPECT_TRUE(r.collided);
   EXPECT_GT(r.hover_time_s, 10.0);  // after hovering
+  // Explained as beyond the matcher's range, the trunk's unmatched pixels alone keep it clear.
+  FlightConfig explained = without;
+  explained.avoider.stages.unmatched.enabled = true;
+  EXPECT_FALSE(fly(forest, paper_camera(320, 240), explained).collided);
 }
 
 // The goal's distance stops the circling: forest seed 16 at 320×240 with SGBM passed the goal

@@ -343,6 +343,20 @@ TEST(StereoMatcher, WithMatcherKeepsTheLargerBandPerSideAndTheLargerSigma) {
   }
 }
 
+// The matcher's range: its largest disparity, min_disparity + num_disparities − 1, replaces the
+// config's (a fact of the matcher, not a bound to widen).
+TEST(StereoMatcher, WithMatcherGivesTheMatchersLargestDisparity) {
+  const StereoGeometry g = StereoGeometry::from_fov(320, 240, 1.0, 0.16);
+  StereoMatcherConfig mc;
+  mc.num_disparities = 64;
+  mc.min_disparity = 2;
+  const StereoMatcher m(g, mc);
+  depthavoid::AvoiderConfig c;
+  EXPECT_EQ(depthavoid::with_matcher(c, m).stages.unmatched.max_disparity_px, 65.0);
+  c.stages.unmatched.max_disparity_px = 200.0;
+  EXPECT_EQ(depthavoid::with_matcher(c, m).stages.unmatched.max_disparity_px, 65.0);
+}
+
 TEST(StereoMatcher, UnmatchedColumnsAreTheColumnsWithoutMatches) {
   const cv::Mat left_full = test::read_image("middlebury2003-cones/left.png");
   const cv::Mat right_full = test::read_image("middlebury2003-cones/right.png");

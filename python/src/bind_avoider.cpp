@@ -77,7 +77,8 @@ void bind_avoider(py::module_& m) {
   stages.def_readwrite("speck", &StagesConfig::speck, "SpeckFilterConfig")
       .def_readwrite("sky", &StagesConfig::sky, "SkyDetectorConfig")
       .def_readwrite("tracker", &StagesConfig::tracker, "TrackerConfig")
-      .def_readwrite("near_field", &StagesConfig::near_field, "NearFieldConfig");
+      .def_readwrite("near_field", &StagesConfig::near_field, "NearFieldConfig")
+      .def_readwrite("unmatched", &StagesConfig::unmatched, "UnmatchedConfig");
   value_type<StagesConfig>(stages);
 
   py::class_<UnseenColumns> columns(m, "UnseenColumns", "Columns at the borders the matcher never matches (px).");
@@ -197,6 +198,9 @@ void bind_avoider(py::module_& m) {
   kwargs_init<DecisionCounts>(counts);
   counts.def_readwrite("specks_removed", &DecisionCounts::specks_removed)
       .def_readwrite("sky_pixels", &DecisionCounts::sky_pixels)
+      .def_readwrite("occlusion_pixels", &DecisionCounts::occlusion_pixels)
+      .def_readwrite("too_near_pixels", &DecisionCounts::too_near_pixels)
+      .def_readwrite("unknown_pixels", &DecisionCounts::unknown_pixels)
       .def_readwrite("dark_cells", &DecisionCounts::dark_cells)
       .def_readwrite("candidates", &DecisionCounts::candidates)
       .def_readwrite("corridors_tested", &DecisionCounts::corridors_tested)

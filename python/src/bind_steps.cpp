@@ -79,6 +79,37 @@ void bind_steps(py::module_& m) {
       py::arg("horizon") = py::none(),
       "Sets sky pixels to 0 (infinitely far) in place; returns how many. left: uint8 gray, BGR or BGRA.");
 
+  // ---- why a pixel has no depth (safe model) ---------------------------------------------------
+  py::class_<UnmatchedConfig> unmatched(m, "UnmatchedConfig", "Why a pixel has no depth (safe model).");
+  kwargs_init<UnmatchedConfig>(unmatched);
+  unmatched.def_readwrite("enabled", &UnmatchedConfig::enabled)
+      .def_readwrite("max_disparity_px", &UnmatchedConfig::max_disparity_px, "px, 0: unknown")
+      .def_readwrite("occlusion_slack_px", &UnmatchedConfig::occlusion_slack_px, "px")
+      .def_readwrite("min_texture", &UnmatchedConfig::min_texture, "gray levels")
+      .def(
+          "validate", [](const UnmatchedConfig& c) { c.validate(); },
+          "Raises depthavoid.Error naming the first field out of range.");
+  value_type<UnmatchedConfig>(unmatched);
+  py::class_<UnmatchedCounts> unmatched_counts(m, "UnmatchedCounts", "What explain_unmatched found, in pixels.");
+  unmatched_counts.def(py::init<>())
+      .def_readwrite("occlusion", &UnmatchedCounts::occlusion, "filled with the background")
+      .def_readwrite("too_near", &UnmatchedCounts::too_near, "filled with the matcher's largest disparity")
+      .def_readwrite("unknown", &UnmatchedCounts::unknown, "left invalid");
+  m.def(
+      "explain_unmatched",
+      [](DepthImage& depth, py::handle left, const UnmatchedConfig& config, int first, int last) {
+        const cv::Mat image = left.is_none() ? cv::Mat() : mat_from_array(left, "explain_unmatched: left", Use::kRead);
+        py::gil_scoped_release release;
+        cv::Mat converted;
+        const cv::Mat gray =
+            image.empty() ? cv::Mat() : detail::gray_of(image, depth.size(), converted, "explain_unmatched");
+        return explain_unmatched(depth, gray, config, first, last);
+      },
+      py::arg("depth"), py::arg("left") = py::none(), py::arg("config") = UnmatchedConfig(), py::arg("first") = 0,
+      py::arg("last") = -1,
+      "Explains the invalid runs between columns first and last in place: occlusion shadows become the "
+      "background, runs beyond the matcher's range its largest disparity. left: uint8 gray, BGR or BGRA, or None.");
+
   // ---- the disparity pyramid (§4.2) ------------------------------------------------------------
   py::class_<DisparityPyramid>(m, "DisparityPyramid", "The max-disparity pyramid; level k+1 is the 2x2 max of k.")
       .def(py::init<>())
@@ -263,6 +294,7 @@ void bind_steps(py::module_& m) {
       .def_readwrite("cell_size_m", &NearFieldConfig::cell_size_m, "m")
       .def_readwrite("capacity", &NearFieldConfig::capacity, "points")
       .def_readwrite("max_turn_rate_dps", &NearFieldConfig::max_turn_rate_dps, "deg/s, frames without a pose")
+      .def_readwrite("max_age_without_pose_s", &NearFieldConfig::max_age_without_pose_s, "s, without any pose")
       .def("validate", &NearFieldConfig::validate);
   value_type<NearFieldConfig>(near);
 

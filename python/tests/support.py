@@ -81,8 +81,8 @@ def assert_vector(json_value, array, what):
 
 
 # How each field of the command's decision JSON is found on a Decision.
-COUNT_FIELDS = ["specks_removed", "sky_pixels", "dark_cells", "candidates", "corridors_tested",
-                "corridors_unseen", "cells_visited"]
+COUNT_FIELDS = ["specks_removed", "sky_pixels", "occlusion_pixels", "too_near_pixels", "unknown_pixels", "dark_cells",
+                "candidates", "corridors_tested", "corridors_unseen", "cells_visited"]
 TIMING_FIELDS = ["matching", "prepare", "speck", "sky", "pyramid", "tracking", "select", "total"]
 
 

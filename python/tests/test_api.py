@@ -47,6 +47,13 @@ def test_cleaning_steps_reproduce_the_avoider(processed, name):
     assert da.remove_specks(manual, config.stages.speck, da.SpeckFilterWorkspace()) == d.counts.specks_removed
     sky = da.detect_sky(manual, m["left"], config.stages.sky, da.SkyDetectorWorkspace()) if config.stages.sky.enabled else 0
     assert sky == d.counts.sky_pixels
+    if config.corridor.model == da.CorridorModel.safe and config.stages.unmatched.enabled:
+        w = manual.array().shape[1]
+        u = da.explain_unmatched(manual, m["left"], config.stages.unmatched, config.unseen_columns.left,
+                                 w - 1 - config.unseen_columns.right)
+        assert (u.occlusion, u.too_near, u.unknown) == (
+            d.counts.occlusion_pixels, d.counts.too_near_pixels, d.counts.unknown_pixels)
+        assert u.occlusion > 0
     blind_columns(manual, config)
     near_end(manual, config)
     np.testing.assert_array_equal(manual.array(), m["avoider"].filtered_depth().array())

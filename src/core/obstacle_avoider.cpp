@@ -42,6 +42,7 @@ void validate_stages(const StagesConfig& s) {
   s.speck.validate();
   s.sky.validate();
   s.tracker.validate();
+  s.unmatched.validate("AvoiderConfig.stages.unmatched");
   const NearFieldConfig& n = s.near_field;
   n.validate();
   // Plausible ranges (docs/formats.md): every distance, speed and time a vehicle can have.
@@ -490,10 +491,10 @@ std::optional<ObstacleAvoider::FrameContext> ObstacleAvoider::prepare(const Fram
   steering(frame, ctx);
   ctx.slices = CorridorSlices(ctx.corridor.near_distance_m, decision_distance(ctx));
   decision.decision_distance_m = ctx.tau();
-  // Near-field memory (safe model): frames with a camera pose, and those without one after one with
-  // (the memory then ages: NearFieldMemory::age_without_pose).
-  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.stages.near_field.enabled &&
-                      (frame.pose || memory_.has_pose());
+  // Near-field memory (safe model): frames with a camera pose; those without one after one with
+  // (the memory then ages: NearFieldMemory::age_without_pose); and frames without any pose (the
+  // memory keeps the near obstacles of its hovers, widened: NearFieldMemory::age_in_camera_frame).
+  ctx.memory_active = ctx.corridor.model == CorridorModel::kSafe && config_.stages.near_field.enabled;
   frame.depth.mat().copyTo(filtered_.mat());  // same size: no allocation
   last_context_ = ctx;
   return ctx;
@@ -583,6 +584,15 @@ void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decisi
     decision.counts.sky_pixels =
         detect_sky(filtered_, gray, config_.stages.sky, sky_ws_, ctx.horizon ? &*ctx.horizon : nullptr);
   }
+  // Why the remaining invalid pixels have no depth (safe model): occlusion shadows show the
+  // background, runs beyond the matcher's range an obstacle at its nearest depth.
+  if (ctx.corridor.model == CorridorModel::kSafe && config_.stages.unmatched.enabled) {
+    const UnmatchedCounts u = explain_unmatched(filtered_, gray, config_.stages.unmatched, config_.unseen_columns.left,
+                                                filtered_.width() - 1 - config_.unseen_columns.right);
+    decision.counts.occlusion_pixels = u.occlusion;
+    decision.counts.too_near_pixels = u.too_near;
+    decision.counts.unknown_pixels = u.unknown;
+  }
   // The matcher's blind columns: unseen (invalid) whatever the sky rule made of them.
   if (config_.unseen_columns.left > 0 || config_.unseen_columns.right > 0) {
     for (int y = 0; y < filtered_.height(); ++y) {
@@ -618,8 +628,11 @@ void ObstacleAvoider::build_pyramid(const Frame& frame, const FrameContext& ctx,
   if (frame.pose) {
     memory_.update(*frame.pose, frame.timestamp_s, filtered_, pyramid_, geometry_, config_.unseen_columns.left,
                    config_.unseen_columns.right);
-  } else {
+  } else if (memory_.has_pose()) {
     memory_.age_without_pose(frame.timestamp_s, ctx.v_cam.norm(), config_.vehicle.max_acceleration_mps2);
+    decision.memory_without_pose = true;
+  } else {
+    memory_.age_in_camera_frame(frame.timestamp_s, ctx.v_cam.norm(), config_.vehicle.max_acceleration_mps2);
     decision.memory_without_pose = true;
   }
   decision.counts.remembered_points = static_cast<int>(memory_.kept_points_cam().size());
@@ -755,6 +768,10 @@ Decision ObstacleAvoider::process(const Frame& frame) {
   const TrackedPixel tracked = track(*gray);
   ctx->select_start = Clock::now();  // the budget's clock (max_selection_us)
   select(*ctx, tracked, decision);
+  // Without any pose, a hover's near obstacles are what the vehicle may turn in place beside.
+  if (ctx->memory_active && !frame.pose && memory_.in_camera_frame() && decision.hover()) {
+    memory_.add_without_pose(frame.timestamp_s, pyramid_, geometry_);
+  }
   const Clock::time_point t_selected = Clock::now();
   decision.timings.pyramid_us = micros(t_cleaned, t_pyramid);
   decision.timings.tracking_us = micros(t_pyramid, ctx->select_start);

@@ -66,6 +66,15 @@ void visit_fields(AvoiderConfig& a, Visitor&& v) {
   v.number("cell_size_m", nf.cell_size_m, "m; one point per image cell no wider than this");
   v.integer("capacity", nf.capacity, "points remembered at most");
   v.number("max_turn_rate_dps", nf.max_turn_rate_dps, "deg/s; frames without a pose widen the points by this turn");
+  v.number("max_age_without_pose_s", nf.max_age_without_pose_s,
+           "s; without any pose, a hover's near obstacles are kept this long");
+  v.end();
+  v.begin("unmatched");
+  UnmatchedConfig& um = st.unmatched;
+  v.flag("enabled", um.enabled, "0/1; safe model: explain invalid pixels (occlusion, too near, unknown)");
+  v.number("max_disparity_px", um.max_disparity_px, "px; the matcher's largest disparity, 0: unknown");
+  v.number("occlusion_slack_px", um.occlusion_slack_px, "px; an occlusion shadow may be this much wider");
+  v.number("min_texture", um.min_texture, "gray levels; a run with less texture is unknown");
   v.end();
   v.end();
   v.begin("unseen_columns");

@@ -77,8 +77,11 @@ std::string decision_to_json(const Decision& d, double matching_us) {
       c.key("corridors_tested") += std::to_string(d.counts.corridors_tested);
       c.key("corridors_unseen") += std::to_string(d.counts.corridors_unseen);
       c.key("dark_cells") += std::to_string(d.counts.dark_cells);
+      c.key("occlusion_pixels") += std::to_string(d.counts.occlusion_pixels);
       c.key("sky_pixels") += std::to_string(d.counts.sky_pixels);
       c.key("specks_removed") += std::to_string(d.counts.specks_removed);
+      c.key("too_near_pixels") += std::to_string(d.counts.too_near_pixels);
+      c.key("unknown_pixels") += std::to_string(d.counts.unknown_pixels);
     }
     real(o.key("decision_distance_m"), d.decision_distance_m);
     real(o.key("free_distance_far_m"), d.free_distance_far_m);  // the far end of its depth interval

@@ -287,6 +287,10 @@ AvoiderConfig with_matcher(AvoiderConfig config, const StereoMatcher& matcher) {
   const StereoMatcher::UnmatchedColumns band = matcher.unmatched_columns();
   config.unseen_columns.left = std::max(config.unseen_columns.left, band.left);
   config.unseen_columns.right = std::max(config.unseen_columns.right, band.right);
+  // The largest disparity the matcher can output: nearer than its depth, pixels are unmatched.
+  const StereoMatcherConfig& m = matcher.config();
+  const double largest = m.min_disparity + m.num_disparities - 1;
+  if (m.num_disparities > 0 && largest > 0) config.stages.unmatched.max_disparity_px = largest;
   config.corridor.disparity_sigma_px =
       std::max(config.corridor.disparity_sigma_px, matcher.config().disparity_sigma_px);
   return config;

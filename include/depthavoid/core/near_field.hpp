@@ -67,6 +67,12 @@ struct NearFieldConfig {
   /// °/s: the fastest the camera may turn between two frames, for frames without a pose: each
   /// point is widened by its distance × this rate × the time since the last pose.
   double max_turn_rate_dps = 90.0;
+  /// s: without any pose (a caller without odometry) the memory keeps each frame's near
+  /// obstacles in the camera frame that saw them, widened at every frame by the motion and the
+  /// turn the camera may have made since, and forgets them after this long: long enough that a
+  /// hover that turns away from a trunk does not fly into it the next frame, short enough that
+  /// the widened points (which soon block every near corridor) let a hovering vehicle go again.
+  double max_age_without_pose_s = 2.0;
 
   void validate() const {
     if (!(range_m > 0) || !std::isfinite(range_m))
@@ -77,6 +83,7 @@ struct NearFieldConfig {
     }
     detail::require_in_range("NearFieldConfig.capacity", capacity, 1, 1 << 22);
     detail::require_in_range("NearFieldConfig.max_turn_rate_dps", max_turn_rate_dps, 0.0, 3600.0, " deg/s");
+    detail::require_in_range("NearFieldConfig.max_age_without_pose_s", max_age_without_pose_s, 0.0, 3600.0, " s");
   }
 };
 
@@ -111,6 +118,7 @@ class NearFieldMemory {
     points_.clear();
     kept_cam_.clear();
     kept_widening_.clear();
+    in_camera_frame_ = false;
     last_time_s_ = -std::numeric_limits<double>::infinity();
     last_pose_time_s_ = -std::numeric_limits<double>::infinity();
   }
@@ -121,15 +129,26 @@ class NearFieldMemory {
   void update(const CameraPose& pose, double timestamp_s, const DepthImage& filtered, const DisparityPyramid& pyramid,
               const StereoGeometry& g, int unseen_left, int unseen_right) {
     if (timestamp_s < last_time_s_) reset();
+    const double previous_time_s = last_time_s_;
     last_time_s_ = timestamp_s;
     last_pose_ = pose;
     last_pose_time_s_ = timestamp_s;
     const Eigen::Matrix3d R_cam_world = pose.R_world_cam.transpose();
     const double range2 = config_.range_m * config_.range_m;
-    const size_t capacity = static_cast<size_t>(config_.capacity);
     kept_cam_.clear();
     kept_widening_.clear();
     next_.clear();
+    if (in_camera_frame_) {
+      // Points kept without a pose, in the camera frame of the previous frame: placed with this
+      // pose, as if the camera had not moved, and widened by what it may have done since.
+      const double dt = std::isfinite(previous_time_s) ? std::max(0.0, timestamp_s - previous_time_s) : 0.0;
+      const double turn = std::min(config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt, 2.0);
+      for (RememberedPoint& p : points_) {
+        p.widening_m = static_cast<float>(p.widening_m + turn * p.p_world.norm());
+        p.p_world = pose.R_world_cam * p.p_world + pose.t_world_cam;
+      }
+      in_camera_frame_ = false;
+    }
     // Step 1: the earlier points, in the current camera frame.
     long budget = kMaxObservedPixels;
     for (const RememberedPoint& p : points_) {
@@ -142,28 +161,56 @@ class NearFieldMemory {
       kept_widening_.push_back(p.widening_m);
     }
     add_fresh(pose, timestamp_s, pyramid, g);
-    // Full: what the current frame sees goes first, its farthest cells first (fresh_ holds at
-    // most `capacity`); then, should the kept points alone not fit, the oldest of them.
-    if (next_.size() > capacity) {
-      const auto drop = static_cast<std::ptrdiff_t>(next_.size() - capacity);
-      next_.erase(next_.begin(), next_.begin() + drop);
-      kept_cam_.erase(kept_cam_.begin(), kept_cam_.begin() + drop);
-      kept_widening_.erase(kept_widening_.begin(), kept_widening_.begin() + drop);
+    merge_fresh(pose.t_world_cam);
+    in_camera_frame_ = false;
+  }
+
+  /// A frame without a pose while the memory has had none (a caller without odometry), before
+  /// its decision: the points stay in the camera frame of the frame that saw them, and at every
+  /// frame each is widened by how far the camera may have moved (speed·dt + acceleration·dt²/2)
+  /// and turned (its distance × `max_turn_rate_dps` × dt, dt the time since the previous frame);
+  /// points older than `max_age_without_pose_s` are forgotten. Nothing is forgotten by
+  /// observation: a pixel cannot be placed against a point whose direction is that uncertain.
+  /// add_without_pose() adds a hover frame's near obstacles. A later frame with a pose places
+  /// the points with that pose.
+  void age_in_camera_frame(double timestamp_s, double speed_mps, double acceleration_mps2) {
+    if (timestamp_s < last_time_s_ || !in_camera_frame_) reset();
+    const double dt = std::isfinite(last_time_s_) ? timestamp_s - last_time_s_ : 0.0;
+    last_time_s_ = timestamp_s;
+    in_camera_frame_ = true;
+    const double turn = std::min(config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt, 2.0);
+    const double spread = speed_mps * dt + 0.5 * acceleration_mps2 * dt * dt;
+    kept_cam_.clear();
+    kept_widening_.clear();
+    next_.clear();
+    for (const RememberedPoint& p : points_) {
+      if (timestamp_s - p.time_s > config_.max_age_without_pose_s) continue;
+      RememberedPoint q = p;
+      const double distance = p.p_world.norm();
+      q.widening_m = static_cast<float>(p.widening_m + spread + turn * distance);
+      if (distance - q.widening_m > config_.range_m) continue;  // can no longer reach into range
+      next_.push_back(q);
+      kept_cam_.push_back(q.p_world);
+      kept_widening_.push_back(q.widening_m);
     }
-    const size_t room = capacity - next_.size();
-    if (fresh_.size() > room) {
-      const Eigen::Vector3d eye = pose.t_world_cam;
-      const auto nearer = [&](const RememberedPoint& a, const RememberedPoint& b) {
-        const double da = (a.p_world - eye).squaredNorm(), db = (b.p_world - eye).squaredNorm();
-        return da != db ? da < db : a.widening_m < b.widening_m;
-      };
-      const auto cut = fresh_.begin() + static_cast<std::ptrdiff_t>(room);
-      std::nth_element(fresh_.begin(), cut, fresh_.end(), nearer);
-      fresh_.erase(cut, fresh_.end());
-    }
-    next_.insert(next_.end(), fresh_.begin(), fresh_.end());
     points_.swap(next_);
   }
+
+  /// After age_in_camera_frame() and the frame's decision: adds the frame's near obstacles (step
+  /// 2) in its camera frame. The avoider calls it for frames that hover: the hover is where a
+  /// vehicle without odometry turns in place beside what stopped it (docs/algorithm.md, "Without
+  /// a pose").
+  void add_without_pose(double timestamp_s, const DisparityPyramid& pyramid, const StereoGeometry& g) {
+    if (!in_camera_frame_ || timestamp_s != last_time_s_) {
+      detail::fail("NearFieldMemory::add_without_pose: call age_in_camera_frame(", timestamp_s, ") first");
+    }
+    next_.assign(points_.begin(), points_.end());
+    add_fresh(CameraPose{}, timestamp_s, pyramid, g);  // the identity: camera coordinates
+    merge_fresh(Eigen::Vector3d::Zero());
+  }
+
+  /// Whether the points are in the camera frame of the last frame (no pose has been given yet).
+  bool in_camera_frame() const { return in_camera_frame_; }
 
   /// A frame without a camera pose (after at least one with): every point that is not too old is
   /// kept in the camera frame of the last pose, widened by how far the camera may have moved
@@ -252,6 +299,25 @@ class NearFieldMemory {
   // Step 2: the current frame's near obstacles into fresh_ (at most `capacity`): a descent of the
   // pyramid from its top level that stops at cells no wider than cell_size_m at their nearest
   // depth (or at level 0), one point per such cell.
+  // Adds fresh_ to next_ and makes that the memory. Full: what the current frame sees goes
+  // first, its farthest cells from `eye` first (fresh_ holds at most `capacity`). The kept points
+  // (next_) are a subset of the previous points, so they alone never exceed the capacity.
+  void merge_fresh(const Eigen::Vector3d& eye) {
+    const size_t capacity = static_cast<size_t>(config_.capacity);
+    const size_t room = capacity - std::min(capacity, next_.size());
+    if (fresh_.size() > room) {
+      const auto nearer = [&](const RememberedPoint& a, const RememberedPoint& b) {
+        const double da = (a.p_world - eye).squaredNorm(), db = (b.p_world - eye).squaredNorm();
+        return da != db ? da < db : a.widening_m < b.widening_m;
+      };
+      const auto cut = fresh_.begin() + static_cast<std::ptrdiff_t>(room);
+      std::nth_element(fresh_.begin(), cut, fresh_.end(), nearer);
+      fresh_.erase(cut, fresh_.end());
+    }
+    next_.insert(next_.end(), fresh_.begin(), fresh_.end());
+    points_.swap(next_);
+  }
+
   void add_fresh(const CameraPose& pose, double timestamp_s, const DisparityPyramid& pyramid, const StereoGeometry& g) {
     const double range2 = config_.range_m * config_.range_m;
     const size_t capacity = static_cast<size_t>(config_.capacity);
@@ -305,7 +371,8 @@ class NearFieldMemory {
   std::vector<Eigen::Vector3d> kept_cam_;
   std::vector<float> kept_widening_;
   double last_time_s_ = -std::numeric_limits<double>::infinity();
-  CameraPose last_pose_;                                                // of the last update with a pose
+  bool in_camera_frame_ = false;  // points_ hold camera coordinates of the last frame (no pose yet)
+  CameraPose last_pose_;          // of the last update with a pose
   double last_pose_time_s_ = -std::numeric_limits<double>::infinity();  // its timestamp; -inf: none
 };
 

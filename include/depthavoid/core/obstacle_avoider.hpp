@@ -44,6 +44,7 @@
 #include "depthavoid/core/speck_filter.hpp"
 #include "depthavoid/core/stereo_camera.hpp"
 #include "depthavoid/core/stereo_geometry.hpp"
+#include "depthavoid/core/unmatched.hpp"
 
 namespace depthavoid {
 
@@ -57,6 +58,9 @@ struct StagesConfig {
   /// Safe model: remember obstacles near the vehicle across frames (frames that carry a
   /// Frame::pose), so that a corridor beside a trunk the camera no longer sees is blocked.
   NearFieldConfig near_field;
+  /// Safe model: why a pixel has no depth (occlusion shadow, out of the matcher's range,
+  /// unknown) and what that means for the corridor test (explain_unmatched).
+  UnmatchedConfig unmatched;
 };
 
 /// px: columns at the left / right border that the stereo matcher never matches
@@ -179,7 +183,9 @@ struct Frame {
   double timestamp_s = 0.0;
   /// Optional pose of the left camera in a fixed (odometry) frame at the image time. With it,
   /// the safe model remembers near obstacles across frames (StagesConfig::near_field); a frame
-  /// without one after one with ages that memory (Decision::memory_without_pose).
+  /// without one after one with ages that memory, and frames without any keep the near obstacles
+  /// of their hovers for a short time, widened by the turn and motion they cannot see
+  /// (Decision::memory_without_pose; docs/algorithm.md, "Without a pose").
   std::optional<CameraPose> pose;
   /// Optional horizon: nothing below it is sky (SkyHorizon::from_row for a fixed camera,
   /// SkyHorizon::from_gravity with the attitude estimate's gravity direction).
@@ -207,8 +213,13 @@ struct StageTimings {
 };
 
 struct DecisionCounts {
-  int specks_removed = 0;    ///< pixels set invalid by speck removal
-  int sky_pixels = 0;        ///< pixels set to infinitely far by sky detection
+  int specks_removed = 0;  ///< pixels set invalid by speck removal
+  int sky_pixels = 0;      ///< pixels set to infinitely far by sky detection
+  /// Safe model, explain_unmatched: invalid pixels filled as occlusion shadows (background),
+  /// filled as out of the matcher's range (an obstacle at its nearest depth), left unknown.
+  int occlusion_pixels = 0;
+  int too_near_pixels = 0;
+  int unknown_pixels = 0;
   int dark_cells = 0;        ///< quadtree candidates (0 when the quadtree did not run)
   int candidates = 0;        ///< candidate pixels proposed by all steps that ran
   int corridors_tested = 0;  ///< corridor tests run
@@ -250,9 +261,12 @@ struct Decision {
   /// corridor tested, tracking reset.
   bool stale_frame = false;
   double frame_age_s = 0.0;  ///< Frame::now_s − timestamp_s, 0 without now_s
-  /// The frame had no Frame::pose, an earlier one had: the near-field memory blocked corridors
-  /// with its points in the camera frame of the last pose, widened by the motion since
-  /// (NearFieldMemory::age_without_pose).
+  /// The frame had no Frame::pose (safe model, memory on). If an earlier one had, the near-field
+  /// memory blocked corridors with its points in the camera frame of the last pose, widened by
+  /// the motion since (NearFieldMemory::age_without_pose); if none had, with the near obstacles
+  /// of the hover frames of the last stages.near_field.max_age_without_pose_s in the camera
+  /// frames that saw them, widened by the turn and motion since
+  /// (NearFieldMemory::age_in_camera_frame, add_without_pose).
   bool memory_without_pose = false;
   /// The per-frame budget (SelectionConfig::budget) was reached
   /// before the search ended: the decision is the best free corridor among those tested, or a

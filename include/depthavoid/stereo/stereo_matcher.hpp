@@ -116,8 +116,10 @@ class StereoMatcher {
 /// `config` for the depth of `matcher`: blind columns that cover the matcher's
 /// (StereoMatcher::unmatched_columns), each side the larger of the config's and the matcher's, and
 /// a disparity uncertainty (corridor.disparity_sigma_px) at least the matcher's
-/// (StereoMatcherConfig::disparity_sigma_px). What the command, the simulator and Python give an
-/// avoider that flies this matcher's depth.
+/// (StereoMatcherConfig::disparity_sigma_px), and the matcher's largest disparity
+/// (stages.unmatched.max_disparity_px = min_disparity + num_disparities − 1: unmatched runs
+/// nearer than that are an obstacle at its depth). What the command, the simulator and Python
+/// give an avoider that flies this matcher's depth.
 AvoiderConfig with_matcher(AvoiderConfig config, const StereoMatcher& matcher);
 
 /// The left–right check on its own: invalidates the pixels of `left_depth` whose match in
