@@ -415,3 +415,30 @@ TEST(Evidence, DepthUncertaintyReportsBothEndsAndPlacesTheTargetWithinTheFarEnd)
 }
 
 }  // namespace
+
+namespace {
+
+using namespace depthavoid;
+
+// The evidence parameters are refused out of range, naming the key and the value.
+TEST(EvidenceConfig, OutOfRangeValuesAreRefusedByName) {
+  AvoiderConfig c;
+  c.corridor.disparity_sigma_px = 17.0;
+  test::expect_error([&] { c.validate(); }, {"disparity_sigma_px", "17"});
+  c = AvoiderConfig{};
+  c.corridor.disparity_sigma_px = -0.5;
+  test::expect_error([&] { c.validate(); }, {"disparity_sigma_px", "-0.5"});
+  c = AvoiderConfig{};
+  c.stages.near_field.max_turn_rate_dps = 4000.0;
+  test::expect_error([&] { c.validate(); }, {"max_turn_rate_dps", "4000"});
+  c = AvoiderConfig{};
+  c.stages.near_field.max_age_without_pose_s = -1.0;
+  test::expect_error([&] { c.validate(); }, {"max_age_without_pose_s", "-1"});
+  c = AvoiderConfig{};
+  c.stages.unmatched.min_texture = 256.0;
+  test::expect_error([&] { c.validate(); }, {"min_texture", "256"});
+  c.stages.unmatched.min_texture = 255.0;  // the bound itself is allowed
+  EXPECT_NO_THROW(c.validate());
+}
+
+}  // namespace

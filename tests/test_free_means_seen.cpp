@@ -419,6 +419,35 @@ TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
   EXPECT_LT(worst_excess, 0.1);
 }
 
+// The exact share that refines the bound where it cannot decide: slice by slice, never below
+// the brute force's share and within one position of it, on a camera tilted off its principal
+// point (the cross term) and at slices that leave the image.
+TEST(SafeEquivalence, ExactRowShareIsTheBruteForceShare) {
+  const StereoGeometry g = paper_camera(320, 240);
+  Rng rng = depthavoid::test::rng(95);
+  DepthImage depth(320, 240, d_of(g, 80.0));
+  for (int k = 0; k < 80; ++k) {  // invalid holes of 1–9 px
+    const int x = uniform_int(rng, 0, 310), y = uniform_int(rng, 0, 230), s = uniform_int(rng, 1, 9);
+    for (int yy = y; yy < y + s; ++yy)
+      for (int xx = x; xx < x + s; ++xx) depth.at(xx, yy) = kInvalid;
+  }
+  const DisparityPyramid pyramid(depth, 5);
+  int compared = 0;
+  for (int k = 0; k < 300; ++k) {
+    const double xp = uniform(rng, -20, 340), yp = uniform(rng, -20, 260);
+    const double r = uniform(rng, 0.2, 2.0), z = uniform(rng, 3.0, 40.0);
+    const depthavoid::CorridorQuadric quad = depthavoid::corridor_quadric(g, xp, yp, CorridorModel::kSafe);
+    const double exact = depthavoid::detail::slice_unseen_exact(pyramid, quad, xp, yp, (r / z) * (r / z));
+    const depthavoid::SliceCoverage ref = depthavoid::slice_coverage_brute_force(depth, g, xp, yp, r, z);
+    ASSERT_GE(exact, ref.unseen_fraction() - 1e-12) << xp << " " << yp << " " << r << " " << z;
+    if (ref.positions > 0) {
+      EXPECT_LE(exact, ref.unseen_fraction() + 1.0 / ref.positions + 1e-12) << xp << " " << yp << " " << r << " " << z;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 250);
+}
+
 // =============================================================================================
 // 4. The path onto a new ray
 // =============================================================================================

@@ -88,6 +88,9 @@ TEST(LeftRightCheck, InvalidatesWhatTheRightImageDisagreesWith) {
   StereoMatcherConfig c;
   c.lr_max_difference_px = std::nan("");
   expect_error([&] { c.validate(); }, {"lr_max_difference_px"});
+  StereoMatcherConfig sigma;
+  sigma.disparity_sigma_px = 16.5;
+  expect_error([&] { sigma.validate(); }, {"StereoMatcherConfig.disparity_sigma_px", "16.5"});
 }
 
 struct BadPixels {

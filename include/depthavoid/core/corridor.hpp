@@ -141,7 +141,8 @@ struct CorridorResult {
   double obstacle_distance_m = std::numeric_limits<double>::infinity();
   bool evidence = false;  ///< the ray pixel is valid, or an obstacle was found inside
   /// Safe model: the largest share of unseen pixel positions over the depth slices (the brute
-  /// force exactly, the pyramid search an upper bound of it); 0 in the paper model. When the
+  /// force exactly, the pyramid search an upper bound of it: the strips' bound, or the exact
+  /// row-by-row share where the bound is above max_unseen_fraction); 0 in the paper model. When the
   /// corridor is not seen the pyramid search stops at the first slice over max_unseen_fraction,
   /// so its value is then only known to exceed that bound; and when the z_near slice may leave
   /// the image and that is not allowed, it does not count the share at all and reports 1.
@@ -529,6 +530,49 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   return out;
 }
 
+/// The exact unseen share of the cross-section quad(dx, dy) ≤ t around (xp, yp), row by row: on
+/// each integer row the positions between the ellipse's two x-bounds, outside the image or on an
+/// invalid pixel (the pyramid's per-row counts). Rounding must never make it smaller than the
+/// brute force's share: a position within 1e-6 px of the boundary counts as unseen when in doubt
+/// and is not counted among the positions. Used where the strip bound above cannot decide.
+inline double slice_unseen_exact(const DisparityPyramid& pyramid, const CorridorQuadric& quad, double xp, double yp,
+                                 double t) {
+  constexpr double kTolerance = 1e-6;  // px
+  const double w_img = pyramid.image_width(), h_img = pyramid.image_height();
+  const double a = quad.a, b = quad.b, c = quad.c;
+  const double det = a * c - b * b, t_a = t / a, det_a2 = det / (a * a), b_a = b / a;
+  const double hy = std::sqrt(t * quad.height2);
+  if (!(hy < 65536.0)) return 1.0;  // no image is that tall: left to the caller's bound
+  double unseen = 0, positions = 0;
+  for (double y = ceil_of(yp - hy - kTolerance); y <= yp + hy + kTolerance; y += 1.0) {
+    const double dy = y - yp, v = t_a - det_a2 * dy * dy;
+    const double centre = xp - b_a * dy;
+    const double half = v > 0 ? std::sqrt(v) : 0.0;
+    // Outer: every position that may be inside (the unseen ones among them are counted).
+    const double ox0 = ceil_of(centre - half - kTolerance), ox1 = floor_of(centre + half + kTolerance);
+    if (ox0 <= ox1) {
+      const double total = ox1 - ox0 + 1;
+      if (y < 0 || y >= h_img) {
+        unseen += total;
+      } else {
+        const double cx0 = std::max(ox0, 0.0), cx1 = std::min(ox1, w_img - 1);
+        if (cx0 <= cx1) {
+          unseen += (total - (cx1 - cx0 + 1)) +
+                    pyramid.invalid_in_row(static_cast<int>(y), static_cast<int>(cx0), static_cast<int>(cx1));
+        } else {
+          unseen += total;
+        }
+      }
+    }
+    // Inner: only positions certainly inside.
+    if (v > 0) {
+      const double ix0 = ceil_of(centre - half + kTolerance), ix1 = floor_of(centre + half - kTolerance);
+      if (ix0 <= ix1) positions += ix1 - ix0 + 1;
+    }
+  }
+  return positions > 0 ? std::min(1.0, unseen / positions) : 1.0;
+}
+
 /// Whether the cross-section quad(dx, dy) ≤ t around (xp, yp) holds an integer pixel position. An
 /// ellipse whose minor semi-axis is at least √2/2 px always does (it holds the disc of that
 /// radius, and every such disc holds a pixel centre); a thinner one is scanned row by row.
@@ -611,8 +655,13 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
     for (int s = 0; s < slices.count; ++s) {
       const double z = slices.depths[static_cast<size_t>(s)];
       const double r_over_z = q.radius_m / z;
-      const detail::SliceBound bound =
+      detail::SliceBound bound =
           detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z, rule.allow_outside_image);
+      // The strips' bound undecided: the exact share, row by row (never above the bound).
+      if (bound.unseen_fraction > rule.max_unseen_fraction && (rule.allow_outside_image || !bound.leaves)) {
+        bound.unseen_fraction =
+            std::min(bound.unseen_fraction, detail::slice_unseen_exact(pyramid, quad, xp, yp, r_over_z * r_over_z));
+      }
       if (s == 0) result.leaves_image = bound.leaves;
       result.unseen_fraction = std::max(result.unseen_fraction, bound.unseen_fraction);
       if (bound.clean) break;                                        // the farther slices lie inside this one

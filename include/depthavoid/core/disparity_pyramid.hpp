@@ -10,7 +10,8 @@
 // Beside the maxima the pyramid keeps what the corridor's coverage check needs (docs/algorithm.md,
 // "Free means seen"): a summed-area table of the number of valid pixels (d ≥ 0, sky included)
 // per 2×2 block, so that the valid pixels of any block-aligned rectangle are counted with four
-// reads.
+// reads, and per row the running count of invalid pixels (d < 0), so that those of any run of a
+// row are counted with two (the exact share of a cross-section, row by row).
 
 #include <algorithm>
 #include <cstdint>
@@ -48,11 +49,15 @@ class DisparityPyramid {
 
     cv::Mat& l0 = levels_[0];
     l0.create(ph, pw, CV_16SC1);
+    row_invalid_.create(image_height_, image_width_ + 1, CV_32SC1);
     for (int y = 0; y < image_height_; ++y) {
       const std::int16_t* in = depth.row(y);
       std::int16_t* out = l0.ptr<std::int16_t>(y);
       std::copy(in, in + image_width_, out);
       std::fill(out + image_width_, out + pw, DepthImage::kInvalid);
+      std::int32_t* count = row_invalid_.ptr<std::int32_t>(y);
+      count[0] = 0;
+      for (int x = 0; x < image_width_; ++x) count[x + 1] = count[x] + (in[x] < 0 ? 1 : 0);
     }
     for (int y = image_height_; y < ph; ++y) {
       std::int16_t* out = l0.ptr<std::int16_t>(y);
@@ -108,6 +113,12 @@ class DisparityPyramid {
     const std::int32_t* top = coverage_.ptr<std::int32_t>(by0);
     const std::int32_t* bottom = coverage_.ptr<std::int32_t>(by1 + 1);
     return bottom[bx1 + 1] - bottom[bx0] - top[bx1 + 1] + top[bx0];
+  }
+  /// Invalid pixels (d < 0) of image row y in columns x0..x1 (inclusive). Requires
+  /// 0 ≤ y < image_height() and 0 ≤ x0 ≤ x1 < image_width().
+  std::int32_t invalid_in_row(int y, int x0, int x1) const {
+    const std::int32_t* count = row_invalid_.ptr<std::int32_t>(y);
+    return count[x1 + 1] - count[x0];
   }
 
  private:
@@ -194,6 +205,7 @@ class DisparityPyramid {
 
   std::vector<cv::Mat> levels_;
   cv::Mat coverage_;                        // CV_32SC1, (blocks down + 1) × (blocks across + 1)
+  cv::Mat row_invalid_;                     // CV_32SC1, rows × (columns + 1): invalid pixels left of x
   std::vector<std::int16_t> block_counts_;  // one block row's counts (scratch)
   int top_level_ = 0;
   std::int16_t max_value_ = DepthImage::kInvalid;

@@ -132,7 +132,8 @@ inline UnmatchedCounts explain_unmatched(DepthImage& depth, const cv::Mat& gray,
       if (left > 0 && right > left && width <= (dr - dl) + slack) {
         fill = left;
         counts.occlusion += width;
-      } else if (range_known && x0 > first && (left > 0 || right > 0) && width >= config.max_disparity_px - dl - slack &&
+      } else if (range_known && x0 > first && (left > 0 || right > 0) &&
+                 width >= config.max_disparity_px - dl - slack &&
                  (g == nullptr || detail::run_texture(g, w, x0, x1) >= config.min_texture)) {
         fill = near_fill;
         counts.too_near += width;
