@@ -284,8 +284,8 @@ inline const Scene& mixed_scene(int width, int height) {
   Scene s;
   s.name = "middlebury";
   s.depth = motorcycle_sgbm(width, height).clone();
-  remove_specks(s.depth);
   s.geometry = motorcycle_geometry(width, height);
+  remove_specks(s.depth, SpeckFilterConfig{}, s.geometry);
   auto indoor = [&](const double(&frac)[2]) {
     return CorridorQuery{frac[0] * width - 0.5, frac[1] * height - 0.5, kIndoorRadiusM, kIndoorDecisionM};
   };

@@ -89,6 +89,7 @@ void bench_remove_specks(benchmark::State& state, Input input, int w, int h, Con
   config.max_difference = kMaxDiffCv + 1;
   config.min_segment_size = kMaxSpeckleSizeCv + 1;
   config.connectivity = connectivity;
+  config.rule = SpeckRule::kPaper;  // the labelling alone, as cv::filterSpeckles
   SpeckFilterWorkspace workspace;
   workspace.reserve(w, h);
   int removed = 0;
@@ -113,6 +114,7 @@ void check_equivalence(Input input, const std::string& name, int w, int h) {
   config.max_difference = kMaxDiffCv + 1;
   config.min_segment_size = kMaxSpeckleSizeCv + 1;
   config.connectivity = Connectivity::kFour;
+  config.rule = SpeckRule::kPaper;
   remove_specks(ours, config);
   cv::Mat theirs = sgbm.mat().clone();
   cv::filterSpeckles(theirs, DepthImage::kInvalid, kMaxSpeckleSizeCv, kMaxDiffCv);

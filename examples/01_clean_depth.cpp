@@ -93,7 +93,11 @@ int main(int argc, char** argv) try {
   DepthImage depth = raw.clone();
   depthavoid::SpeckFilterWorkspace speck_ws;
   depthavoid::SkyDetectorWorkspace sky_ws;
-  const int specks = depthavoid::remove_specks(depth, depthavoid::SpeckFilterConfig{}, speck_ws);
+  // The paper's speck rule: this example may run without a calibration, and the default rule
+  // (obstacle_size: small segments that may be obstacles are kept) measures in metres.
+  depthavoid::SpeckFilterConfig speck_config;
+  speck_config.rule = depthavoid::SpeckRule::kPaper;
+  const int specks = depthavoid::remove_specks(depth, speck_config, speck_ws);
   // The paper's sky rule alone (the default) would also call the bright floor in the unmatched
   // left band infinitely far: 9 039 px on this indoor pair. Keeping only regions that touch the
   // top image row leaves ~200 px here and the open sky outdoors.

@@ -90,7 +90,13 @@ TEST(ConfigFile, EveryGroupRoundTrips) {
   a.vehicle.latency_s = 0.3;
   a.mount = depthavoid::CameraMount::forward_looking_frd(10.0, Eigen::Vector3d(0.2, 0.0, -0.1));
   a.stages.speck.enabled = false;
+  a.stages.speck.rule = depthavoid::SpeckRule::kPaper;
+  a.stages.speck.min_obstacle_size_m = 0.125;
+  a.stages.speck.min_obstacle_pixels = 9;
   a.stages.sky.enabled = false;
+  a.stages.sky.rule = depthavoid::SkyRule::kEdgeBounded;
+  a.stages.sky.min_top_width_fraction = 0.375;
+  a.stages.sky.max_enclosed_fraction = 0.625;
   a.stages.tracker.enabled = false;
   a.stages.near_field.enabled = false;
   a.stages.near_field.capacity = 77;
@@ -117,7 +123,13 @@ TEST(ConfigFile, EveryGroupRoundTrips) {
   EXPECT_TRUE(b.mount.R_vehicle_cam.isApprox(a.mount.R_vehicle_cam, 1e-15));
   EXPECT_EQ(b.mount.t_vehicle_cam, a.mount.t_vehicle_cam);
   EXPECT_FALSE(b.stages.speck.enabled);
+  EXPECT_EQ(b.stages.speck.rule, depthavoid::SpeckRule::kPaper);
+  EXPECT_EQ(b.stages.speck.min_obstacle_size_m, 0.125);
+  EXPECT_EQ(b.stages.speck.min_obstacle_pixels, 9);
   EXPECT_FALSE(b.stages.sky.enabled);
+  EXPECT_EQ(b.stages.sky.rule, depthavoid::SkyRule::kEdgeBounded);
+  EXPECT_EQ(b.stages.sky.min_top_width_fraction, 0.375);
+  EXPECT_EQ(b.stages.sky.max_enclosed_fraction, 0.625);
   EXPECT_FALSE(b.stages.tracker.enabled);
   EXPECT_FALSE(b.stages.near_field.enabled);
   EXPECT_EQ(b.stages.near_field.capacity, 77);

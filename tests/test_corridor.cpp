@@ -804,7 +804,9 @@ TEST(CorridorEquivalence, MiddleburySgbm) {
   for (const char* folder : depthavoid::test::kPairs) {
     for (const cv::Size size : {cv::Size(320, 240), cv::Size()}) {
       DepthImage depth = depthavoid::test::sgbm_of_pair(folder, size);
-      depthavoid::remove_specks(depth);
+      depthavoid::SpeckFilterConfig paper_specks;
+      paper_specks.rule = depthavoid::SpeckRule::kPaper;
+      depthavoid::remove_specks(depth, paper_specks);
       const int w = depth.width(), h = depth.height();
       const StereoGeometry g = std::string(folder) == "middlebury2014-motorcycle"
                                    ? motorcycle_calibration().scaled(w, h)

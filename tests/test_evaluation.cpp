@@ -46,6 +46,7 @@ using depthavoid::CorridorCounts;
 using depthavoid::CorridorModel;
 using depthavoid::CorridorSlices;
 using depthavoid::DepthImage;
+using depthavoid::DepthQuality;
 using depthavoid::EvaluationConfig;
 using depthavoid::GroundTruthCorridor;
 using depthavoid::GroundTruthCorridors;
@@ -377,12 +378,14 @@ TEST(EvaluationCounts, MissCausesNameTheUnseenPixels) {
   s.codes.setTo(wall);
   const cv::Mat truth = s.truth();  // dense and free: every ray that fits is free and observable
   // The library's depth: a blind band of 24 columns, an unmatched block around (84, 60) and a
-  // block of isolated disparities (all removed by speck removal) around (124, 60).
+  // block of isolated disparities (all removed by speck removal) around (124, 60), at 2 m or nearer
+  // (1.6 cm per pixel: below SpeckFilterConfig::min_obstacle_size_m).
+  const std::int16_t near = depthavoid::test::code_of_depth(s.g, 2.0);
   s.codes.colRange(0, 24).setTo(DepthImage::kInvalid);
   s.codes(cv::Rect(69, 45, 30, 30)).setTo(DepthImage::kInvalid);
   for (int y = 45; y < 75; ++y) {
     for (int x = 109; x < 139; ++x) {
-      s.codes.at<std::int16_t>(y, x) = static_cast<std::int16_t>(wall + 48 * ((x % 3) + 3 * (y % 3)));
+      s.codes.at<std::int16_t>(y, x) = static_cast<std::int16_t>(near + 48 * ((x % 3) + 3 * (y % 3)));
     }
   }
   const PairEvaluation e = evaluate(s, truth);
@@ -416,6 +419,49 @@ TEST(EvaluationCounts, MissCausesNameTheUnseenPixels) {
 }
 
 // ---- 4. the picture and bad input ---------------------------------------------------------------
+
+// The depth figures of a handmade case: 6 ground-truth pixels, of which the depth gets 2 right
+// (within 1 px), 1 wrong, 1 invalid and 2 set to sky by the sky rule (one of them where the ground
+// truth is 0.5 px: not false sky); one more sky pixel without ground truth; a 0 already in the
+// frame's depth is no sky.
+TEST(EvaluationDepth, DensityBadPixelsAndFalseSkyOfAHandmadeCase) {
+  DepthImage raw(4, 2, DepthImage::kInvalid);
+  cv::Mat truth(2, 4, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  DepthImage cleaned = raw.clone();
+  auto set = [&](int x, int y, double gt, std::int16_t r, std::int16_t c) {
+    truth.at<float>(y, x) = static_cast<float>(gt);
+    raw.at(x, y) = r;
+    cleaned.at(x, y) = c;
+  };
+  set(0, 0, 10.0, 160, 160);                                    // right
+  set(1, 0, 10.0, 170, 170);                                    // 0.625 px off: right
+  set(2, 0, 10.0, 200, 200);                                    // 2.5 px off: bad
+  set(3, 0, 10.0, DepthImage::kInvalid, DepthImage::kInvalid);  // invalid
+  set(0, 1, 5.0, DepthImage::kInvalid, DepthImage::kInfinity);  // false sky
+  set(1, 1, 0.5, DepthImage::kInvalid, DepthImage::kInfinity);  // sky where the GT is far: not false
+  cleaned.at(2, 1) = DepthImage::kInfinity;                     // sky without ground truth
+  raw.at(3, 1) = DepthImage::kInfinity;                         // a 0 of the frame itself
+  cleaned.at(3, 1) = DepthImage::kInfinity;
+  const DepthQuality q = depth_quality(raw, cleaned, truth);
+  EXPECT_EQ(q.ground_truth, 6);
+  EXPECT_EQ(q.valid, 3);
+  EXPECT_EQ(q.bad, 1);
+  EXPECT_DOUBLE_EQ(q.density(), 0.5);
+  EXPECT_DOUBLE_EQ(q.bad_rate(), 1.0 / 6.0);
+  EXPECT_EQ(q.sky, 3);
+  EXPECT_EQ(q.sky_on_ground_truth, 2);
+  EXPECT_EQ(q.false_sky, 1);
+  // The raw image against itself: no sky.
+  const DepthQuality r = depth_quality(raw, raw, truth);
+  EXPECT_EQ(r.sky, 0);
+  EXPECT_EQ(r.valid, 3);
+  // Mismatched sizes are refused.
+  depthavoid::test::expect_error([&] { depth_quality(raw, DepthImage(3, 2), truth); }, {"depth_quality", "one size"});
+  // No ground truth: NaN rates.
+  const DepthQuality none = depth_quality(raw, cleaned, cv::Mat(2, 4, CV_32FC1, cv::Scalar(0)));
+  EXPECT_TRUE(std::isnan(none.density()));
+  EXPECT_TRUE(std::isnan(none.bad_rate()));
+}
 
 TEST(EvaluationView, DrawsTheRaysWithALegendBelow) {
   Scene s;
@@ -548,7 +594,17 @@ TEST(EvaluateCommand, RunsOnTheBundledMiddleburyPairAndWritesItsFiles) {
   EXPECT_EQ(j["corridor"]["radius_m"], 0.12);
   ASSERT_EQ(j["models"].size(), 2u);
   const int rays = ((741 - 16 + 31) / 32) * ((497 - 16 + 31) / 32);
+  ASSERT_TRUE(j.contains("raw_depth"));
+  EXPECT_GT(j["raw_depth"]["ground_truth_pixels"].get<long>(), 0);
   for (const auto& m : j["models"]) {
+    ASSERT_TRUE(m.contains("cleaned_depth")) << m;
+    const auto& q = m["cleaned_depth"];
+    EXPECT_EQ(q["ground_truth_pixels"], j["raw_depth"]["ground_truth_pixels"]);
+    EXPECT_LE(q["bad"].get<long>(), q["valid"].get<long>());
+    EXPECT_LE(q["false_sky"].get<long>(), q["sky_on_ground_truth"].get<long>());
+    EXPECT_NEAR(q["density"].get<double>(), q["valid"].get<double>() / q["ground_truth_pixels"].get<double>(), 1e-12);
+    EXPECT_EQ(q["bad_disparity_px"], 1.0);
+    EXPECT_EQ(q["false_sky_disparity_px"], 1.0);
     EXPECT_EQ(m["rays"], rays) << m;
     EXPECT_EQ(m["library_free"].get<int>(),
               m["free"].get<int>() + m["false_free"].get<int>() + m["free_unjudged"].get<int>());

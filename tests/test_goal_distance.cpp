@@ -276,22 +276,25 @@ TEST(GoalDistance, ConfigKeyTurnsTheTurnOff) {
 
 namespace {
 
-// examples/config/paper.yaml is the paper's behaviour: the paper's corridor model and sky rule,
-// the matcher's output as it is; everything else at the defaults.
+// examples/config/paper.yaml is the paper's behaviour: the paper's corridor model, speck filter and
+// sky rule, the matcher's output as it is; everything else at the defaults.
 TEST(PaperMode, ExampleConfigSetsThePapersRules) {
   depthavoid::FileConfig config;
   config.matcher.min_texture = 1.0;  // as the simulator starts: the file must turn it off
   depthavoid::read_config(std::string(DEPTHAVOID_SOURCE_DIR) + "/examples/config/paper.yaml", config);
   EXPECT_EQ(config.avoider.corridor.model, CorridorModel::kPaper);
   EXPECT_EQ(config.avoider.stages.sky.rule, depthavoid::SkyRule::kPaper);
+  EXPECT_EQ(config.avoider.stages.speck.rule, depthavoid::SpeckRule::kPaper);
   EXPECT_EQ(config.matcher.min_texture, 0.0);
   AvoiderConfig expected;
   expected.corridor.model = CorridorModel::kPaper;
   expected.stages.sky.rule = depthavoid::SkyRule::kPaper;
+  expected.stages.speck.rule = depthavoid::SpeckRule::kPaper;
   EXPECT_EQ(depthavoid::config_to_yaml({config.avoider, {}}), depthavoid::config_to_yaml({expected, {}}));
   // The defaults are not the paper's.
   EXPECT_EQ(AvoiderConfig{}.corridor.model, CorridorModel::kSafe);
-  EXPECT_EQ(AvoiderConfig{}.stages.sky.rule, depthavoid::SkyRule::kEdgeBounded);
+  EXPECT_EQ(AvoiderConfig{}.stages.sky.rule, depthavoid::SkyRule::kEvidence);
+  EXPECT_EQ(AvoiderConfig{}.stages.speck.rule, depthavoid::SpeckRule::kObstacleSize);
 }
 
 }  // namespace

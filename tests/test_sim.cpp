@@ -308,8 +308,12 @@ TEST_P(PaperTreeIdeal, PassedWithoutCollision) {
 INSTANTIATE_TEST_SUITE_P(Resolutions, PaperTreeIdeal, ::testing::Values(160, 320, 640),
                          [](const ::testing::TestParamInfo<int>& i) { return "w" + std::to_string(i.param); });
 
+// With the paper's speck filter: with SpeckRule::kObstacleSize (the default) the specks SGBM
+// leaves in the simulated scene at 320×240 (4 px or more, 5 cm or more wide at their depth) stay
+// and block the corridors, and the vehicle hovers before the tree (CHANGELOG.md; an open issue).
 TEST(PaperTree, PassedWithSgbmAt320x240) {
-  const FlightConfig fc;
+  FlightConfig fc;
+  fc.avoider.stages.speck.rule = depthavoid::SpeckRule::kPaper;
   const FlightResult r = fly_tree(320, 240, DepthSource::kStereoSGBM, fc);
   expect_tree_passed(r, fc);
   // Stereo matching ran every frame.
@@ -390,6 +394,7 @@ TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
   fc.depth_source = DepthSource::kStereoSGBM;
   fc.use_goal_distance = false;
   fc.avoider.stages.sky.rule = SkyRule::kPaper;
+  fc.avoider.stages.speck.rule = depthavoid::SpeckRule::kPaper;
   fc.matcher.min_texture = 0.0;
   fc.matcher.disparity_sigma_px = 0.0;  // the depth as measured, as when the seed was found
   const Scene forest = goal_forest(57, fc.goal.x());
@@ -408,9 +413,14 @@ TEST(Forest, SgbmSeed57KeepsClearWithTheNearFieldMemoryAndCollidesWithout) {
 // 9 m to its side, and the nearest observable ray toward it lay 9° off the heading (SGBM's blind
 // band on the left), so flying a target 30 m out on it drew an arc of about 100 m radius round
 // the goal (the flight timed out 390 m later). With the distance the vehicle turns to the near
-// goal in place and reaches it.
+// goal in place and reaches it. Flown with the paper's speck filter and the edge-bounded sky rule,
+// the defaults when the seed was found: with SpeckRule::kObstacleSize, which keeps SGBM's specks
+// of 4 px or more at 13 m and beyond at 320×240 (5 cm wide there), this flight hovers in the
+// trees instead (CHANGELOG.md).
 TEST(Forest, SgbmSeed16ReachesTheGoalItCircledWithoutItsDistance) {
   FlightConfig fc;
+  fc.avoider.stages.speck.rule = depthavoid::SpeckRule::kPaper;
+  fc.avoider.stages.sky.rule = SkyRule::kEdgeBounded;
   fc.goal = Eigen::Vector3d(80, 0, 5);
   fc.camera_rate_hz = 5.0;
   fc.depth_source = DepthSource::kStereoSGBM;

@@ -23,8 +23,13 @@ namespace {
 
 using depthavoid::Connectivity;
 using depthavoid::DepthImage;
-using depthavoid::SpeckFilterConfig;
 using depthavoid::SpeckFilterWorkspace;
+
+// This file holds remove_specks to the paper's rule (the flood fill, cv::filterSpeckles): its
+// config with SpeckRule::kPaper. The obstacle-size rule is tested in test_clean_evidence.cpp.
+struct SpeckFilterConfig : depthavoid::SpeckFilterConfig {
+  SpeckFilterConfig() { rule = depthavoid::SpeckRule::kPaper; }
+};
 
 // ---- the reference: a plain stack flood fill, written from the definition ------------------
 
@@ -1014,10 +1019,10 @@ TEST(SpeckFilter, WrongMatTypeIsRejected) {
   }
   // remove_specks itself rejects a DepthImage whose matrix was replaced, or an empty one.
   DepthImage empty;
-  expect_error_naming(error_message([&] { depthavoid::remove_specks(empty); }), "empty");
+  expect_error_naming(error_message([&] { depthavoid::remove_specks(empty, SpeckFilterConfig{}); }), "empty");
   DepthImage replaced(4, 4);
   replaced.mat() = cv::Mat(4, 4, CV_32FC1, cv::Scalar(1));
-  expect_error_naming(error_message([&] { depthavoid::remove_specks(replaced); }), "CV_16SC1");
+  expect_error_naming(error_message([&] { depthavoid::remove_specks(replaced, SpeckFilterConfig{}); }), "CV_16SC1");
 }
 
 }  // namespace

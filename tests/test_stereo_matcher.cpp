@@ -140,7 +140,9 @@ long sky_on_surfaces(const DepthImage& d, const cv::Mat& truth, int band) {
 /// The avoider's cleaning (speck removal, sky detection) of a copy of a matcher's output.
 DepthImage cleaned(const DepthImage& raw, const cv::Mat& left, const SkyDetectorConfig& sky) {
   DepthImage d = raw.clone();
-  remove_specks(d);
+  SpeckFilterConfig paper_specks;  // no geometry here: the paper's rule
+  paper_specks.rule = SpeckRule::kPaper;
+  remove_specks(d, paper_specks);
   detect_sky(d, left, sky);
   return d;
 }

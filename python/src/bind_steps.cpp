@@ -19,6 +19,11 @@ void bind_steps(py::module_& m) {
       .def_readwrite("max_difference", &SpeckFilterConfig::max_difference, "raw d units (16 = 1 px)")
       .def_readwrite("min_segment_size", &SpeckFilterConfig::min_segment_size, "px")
       .def_readwrite("connectivity", &SpeckFilterConfig::connectivity)
+      .def_readwrite("rule", &SpeckFilterConfig::rule)
+      .def_readwrite("min_obstacle_size_m", &SpeckFilterConfig::min_obstacle_size_m,
+                     "m; obstacle_size: a removed cluster this large at its depth is kept")
+      .def_readwrite("min_obstacle_pixels", &SpeckFilterConfig::min_obstacle_pixels,
+                     "px; obstacle_size: ... when it holds at least this many pixels")
       .def("validate", &SpeckFilterConfig::validate);
   value_type<SpeckFilterConfig>(speck);
 
@@ -29,13 +34,18 @@ void bind_steps(py::module_& m) {
 
   m.def(
       "remove_specks",
-      [](DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace* workspace) {
+      [](DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace* workspace,
+         const StereoGeometry* geometry) {
         py::gil_scoped_release release;
-        if (workspace != nullptr) return remove_specks(depth, config, *workspace);
-        return remove_specks(depth, config);
+        SpeckFilterWorkspace temporary;
+        SpeckFilterWorkspace& ws = workspace != nullptr ? *workspace : temporary;
+        if (geometry != nullptr) return remove_specks(depth, config, ws, *geometry);
+        return remove_specks(depth, config, ws);
       },
       py::arg("depth"), py::arg("config") = SpeckFilterConfig(), py::arg("workspace") = py::none(),
-      "Removes specks in place (invalid); returns how many pixels it set invalid.");
+      py::arg("geometry") = py::none(),
+      "Removes specks in place (invalid); returns how many pixels it set invalid. The default rule, "
+      "obstacle_size, needs the geometry (a StereoGeometry); rule paper does not.");
 
   // ---- sky detection (§3.3.2) ----------------------------------------------------------------
   py::class_<SkyHorizon> sky_horizon(m, "SkyHorizon",
@@ -60,6 +70,8 @@ void bind_steps(py::module_& m) {
       .def_readwrite("texture_threshold", &SkyDetectorConfig::texture_threshold, "gray levels")
       .def_readwrite("brightness_threshold", &SkyDetectorConfig::brightness_threshold, "gray levels")
       .def_readwrite("require_top_connected", &SkyDetectorConfig::require_top_connected)
+      .def_readwrite("min_top_width_fraction", &SkyDetectorConfig::min_top_width_fraction, "0..1 (evidence)")
+      .def_readwrite("max_enclosed_fraction", &SkyDetectorConfig::max_enclosed_fraction, "0..1 (evidence)")
       .def("validate", &SkyDetectorConfig::validate);
   value_type<SkyDetectorConfig>(sky);
 

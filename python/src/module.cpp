@@ -66,9 +66,15 @@ void bind_enums(py::module_& m) {
   py::enum_<CorridorModel>(m, "CorridorModel", "The corridor rule (corridor.hpp): safe (free means seen) or paper.")
       .value("safe", CorridorModel::kSafe)
       .value("paper", CorridorModel::kPaper);
-  py::enum_<SkyRule>(m, "SkyRule", "The sky rule (sky_detector.hpp): edge_bounded (default) or paper (eq. 6-8).")
+  py::enum_<SkyRule>(m, "SkyRule",
+                     "The sky rule (sky_detector.hpp): evidence (default), edge_bounded or paper (eq. 6-8).")
       .value("paper", SkyRule::kPaper)
-      .value("edge_bounded", SkyRule::kEdgeBounded);
+      .value("edge_bounded", SkyRule::kEdgeBounded)
+      .value("evidence", SkyRule::kEvidence);
+  py::enum_<SpeckRule>(m, "SpeckRule",
+                       "The speck rule (speck_filter.hpp): obstacle_size (default) or paper (every small segment).")
+      .value("paper", SpeckRule::kPaper)
+      .value("obstacle_size", SpeckRule::kObstacleSize);
   py::enum_<Connectivity>(m, "Connectivity", "Neighbours of speck removal: four or eight (int() gives 4 or 8).")
       .value("four", Connectivity::kFour)
       .value("eight", Connectivity::kEight);

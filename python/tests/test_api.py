@@ -44,7 +44,8 @@ def test_cleaning_steps_reproduce_the_avoider(processed, name):
     config = m["avoider"].config
     d = m["decision"]
     manual = m["depth"].clone()
-    assert da.remove_specks(manual, config.stages.speck, da.SpeckFilterWorkspace()) == d.counts.specks_removed
+    assert (da.remove_specks(manual, config.stages.speck, da.SpeckFilterWorkspace(), m["avoider"].geometry)
+            == d.counts.specks_removed)
     sky = da.detect_sky(manual, m["left"], config.stages.sky, da.SkyDetectorWorkspace()) if config.stages.sky.enabled else 0
     assert sky == d.counts.sky_pixels
     blind_columns(manual, config)

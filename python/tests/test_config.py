@@ -37,7 +37,7 @@ def as_yaml_value(value):
     """A field's value as the YAML writes it (enums by name, flags 0/1, matrices row-major)."""
     if isinstance(value, da.Connectivity):
         return int(value)
-    if isinstance(value, (da.CorridorModel, da.SkyRule, da.MatcherAlgorithm)):
+    if isinstance(value, (da.CorridorModel, da.SkyRule, da.SpeckRule, da.MatcherAlgorithm)):
         return value.name
     if isinstance(value, bool):
         return int(value)
@@ -105,6 +105,9 @@ CHANGES = {
     "stages.near_field.cell_size_m": 0.35, "stages.near_field.capacity": 1000,
     "stages.near_field.max_turn_rate_dps": 45.0, "corridor.disparity_sigma_px": 0.25,
     "stages.speck.enabled": False, "stages.speck.max_difference": 20, "stages.speck.min_segment_size": 77, "stages.speck.connectivity": "four",
+    "stages.speck.rule": "paper", "stages.speck.min_obstacle_size_m": 0.125,
+    "stages.speck.min_obstacle_pixels": 9,
+    "stages.sky.min_top_width_fraction": 0.375, "stages.sky.max_enclosed_fraction": 0.625,
     "stages.sky.enabled": False, "stages.sky.rule": "paper", "stages.sky.texture_threshold": 6, "stages.sky.brightness_threshold": 170,
     "stages.sky.require_top_connected": True, "selection.pyramid_top_level": 6, "selection.quadtree.max_level": 4, "selection.quadtree.min_level": 1,
     "selection.ring.step1_spacing_px": 3, "selection.ring.step2_spacing_px": 5, "selection.ring.step1_radius_px": 6.5,
@@ -122,6 +125,7 @@ CHANGES = {
     "matcher.disparity_sigma_px": 0.75,
 }
 ENUMS = {"corridor.model": da.CorridorModel, "stages.sky.rule": da.SkyRule, "stages.speck.connectivity": da.Connectivity,
+         "stages.speck.rule": da.SpeckRule,
          "matcher.algorithm": da.MatcherAlgorithm}
 
 

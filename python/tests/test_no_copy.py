@@ -33,7 +33,7 @@ def test_in_place_steps_write_into_the_wrapped_array():
     raw = np.full((40, 60), 320, np.int16)
     raw[10:12, 10:12] = 800  # a 4-pixel speck
     depth = da.DepthImage(raw)
-    removed = da.remove_specks(depth, da.SpeckFilterConfig(min_segment_size=10))
+    removed = da.remove_specks(depth, da.SpeckFilterConfig(min_segment_size=10, rule=da.SpeckRule.paper))
     assert removed == 4
     assert (raw[10:12, 10:12] == da.DepthImage.kInvalid).all()
     assert (raw[:10] == 320).all()
@@ -87,7 +87,7 @@ def test_read_only_array_is_copied_for_a_depth_image():
     raw.flags.writeable = False
     depth = da.DepthImage(raw)
     assert depth.data_address() != address(raw)
-    da.remove_specks(depth)  # may write: the copy, not the caller's read-only array
+    da.remove_specks(depth, da.SpeckFilterConfig(rule=da.SpeckRule.paper))  # may write: the copy, not the caller's read-only array
     assert (raw == 160).all()
 
 
@@ -106,11 +106,11 @@ def test_frame_wraps_left_and_depth():
 def test_process_does_not_change_its_inputs():
     geometry = da.StereoGeometry.from_fov(64, 48, 1.0, 0.3)
     raw = np.full((48, 64), -16, np.int16)
-    raw[20:28, 20:28] = 10  # 64 pixels: a speck (< 100) for the avoider's copy
+    raw[20, 20:23] = 10  # 3 pixels: a speck (fewer than min_obstacle_pixels) for the avoider's copy
     before = raw.copy()
     left = np.full((48, 64), 200, np.uint8)  # bright and flat: sky where invalid
     decision = da.ObstacleAvoider(geometry).process(left, raw)
-    assert decision.counts.specks_removed == 64
+    assert decision.counts.specks_removed == 3
     np.testing.assert_array_equal(raw, before)
 
 

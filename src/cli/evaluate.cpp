@@ -152,6 +152,24 @@ json counts_json(const CorridorCounts& c) {
   return j;
 }
 
+json nullable(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json depth_json(const DepthQuality& q, bool with_sky) {
+  json j = {{"ground_truth_pixels", q.ground_truth},
+            {"valid", q.valid},
+            {"bad", q.bad},
+            {"density", nullable(q.density())},
+            {"bad_rate", nullable(q.bad_rate())},
+            {"bad_disparity_px", DepthQuality::kBadDisparityPx}};
+  if (with_sky) {
+    j["sky_pixels"] = q.sky;
+    j["sky_on_ground_truth"] = q.sky_on_ground_truth;
+    j["false_sky"] = q.false_sky;
+    j["false_sky_disparity_px"] = DepthQuality::kFalseSkyDisparityPx;
+  }
+  return j;
+}
+
 json summary_json(const EvaluateOptions& o, const Inputs& in, const PairEvaluation& e) {
   json j;
   j["inputs"] = {{"left", o.left},   {"right", o.right},  {"depth", o.depth}, {"ground_truth", o.ground_truth},
@@ -167,6 +185,7 @@ json summary_json(const EvaluateOptions& o, const Inputs& in, const PairEvaluati
       {"pixels", e.ground_truth_pixels},
       {"fraction", static_cast<double>(e.ground_truth_pixels) / (static_cast<double>(e.width) * e.height)}};
   j["blind_columns"] = {{"left", e.blind_left_columns}, {"right", e.blind_right_columns}};
+  j["raw_depth"] = depth_json(e.raw_depth, false);
   j["matching_ms"] = in.matching_ms;
   j["models"] = json::array();
   for (const ModelEvaluation& m : e.models) {
@@ -174,6 +193,7 @@ json summary_json(const EvaluateOptions& o, const Inputs& in, const PairEvaluati
     mj["model"] = to_string(m.model);
     mj["specks_removed"] = m.specks_removed;
     mj["sky_pixels"] = m.sky_pixels;
+    mj["cleaned_depth"] = depth_json(m.cleaned_depth, true);
     j["models"].push_back(mj);
   }
   return j;
@@ -225,6 +245,15 @@ void print_table(const PairEvaluation& e) {
     std::printf("%-6s %8d %8d %10d %9d %8d %8d %8s\n", to_string(m.model), k.library_free(), k.count(RayOutcome::kFree),
                 k.false_free(), k.count(RayOutcome::kFreeUnjudged), k.count(RayOutcome::kMissed),
                 k.count(RayOutcome::kBlocked), recall.c_str());
+  }
+  auto percent = [](double v) { return std::isfinite(v) ? csv_number(std::round(v * 1000) / 10) + "%" : "n/a"; };
+  std::printf("raw depth: density %s, bad (> %.0f px) %s of the ground truth\n", percent(e.raw_depth.density()).c_str(),
+              DepthQuality::kBadDisparityPx, percent(e.raw_depth.bad_rate()).c_str());
+  {
+    const DepthQuality& q = e.models.front().cleaned_depth;
+    std::printf("cleaned depth: density %s, bad %s; sky %ld px, %ld on ground truth, false sky (> %.0f px) %ld\n",
+                percent(q.density()).c_str(), percent(q.bad_rate()).c_str(), q.sky, q.sky_on_ground_truth,
+                DepthQuality::kFalseSkyDisparityPx, q.false_sky);
   }
   for (const ModelEvaluation& m : e.models) {
     const CorridorCounts& k = m.counts;

@@ -379,6 +379,45 @@ CorridorCounts& CorridorCounts::operator+=(const CorridorCounts& other) {
   return *this;
 }
 
+// ---- the depth images against the ground truth ------------------------------------------------
+
+DepthQuality depth_quality(const DepthImage& raw, const DepthImage& depth, const cv::Mat& ground_truth_px) {
+  DepthImage::check_raw(raw.mat(), "depth_quality: the raw depth");
+  DepthImage::check_raw(depth.mat(), "depth_quality: the depth");
+  if (ground_truth_px.type() != CV_32FC1 && ground_truth_px.type() != CV_64FC1) {
+    detail::fail("depth_quality: the ground truth must be CV_32FC1 or CV_64FC1 disparity");
+  }
+  if (raw.size() != depth.size() || ground_truth_px.size() != depth.size()) {
+    detail::fail("depth_quality: the ground truth is ", ground_truth_px.cols, "x", ground_truth_px.rows,
+                 ", the raw depth ", raw.width(), "x", raw.height(), " and the depth ", depth.width(), "x",
+                 depth.height(), ": they must be of one size");
+  }
+  const bool is_float = ground_truth_px.type() == CV_32FC1;
+  DepthQuality q;
+  for (int y = 0; y < depth.height(); ++y) {
+    const std::int16_t* r = raw.row(y);
+    const std::int16_t* d = depth.row(y);
+    for (int x = 0; x < depth.width(); ++x) {
+      const double t =
+          is_float ? static_cast<double>(ground_truth_px.at<float>(y, x)) : ground_truth_px.at<double>(y, x);
+      const bool has_truth = std::isfinite(t) && t > 0;
+      const bool sky = r[x] < 0 && d[x] == DepthImage::kInfinity;
+      if (sky) ++q.sky;
+      if (!has_truth) continue;
+      ++q.ground_truth;
+      if (sky) {
+        ++q.sky_on_ground_truth;
+        if (t > DepthQuality::kFalseSkyDisparityPx) ++q.false_sky;
+      }
+      if (d[x] > 0) {
+        ++q.valid;
+        if (std::abs(DepthImage::disparity_px(d[x]) - t) > DepthQuality::kBadDisparityPx) ++q.bad;
+      }
+    }
+  }
+  return q;
+}
+
 // ---- the evaluation ----------------------------------------------------------------------------
 
 PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderConfig& config, const Frame& frame,
@@ -401,6 +440,7 @@ PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderC
   out.min_measured_fraction = evaluation.min_measured_fraction;
   const GroundTruthCorridors truth(ground_truth_px, geometry);  // checks the type and size
   out.ground_truth_pixels = truth.measured_pixels();
+  out.raw_depth = depth_quality(frame.depth, frame.depth, ground_truth_px);
 
   const int step = evaluation.ray_step_px;
   for (int y = step / 2; y < geometry.height; y += step) {
@@ -447,6 +487,7 @@ PairEvaluation evaluate_corridors(const StereoGeometry& geometry, const AvoiderC
     m.specks_removed = decision.counts.specks_removed;
     m.sky_pixels = decision.counts.sky_pixels;
     const DepthImage& cleaned = avoider.filtered_depth();
+    m.cleaned_depth = depth_quality(frame.depth, cleaned, ground_truth_px);
     const UnseenBreakdown breakdown(frame.depth, cleaned);
     if (out.models.empty()) {
       out.blind_left_columns = breakdown.left();

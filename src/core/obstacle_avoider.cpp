@@ -577,7 +577,7 @@ double ObstacleAvoider::decision_distance(const FrameContext& ctx) const {
 void ObstacleAvoider::clean(const FrameContext& ctx, const cv::Mat& gray, Decision& decision) {
   const Clock::time_point t0 = Clock::now();
   if (config_.stages.speck.enabled)
-    decision.counts.specks_removed = remove_specks(filtered_, config_.stages.speck, speck_ws_);
+    decision.counts.specks_removed = remove_specks(filtered_, config_.stages.speck, speck_ws_, geometry_);
   const Clock::time_point t1 = Clock::now();
   if (config_.stages.sky.enabled) {
     decision.counts.sky_pixels =

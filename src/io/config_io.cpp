@@ -42,13 +42,25 @@ void visit_fields(AvoiderConfig& a, Visitor&& v) {
   v.integer("max_difference", st.speck.max_difference, "raw d units (16 = 1 px); similar when |dd| < this");
   v.integer("min_segment_size", st.speck.min_segment_size, "px; smaller segments become invalid");
   v.connectivity("connectivity", st.speck.connectivity, "4 or 8 neighbours (paper: 8)");
+  v.choice("rule", st.speck.rule, detail::kSpeckRules,
+           "paper (every small segment goes) or obstacle_size (clusters of min_obstacle_size_m are kept)");
+  v.number("min_obstacle_size_m", st.speck.min_obstacle_size_m,
+           "m; obstacle_size: a removed cluster this large at its depth (size_px Z / f) is kept");
+  v.integer("min_obstacle_pixels", st.speck.min_obstacle_pixels,
+            "px; obstacle_size: ... when it holds at least this many pixels (fewer: matcher noise)");
   v.end();
   v.begin("sky");
   v.flag("enabled", st.sky.enabled, "0/1; paper 3.3.2");
-  v.sky_rule("rule", st.sky.rule, "paper (eq. 7, texture along rows) or edge_bounded (2-D, top-connected)");
+  v.sky_rule("rule", st.sky.rule,
+             "paper (eq. 7, texture along rows), edge_bounded (2-D, top-connected) or evidence (edge_bounded, wide "
+             "at the top and not enclosed by measured pixels)");
   v.integer("texture_threshold", st.sky.texture_threshold, "gray levels; |g(x,y)-g(x-1,y)| < this");
   v.integer("brightness_threshold", st.sky.brightness_threshold, "gray levels; g(x,y) > this");
   v.flag("require_top_connected", st.sky.require_top_connected, "0/1; keep only regions touching row 0");
+  v.number("min_top_width_fraction", st.sky.min_top_width_fraction,
+           "0..1; evidence: a region's pixels on row 0 must be this share of the width");
+  v.number("max_enclosed_fraction", st.sky.max_enclosed_fraction,
+           "0..1; evidence: a region must have less than this share in runs with valid pixels on both sides");
   v.end();
   v.begin("tracker");
   v.flag("enabled", st.tracker.enabled, "0/1; track the previous target by optical flow");

@@ -38,7 +38,10 @@ struct Spelling {
 
 inline constexpr Spelling<CorridorModel> kCorridorModels[] = {{"safe", CorridorModel::kSafe},
                                                               {"paper", CorridorModel::kPaper}};
-inline constexpr Spelling<SkyRule> kSkyRules[] = {{"paper", SkyRule::kPaper}, {"edge_bounded", SkyRule::kEdgeBounded}};
+inline constexpr Spelling<SkyRule> kSkyRules[] = {
+    {"paper", SkyRule::kPaper}, {"edge_bounded", SkyRule::kEdgeBounded}, {"evidence", SkyRule::kEvidence}};
+inline constexpr Spelling<SpeckRule> kSpeckRules[] = {{"paper", SpeckRule::kPaper},
+                                                      {"obstacle_size", SpeckRule::kObstacleSize}};
 
 /// "a or b", "a, b or c": the words a field takes, as a message names them.
 template <typename E, std::size_t N>

@@ -24,7 +24,14 @@ The corridor is scaled to each scene, since the scenes' depths range from 2 m (a
   stages.sky.enabled = on only where meta.json says the scene has sky (has_sky): indoors the rule would
            take a bright, textureless wall or floor for sky (examples/config/motorcycle.yaml).
 Everything else is the default config (depthavoid config). --tau-quantile, --radius-ratio and
---near-ratio change the scaling.
+--near-ratio change the scaling; --set KEY=VALUE (repeatable, e.g. --set stages.speck.enabled=0,
+--set stages.speck.rule=paper, --set stages.sky.rule=edge_bounded) sets any other config key, and
+overrides the per-pair keys above.
+
+table.md also has the depth images against the ground truth (the command's raw_depth and the safe
+model's cleaned_depth): density and bad pixels (|d - d_gt| > 1 px, as a share of the ground-truth
+pixels), the pixels speck removal set invalid, and the pixels the sky rule set, those on ground
+truth and the false sky among them (ground truth > 1 px of disparity).
 
 Writes, under --out (default evaluate_realpairs/): one folder per pair with the command's outputs and
 the config it used, and table.md.
@@ -77,6 +84,28 @@ def corridor_for(calib, z_tau, a):
     return tau, r, min(z_near, round(0.9 * tau, 2))
 
 
+def config_yaml(tree, indent=0):
+    lines = []
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            lines.append(' ' * indent + f'{key}:')
+            lines.append(config_yaml(value, indent + 2))
+        else:
+            lines.append(' ' * indent + f'{key}: {value}')
+    return '\n'.join(lines)
+
+
+def set_key(tree, dotted, value):
+    *path, last = dotted.split('.')
+    for p in path:
+        tree = tree.setdefault(p, {})
+    tree[last] = value
+
+
+def pct(n, d):
+    return '–' if not d else f'{100 * n / d:.1f}%'
+
+
 def pair_folders(roots):
     for root in roots:
         candidates = [root] if os.path.isfile(os.path.join(root, 'left.png')) else [
@@ -116,6 +145,8 @@ def main():
     p.add_argument('--tau-quantile', type=float, default=0.5, help='tau = this quantile of the GT depth')
     p.add_argument('--radius-ratio', type=float, default=0.05, help='r = this times tau')
     p.add_argument('--near-ratio', type=float, default=0.5, help='z_near = this times tau (or the fit bound)')
+    p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                   help='a config key for every pair (dotted, e.g. stages.speck.enabled=0); repeatable')
     p.add_argument('--gt-depth', action='store_true',
                    help='give the library the ground truth as its depth image instead of matching the pair '
                         '(what the corridor rule itself costs, without the matcher)')
@@ -142,9 +173,13 @@ def main():
         out = os.path.join(a.out, name)
         os.makedirs(out, exist_ok=True)
         config = os.path.join(out, 'config.yaml')
+        tree = {'corridor': {'near_distance_m': z_near}, 'stages': {'sky': {'enabled': int(has_sky)}},
+                'matcher': {'num_disparities': num_disparities}}
+        for kv in a.set:
+            key, _, value = kv.partition('=')
+            set_key(tree, key.strip(), value.strip())
         with open(config, 'w') as f:
-            f.write(f'corridor:\n  near_distance_m: {z_near}\nstages:\n  sky:\n    enabled: {int(has_sky)}\n'
-                    f'matcher:\n  num_disparities: {num_disparities}\n')
+            f.write(config_yaml(tree) + '\n')
         gt_path = os.path.join(folder, 'gt_disp.pfm')
         source = ['--depth', gt_path] if a.gt_depth else ['--right', os.path.join(folder, 'right.png')]
         cmd = [a.cli, 'evaluate', '--left', os.path.join(folder, 'left.png')] + source + [
@@ -225,6 +260,27 @@ def main():
         lines.append(f"| {name} | {mm['missed']} | " + ' | '.join(str(mm['missed_by_cause'].get(c, 0)) for c in causes)
                      + f" ({mm['obstacle_near_tau']}) | {mm['missed_unseen_near']} | "
                      f"{mm['false_free']} ({mm['false_free'] - mm['false_free_near_tau']}) |")
+    # The depth images against the ground truth: the frame's and the safe model's cleaned one.
+    lines.append('')
+    lines.append('| pair | GT px | raw: density / bad | cleaned: density / bad | specks removed | sky px | '
+                 'sky on GT | false sky (GT > 1 px) |')
+    lines.append('|---|---|---|---|---|---|---|---|')
+    keys = ('ground_truth_pixels', 'valid', 'bad', 'sky_pixels', 'sky_on_ground_truth', 'false_sky')
+
+    def depth_cells(group):
+        raw = {k: sum(x[7]['raw_depth'].get(k, 0) for x in group) for k in keys}
+        safe = [next(m for m in x[7]['models'] if m['model'] == 'safe') for x in group]
+        cl = {k: sum(m['cleaned_depth'].get(k, 0) for m in safe) for k in keys}
+        specks = sum(m['specks_removed'] for m in safe)
+        gt = raw['ground_truth_pixels']
+        return (f"{gt} | {pct(raw['valid'], gt)} / {pct(raw['bad'], gt)} | {pct(cl['valid'], gt)} / "
+                f"{pct(cl['bad'], gt)} | {specks} | {cl['sky_pixels']} | {cl['sky_on_ground_truth']} | "
+                f"{cl['false_sky']}")
+
+    for row in rows:
+        lines.append(f'| {row[1]} | ' + depth_cells([row]) + ' |')
+    for name, group in groups:
+        lines.append(f'| **{name}** | ' + depth_cells(group) + ' |')
     if skipped:
         lines.append('')
         lines.append('Skipped: ' + '; '.join(f'{n} ({why})' for n, why in skipped) + '.')

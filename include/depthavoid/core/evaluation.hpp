@@ -24,6 +24,11 @@
 // observable, false free (free, reference blocked), free where the reference cannot tell, missed
 // (reference free and observable, library not free), blocked in both, and not free where the
 // reference cannot tell. Recall = free ∩ reference free-observable / reference free-observable.
+//
+// Besides the corridors, the depth images themselves against the ground truth (DepthQuality): the
+// frame's raw depth and the cleaned one the avoider used (after speck removal, sky detection and
+// the blind columns): density, bad pixels (|δ − δ_gt| > 1 px) and the pixels the sky rule set,
+// false sky where the ground truth measures more than 1 px of disparity.
 
 #include <array>
 #include <cstdint>
@@ -186,6 +191,37 @@ struct EvaluatedRay {
   GroundTruthCorridor truth;
 };
 
+/// A depth image against the ground truth, over the pixels with ground truth (δ_gt > 0, finite).
+struct DepthQuality {
+  static constexpr double kBadDisparityPx = 1.0;  ///< px: a pixel is bad when |δ − δ_gt| > this
+  /// px: a pixel the sky rule set is false sky when δ_gt > this (1 px is b·f m away: 390 m for
+  /// KITTI, 33 m for ETH3D's cameras; a finite, measurable distance, not the sky's)
+  static constexpr double kFalseSkyDisparityPx = 1.0;
+  long ground_truth = 0;         ///< pixels with ground truth
+  long valid = 0;                ///< of those, with a disparity in the depth image (d > 0)
+  long bad = 0;                  ///< of those valid, |δ − δ_gt| > kBadDisparityPx
+  long sky = 0;                  ///< pixels the sky rule set (invalid in the frame's depth, 0 in this one), anywhere
+  long sky_on_ground_truth = 0;  ///< of those, with ground truth
+  long false_sky = 0;            ///< of those, δ_gt > kFalseSkyDisparityPx
+
+  /// valid / ground_truth (NaN without ground truth).
+  double density() const { return ratio(valid); }
+  /// bad / ground_truth: the share of the ground truth that the depth image gets wrong (NaN without).
+  double bad_rate() const { return ratio(bad); }
+
+ private:
+  double ratio(long n) const {
+    return ground_truth > 0 ? static_cast<double>(n) / static_cast<double>(ground_truth)
+                            : std::numeric_limits<double>::quiet_NaN();
+  }
+};
+
+/// `depth` against `ground_truth_px` (CV_32FC1 or CV_64FC1 disparity of the same size; +inf, NaN,
+/// 0 and negative are no ground truth); `raw` is the frame's depth before cleaning, which tells
+/// the pixels the sky rule set (pass `depth` itself for the raw image: no sky). Throws Error for
+/// mismatched sizes or types.
+DepthQuality depth_quality(const DepthImage& raw, const DepthImage& depth, const cv::Mat& ground_truth_px);
+
 /// One model's run over all rays.
 struct ModelEvaluation {
   CorridorModel model = CorridorModel::kSafe;
@@ -193,6 +229,7 @@ struct ModelEvaluation {
   CorridorCounts counts;
   int specks_removed = 0;  ///< Decision::counts of the avoider's frame
   int sky_pixels = 0;
+  DepthQuality cleaned_depth;  ///< the avoider's cleaned depth image (filtered_depth()) against the ground truth
 };
 
 /// An evaluation of one frame.
@@ -204,6 +241,7 @@ struct PairEvaluation {
   int ray_step_px = 0;
   double min_measured_fraction = 0.0;
   int ground_truth_pixels = 0;  ///< pixels with ground truth
+  DepthQuality raw_depth;       ///< the frame's depth image against the ground truth (before cleaning)
   /// px: the columns at the left / right border without a valid pixel in the frame's depth image
   /// or in the avoider's cleaned one (the matcher's blind band).
   int blind_left_columns = 0, blind_right_columns = 0;

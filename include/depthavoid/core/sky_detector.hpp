@@ -15,6 +15,20 @@
 // cannot cross an edge of that contrast (a bright wall under a bright sky, a white board, a
 // sunlit road stay what they are). A horizon (SkyHorizon: a row, or the gravity direction in the
 // camera frame) excludes everything below it.
+//
+// SkyRule::kEvidence (beyond the paper, the default): kEdgeBounded's regions, each kept only with
+// positive evidence that it is sky. kEdgeBounded turns any bright, textureless, unmatched object
+// that touches the top row into sky: a white pole 0.6 m wide 8 m ahead became 18 240 px of
+// "infinitely far", and with a horizon row its upper half still did. A region (4-connected
+// candidates reaching row 0, above the horizon when one is known) is sky only when
+//  * it is wide at the top: its pixels on row 0 are at least min_top_width_fraction of the image
+//    width (0.25 of a 64° camera: 16°; the pole is 1.4–4.3°), and
+//  * it is not enclosed by measured surfaces: less than max_enclosed_fraction of its pixels lie in
+//    rows (runs) whose pixel just left and just right of the run both hold a valid disparity
+//    (d > 0). An object has its own edges or its background beside it on every row; the sky
+//    reaches the image border or ends at unmatched or sky pixels beside it (its occluders' edges
+//    are bright and textureless or not matched at all) on many of them.
+// A region that fails stays invalid (unseen): the safe corridor model does not call free through it.
 
 #include <algorithm>
 #include <cmath>
@@ -35,7 +49,8 @@ namespace depthavoid {
 
 /// kPaper: eq. 6–8 (texture along the row only), optionally top-connected. kEdgeBounded: texture
 /// in both directions and always top-connected, so that the sky region stops at every edge.
-enum class SkyRule { kPaper, kEdgeBounded };
+/// kEvidence: kEdgeBounded's regions that are wide at the top and not enclosed by measured pixels.
+enum class SkyRule { kPaper, kEdgeBounded, kEvidence };
 const char* to_string(SkyRule rule);
 
 /// The horizon as a line in the image: pixel (x, y) lies below it when a·x + b·y + c > 0; below
@@ -59,17 +74,24 @@ struct SkyHorizon {
 struct SkyDetectorConfig {
   /// ObstacleAvoider runs sky detection (detect_sky itself does not read this).
   bool enabled = true;
-  SkyRule rule = SkyRule::kEdgeBounded;  ///< see SkyRule; kPaper reproduces the paper
-  int texture_threshold = 4;             ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
-  int brightness_threshold = 150;        ///< gray levels; eq. 8: g(x,y) > this
-  bool require_top_connected = false;    ///< kPaper: keep only candidate regions touching row 0
+  SkyRule rule = SkyRule::kEvidence;   ///< see SkyRule; kPaper reproduces the paper
+  int texture_threshold = 4;           ///< gray levels; eq. 7: |g(x,y) − g(x−1,y)| < this
+  int brightness_threshold = 150;      ///< gray levels; eq. 8: g(x,y) > this
+  bool require_top_connected = false;  ///< kPaper: keep only candidate regions touching row 0
+  /// 0–1, kEvidence: a region is sky only if its pixels on row 0 are at least this share of the width.
+  double min_top_width_fraction = 0.25;
+  /// 0–1, kEvidence: a region is sky only if less than this share of its pixels lies in runs with a
+  /// valid disparity just left and just right of them (enclosed by measured surfaces).
+  double max_enclosed_fraction = 0.5;
 
   void validate() const {
-    if (rule != SkyRule::kPaper && rule != SkyRule::kEdgeBounded) {
+    if (rule != SkyRule::kPaper && rule != SkyRule::kEdgeBounded && rule != SkyRule::kEvidence) {
       detail::fail("SkyDetectorConfig.rule = ", static_cast<int>(rule), " is not a SkyRule");
     }
     detail::require_in_range("SkyDetectorConfig.texture_threshold", texture_threshold, 0, 256, " gray levels");
     detail::require_in_range("SkyDetectorConfig.brightness_threshold", brightness_threshold, -1, 255, " gray levels");
+    detail::require_in_range("SkyDetectorConfig.min_top_width_fraction", min_top_width_fraction, 0.0, 1.0);
+    detail::require_in_range("SkyDetectorConfig.max_enclosed_fraction", max_enclosed_fraction, 0.0, 1.0);
   }
 };
 
@@ -128,12 +150,78 @@ inline const cv::Mat& gray_of(const cv::Mat& left, const cv::Size& size, cv::Mat
   return converted;
 }
 
+/// SkyRule::kEvidence after the candidate mask (1) is made: the regions 4-connected to row 0, one
+/// at a time, each set to sky only when wide at the top and not enclosed (see the top of the file).
+/// Returns the pixels set.
+inline int evidence_regions(DepthImage& depth, const SkyDetectorConfig& config, SkyDetectorWorkspace& ws) {
+  const int w = depth.width();
+  const int h = depth.height();
+  // A scan-line flood fill from the seed (x, 0) over pixels `open` (member or queued), which it
+  // marks `done`; on_run(y, l, r) for each run. As in detect_sky, a pixel is queued at most once
+  // (marked `queued`), so the stack never holds more than w·h entries.
+  auto fill = [&](int sx, std::uint8_t member, std::uint8_t queued, std::uint8_t done, auto&& on_run) {
+    auto open = [&](std::uint8_t v) { return v == member || v == queued; };
+    auto seed_runs = [&](int y, int l, int r) {
+      std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
+      for (int x = l; x <= r; ++x) {
+        if (m[x] == member && (x == l || !open(m[x - 1]))) {
+          m[x] = queued;
+          ws.stack.push_back(y * w + x);
+        }
+      }
+    };
+    ws.stack.clear();
+    ws.mask.ptr<std::uint8_t>(0)[sx] = queued;
+    ws.stack.push_back(sx);
+    while (!ws.stack.empty()) {
+      const std::int32_t i = ws.stack.back();
+      ws.stack.pop_back();
+      const int x = i % w;
+      const int y = i / w;
+      std::uint8_t* m = ws.mask.ptr<std::uint8_t>(y);
+      if (!open(m[x])) continue;  // filled by a run queued earlier
+      int l = x, r = x;
+      while (l > 0 && open(m[l - 1])) --l;
+      while (r + 1 < w && open(m[r + 1])) ++r;
+      for (int k = l; k <= r; ++k) m[k] = done;
+      on_run(y, l, r);
+      if (y > 0) seed_runs(y - 1, l, r);
+      if (y + 1 < h) seed_runs(y + 1, l, r);
+    }
+  };
+  // Mask values: 1 candidate, 3 queued, 2 in the region being judged; 6 queued again, 4 sky, 8 not.
+  int set = 0;
+  const std::uint8_t* top = ws.mask.ptr<std::uint8_t>(0);
+  for (int x0 = 0; x0 < w; ++x0) {
+    if (top[x0] != 1) continue;
+    long pixels = 0, top_pixels = 0, enclosed = 0;
+    fill(x0, 1, 3, 2, [&](int y, int l, int r) {
+      const long n = r - l + 1;
+      pixels += n;
+      if (y == 0) top_pixels += n;
+      // Column 0 is never a candidate: a run from column 1 reaches the border.
+      const std::int16_t* d = depth.row(y);
+      if (l > 1 && r + 1 < w && d[l - 1] > 0 && d[r + 1] > 0) enclosed += n;
+    });
+    const bool sky = static_cast<double>(top_pixels) >= config.min_top_width_fraction * w &&
+                     static_cast<double>(enclosed) < config.max_enclosed_fraction * static_cast<double>(pixels);
+    fill(x0, 2, 6, sky ? 4 : 8, [&](int y, int l, int r) {
+      if (!sky) return;
+      std::int16_t* d = depth.row(y);
+      std::fill(d + l, d + r + 1, DepthImage::kInfinity);
+      set += r - l + 1;
+    });
+  }
+  return set;
+}
+
 }  // namespace detail
 
 inline const char* to_string(SkyRule rule) {
   switch (rule) {
     case SkyRule::kPaper: return "paper";
     case SkyRule::kEdgeBounded: return "edge_bounded";
+    case SkyRule::kEvidence: return "evidence";
   }
   return "unknown";
 }
@@ -160,7 +248,7 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
   const int h = depth.height();
   const int texture = config.texture_threshold;
   const int bright = config.brightness_threshold;
-  const bool edge_bounded = config.rule == SkyRule::kEdgeBounded;
+  const bool edge_bounded = config.rule != SkyRule::kPaper;  // kEdgeBounded's candidates, or kEvidence's
   if (horizon != nullptr) horizon->validate("detect_sky: the horizon");
   // Per row, the columns [x_begin, x_end) above the horizon (a line: one interval per row).
   auto above = [&](int y, int& x_begin, int& x_end) {
@@ -245,6 +333,7 @@ inline int detect_sky(DepthImage& depth, const cv::Mat& left, const SkyDetectorC
       }
     }
   };
+  if (config.rule == SkyRule::kEvidence) return detail::evidence_regions(depth, config, ws);
   seed_runs(0, 0, w - 1);
   while (!ws.stack.empty()) {
     const std::int32_t i = ws.stack.back();

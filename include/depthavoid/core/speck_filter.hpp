@@ -19,6 +19,19 @@
 // Reference facts (tested): with Connectivity::kEight it equals a plain flood fill on any input;
 // with Connectivity::kFour, max_difference = k + 1 and min_segment_size = s + 1 it equals
 // cv::filterSpeckles(img, −16, s, k) on any image whose only negative value is −16.
+//
+// That is the paper's rule (SpeckRule::kPaper). It removes every segment below the pixel count at
+// every depth, real obstacles too: 9×9 px is 0.09 m at 5 m but 0.5 m at 29 m (640×480), and a
+// noisy pole whose disparity alternates from row to row is cut into segments of one row. The
+// default, SpeckRule::kObstacleSize, takes back what the paper's rule removed where it may be an
+// obstacle: the removed pixels are grouped into clusters (removed pixels within 2 px of each other,
+// Chebyshev, with |Δd| < max_difference: a pole of alternating disparity is two clusters, one per
+// disparity), and a cluster is restored when it holds min_segment_size pixels or when its metric
+// extent — the larger side of its bounding box (px) × Z / f at its farthest disparity, i.e.
+// size_px · b / (δ + doffs) — is at least min_obstacle_size_m. What still goes are clusters smaller
+// than both bounds: an isolated 1–3 px speck of near disparity (3 px at 2 m are 1.2 cm at f = 512
+// px). An obstacle smaller than min_obstacle_size_m in both directions and of fewer than
+// min_segment_size pixels can still be removed: that is the bound a user chooses.
 
 #include <algorithm>
 #include <cstdint>
@@ -29,20 +42,37 @@
 
 #include "depthavoid/core/depth_image.hpp"
 #include "depthavoid/core/error.hpp"
+#include "depthavoid/core/stereo_geometry.hpp"
 
 namespace depthavoid {
 
 /// Which neighbours are compared: the paper's eight, or four (as cv::filterSpeckles).
 enum class Connectivity { kFour = 4, kEight = 8 };
 
+/// kPaper: every segment below min_segment_size pixels goes (§3.3.1). kObstacleSize (the
+/// default): of those, the clusters that may be an obstacle of min_obstacle_size_m are kept (see
+/// the top of the file); needs the StereoGeometry.
+enum class SpeckRule { kPaper, kObstacleSize };
+const char* to_string(SpeckRule rule);
+
 /// Parameters of remove_specks. The paper gives no values; the defaults suit SGBM output at
 /// 320×240 … 640×480 (docs/tuning.md).
 struct SpeckFilterConfig {
+  /// Largest min_obstacle_size_m (m).
+  static constexpr double kMaxObstacleSizeM = 100.0;
   /// ObstacleAvoider runs the filter (remove_specks itself does not read this).
   bool enabled = true;
   int max_difference = 32;     ///< raw d units (16 = 1 px of disparity); similar when |Δd| < this
   int min_segment_size = 100;  ///< px; segments with fewer pixels become invalid
   Connectivity connectivity = Connectivity::kEight;
+  SpeckRule rule = SpeckRule::kObstacleSize;  ///< see SpeckRule; kPaper reproduces the paper
+  /// m, kObstacleSize: a removed cluster whose extent at its depth (size_px · Z / f) is at least
+  /// this is kept; (0, kMaxObstacleSizeM].
+  double min_obstacle_size_m = 0.05;
+  /// px, kObstacleSize: a removed cluster is kept for its metric size only when it holds at least
+  /// this many pixels (fewer are the matcher's noise at any depth: 1 px is 5 cm at 13 m at
+  /// f = 256 px); 1 … 2^28.
+  int min_obstacle_pixels = 4;
 
   void validate() const {
     detail::require_in_range("SpeckFilterConfig.max_difference", max_difference, 0, 32768, " (raw d units)");
@@ -50,6 +80,14 @@ struct SpeckFilterConfig {
     if (connectivity != Connectivity::kFour && connectivity != Connectivity::kEight) {
       detail::fail("SpeckFilterConfig.connectivity = ", static_cast<int>(connectivity), " must be 4 or 8");
     }
+    if (rule != SpeckRule::kPaper && rule != SpeckRule::kObstacleSize) {
+      detail::fail("SpeckFilterConfig.rule = ", static_cast<int>(rule), " is not a SpeckRule");
+    }
+    if (!(min_obstacle_size_m > 0.0 && min_obstacle_size_m <= kMaxObstacleSizeM)) {
+      detail::fail("SpeckFilterConfig.min_obstacle_size_m = ", min_obstacle_size_m, " m is out of range (0 m, ",
+                   kMaxObstacleSizeM, " m]");
+    }
+    detail::require_in_range("SpeckFilterConfig.min_obstacle_pixels", min_obstacle_pixels, 1, 1 << 28, " px");
   }
 };
 
@@ -60,13 +98,23 @@ template <Connectivity C>
 int remove_specks_runs(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
 template <Connectivity C>
 int remove_specks_pixels(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
+int remove_specks_obstacle_size(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&, const StereoGeometry&);
 }  // namespace detail
 
 /// Scratch memory of remove_specks, reused between frames: after the first frame of a size,
 /// further frames of that size (or smaller) allocate nothing. Not shareable between threads.
 class SpeckFilterWorkspace {
  public:
+  /// Sizes everything both rules need for width × height (SpeckRule::kObstacleSize: the input's
+  /// copy and the clusters too, 30 bytes per pixel more than the paper's rule).
   void reserve(int width, int height) {
+    reserve_paper(width, height);
+    const size_t n = static_cast<size_t>(width) * static_cast<size_t>(height);
+    if (original_.size() < n) original_.resize(n);
+    if (clusters_.size() < n) clusters_.resize(n);
+  }
+  /// Sizes what SpeckRule::kPaper needs only.
+  void reserve_paper(int width, int height) {
     const size_t w = static_cast<size_t>(width);
     const size_t h = static_cast<size_t>(height);
     const size_t n = w * h;
@@ -84,6 +132,14 @@ class SpeckFilterWorkspace {
   friend int detail::remove_specks_runs(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
   template <Connectivity C>
   friend int detail::remove_specks_pixels(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&);
+  friend int detail::remove_specks_obstacle_size(DepthImage&, const SpeckFilterConfig&, SpeckFilterWorkspace&,
+                                                 const StereoGeometry&);
+  struct Cluster {
+    std::int32_t parent;  // union–find: parent ≤ index
+    std::int32_t count;   // pixels (at the root, after the sweep)
+    std::int32_t x0, x1, y0, y1;
+    std::int32_t d_min;  // raw d, the farthest pixel
+  };
   static constexpr size_t kPad = 8;  // state_ is read 8 bytes at a time, up to index width + 7
   // A run is a maximal horizontal sequence of valid pixels in which each pixel is similar to its
   // left neighbour; runs are numbered in raster order and are the elements of the union–find.
@@ -97,6 +153,8 @@ class SpeckFilterWorkspace {
                                          // pixels per label, then per label 1 = speck)
   std::vector<std::int32_t> parent_;     // per run: parent (< run) or, at a root, −(pixels of
                                          // the segment) (per-pixel path: parent ≤ label)
+  std::vector<std::int16_t> original_;   // kObstacleSize: the input, before the paper's rule
+  std::vector<Cluster> clusters_;        // kObstacleSize: the clusters of removed pixels
 };
 
 namespace detail {
@@ -195,7 +253,7 @@ template <Connectivity C>
 int remove_specks_runs(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws) {
   const int w = depth.width();
   const int h = depth.height();
-  ws.reserve(w, h);
+  ws.reserve_paper(w, h);
   std::uint8_t* state = ws.state_.data();
   std::int32_t* row_first = ws.row_first_.data();
   std::int32_t* first = ws.first_.data();
@@ -309,7 +367,7 @@ template <Connectivity C>
 int remove_specks_pixels(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws) {
   const int w = depth.width();
   const int h = depth.height();
-  ws.reserve(w, h);
+  ws.reserve_paper(w, h);
   std::int32_t* labels = ws.first_.data();
   std::int32_t* count = ws.last_.data();
   std::int32_t* parent = ws.parent_.data();
@@ -470,16 +528,164 @@ inline int remove_specks_with(DepthImage& depth, const SpeckFilterConfig& config
              : remove_specks_path<Connectivity::kFour>(depth, config, workspace, path);
 }
 
+/// SpeckRule::kObstacleSize (validated): the paper's rule, then the clusters of removed pixels that
+/// may be obstacles restored (the top of the file). Returns the pixels set invalid.
+inline int remove_specks_obstacle_size(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& ws,
+                                       const StereoGeometry& geometry) {
+  const int w = depth.width();
+  const int h = depth.height();
+  ws.reserve(w, h);
+  for (int y = 0; y < h; ++y) {
+    std::memcpy(ws.original_.data() + static_cast<size_t>(y) * static_cast<size_t>(w), depth.row(y),
+                static_cast<size_t>(w) * sizeof(std::int16_t));
+  }
+  const int removed = remove_specks_with(depth, config, ws, SpeckPath::kAuto);
+  if (removed == 0) return 0;
+  std::int32_t* label = ws.first_.data();  // per pixel: its cluster, −1 not removed
+  SpeckFilterWorkspace::Cluster* cl = ws.clusters_.data();
+  const std::int16_t* orig = ws.original_.data();
+  const int k = config.max_difference;
+  std::int32_t n = 0;
+  auto find = [cl](std::int32_t a) {
+    while (cl[a].parent != a) {
+      cl[a].parent = cl[cl[a].parent].parent;  // path halving
+      a = cl[a].parent;
+    }
+    return a;
+  };
+  // Pass 1: label the removed pixels (valid in the input, invalid now), joining each to the
+  // earlier removed pixels within 2 px (Chebyshev) of similar disparity.
+  for (int y = 0; y < h; ++y) {
+    const std::int16_t* d = depth.row(y);
+    const std::int16_t* o = orig + static_cast<size_t>(y) * static_cast<size_t>(w);
+    std::int32_t* lab = label + static_cast<size_t>(y) * static_cast<size_t>(w);
+    for (int x = 0; x < w; ++x) {
+      if (o[x] < 0 || d[x] >= 0) {
+        lab[x] = -1;
+        continue;
+      }
+      const int v = o[x];
+      std::int32_t l = -1;
+      for (int dy = -2; dy <= 0; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0) continue;
+        const std::int16_t* oo = orig + static_cast<size_t>(yy) * static_cast<size_t>(w);
+        const std::int32_t* ll = label + static_cast<size_t>(yy) * static_cast<size_t>(w);
+        const int x_hi = dy == 0 ? x - 1 : std::min(w - 1, x + 2);
+        for (int xx = std::max(0, x - 2); xx <= x_hi; ++xx) {
+          if (ll[xx] < 0 || std::abs(v - oo[xx]) >= k) continue;
+          std::int32_t m = find(ll[xx]);
+          if (l < 0) {
+            l = m;
+          } else if (m != l) {
+            // The smaller index becomes the root, so that parent ≤ index.
+            if (m < l) std::swap(l, m);
+            cl[m].parent = l;
+          }
+        }
+      }
+      if (l < 0) {
+        l = n++;
+        cl[l] = {l, 0, x, x, y, y, v};
+      }
+      lab[x] = l;
+      SpeckFilterWorkspace::Cluster& c = cl[l];
+      ++c.count;
+      c.x0 = std::min(c.x0, x);
+      c.x1 = std::max(c.x1, x);
+      c.y1 = y;
+      c.d_min = std::min(c.d_min, v);
+    }
+  }
+  if (n == 0) return removed;
+  // Merge each cluster's statistics into its root (ascending: parent ≤ index, so the root's own
+  // parent pointer is final before any member reads it).
+  for (std::int32_t i = 0; i < n; ++i) {
+    const std::int32_t r = find(i);
+    cl[i].parent = r;
+    if (r == i) continue;
+    SpeckFilterWorkspace::Cluster& root = cl[r];
+    const SpeckFilterWorkspace::Cluster& c = cl[i];
+    root.count += c.count;
+    root.x0 = std::min(root.x0, c.x0);
+    root.x1 = std::max(root.x1, c.x1);
+    root.y0 = std::min(root.y0, c.y0);
+    root.y1 = std::max(root.y1, c.y1);
+    root.d_min = std::min(root.d_min, c.d_min);
+  }
+  // A root's count becomes 1 when the cluster is kept, 0 when it goes.
+  const double b = geometry.baseline_m;
+  const double doffs = geometry.doffs_px;
+  for (std::int32_t i = 0; i < n; ++i) {
+    SpeckFilterWorkspace::Cluster& c = cl[i];
+    if (c.parent != i) continue;
+    const double size_px = static_cast<double>(std::max(c.x1 - c.x0, c.y1 - c.y0) + 1);
+    const double s = c.d_min / static_cast<double>(DepthImage::kSubpixel) + doffs;  // δ + doffs
+    // extent = size_px · Z / f = size_px · b / (δ + doffs); at or beyond infinity: kept.
+    const bool keep =
+        c.count >= config.min_segment_size ||
+        (c.count >= config.min_obstacle_pixels && (!(s > 0) || size_px * b >= config.min_obstacle_size_m * s));
+    c.count = keep ? 1 : 0;
+  }
+  // Pass 2: restore the kept clusters.
+  int restored = 0;
+  for (int y = 0; y < h; ++y) {
+    std::int16_t* d = depth.row(y);
+    const std::int16_t* o = orig + static_cast<size_t>(y) * static_cast<size_t>(w);
+    const std::int32_t* lab = label + static_cast<size_t>(y) * static_cast<size_t>(w);
+    for (int x = 0; x < w; ++x) {
+      if (lab[x] >= 0 && cl[cl[lab[x]].parent].count != 0) {
+        d[x] = o[x];
+        ++restored;
+      }
+    }
+  }
+  return removed - restored;
+}
+
 }  // namespace detail
 
-/// Removes specks in place; returns the number of pixels set invalid. Throws Error for a bad
-/// config or a depth image that is not CV_16SC1.
+inline const char* to_string(SpeckRule rule) {
+  switch (rule) {
+    case SpeckRule::kPaper: return "paper";
+    case SpeckRule::kObstacleSize: return "obstacle_size";
+  }
+  return "unknown";
+}
+
+/// Removes specks in place by config.rule; returns the number of pixels set invalid. Throws Error
+/// for a bad config or geometry, or a depth image that is not CV_16SC1. The geometry gives the
+/// metric size of kObstacleSize (its baseline and doffs; the focal length cancels).
+inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& workspace,
+                         const StereoGeometry& geometry) {
+  config.validate();
+  DepthImage::check_raw(depth.mat(), "remove_specks: depth");
+  if (config.rule == SpeckRule::kPaper) {
+    return detail::remove_specks_with(depth, config, workspace, detail::SpeckPath::kAuto);
+  }
+  geometry.validate();
+  return detail::remove_specks_obstacle_size(depth, config, workspace, geometry);
+}
+
+/// Removes specks in place without a geometry: SpeckRule::kPaper only (kObstacleSize, the
+/// default, measures in metres: an Error names the way out). Returns the pixels set invalid.
 inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config, SpeckFilterWorkspace& workspace) {
+  if (config.rule != SpeckRule::kPaper) {
+    config.validate();
+    DepthImage::check_raw(depth.mat(), "remove_specks: depth");
+    detail::fail("remove_specks: SpeckFilterConfig.rule = ", to_string(config.rule),
+                 " measures segments in metres and needs the StereoGeometry (pass it, or set rule = "
+                 "SpeckRule::kPaper for the paper's filter)");
+  }
   return detail::remove_specks_with(depth, config, workspace, detail::SpeckPath::kAuto);
 }
 
-/// Convenience overload with a temporary workspace (allocates; not for a per-frame loop).
-inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config = {}) {
+/// Convenience overloads with a temporary workspace (allocate; not for a per-frame loop).
+inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config, const StereoGeometry& geometry) {
+  SpeckFilterWorkspace workspace;
+  return remove_specks(depth, config, workspace, geometry);
+}
+inline int remove_specks(DepthImage& depth, const SpeckFilterConfig& config) {
   SpeckFilterWorkspace workspace;
   return remove_specks(depth, config, workspace);
 }
