@@ -25,9 +25,9 @@
 //    width (0.25 of a 64° camera: 16°; the pole is 1.4–4.3°), and
 //  * it is not enclosed by measured surfaces: less than max_enclosed_fraction of its pixels lie in
 //    rows (runs) whose pixel just left and just right of the run both hold a valid disparity
-//    (d > 0). An object has its own edges or its background beside it on every row; the sky
-//    reaches the image border or ends at unmatched or sky pixels beside it (its occluders' edges
-//    are bright and textureless or not matched at all) on many of them.
+//    (d > 0), default 0.9. An object has its own edges or its background beside it on every row;
+//    the sky reaches the image border or ends at unmatched or sky pixels beside it on some of
+//    them (a street's sky between trees is enclosed on most rows, not on all).
 // A region that fails stays invalid (unseen): the safe corridor model does not call free through it.
 
 #include <algorithm>
@@ -82,7 +82,7 @@ struct SkyDetectorConfig {
   double min_top_width_fraction = 0.25;
   /// 0–1, kEvidence: a region is sky only if less than this share of its pixels lies in runs with a
   /// valid disparity just left and just right of them (enclosed by measured surfaces).
-  double max_enclosed_fraction = 0.5;
+  double max_enclosed_fraction = 0.9;
 
   void validate() const {
     if (rule != SkyRule::kPaper && rule != SkyRule::kEdgeBounded && rule != SkyRule::kEvidence) {
