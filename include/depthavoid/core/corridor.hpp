@@ -530,6 +530,11 @@ inline SliceBound slice_coverage_bound(const DisparityPyramid& pyramid, const Co
   return out;
 }
 
+/// How far above max_unseen_fraction a slice's bound may be for the exact share to be counted
+/// (the bound's excess over the exact share stayed below 0.1 on the equivalence tests' cases; a
+/// slice bounded further above stays unseen, which can only refuse a corridor, never free one).
+inline constexpr double kExactShareWindow = 0.15;
+
 /// The exact unseen share of the cross-section quad(dx, dy) ≤ t around (xp, yp), row by row: on
 /// each integer row the positions between the ellipse's two x-bounds, outside the image or on an
 /// invalid pixel (the pyramid's per-row counts). Rounding must never make it smaller than the
@@ -657,8 +662,12 @@ CorridorResult test_corridor_checked(const DisparityPyramid& pyramid, const Ster
       const double r_over_z = q.radius_m / z;
       detail::SliceBound bound =
           detail::slice_coverage_bound(pyramid, quad, xp, yp, r_over_z * r_over_z, rule.allow_outside_image);
-      // The strips' bound undecided: the exact share, row by row (never above the bound).
-      if (bound.unseen_fraction > rule.max_unseen_fraction && (rule.allow_outside_image || !bound.leaves)) {
+      // The strips' bound undecided: the exact share, row by row (never above the bound). Only
+      // within kExactShareWindow of the threshold: the bound exceeds the exact share by less
+      // than that on the cases measured (a slice further over is left unseen: conservative).
+      if (bound.unseen_fraction > rule.max_unseen_fraction &&
+          bound.unseen_fraction <= rule.max_unseen_fraction + kExactShareWindow &&
+          (rule.allow_outside_image || !bound.leaves)) {
         bound.unseen_fraction =
             std::min(bound.unseen_fraction, detail::slice_unseen_exact(pyramid, quad, xp, yp, r_over_z * r_over_z));
       }

@@ -55,9 +55,13 @@ class DisparityPyramid {
       std::int16_t* out = l0.ptr<std::int16_t>(y);
       std::copy(in, in + image_width_, out);
       std::fill(out + image_width_, out + pw, DepthImage::kInvalid);
-      std::int32_t* count = row_invalid_.ptr<std::int32_t>(y);
+      std::int32_t* __restrict count = row_invalid_.ptr<std::int32_t>(y);
+      std::int32_t running = 0;
       count[0] = 0;
-      for (int x = 0; x < image_width_; ++x) count[x + 1] = count[x] + (in[x] < 0 ? 1 : 0);
+      for (int x = 0; x < image_width_; ++x) {
+        running += static_cast<std::int32_t>(static_cast<std::uint16_t>(in[x]) >> 15);  // 1 when d < 0
+        count[x + 1] = running;
+      }
     }
     for (int y = image_height_; y < ph; ++y) {
       std::int16_t* out = l0.ptr<std::int16_t>(y);

@@ -119,6 +119,7 @@ class NearFieldMemory {
     kept_cam_.clear();
     kept_widening_.clear();
     in_camera_frame_ = false;
+    last_add_time_s_ = -std::numeric_limits<double>::infinity();
     last_time_s_ = -std::numeric_limits<double>::infinity();
     last_pose_time_s_ = -std::numeric_limits<double>::infinity();
   }
@@ -197,13 +198,18 @@ class NearFieldMemory {
   }
 
   /// After age_in_camera_frame() and the frame's decision: adds the frame's near obstacles (step
-  /// 2) in its camera frame. The avoider calls it for frames that hover: the hover is where a
+  /// 2) in its camera frame, unless the last frame that added did so less than a quarter of
+  /// max_age_without_pose_s ago. The avoider calls it for frames that hover: the hover is where a
   /// vehicle without odometry turns in place beside what stopped it (docs/algorithm.md, "Without
   /// a pose").
   void add_without_pose(double timestamp_s, const DisparityPyramid& pyramid, const StereoGeometry& g) {
     if (!in_camera_frame_ || timestamp_s != last_time_s_) {
       detail::fail("NearFieldMemory::add_without_pose: call age_in_camera_frame(", timestamp_s, ") first");
     }
+    // A long hover adds the same obstacles frame after frame: one frame's every quarter of
+    // max_age_without_pose_s keeps them fresh without piling up copies.
+    if (timestamp_s - last_add_time_s_ < 0.25 * config_.max_age_without_pose_s) return;
+    last_add_time_s_ = timestamp_s;
     next_.assign(points_.begin(), points_.end());
     add_fresh(CameraPose{}, timestamp_s, pyramid, g);  // the identity: camera coordinates
     merge_fresh(Eigen::Vector3d::Zero());
@@ -372,7 +378,8 @@ class NearFieldMemory {
   std::vector<float> kept_widening_;
   double last_time_s_ = -std::numeric_limits<double>::infinity();
   bool in_camera_frame_ = false;  // points_ hold camera coordinates of the last frame (no pose yet)
-  CameraPose last_pose_;          // of the last update with a pose
+  double last_add_time_s_ = -std::numeric_limits<double>::infinity();   // add_without_pose's last
+  CameraPose last_pose_;                                                // of the last update with a pose
   double last_pose_time_s_ = -std::numeric_limits<double>::infinity();  // its timestamp; -inf: none
 };
 

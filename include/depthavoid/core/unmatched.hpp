@@ -34,6 +34,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 
 #include <opencv2/core.hpp>
 
@@ -116,6 +117,12 @@ inline UnmatchedCounts explain_unmatched(DepthImage& depth, const cv::Mat& gray,
     const std::uint8_t* g = gray.empty() ? nullptr : gray.ptr<std::uint8_t>(y);
     int x = first;
     while (x <= last) {
+      // Four valid pixels at a time (no sign bit set): most of a row is measured.
+      std::uint64_t four = 0;
+      if (x + 3 <= last && (std::memcpy(&four, row + x, sizeof four), (four & 0x8000800080008000ULL) == 0)) {
+        x += 4;
+        continue;
+      }
       if (row[x] >= 0) {
         ++x;
         continue;
