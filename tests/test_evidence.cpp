@@ -304,6 +304,21 @@ TEST(Evidence, WithoutAnyPoseAHoverThatTurnsAwayDoesNotGoIntoTheTrunk) {
   EXPECT_EQ(dl.counts.remembered_points, 0);
   EXPECT_EQ(dl.counts.corridors_remembered, 0);
   EXPECT_FALSE(dl.hover());
+
+  // A long hover adds its obstacles once per quarter of max_age_without_pose_s (0.5 s), not every
+  // frame's copies: the same hover frame at 0.1 s adds nothing, at 0.6 s it adds again.
+  ObstacleAvoider hovering(g, config);
+  ASSERT_TRUE(hovering.process(a).hover());
+  Frame again = a;
+  again.timestamp_s = 0.1;
+  const int once = hovering.process(again).counts.remembered_points;
+  EXPECT_GT(once, 0);
+  again.timestamp_s = 0.2;
+  EXPECT_EQ(hovering.process(again).counts.remembered_points, once);  // 0.1 s added nothing
+  again.timestamp_s = 0.6;
+  ASSERT_TRUE(hovering.process(again).hover());  // adds: 0.6 s after the first
+  again.timestamp_s = 0.7;
+  EXPECT_EQ(hovering.process(again).counts.remembered_points, 2 * once);
 }
 
 // Aged points grow with the time since the last pose: by speed·t + a·t²/2 and their distance ×
@@ -344,11 +359,8 @@ TEST(Evidence, AgedPointsAreWidenedByTheMotionSinceTheLastPose) {
 
 // ---- depth uncertainty ----------------------------------------------------------------------------
 
-// A wall 2 % behind τ in the measured depth, 1 % in front of it in truth: with σ = 0.5 px the near
-// end of the wall's interval is within τ and the corridor is blocked; with σ = 0 (exact depth)
-// and in the paper model it is free.
-TEST(Evidence, DepthUncertaintyDecidesOnTheNearEnd) {
-  const StereoGeometry g = test::paper_rig(320, 240);
+/// The σ cases' avoider: a 0.6 m corridor to τ = 12 m (z_near 3 m) at 320×240, the cleaning off.
+AvoiderConfig sigma_case_config() {
   AvoiderConfig config;
   config.stages.tracker.enabled = false;
   config.stages.speck.enabled = false;
@@ -357,6 +369,15 @@ TEST(Evidence, DepthUncertaintyDecidesOnTheNearEnd) {
   config.corridor.radius_m = 0.6;
   config.corridor.near_distance_m = 3.0;
   config.selection.target_distance_m = 12.0;
+  return config;
+}
+
+// A wall 2 % behind τ in the measured depth, 1 % in front of it in truth: with σ = 0.5 px the near
+// end of the wall's interval is within τ and the corridor is blocked; with σ = 0 (exact depth)
+// and in the paper model it is free.
+TEST(Evidence, DepthUncertaintyDecidesOnTheNearEnd) {
+  const StereoGeometry g = test::paper_rig(320, 240);
+  const AvoiderConfig config = sigma_case_config();
   const double tau = config.corridor.decision_distance_m;
   const double measured = g.disparity_from_depth(1.02 * tau);
   // The premise: half a pixel nearer is nearer than τ.
@@ -384,15 +405,8 @@ TEST(Evidence, DepthUncertaintyDecidesOnTheNearEnd) {
 // within the far end less r.
 TEST(Evidence, DepthUncertaintyReportsBothEndsAndPlacesTheTargetWithinTheFarEnd) {
   const StereoGeometry g = test::paper_rig(320, 240);
-  AvoiderConfig config;
-  config.stages.tracker.enabled = false;
-  config.stages.speck.enabled = false;
-  config.stages.sky.enabled = false;
-  config.corridor.decision_distance_m = 12.0;
-  config.corridor.radius_m = 0.6;
-  config.corridor.near_distance_m = 3.0;
+  AvoiderConfig config = sigma_case_config();
   config.corridor.disparity_sigma_px = 0.75;
-  config.selection.target_distance_m = 12.0;
   const std::int16_t raw = static_cast<std::int16_t>(std::lround(DepthImage::kSubpixel * g.disparity_from_depth(14.0)));
   Frame f;
   f.left = test::noise_image(320, 240, 9);

@@ -392,16 +392,23 @@ TEST(SafeEquivalence, SlicesGivenOnceAreTheSlicesComputedPerTest) {
   EXPECT_GT(several_slices, total / 2);
 }
 
+/// A far wall at 80 m on the paper's camera at 320×240 with `count` square invalid holes of
+/// 1 … `side` px at random places.
+DepthImage wall_with_holes(const StereoGeometry& g, Rng& rng, int count, int side) {
+  DepthImage depth(320, 240, d_of(g, 80.0));
+  for (int k = 0; k < count; ++k) {
+    const int x = uniform_int(rng, 0, 320 - side), y = uniform_int(rng, 0, 240 - side), s = uniform_int(rng, 1, side);
+    for (int yy = y; yy < y + s; ++yy)
+      for (int xx = x; xx < x + s; ++xx) depth.at(xx, yy) = kInvalid;
+  }
+  return depth;
+}
+
 // The paper's camera at 320×240 on a plain scene: the fast coverage bound is tight there.
 TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
   const StereoGeometry g = paper_camera(320, 240);
   Rng rng = depthavoid::test::rng(94);
-  DepthImage depth(320, 240, d_of(g, 80.0));
-  for (int k = 0; k < 60; ++k) {  // invalid holes of 1–6 px
-    const int x = uniform_int(rng, 0, 314), y = uniform_int(rng, 0, 234), s = uniform_int(rng, 1, 6);
-    for (int yy = y; yy < y + s; ++yy)
-      for (int xx = x; xx < x + s; ++xx) depth.at(xx, yy) = kInvalid;
-  }
+  const DepthImage depth = wall_with_holes(g, rng, 60, 6);
   const DisparityPyramid pyramid(depth, 5);
   double worst_excess = 0;
   for (int k = 0; k < 200; ++k) {
@@ -425,12 +432,7 @@ TEST(SafeEquivalence, CoverageBoundOnThePaperCamera) {
 TEST(SafeEquivalence, ExactRowShareIsTheBruteForceShare) {
   const StereoGeometry g = paper_camera(320, 240);
   Rng rng = depthavoid::test::rng(95);
-  DepthImage depth(320, 240, d_of(g, 80.0));
-  for (int k = 0; k < 80; ++k) {  // invalid holes of 1–9 px
-    const int x = uniform_int(rng, 0, 310), y = uniform_int(rng, 0, 230), s = uniform_int(rng, 1, 9);
-    for (int yy = y; yy < y + s; ++yy)
-      for (int xx = x; xx < x + s; ++xx) depth.at(xx, yy) = kInvalid;
-  }
+  const DepthImage depth = wall_with_holes(g, rng, 80, 9);
   const DisparityPyramid pyramid(depth, 5);
   int compared = 0;
   for (int k = 0; k < 300; ++k) {
@@ -446,6 +448,29 @@ TEST(SafeEquivalence, ExactRowShareIsTheBruteForceShare) {
     }
   }
   EXPECT_GT(compared, 250);
+}
+
+// The search with the exact share decides "seen" as the reference does where the bound alone
+// refused: on holes that cover a few percent of the cross-sections, at the default 5 %.
+TEST(SafeEquivalence, ThePyramidSearchSeesWhatTheReferenceSees) {
+  const StereoGeometry g = paper_camera(320, 240);
+  Rng rng = depthavoid::test::rng(96);
+  const DepthImage depth = wall_with_holes(g, rng, 120, 7);
+  const DisparityPyramid pyramid(depth, 5);
+  CorridorConfig rule;
+  rule.near_distance_m = 8.0;
+  int seen = 0, differ = 0;
+  for (int k = 0; k < 300; ++k) {
+    const CorridorQuery q = safe_query(uniform(rng, 60, 260), uniform(rng, 60, 180), 1.5, 30.0);
+    const CorridorResult fast = depthavoid::test_corridor(pyramid, g, rule, q);
+    const CorridorResult ref = depthavoid::test_corridor_brute_force(depth, g, rule, q);
+    ASSERT_TRUE(!fast.seen || ref.seen) << q.x_px << " " << q.y_px;  // never seen where the reference is not
+    seen += ref.seen ? 1 : 0;
+    differ += fast.seen != ref.seen ? 1 : 0;
+  }
+  EXPECT_GT(seen, 30);
+  EXPECT_LT(seen, 270);
+  EXPECT_EQ(differ, 0);
 }
 
 // =============================================================================================

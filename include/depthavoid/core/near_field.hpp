@@ -143,7 +143,7 @@ class NearFieldMemory {
       // Points kept without a pose, in the camera frame of the previous frame: placed with this
       // pose, as if the camera had not moved, and widened by what it may have done since.
       const double dt = std::isfinite(previous_time_s) ? std::max(0.0, timestamp_s - previous_time_s) : 0.0;
-      const double turn = std::min(config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt, 2.0);
+      const double turn = turn_bound_rad(dt);
       for (RememberedPoint& p : points_) {
         p.widening_m = static_cast<float>(p.widening_m + turn * p.p_world.norm());
         p.p_world = pose.R_world_cam * p.p_world + pose.t_world_cam;
@@ -179,7 +179,7 @@ class NearFieldMemory {
     const double dt = std::isfinite(last_time_s_) ? timestamp_s - last_time_s_ : 0.0;
     last_time_s_ = timestamp_s;
     in_camera_frame_ = true;
-    const double turn = std::min(config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt, 2.0);
+    const double turn = turn_bound_rad(dt);
     const double spread = speed_mps * dt + 0.5 * acceleration_mps2 * dt * dt;
     kept_cam_.clear();
     kept_widening_.clear();
@@ -230,7 +230,7 @@ class NearFieldMemory {
     kept_widening_.clear();
     if (!std::isfinite(last_pose_time_s_)) return;
     const double dt = std::max(0.0, timestamp_s - last_pose_time_s_);
-    const double turn = config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt;
+    const double turn = turn_bound_rad(dt);
     const Eigen::Matrix3d R_cam_world = last_pose_.R_world_cam.transpose();
     const double spread = speed_mps * dt + 0.5 * acceleration_mps2 * dt * dt;
     const double reach = config_.range_m + spread;
@@ -239,9 +239,8 @@ class NearFieldMemory {
       const Eigen::Vector3d c = R_cam_world * (p.p_world - last_pose_.t_world_cam);
       const double distance = c.norm();
       if (distance > reach) continue;
-      // A turn by `turn` moves the point by at most 2·sin(turn/2)·distance ≤ turn·distance.
       kept_cam_.push_back(c);
-      kept_widening_.push_back(static_cast<float>(p.widening_m + spread + std::min(turn, 2.0) * distance));
+      kept_widening_.push_back(static_cast<float>(p.widening_m + spread + turn * distance));
     }
   }
 
@@ -305,6 +304,12 @@ class NearFieldMemory {
   // Step 2: the current frame's near obstacles into fresh_ (at most `capacity`): a descent of the
   // pyramid from its top level that stops at cells no wider than cell_size_m at their nearest
   // depth (or at level 0), one point per such cell.
+  // The largest turn (rad) the camera may make in dt at max_turn_rate_dps, as a factor of a point's
+  // distance: a turn by θ moves a point by 2·sin(θ/2)·distance ≤ min(θ, 2)·distance.
+  double turn_bound_rad(double dt) const {
+    return std::min(config_.max_turn_rate_dps * 3.14159265358979323846 / 180.0 * dt, 2.0);
+  }
+
   // Adds fresh_ to next_ and makes that the memory. Full: what the current frame sees goes
   // first, its farthest cells from `eye` first (fresh_ holds at most `capacity`). The kept points
   // (next_) are a subset of the previous points, so they alone never exceed the capacity.
